@@ -1,0 +1,192 @@
+//! The blobby field: the sum F = Σ aᵢ kᵢ(d²(p, skeletonᵢ), Rᵢ) of skeletal primitives, with a
+//! threshold τ; the solid is where F ≥ τ (Blinn 1982, Wyvill et al. 1986, Bloomenthal 1997).
+//!
+//! Evaluation goes through a uniform grid over the supports ([`crate::index`]), so a point visits
+//! only the primitives that can reach it; the index is built on first use after a change.
+//! As an operand of constructive geometry the blobby field enters as φ = τ − F, negative inside.
+//!
+//! ```
+//! use isotrace_field::{Blobby, Kernel};
+//! use isotrace_geom::Point3;
+//! let mut f = Blobby::new(0.5);
+//! f.add_ball(Point3::ZERO, 1.0, 1.0, Kernel::SoftObject);
+//! assert!((f.sum(Point3::new(0.5, 0.0, 0.0)) - 0.5).abs() < 1e-12); // Wyvill: ½ at R/2
+//! ```
+
+use crate::index::SupportGrid;
+use crate::{Interval, Kernel, Primitive};
+use isotrace_geom::{Aabb, Point3, Vector3};
+use rayon::prelude::*;
+use std::sync::OnceLock;
+
+/// Points per parallel task in batch evaluation.
+const BATCH_CHUNK: usize = 4096;
+
+/// A sum of skeletal primitives with a threshold.
+#[derive(Debug, Default)]
+pub struct Blobby {
+    primitives: Vec<Primitive>,
+    threshold: f64,
+    index: OnceLock<SupportGrid>,
+}
+
+impl Clone for Blobby {
+    fn clone(&self) -> Self {
+        Self { primitives: self.primitives.clone(), threshold: self.threshold, index: self.index.clone() }
+    }
+}
+
+impl PartialEq for Blobby {
+    fn eq(&self, other: &Self) -> bool {
+        self.primitives == other.primitives && self.threshold == other.threshold
+    }
+}
+
+impl Blobby {
+    /// An empty field with threshold τ (the surface is F = τ, inside F ≥ τ).
+    pub fn new(threshold: f64) -> Self {
+        Self { primitives: Vec::new(), threshold, index: OnceLock::new() }
+    }
+
+    /// A field of these primitives.
+    pub fn from_primitives(threshold: f64, primitives: Vec<Primitive>) -> Self {
+        Self { primitives, threshold, index: OnceLock::new() }
+    }
+
+    /// The threshold τ.
+    pub fn threshold(&self) -> f64 {
+        self.threshold
+    }
+
+    /// Changes the threshold τ.
+    pub fn set_threshold(&mut self, threshold: f64) {
+        self.threshold = threshold;
+    }
+
+    /// The primitives, in the order they were added.
+    pub fn primitives(&self) -> &[Primitive] {
+        &self.primitives
+    }
+
+    /// Adds a primitive.
+    pub fn push(&mut self, primitive: Primitive) {
+        self.primitives.push(primitive);
+        self.index = OnceLock::new();
+    }
+
+    /// Adds a ball.
+    pub fn add_ball(&mut self, center: Point3, radius: f64, strength: f64, kernel: Kernel) {
+        self.push(Primitive::ball(center, radius, strength, kernel));
+    }
+
+    /// Adds a segment.
+    pub fn add_segment(&mut self, start: Point3, end: Point3, radius: f64, strength: f64, kernel: Kernel) {
+        self.push(Primitive::segment(start, end, radius, strength, kernel));
+    }
+
+    /// Replaces the primitives (for animation), keeping the threshold.
+    pub fn set_primitives(&mut self, primitives: Vec<Primitive>) {
+        self.primitives = primitives;
+        self.index = OnceLock::new();
+    }
+
+    fn index(&self) -> &SupportGrid {
+        self.index.get_or_init(|| SupportGrid::build(&self.primitives))
+    }
+
+    /// The sum F at `p`.
+    #[inline]
+    pub fn sum(&self, p: Point3) -> f64 {
+        let mut f = 0.0;
+        for &id in self.index().candidates(p) {
+            f += self.primitives[id as usize].value(p);
+        }
+        f
+    }
+
+    /// The sum F and its gradient ∇F at `p`.
+    #[inline]
+    pub fn sum_and_gradient(&self, p: Point3) -> (f64, Vector3) {
+        let mut f = 0.0;
+        let mut g = Vector3::ZERO;
+        for &id in self.index().candidates(p) {
+            let (v, dv) = self.primitives[id as usize].value_and_gradient(p);
+            f += v;
+            g += dv;
+        }
+        (f, g)
+    }
+
+    /// The sum by visiting every primitive, without the index: the brute-force reference.
+    pub fn sum_brute_force(&self, p: Point3) -> f64 {
+        self.primitives.iter().map(|q| q.value(p)).sum()
+    }
+
+    /// F at every point, on all cores; `out` must be as long as `points`.
+    pub fn sums(&self, points: &[Point3], out: &mut [f64]) {
+        assert_eq!(points.len(), out.len(), "one output per point");
+        self.index();
+        out.par_chunks_mut(BATCH_CHUNK).zip(points.par_chunks(BATCH_CHUNK)).for_each(|(o, p)| {
+            for (o, &p) in o.iter_mut().zip(p) {
+                *o = self.sum(p);
+            }
+        });
+    }
+
+    /// ∇F at every point, on all cores; `out` must be as long as `points`.
+    pub fn gradients(&self, points: &[Point3], out: &mut [Vector3]) {
+        assert_eq!(points.len(), out.len(), "one output per point");
+        self.index();
+        out.par_chunks_mut(BATCH_CHUNK).zip(points.par_chunks(BATCH_CHUNK)).for_each(|(o, p)| {
+            for (o, &p) in o.iter_mut().zip(p) {
+                *o = self.sum_and_gradient(p).1;
+            }
+        });
+    }
+
+    /// Sound bounds of F over the box `b`: the sum of each reaching primitive's exact range.
+    pub fn sum_bounds(&self, b: &Aabb) -> Interval {
+        let mut ids = Vec::new();
+        self.index().candidates_in(b, &mut ids);
+        let (mut lo, mut hi) = (0.0, 0.0);
+        for id in ids {
+            let (l, h) = self.primitives[id as usize].value_range(b);
+            lo += l;
+            hi += h;
+        }
+        Interval::new(lo, hi)
+    }
+
+    /// A bound on |∇F| over the box `b`: the sum of the reaching primitives' slope bounds.
+    pub fn slope_bound(&self, b: &Aabb) -> f64 {
+        let mut ids = Vec::new();
+        self.index().candidates_in(b, &mut ids);
+        ids.iter().map(|&id| self.primitives[id as usize].slope_bound(b)).sum()
+    }
+
+    /// The global Lipschitz constant Σ |aᵢ| max|kᵢ'|: safe but, for many primitives, very loose.
+    pub fn global_slope_bound(&self) -> f64 {
+        self.primitives.iter().map(|p| p.strength.abs() * p.kernel.max_slope(p.radius)).sum()
+    }
+
+    /// A box outside which F = 0 < τ: the union of the supports of positive primitives
+    /// (empty when τ ≤ 0 would make the solid unbounded; see [`Blobby::validate`]).
+    pub fn support_bounds(&self) -> Aabb {
+        self.primitives.iter().filter(|p| p.strength > 0.0).fold(Aabb::EMPTY, |b, p| b.union(&p.support_bounds()))
+    }
+
+    /// Checks the numbers: a positive finite threshold and valid primitives (the error names the
+    /// primitive by index).
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.threshold.is_finite() && self.threshold > 0.0) {
+            return Err(format!(
+                "threshold must be a positive finite number (inside is F ≥ threshold, and F is 0 far away), got {}",
+                self.threshold
+            ));
+        }
+        for (i, p) in self.primitives.iter().enumerate() {
+            p.validate().map_err(|e| format!("primitive {i}: {e}"))?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,367 @@
+//! The field tree: shapes and blobby sums as leaves, combined by constructive solid geometry
+//! (Ricci 1973: union = min, intersection = max, difference = max(a, −b)), its smooth versions
+//! (the quadratic polynomial smooth minimum), and similarity transforms.
+//!
+//! Every node has the same convention: φ(p) < 0 inside, > 0 outside, the surface at φ = 0; a blobby
+//! leaf enters as φ = τ − F. Every node gives its value, its analytic gradient, a sound
+//! [`Interval`] of its values over a box, and a bound on its gradient's length over a box.
+//!
+//! ```
+//! use isotrace_field::{Field, Shape};
+//! use isotrace_geom::{Aabb, Point3, Vector3};
+//! let part = Field::shape(Shape::Box { half_extents: Vector3::splat(1.0) })
+//!     .difference(Field::shape(Shape::Sphere { radius: 1.2 }), 0.0);
+//! assert!(part.value(Point3::new(0.95, 0.95, 0.95)) < 0.0); // a corner survives
+//! assert!(part.value(Point3::ZERO) > 0.0);                   // the middle is carved away
+//! let b = part.value_bounds(&Aabb::around(Point3::splat(5.0), 0.5));
+//! assert!(b.lo > 0.0); // that box is surely empty
+//! ```
+
+use crate::{Blobby, Interval, Shape};
+use isotrace_geom::{Aabb, Point3, Rotation, Vector3};
+use rayon::prelude::*;
+
+/// Points per parallel task in batch evaluation.
+const BATCH_CHUNK: usize = 4096;
+
+/// A Boolean operation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CsgOp {
+    /// a ∪ b: min(a, b).
+    Union,
+    /// a ∩ b: max(a, b).
+    Intersection,
+    /// a − b: max(a, −b).
+    Difference,
+}
+
+/// A similarity transform: p_world = translation + rotation · (scale · p_local).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transform {
+    /// The translation.
+    pub translation: Vector3,
+    /// The rotation (unit quaternion).
+    pub rotation: Rotation,
+    /// The uniform scale (> 0); non-uniform scales would break the distance bounds.
+    pub scale: f64,
+}
+
+impl Default for Transform {
+    fn default() -> Self {
+        Self { translation: Vector3::ZERO, rotation: Rotation::IDENTITY, scale: 1.0 }
+    }
+}
+
+impl Transform {
+    /// World to local.
+    pub fn to_local(&self, p: Point3) -> Point3 {
+        self.rotation.inverse() * (p - self.translation) / self.scale
+    }
+
+    /// Local to world.
+    pub fn to_world(&self, p: Point3) -> Point3 {
+        self.translation + self.rotation * (p * self.scale)
+    }
+}
+
+/// A node of the field tree. φ < 0 inside.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Field {
+    /// A signed-distance shape.
+    Shape(Shape),
+    /// A blobby sum, entering as τ − F.
+    Blobby(Blobby),
+    /// A Boolean of two nodes; `smoothness` k > 0 blends over a band of width about k.
+    Csg {
+        /// The operation.
+        op: CsgOp,
+        /// The blend radius k (0 for the sharp operation).
+        smoothness: f64,
+        /// The first operand.
+        a: Box<Field>,
+        /// The second operand.
+        b: Box<Field>,
+    },
+    /// A node placed by a similarity transform.
+    Transformed {
+        /// Local to world.
+        transform: Transform,
+        /// The node in its local frame.
+        child: Box<Field>,
+    },
+}
+
+/// The polynomial smooth minimum (quadratic): min(a, b) − h² k / 4, h = max(k − |a − b|, 0) / k.
+/// Non-decreasing in both arguments, equal to min when |a − b| ≥ k. Returns the value and the weight
+/// of `a` in the gradient.
+#[inline]
+fn smooth_min(a: f64, b: f64, k: f64) -> (f64, f64) {
+    if k <= 0.0 {
+        return if a <= b { (a, 1.0) } else { (b, 0.0) };
+    }
+    let h = (k - (a - b).abs()).max(0.0) / k;
+    let value = a.min(b) - h * h * k * 0.25;
+    // the smaller operand weighs 1 − h/2, the larger h/2
+    let weight_a = if a <= b { 1.0 - 0.5 * h } else { 0.5 * h };
+    (value, weight_a)
+}
+
+impl From<Shape> for Field {
+    fn from(s: Shape) -> Self {
+        Field::Shape(s)
+    }
+}
+
+impl From<Blobby> for Field {
+    fn from(b: Blobby) -> Self {
+        Field::Blobby(b)
+    }
+}
+
+impl Field {
+    /// A shape leaf.
+    pub fn shape(shape: Shape) -> Self {
+        Field::Shape(shape)
+    }
+
+    fn csg(self, op: CsgOp, other: Field, smoothness: f64) -> Self {
+        Field::Csg { op, smoothness: smoothness.max(0.0), a: Box::new(self), b: Box::new(other) }
+    }
+
+    /// `self ∪ other`, blended over `smoothness` (0: sharp).
+    pub fn union(self, other: Field, smoothness: f64) -> Self {
+        self.csg(CsgOp::Union, other, smoothness)
+    }
+
+    /// `self ∩ other`, blended over `smoothness` (0: sharp).
+    pub fn intersection(self, other: Field, smoothness: f64) -> Self {
+        self.csg(CsgOp::Intersection, other, smoothness)
+    }
+
+    /// `self − other`, blended over `smoothness` (0: sharp).
+    pub fn difference(self, other: Field, smoothness: f64) -> Self {
+        self.csg(CsgOp::Difference, other, smoothness)
+    }
+
+    /// This node placed by `transform` (nested transforms are merged).
+    pub fn transformed(self, transform: Transform) -> Self {
+        match self {
+            Field::Transformed { transform: inner, child } => {
+                let merged = Transform {
+                    translation: transform.to_world(inner.translation),
+                    rotation: transform.rotation * inner.rotation,
+                    scale: transform.scale * inner.scale,
+                };
+                Field::Transformed { transform: merged, child }
+            }
+            other => Field::Transformed { transform, child: Box::new(other) },
+        }
+    }
+
+    /// This node moved by `offset`.
+    pub fn translated(self, offset: Vector3) -> Self {
+        self.transformed(Transform { translation: offset, ..Transform::default() })
+    }
+
+    /// This node rotated about the origin.
+    pub fn rotated(self, rotation: Rotation) -> Self {
+        self.transformed(Transform { rotation, ..Transform::default() })
+    }
+
+    /// This node scaled about the origin by `factor` > 0.
+    pub fn scaled(self, factor: f64) -> Self {
+        self.transformed(Transform { scale: factor, ..Transform::default() })
+    }
+
+    /// φ at `p` (negative inside).
+    pub fn value(&self, p: Point3) -> f64 {
+        match self {
+            Field::Shape(s) => s.value(p),
+            Field::Blobby(b) => b.threshold() - b.sum(p),
+            Field::Csg { op, smoothness, a, b } => {
+                let (va, vb) = (a.value(p), b.value(p));
+                match op {
+                    CsgOp::Union => smooth_min(va, vb, *smoothness).0,
+                    CsgOp::Intersection => -smooth_min(-va, -vb, *smoothness).0,
+                    CsgOp::Difference => -smooth_min(-va, vb, *smoothness).0,
+                }
+            }
+            Field::Transformed { transform, child } => transform.scale * child.value(transform.to_local(p)),
+        }
+    }
+
+    /// φ and ∇φ at `p` (∇φ points outward).
+    pub fn value_and_gradient(&self, p: Point3) -> (f64, Vector3) {
+        match self {
+            Field::Shape(s) => s.value_and_gradient(p),
+            Field::Blobby(b) => {
+                let (f, g) = b.sum_and_gradient(p);
+                (b.threshold() - f, -g)
+            }
+            Field::Csg { op, smoothness, a, b } => {
+                let (va, ga) = a.value_and_gradient(p);
+                let (vb, gb) = b.value_and_gradient(p);
+                match op {
+                    CsgOp::Union => {
+                        let (v, w) = smooth_min(va, vb, *smoothness);
+                        (v, ga * w + gb * (1.0 - w))
+                    }
+                    CsgOp::Intersection => {
+                        let (v, w) = smooth_min(-va, -vb, *smoothness);
+                        (-v, ga * w + gb * (1.0 - w))
+                    }
+                    CsgOp::Difference => {
+                        let (v, w) = smooth_min(-va, vb, *smoothness);
+                        (-v, ga * w - gb * (1.0 - w))
+                    }
+                }
+            }
+            Field::Transformed { transform, child } => {
+                let (v, g) = child.value_and_gradient(transform.to_local(p));
+                (transform.scale * v, transform.rotation * g)
+            }
+        }
+    }
+
+    /// ∇φ at `p`.
+    pub fn gradient(&self, p: Point3) -> Vector3 {
+        self.value_and_gradient(p).1
+    }
+
+    /// An interval holding φ at every point of the box `b` (sound by construction).
+    pub fn value_bounds(&self, b: &Aabb) -> Interval {
+        match self {
+            // Exact distances are 1-Lipschitz: within half a diagonal of the center's value.
+            Field::Shape(s) => Interval::around(s.value(b.center()), 0.5 * b.diagonal()),
+            Field::Blobby(blobby) => blobby.sum_bounds(b).subtracted_from(blobby.threshold()),
+            Field::Csg { op, smoothness, a, b: other } => {
+                let (ia, ib) = (a.value_bounds(b), other.value_bounds(b));
+                let k = *smoothness;
+                // the smooth minimum is non-decreasing in both arguments
+                let smin = |x: f64, y: f64| smooth_min(x, y, k).0;
+                match op {
+                    CsgOp::Union => Interval::monotone2(ia, ib, smin),
+                    CsgOp::Intersection => Interval::monotone2(ia.neg(), ib.neg(), smin).neg(),
+                    CsgOp::Difference => Interval::monotone2(ia.neg(), ib, smin).neg(),
+                }
+            }
+            Field::Transformed { transform, child } => {
+                let local = b.transformed(|p| transform.to_local(p));
+                child.value_bounds(&local).scaled(transform.scale)
+            }
+        }
+    }
+
+    /// A bound on |∇φ| over the box `b` (a local Lipschitz constant).
+    pub fn slope_bound(&self, b: &Aabb) -> f64 {
+        match self {
+            Field::Shape(_) => 1.0,
+            Field::Blobby(blobby) => blobby.slope_bound(b),
+            // ∇ of a (smooth) min or max is a convex combination of the operands' gradients
+            Field::Csg { a, b: other, .. } => a.slope_bound(b).max(other.slope_bound(b)),
+            Field::Transformed { transform, child } => child.slope_bound(&b.transformed(|p| transform.to_local(p))),
+        }
+    }
+
+    /// A box outside which φ > 0, from the tree's structure (possibly infinite, for a plane).
+    /// Smooth unions are grown by their blend radius. See [`Field::surface_bounds`] for a tight one.
+    pub fn bounding_box(&self) -> Aabb {
+        match self {
+            Field::Shape(s) => s.bounds(),
+            Field::Blobby(b) => b.support_bounds(),
+            Field::Csg { op, smoothness, a, b } => {
+                let (ba, bb) = (a.bounding_box(), b.bounding_box());
+                match op {
+                    CsgOp::Union => ba.union(&bb).expanded(*smoothness),
+                    CsgOp::Intersection => ba.intersection(&bb),
+                    CsgOp::Difference => ba,
+                }
+            }
+            Field::Transformed { transform, child } => child.bounding_box().transformed(|p| transform.to_world(p)),
+        }
+    }
+
+    /// A tight box around the solid: [`Field::bounding_box`] refined by discarding, `depth` levels
+    /// deep, the octree cells whose [`Field::value_bounds`] are positive. `None` when the solid is
+    /// unbounded (the tree holds a plane that nothing bounds) or provably empty.
+    pub fn surface_bounds(&self, depth: u32) -> Option<Aabb> {
+        let start = self.bounding_box();
+        if start.is_empty() || !start.is_finite() {
+            return None;
+        }
+        fn refine(f: &Field, cell: Aabb, depth: u32, out: &mut Aabb) {
+            if f.value_bounds(&cell).is_positive() {
+                return;
+            }
+            if depth == 0 || out.min.cmple(cell.min).all() && out.max.cmpge(cell.max).all() {
+                *out = out.union(&cell);
+                return;
+            }
+            for octant in cell.octants() {
+                refine(f, octant, depth - 1, out);
+            }
+        }
+        let mut out = Aabb::EMPTY;
+        refine(self, start, depth, &mut out);
+        (!out.is_empty()).then_some(out)
+    }
+
+    /// φ at every point, on all cores; `out` must be as long as `points`.
+    pub fn values(&self, points: &[Point3], out: &mut [f64]) {
+        assert_eq!(points.len(), out.len(), "one output per point");
+        out.par_chunks_mut(BATCH_CHUNK).zip(points.par_chunks(BATCH_CHUNK)).for_each(|(o, p)| {
+            for (o, &p) in o.iter_mut().zip(p) {
+                *o = self.value(p);
+            }
+        });
+    }
+
+    /// ∇φ at every point, on all cores; `out` must be as long as `points`.
+    pub fn gradients(&self, points: &[Point3], out: &mut [Vector3]) {
+        assert_eq!(points.len(), out.len(), "one output per point");
+        out.par_chunks_mut(BATCH_CHUNK).zip(points.par_chunks(BATCH_CHUNK)).for_each(|(o, p)| {
+            for (o, &p) in o.iter_mut().zip(p) {
+                *o = self.gradient(p);
+            }
+        });
+    }
+
+    /// Checks every leaf and operator (the error names the path to the bad node).
+    pub fn validate(&self) -> Result<(), String> {
+        match self {
+            Field::Shape(s) => s.validate(),
+            Field::Blobby(b) => b.validate(),
+            Field::Csg { smoothness, a, b, .. } => {
+                if !smoothness.is_finite() || *smoothness < 0.0 {
+                    return Err(format!("smoothness must be a finite number ≥ 0, got {smoothness}"));
+                }
+                a.validate().map_err(|e| format!("first operand: {e}"))?;
+                b.validate().map_err(|e| format!("second operand: {e}"))
+            }
+            Field::Transformed { transform, child } => {
+                if !(transform.scale.is_finite() && transform.scale > 0.0) {
+                    return Err(format!("scale must be a positive finite number, got {}", transform.scale));
+                }
+                if !transform.translation.is_finite() || !transform.rotation.is_finite() {
+                    return Err("transform must be finite numbers".into());
+                }
+                child.validate()
+            }
+        }
+    }
+
+    /// Forces every blobby leaf to build its spatial index now (it is otherwise built on first use).
+    pub fn prepare(&self) {
+        match self {
+            Field::Shape(_) => {}
+            Field::Blobby(b) => {
+                b.sum(Point3::ZERO);
+            }
+            Field::Csg { a, b, .. } => {
+                a.prepare();
+                b.prepare();
+            }
+            Field::Transformed { child, .. } => child.prepare(),
+        }
+    }
+}

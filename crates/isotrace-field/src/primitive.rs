@@ -1,0 +1,158 @@
+//! Skeletal primitives: a point (a ball) or a line segment (a capsule-shaped blob), each carrying
+//! a kernel, a support radius and a strength (negative strengths carve). The field of a primitive at
+//! p is `strength · kernel(d²(p, skeleton), radius)`, d the distance to the skeleton (Bloomenthal and
+//! Wyvill's skeletal implicit surfaces, 1990).
+
+use crate::Kernel;
+use isotrace_geom::{Aabb, Point3, Vector3};
+
+/// The skeleton of a primitive: the set its field measures distance to.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Skeleton {
+    /// A single point: a ball.
+    Point(Point3),
+    /// The segment between two points: a capsule.
+    Segment(Point3, Point3),
+}
+
+impl Skeleton {
+    /// The point of the skeleton closest to `p`.
+    #[inline]
+    pub fn closest_point(&self, p: Point3) -> Point3 {
+        match *self {
+            Skeleton::Point(c) => c,
+            Skeleton::Segment(a, b) => {
+                let ab = b - a;
+                let len2 = ab.length_squared();
+                if len2 == 0.0 {
+                    return a;
+                }
+                let t = ((p - a).dot(ab) / len2).clamp(0.0, 1.0);
+                a + ab * t
+            }
+        }
+    }
+
+    /// The squared distance from `p` to the skeleton.
+    #[inline]
+    pub fn distance_squared(&self, p: Point3) -> f64 {
+        (p - self.closest_point(p)).length_squared()
+    }
+
+    /// The skeleton's own bounding box.
+    pub fn bounds(&self) -> Aabb {
+        match *self {
+            Skeleton::Point(c) => Aabb::new(c, c),
+            Skeleton::Segment(a, b) => Aabb::new(a.min(b), a.max(b)),
+        }
+    }
+
+    /// (min, max) of the squared distance from the skeleton to points of `b`: exact for a point;
+    /// for a segment the max is exact (distance to a convex set is convex, so it peaks at a corner)
+    /// and the min is the Lipschitz bound `d(center) − half diagonal`, clamped at 0.
+    pub fn distance_squared_range(&self, b: &Aabb) -> (f64, f64) {
+        match *self {
+            Skeleton::Point(c) => (b.distance_squared_to(c), b.max_distance_squared_to(c)),
+            Skeleton::Segment(..) => {
+                let max = b.corners().iter().map(|&k| self.distance_squared(k)).fold(0.0, f64::max);
+                let near = (self.distance_squared(b.center()).sqrt() - 0.5 * b.diagonal()).max(0.0);
+                // The segment's own box gives a second, sometimes tighter, lower bound.
+                let box_gap = self.bounds().intersection(b);
+                let lower = if box_gap.is_empty() {
+                    let gap = (self.bounds().min - b.max).max(b.min - self.bounds().max).max(Vector3::ZERO);
+                    gap.length_squared()
+                } else {
+                    0.0
+                };
+                ((near * near).max(lower), max)
+            }
+        }
+    }
+}
+
+/// A skeletal primitive with its force function.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Primitive {
+    /// What the field measures distance to.
+    pub skeleton: Skeleton,
+    /// The force function.
+    pub kernel: Kernel,
+    /// The support radius R: the field is zero farther than R from the skeleton.
+    pub radius: f64,
+    /// The strength a multiplying the kernel (negative to carve).
+    pub strength: f64,
+}
+
+impl Primitive {
+    /// A ball at `center`.
+    pub fn ball(center: Point3, radius: f64, strength: f64, kernel: Kernel) -> Self {
+        Self { skeleton: Skeleton::Point(center), kernel, radius, strength }
+    }
+
+    /// A segment from `start` to `end`.
+    pub fn segment(start: Point3, end: Point3, radius: f64, strength: f64, kernel: Kernel) -> Self {
+        Self { skeleton: Skeleton::Segment(start, end), kernel, radius, strength }
+    }
+
+    /// The box outside which the primitive's field is zero.
+    pub fn support_bounds(&self) -> Aabb {
+        self.skeleton.bounds().expanded(self.kernel.support_radius(self.radius))
+    }
+
+    /// The field at `p`.
+    #[inline]
+    pub fn value(&self, p: Point3) -> f64 {
+        self.strength * self.kernel.value(self.skeleton.distance_squared(p), self.radius)
+    }
+
+    /// The field and its gradient at `p`: ∇ = a · 2 k'(s) (p − closest point).
+    #[inline]
+    pub fn value_and_gradient(&self, p: Point3) -> (f64, Vector3) {
+        let q = self.skeleton.closest_point(p);
+        let d = p - q;
+        let s = d.length_squared();
+        let value = self.strength * self.kernel.value(s, self.radius);
+        let ds = self.strength * self.kernel.derivative(s, self.radius);
+        (value, d * (2.0 * ds))
+    }
+
+    /// (min, max) of the field over the box `b`.
+    pub fn value_range(&self, b: &Aabb) -> (f64, f64) {
+        let (s0, s1) = self.skeleton.distance_squared_range(b);
+        let (lo, hi) = self.kernel.value_range_squared(s0, s1, self.radius);
+        if self.strength >= 0.0 {
+            (self.strength * lo, self.strength * hi)
+        } else {
+            (self.strength * hi, self.strength * lo)
+        }
+    }
+
+    /// A bound on |∇F| over the box `b` (local Lipschitz constant).
+    pub fn slope_bound(&self, b: &Aabb) -> f64 {
+        let (s0, s1) = self.skeleton.distance_squared_range(b);
+        self.strength.abs() * self.kernel.max_slope_between(s0.sqrt(), s1.sqrt(), self.radius)
+    }
+
+    /// Checks the numbers: finite coordinates, a positive finite radius, a finite nonzero strength.
+    pub fn validate(&self) -> Result<(), String> {
+        let finite = match self.skeleton {
+            Skeleton::Point(c) => c.is_finite(),
+            Skeleton::Segment(a, b) => a.is_finite() && b.is_finite(),
+        };
+        if !finite {
+            return Err("coordinates must be finite numbers".into());
+        }
+        if !(self.radius.is_finite() && self.radius > 0.0) {
+            return Err(format!("radius must be a positive finite number, got {}", self.radius));
+        }
+        if !self.strength.is_finite() {
+            return Err(format!("strength must be a finite number, got {}", self.strength));
+        }
+        if let Kernel::Blinn { blobbiness } = self.kernel
+            && !(blobbiness.is_finite() && blobbiness > 0.0)
+        {
+            return Err(format!("blobbiness must be a positive finite number, got {blobbiness}"));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,26 @@
+//! Geometry shared by every isotrace layer: the math types (re-exported from [glam]) and the
+//! axis-aligned bounding box [`Aabb`] that fields, polygonizers and (later) acceleration structures use.
+//!
+//! Fields are evaluated in `f64` (so that value bounds and gradients can be tested tightly);
+//! meshes store `f32` positions. The aliases below say which is which.
+//!
+//! ```
+//! use isotrace_geom::{Aabb, Point3};
+//! let b = Aabb::new(Point3::splat(-1.0), Point3::splat(1.0));
+//! assert_eq!(b.distance_squared_to(Point3::new(3.0, 0.0, 0.0)), 4.0);
+//! assert!(b.contains(Point3::ZERO));
+//! ```
+
+mod aabb;
+
+pub use aabb::Aabb;
+pub use glam;
+
+/// A point in space, in `f64` (field evaluation precision).
+pub type Point3 = glam::DVec3;
+/// A direction or displacement, in `f64`.
+pub type Vector3 = glam::DVec3;
+/// A rotation, in `f64`.
+pub type Rotation = glam::DQuat;
+/// A mesh position or normal, in `f32` (mesh storage precision).
+pub type Vec3f = glam::Vec3;
