@@ -165,8 +165,10 @@ impl Kernel {
         }
     }
 
-    /// |dk/dr| at distance r (unit strength).
+    /// |dk/dr| at distance r (unit strength); at and beyond R, the limit from inside (nonzero for
+    /// Blinn's kernel, which is only continuous there), so that slope bounds stay sound at the edge.
     pub fn slope(&self, r: f64, radius: f64) -> f64 {
+        let r = r.min(radius * (1.0 - 1e-12));
         // dk/dr = dk/ds · 2r
         (self.derivative(r * r, radius) * 2.0 * r).abs()
     }
@@ -178,7 +180,7 @@ impl Kernel {
 
     /// max |dk/dr| for r in [r0, r1] (unit strength), exact: |dk/dr| is unimodal in r.
     pub fn max_slope_between(&self, r0: f64, r1: f64, radius: f64) -> f64 {
-        if r0 >= radius {
+        if r0 > radius {
             return 0.0;
         }
         let peak = self.peak_slope_x() * radius;

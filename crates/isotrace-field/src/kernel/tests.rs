@@ -135,7 +135,8 @@ fn slope_bound_holds_and_is_tight() {
                 let (r0, r1) = (a * big_r, b * big_r);
                 let bound = k.max_slope_between(r0, r1, big_r);
                 let numeric = numeric_max_slope(k, r0, r1.min(big_r), big_r);
-                assert!(numeric <= bound * (1.0 + 1e-6) + 1e-9, "{k:?} [{r0},{r1}]: {numeric} > {bound}");
+                // finite differences of step 1e-7 R carry an error of order 1e-7 R · max k''
+                assert!(numeric <= bound * (1.0 + 1e-6) + 1e-6 / big_r, "{k:?} [{r0},{r1}]: {numeric} > {bound}");
                 let (lo, hi) = k.value_range(r0, r1, big_r);
                 for i in 0..=100 {
                     let r = r0 + (r1 - r0) * i as f64 / 100.0;

@@ -1,0 +1,226 @@
+//! Field properties on random scenes: the support index agrees with brute force, every node's
+//! gradient agrees with finite differences, and every node's value bounds are sound.
+
+use crate::*;
+use glam::{DQuat, DVec3};
+use isotrace_geom::{Aabb, Point3};
+use proptest::prelude::*;
+
+fn vec3(range: f64) -> impl Strategy<Value = DVec3> {
+    (-range..range, -range..range, -range..range).prop_map(|(x, y, z)| DVec3::new(x, y, z))
+}
+
+fn kernel() -> impl Strategy<Value = Kernel> {
+    prop_oneof![
+        (0.5f64..12.0).prop_map(|b| Kernel::Blinn { blobbiness: b }),
+        Just(Kernel::Metaball),
+        Just(Kernel::SoftObject),
+        Just(Kernel::Murakami),
+        Just(Kernel::Cubic),
+    ]
+}
+
+fn primitive() -> impl Strategy<Value = Primitive> {
+    (vec3(1.0), vec3(1.0), 0.2f64..1.2, -0.6f64..1.5, kernel(), any::<bool>()).prop_map(|(a, b, r, s, k, seg)| {
+        if seg { Primitive::segment(a, a + b * 0.6, r, s, k) } else { Primitive::ball(a, r, s, k) }
+    })
+}
+
+fn blobby() -> impl Strategy<Value = Blobby> {
+    (prop::collection::vec(primitive(), 1..24), 0.1f64..0.9).prop_map(|(p, t)| Blobby::from_primitives(t, p))
+}
+
+fn shape() -> impl Strategy<Value = Shape> {
+    prop_oneof![
+        (0.2f64..1.0).prop_map(|radius| Shape::Sphere { radius }),
+        vec3(1.0).prop_map(|h| Shape::Box { half_extents: h.abs() + DVec3::splat(0.1) }),
+        (vec3(1.0), 0.0f64..1.0).prop_map(|(h, t)| {
+            let h = h.abs() + DVec3::splat(0.1);
+            Shape::RoundBox { half_extents: h, rounding: t * h.min_element() }
+        }),
+        (0.3f64..1.0, 0.05f64..0.3).prop_map(|(major, minor)| Shape::Torus { major, minor }),
+        (0.1f64..1.0, 0.1f64..1.0).prop_map(|(radius, half_height)| Shape::Cylinder { radius, half_height }),
+        (vec3(1.0), vec3(1.0), 0.1f64..0.5).prop_map(|(start, end, radius)| Shape::Capsule { start, end, radius }),
+        (vec3(1.0), -0.5f64..0.5).prop_filter_map("nonzero normal", |(n, offset)| {
+            (n.length() > 0.1).then(|| Shape::Plane { normal: n.normalize(), offset })
+        }),
+    ]
+}
+
+fn transform() -> impl Strategy<Value = Transform> {
+    (vec3(0.5), vec3(3.0), 0.5f64..2.0).prop_map(|(t, axis_angle, s)| Transform {
+        translation: t,
+        rotation: if axis_angle.length() > 1e-3 {
+            DQuat::from_axis_angle(axis_angle.normalize(), axis_angle.length())
+        } else {
+            DQuat::IDENTITY
+        },
+        scale: s,
+    })
+}
+
+fn leaf() -> impl Strategy<Value = Field> {
+    prop_oneof![shape().prop_map(Field::Shape), blobby().prop_map(Field::Blobby)]
+}
+
+fn field() -> impl Strategy<Value = Field> {
+    leaf().prop_recursive(3, 8, 2, |inner| {
+        prop_oneof![
+            (inner.clone(), inner.clone(), 0usize..3, prop_oneof![Just(0.0), 0.05f64..0.5]).prop_map(|(a, b, op, k)| {
+                match op {
+                    0 => a.union(b, k),
+                    1 => a.intersection(b, k),
+                    _ => a.difference(b, k),
+                }
+            }),
+            (inner, transform()).prop_map(|(c, t)| c.transformed(t)),
+        ]
+    })
+}
+
+/// Does the finite-difference stencil at `p` straddle a crease (where the gradient jumps)?
+/// Detected as the central difference disagreeing with both one-sided differences.
+fn finite_difference(f: &Field, p: Point3, h: f64) -> Option<DVec3> {
+    let mut g = DVec3::ZERO;
+    let v0 = f.value(p);
+    for axis in 0..3 {
+        let mut e = DVec3::ZERO;
+        e[axis] = h;
+        let (vp, vm) = (f.value(p + e), f.value(p - e));
+        let (fwd, bwd) = ((vp - v0) / h, (v0 - vm) / h);
+        // near a crease the one-sided slopes disagree: skip such points
+        if (fwd - bwd).abs() > 1e-3 * (1.0 + fwd.abs()) {
+            return None;
+        }
+        g[axis] = (vp - vm) / (2.0 * h);
+    }
+    Some(g)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+
+    #[test]
+    fn index_agrees_with_brute_force(b in blobby(), points in prop::collection::vec(vec3(2.5), 64)) {
+        for p in points {
+            let (fast, slow) = (b.sum(p), b.sum_brute_force(p));
+            prop_assert!((fast - slow).abs() <= 1e-12 * (1.0 + slow.abs()), "at {p}: {fast} vs {slow}");
+        }
+    }
+
+    #[test]
+    fn gradients_agree_with_finite_differences(f in field(), points in prop::collection::vec(vec3(1.8), 48)) {
+        let mut checked = 0;
+        for p in points {
+            let Some(fd) = finite_difference(&f, p, 1e-5) else { continue };
+            let (v, g) = f.value_and_gradient(p);
+            prop_assert!((v - f.value(p)).abs() < 1e-12);
+            prop_assert!((g - fd).length() <= 1e-4 * (1.0 + fd.length()), "at {p}: analytic {g} vs numeric {fd}");
+            checked += 1;
+        }
+        // most points are away from creases
+        prop_assert!(checked >= 12, "only {checked} points away from creases");
+    }
+
+    #[test]
+    fn value_bounds_are_sound(f in field(), center in vec3(1.5), half in 0.01f64..1.2) {
+        let b = Aabb::around(center, half);
+        let bound = f.value_bounds(&b);
+        let slope = f.slope_bound(&b);
+        let n = 7;
+        let c = f.value(b.center());
+        for i in 0..n { for j in 0..n { for k in 0..n {
+            let t = DVec3::new(i as f64, j as f64, k as f64) / (n - 1) as f64;
+            let p = b.min + (b.max - b.min) * t;
+            let v = f.value(p);
+            let tol = 1e-9 * (1.0 + v.abs());
+            prop_assert!(v >= bound.lo - tol && v <= bound.hi + tol, "φ({p}) = {v} outside [{}, {}]", bound.lo, bound.hi);
+            // the slope bound is a Lipschitz constant over the box
+            prop_assert!((v - c).abs() <= slope * (p - b.center()).length() * (1.0 + 1e-9) + 1e-9,
+                "slope bound {slope} broken at {p}");
+        }}}
+    }
+
+    #[test]
+    fn structural_box_holds_the_solid(f in field(), points in prop::collection::vec(vec3(3.0), 256)) {
+        let b = f.bounding_box();
+        for p in points {
+            if !b.contains(p) {
+                prop_assert!(f.value(p) > 0.0, "{p} is inside the solid but outside its box");
+            }
+        }
+    }
+}
+
+#[test]
+fn bounds_on_a_dense_random_box_sample() {
+    // A fixed, larger scene sampled densely (the done-when criterion): 20³ points per box.
+    let mut b = Blobby::new(0.5);
+    let mut s = 12345u64;
+    let mut rand = || {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for i in 0..200 {
+        let c = DVec3::new(rand(), rand(), rand()) * 2.0 - 1.0;
+        let k = Kernel::ALL[i % 5];
+        if i % 3 == 0 {
+            b.add_segment(c, c + DVec3::new(rand(), rand(), rand()) * 0.3, 0.2 + 0.2 * rand(), 1.0 - 1.5 * rand(), k);
+        } else {
+            b.add_ball(c, 0.2 + 0.3 * rand(), 1.0 - 1.3 * rand(), k);
+        }
+    }
+    let f = Field::Blobby(b).difference(Field::shape(Shape::Sphere { radius: 0.4 }), 0.1);
+    for _ in 0..40 {
+        let center = DVec3::new(rand(), rand(), rand()) * 2.4 - 1.2;
+        let half = 0.02 + 0.3 * rand();
+        let bx = Aabb::around(center, half);
+        let bound = f.value_bounds(&bx);
+        let n = 20;
+        for i in 0..n { for j in 0..n { for k in 0..n {
+            let t = DVec3::new(i as f64, j as f64, k as f64) / (n - 1) as f64;
+            let v = f.value(bx.min + (bx.max - bx.min) * t);
+            assert!(bound.contains(v) || (v - bound.lo).abs() < 1e-9 || (v - bound.hi).abs() < 1e-9);
+        }}}
+    }
+}
+
+#[test]
+fn blobby_as_csg_operand_and_batch() {
+    let mut b = Blobby::new(0.5);
+    b.add_ball(DVec3::ZERO, 1.0, 1.0, Kernel::SoftObject);
+    // the iso surface of one Wyvill ball with R = 1, τ = ½ is the sphere of radius ½
+    let f = Field::Blobby(b.clone());
+    assert!(f.value(DVec3::new(0.5, 0.0, 0.0)).abs() < 1e-12);
+    assert!(f.value(DVec3::ZERO) < 0.0 && f.value(DVec3::X) > 0.0);
+    // normals point outward
+    assert!(f.gradient(DVec3::new(0.5, 0.0, 0.0)).x > 0.0);
+    let points: Vec<DVec3> = (0..10_000).map(|i| DVec3::new(i as f64 * 1e-4, 0.1, 0.0)).collect();
+    let mut out = vec![0.0; points.len()];
+    b.sums(&points, &mut out);
+    for (p, v) in points.iter().zip(&out) {
+        assert_eq!(*v, b.sum(*p));
+    }
+    let mut grads = vec![DVec3::ZERO; points.len()];
+    f.gradients(&points, &mut grads);
+    assert_eq!(grads[77], f.gradient(points[77]));
+    assert_eq!(f.surface_bounds(6).map(|s| s.max.x > 0.5 && s.max.x < 0.6), Some(true));
+}
+
+#[test]
+fn validation_messages() {
+    let mut b = Blobby::new(0.5);
+    b.add_ball(DVec3::ZERO, -1.0, 1.0, Kernel::Cubic);
+    assert!(b.validate().unwrap_err().contains("radius must be a positive"));
+    let b = Blobby::new(0.0);
+    assert!(b.validate().unwrap_err().contains("threshold"));
+    let s = Shape::RoundBox { half_extents: DVec3::ONE, rounding: 2.0 };
+    assert!(s.validate().unwrap_err().contains("rounding"));
+    let f = Field::shape(Shape::Sphere { radius: f64::NAN });
+    assert!(f.validate().is_err());
+    // a plane makes the solid unbounded
+    let plane = Field::shape(Shape::Plane { normal: DVec3::Y, offset: 0.0 });
+    assert_eq!(plane.surface_bounds(4), None);
+    let clipped = plane.intersection(Field::shape(Shape::Sphere { radius: 1.0 }), 0.0);
+    assert!(clipped.surface_bounds(4).is_some());
+}
