@@ -125,10 +125,10 @@ impl Field {
     }
 
     fn csg(self, op: CsgOp, other: Field, smoothness: f64) -> Self {
-        Field::Csg { op, smoothness: smoothness.max(0.0), a: Box::new(self), b: Box::new(other) }
+        Field::Csg { op, smoothness, a: Box::new(self), b: Box::new(other) }
     }
 
-    /// `self ∪ other`, blended over `smoothness` (0: sharp).
+    /// `self ∪ other`, blended over `smoothness` (0: sharp; negative or NaN is refused by [`Field::validate`]).
     pub fn union(self, other: Field, smoothness: f64) -> Self {
         self.csg(CsgOp::Union, other, smoothness)
     }
@@ -241,8 +241,8 @@ impl Field {
                 let smin = |x: f64, y: f64| smooth_min(x, y, k).0;
                 match op {
                     CsgOp::Union => Interval::monotone2(ia, ib, smin),
-                    CsgOp::Intersection => Interval::monotone2(ia.neg(), ib.neg(), smin).neg(),
-                    CsgOp::Difference => Interval::monotone2(ia.neg(), ib, smin).neg(),
+                    CsgOp::Intersection => -Interval::monotone2(-ia, -ib, smin),
+                    CsgOp::Difference => -Interval::monotone2(-ia, ib, smin),
                 }
             }
             Field::Transformed { transform, child } => {

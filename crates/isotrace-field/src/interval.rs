@@ -32,10 +32,6 @@ impl Interval {
         self.lo <= v && v <= self.hi
     }
 
-    /// `−[lo, hi] = [−hi, −lo]`.
-    pub fn neg(self) -> Self {
-        Self { lo: -self.hi, hi: -self.lo }
-    }
 
     /// `c − self`.
     pub fn subtracted_from(self, c: f64) -> Self {
@@ -61,5 +57,14 @@ impl Interval {
     /// True when the interval is entirely at or below zero: the box is surely inside the solid.
     pub fn is_nonpositive(&self) -> bool {
         self.hi <= 0.0
+    }
+}
+
+impl std::ops::Neg for Interval {
+    type Output = Interval;
+
+    /// `−[lo, hi] = [−hi, −lo]`.
+    fn neg(self) -> Interval {
+        Interval { lo: -self.hi, hi: -self.lo }
     }
 }

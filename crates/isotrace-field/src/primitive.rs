@@ -133,7 +133,7 @@ impl Primitive {
         self.strength.abs() * self.kernel.max_slope_between(s0.sqrt(), s1.sqrt(), self.radius)
     }
 
-    /// Checks the numbers: finite coordinates, a positive finite radius, a finite nonzero strength.
+    /// Checks the numbers: finite coordinates, a positive finite radius, a finite strength (zero is allowed: it contributes nothing).
     pub fn validate(&self) -> Result<(), String> {
         let finite = match self.skeleton {
             Skeleton::Point(c) => c.is_finite(),

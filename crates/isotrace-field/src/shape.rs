@@ -143,8 +143,7 @@ impl Shape {
         }
     }
 
-    /// The shape's bounding box (all space for a plane that is not axis-aligned... or any plane:
-    /// a half-space is unbounded).
+    /// The shape's bounding box (all space for a plane: a half-space is unbounded).
     pub fn bounds(&self) -> Aabb {
         match *self {
             Shape::Sphere { radius } => Aabb::around(DVec3::ZERO, radius),
@@ -175,9 +174,9 @@ impl Shape {
         };
         match *self {
             Shape::Sphere { radius } => positive("radius", radius),
-            Shape::Box { half_extents } => positive3("size", half_extents),
+            Shape::Box { half_extents } => positive3("half_extents", half_extents),
             Shape::RoundBox { half_extents, rounding } => {
-                positive3("size", half_extents)?;
+                positive3("half_extents", half_extents)?;
                 positive("rounding", rounding)?;
                 if rounding > half_extents.min_element() {
                     return Err(format!(
@@ -193,7 +192,7 @@ impl Shape {
             }
             Shape::Cylinder { radius, half_height } => {
                 positive("radius", radius)?;
-                positive("height", half_height)
+                positive("half_height", half_height)
             }
             Shape::Capsule { start, end, radius } => {
                 if !(start.is_finite() && end.is_finite()) {

@@ -1,1 +1,59 @@
-//! placeholder
+//! Scene files for isotrace: a small TOML format that describes an implicit surface (blobby sums
+//! of skeletal primitives, signed-distance shapes, and Booleans of them with smooth blends, each
+//! placed by a similarity transform) together with defaults for meshing it.
+//!
+//! [`parse`] and [`load`] turn a file into a [`Scene`] whose [`Scene::field`] is an
+//! [`isotrace_field::Field`]. Every mistake, from a TOML syntax error to a reference cycle between
+//! nodes or a negative radius, is a [`SceneError`] that names the file, the line and the column of
+//! the offending key or value, what is wrong and what was expected, e.g.
+//! `scenes/bad.toml:12:10: unknown key "radus" in ball 1 of node "blobs"; expected one of: center, radius, ...`.
+//! Unknown keys are errors, never ignored.
+//!
+//! [`builtin`] gives the scenes of the repository's `scenes/` folder, embedded in the library.
+//! The format is documented key by key in `docs/scene-format.md`.
+//!
+//! ```
+//! use isotrace_field::Field;
+//! use isotrace_geom::Point3;
+//! let scene = isotrace_scene::parse(
+//!     r#"
+//! [scene]
+//! name = "drilled"
+//! root = "part"
+//!
+//! [nodes.plate]
+//! type = "box"
+//! size = [2, 0.5, 2]          # full edge lengths
+//!
+//! [nodes.hole]
+//! type = "cylinder"
+//! radius = 0.3
+//! height = 1
+//!
+//! [nodes.part]
+//! type = "difference"
+//! of = ["plate", "hole"]
+//! "#,
+//!     "drilled.toml",
+//! )
+//! .unwrap();
+//! assert_eq!(scene.name, "drilled");
+//! assert!(matches!(scene.field, Field::Csg { .. }));
+//! assert!(scene.field.value(Point3::new(0.8, 0.0, 0.0)) < 0.0); // in the plate
+//! assert!(scene.field.value(Point3::ZERO) > 0.0); // in the hole
+//!
+//! let err = isotrace_scene::parse("[nodes.b]\ntype = \"sphere\"\nradius = nan\n", "b.toml").unwrap_err();
+//! assert_eq!(err.to_string(), "b.toml:3:10: radius must be a finite number, got nan");
+//! ```
+
+mod builtin;
+mod error;
+mod graph;
+mod nodes;
+mod reader;
+mod scene;
+
+pub use builtin::{DEFAULT_SCENE, builtin, builtin_names, builtin_source};
+pub use error::SceneError;
+pub use nodes::DEFAULT_THRESHOLD;
+pub use scene::{DEFAULT_RESOLUTION, MAX_RESOLUTION, MIN_RESOLUTION, MeshSettings, Scene, load, parse};

@@ -35,7 +35,7 @@ use std::fmt;
 pub const DEFAULT_BLOBBINESS: f64 = 8.0;
 
 /// A force function of squared distance, with unit strength and support radius R given per call.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum Kernel {
     /// Blinn's Gaussian blob e^(−b r²/R²), truncated at R and offset to stay continuous.
     Blinn {
@@ -44,18 +44,13 @@ pub enum Kernel {
     },
     /// Nishimura's piecewise-quadratic metaball.
     Metaball,
-    /// Wyvill's soft object (sixth-degree polynomial).
+    /// Wyvill's soft object (sixth-degree polynomial): the default.
+    #[default]
     SoftObject,
     /// Murakami's (1 − r²/R²)².
     Murakami,
     /// The cubic (1 − r²/R²)³.
     Cubic,
-}
-
-impl Default for Kernel {
-    fn default() -> Self {
-        Kernel::SoftObject
-    }
 }
 
 impl fmt::Display for Kernel {
