@@ -1,1 +1,47 @@
-fn main(){}
+//! `isotrace`, the command-line interface: mesh scenes, list and check them, plot the kernels.
+//! The only crate that knows the terminal: library errors are printed here, once, as
+//! `error: ...`, and the process exits with status 1 (2 for bad command lines, from clap).
+
+mod mesh;
+mod plot;
+mod scenes;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Implicit surfaces: blobby fields, skeletal primitives and CSG, polygonized to watertight meshes.
+#[derive(Parser, Debug)]
+#[command(name = "isotrace", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Mesh a scene's surface with marching cubes and write it (.ply, .obj or .stl).
+    Mesh(mesh::MeshArgs),
+    /// List the built-in scenes.
+    Scenes,
+    /// Validate a scene file (or a built-in name) and summarize it.
+    Check(scenes::CheckArgs),
+    /// Plot every force function F(r) on one chart (the lecture's "comparison of force functions").
+    PlotKernels(plot::PlotArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Mesh(args) => mesh::run(&args),
+        Command::Scenes => scenes::list(),
+        Command::Check(args) => scenes::check(&args),
+        Command::PlotKernels(args) => plot::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}

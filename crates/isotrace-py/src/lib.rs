@@ -1,1 +1,29 @@
-//! placeholder
+//! The Python binding of isotrace, `isotrace._isotrace`: the only crate that knows Python. The
+//! package `isotrace` (python/isotrace) re-exports it with type stubs and docstrings.
+//!
+//! Arrays come in as numpy (float32 or float64, read in place when C-contiguous) and go out as
+//! owned numpy arrays; every long call releases the GIL and runs on all cores.
+
+mod arrays;
+mod fields;
+mod mesh;
+mod scene;
+
+use pyo3::prelude::*;
+
+/// The compiled core of isotrace.
+#[pymodule]
+fn _isotrace(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<fields::Blobby>()?;
+    m.add_class::<fields::Field>()?;
+    m.add_class::<mesh::Mesh>()?;
+    m.add_class::<scene::Scene>()?;
+    m.add_function(wrap_pyfunction!(mesh::polygonize, m)?)?;
+    m.add_function(wrap_pyfunction!(scene::load_scene, m)?)?;
+    m.add_function(wrap_pyfunction!(scene::parse_scene, m)?)?;
+    m.add_function(wrap_pyfunction!(scene::builtin_scene, m)?)?;
+    m.add_function(wrap_pyfunction!(scene::builtin_scenes, m)?)?;
+    m.add("KERNELS", isotrace_field::Kernel::NAMES.to_vec())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,65 @@
+//! `isotrace scenes` and `isotrace check`, and how a scene argument is resolved: a path to a TOML
+//! file, or the name of a built-in scene.
+
+use clap::Args;
+use isotrace_scene::Scene;
+use std::path::Path;
+
+/// Arguments of `isotrace check`.
+#[derive(Args, Debug)]
+pub struct CheckArgs {
+    /// A scene file (TOML) or the name of a built-in scene.
+    pub scene: String,
+}
+
+/// Loads a scene from a path, or by built-in name when no such file exists.
+pub fn resolve(scene: Option<&str>) -> Result<Scene, String> {
+    let name = scene.unwrap_or(isotrace_scene::DEFAULT_SCENE);
+    let path = Path::new(name);
+    if path.exists() || name.ends_with(".toml") {
+        return isotrace_scene::load(path).map_err(|e| e.to_string());
+    }
+    isotrace_scene::builtin(name).ok_or_else(|| {
+        let names: Vec<&str> = isotrace_scene::builtin_names().iter().map(|(n, _)| *n).collect();
+        format!("{name:?} is neither a scene file nor a built-in scene (built-in: {})", names.join(", "))
+    })
+}
+
+/// Prints the built-in scenes.
+pub fn list() -> Result<(), String> {
+    let names = isotrace_scene::builtin_names();
+    let width = names.iter().map(|(n, _)| n.len()).max().unwrap_or(0);
+    for (name, description) in names {
+        let default = if *name == isotrace_scene::DEFAULT_SCENE { " (default)" } else { "" };
+        println!("{name:width$}  {description}{default}");
+    }
+    Ok(())
+}
+
+/// Validates a scene and prints a summary.
+pub fn check(args: &CheckArgs) -> Result<(), String> {
+    let scene = resolve(Some(&args.scene))?;
+    let bounds = scene.bounds().map_err(|e| e.to_string())?;
+    println!("{}: ok", args.scene);
+    println!("  name        {}", scene.name);
+    if !scene.description.is_empty() {
+        println!("  description {}", scene.description);
+    }
+    println!(
+        "  bounds      [{:.3}, {:.3}, {:.3}] .. [{:.3}, {:.3}, {:.3}]",
+        bounds.min.x, bounds.min.y, bounds.min.z, bounds.max.x, bounds.max.y, bounds.max.z
+    );
+    println!("  resolution  {}", scene.mesh.resolution);
+    println!("  primitives  {}", count_leaves(&scene.field));
+    Ok(())
+}
+
+fn count_leaves(f: &isotrace_field::Field) -> usize {
+    use isotrace_field::Field;
+    match f {
+        Field::Shape(_) => 1,
+        Field::Blobby(b) => b.primitives().len(),
+        Field::Csg { a, b, .. } => count_leaves(a) + count_leaves(b),
+        Field::Transformed { child, .. } => count_leaves(child),
+    }
+}

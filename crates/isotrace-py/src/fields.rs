@@ -1,0 +1,338 @@
+//! Python classes for fields: `Blobby` (a mutable sum of skeletal primitives) and `Field` (an
+//! immutable node of the constructive-geometry tree: shapes, Booleans, smooth blends, transforms).
+
+use crate::arrays;
+use glam::{DQuat, DVec3, EulerRot};
+use isotrace_field::{Blobby as RustBlobby, Field as RustField, Kernel, Primitive, Shape};
+use isotrace_geom::Aabb;
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+
+fn kernel_from(name: &str, blobbiness: f64) -> PyResult<Kernel> {
+    match Kernel::from_name(name) {
+        Some(Kernel::Blinn { .. }) => Ok(Kernel::Blinn { blobbiness }),
+        Some(k) => Ok(k),
+        None => Err(PyValueError::new_err(format!(
+            "unknown kernel {name:?}; expected one of: {}",
+            Kernel::NAMES.join(", ")
+        ))),
+    }
+}
+
+fn bounds_tuple(b: Aabb) -> ((f64, f64, f64), (f64, f64, f64)) {
+    (b.min.into(), b.max.into())
+}
+
+/// A blobby field: the sum F of skeletal primitives' force fields; the solid is F ≥ threshold.
+#[pyclass(module = "isotrace._isotrace")]
+#[derive(Clone)]
+pub struct Blobby {
+    pub(crate) inner: RustBlobby,
+    kernel: Kernel,
+}
+
+#[pymethods]
+impl Blobby {
+    #[new]
+    #[pyo3(signature = (kernel = "soft", threshold = 0.5, blobbiness = isotrace_field::kernel::DEFAULT_BLOBBINESS))]
+    fn new(kernel: &str, threshold: f64, blobbiness: f64) -> PyResult<Self> {
+        let kernel = kernel_from(kernel, blobbiness)?;
+        let inner = RustBlobby::new(threshold);
+        if let Err(e) = inner.validate() {
+            return Err(PyValueError::new_err(e));
+        }
+        if let Kernel::Blinn { blobbiness } = kernel
+            && !(blobbiness.is_finite() && blobbiness > 0.0)
+        {
+            return Err(PyValueError::new_err(format!("blobbiness must be a positive finite number, got {blobbiness}")));
+        }
+        Ok(Self { inner, kernel })
+    }
+
+    /// Adds a ball (a point primitive) and returns its index.
+    #[pyo3(signature = (center, radius = 1.0, strength = 1.0, kernel = None))]
+    fn add_ball(&mut self, center: &Bound<'_, PyAny>, radius: f64, strength: f64, kernel: Option<&str>) -> PyResult<usize> {
+        let kernel = self.kernel_or_default(kernel)?;
+        let p = Primitive::ball(arrays::vec3(center, "center")?, radius, strength, kernel);
+        self.push(p)
+    }
+
+    /// Adds a line segment (a skeletal capsule) and returns its index.
+    #[pyo3(signature = (start, end, radius = 1.0, strength = 1.0, kernel = None))]
+    fn add_segment(
+        &mut self,
+        start: &Bound<'_, PyAny>,
+        end: &Bound<'_, PyAny>,
+        radius: f64,
+        strength: f64,
+        kernel: Option<&str>,
+    ) -> PyResult<usize> {
+        let kernel = self.kernel_or_default(kernel)?;
+        let p = Primitive::segment(arrays::vec3(start, "start")?, arrays::vec3(end, "end")?, radius, strength, kernel);
+        self.push(p)
+    }
+
+    /// The sum F at each of the (N, 3) points: an (N,) array, float32 for float32 points.
+    fn values<'py>(&self, py: Python<'py>, points: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let pts = arrays::points(points, "points")?;
+        let mut out = vec![0.0; pts.points.len()];
+        py.detach(|| self.inner.sums(&pts.points, &mut out));
+        Ok(arrays::scalars(py, out, pts.single_precision))
+    }
+
+    /// The gradient ∇F at each of the (N, 3) points: an (N, 3) array.
+    fn gradients<'py>(&self, py: Python<'py>, points: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let pts = arrays::points(points, "points")?;
+        let mut out = vec![DVec3::ZERO; pts.points.len()];
+        py.detach(|| self.inner.gradients(&pts.points, &mut out));
+        arrays::vectors(py, out, pts.single_precision)
+    }
+
+    /// The threshold τ: the surface is F = τ.
+    #[getter]
+    fn threshold(&self) -> f64 {
+        self.inner.threshold()
+    }
+
+    /// The default kernel of primitives added without one.
+    #[getter]
+    fn kernel(&self) -> &'static str {
+        self.kernel.name()
+    }
+
+    /// The box outside which F = 0, as ((x0, y0, z0), (x1, y1, z1)), or None with no primitive.
+    fn bounds(&self) -> Option<((f64, f64, f64), (f64, f64, f64))> {
+        let b = self.inner.support_bounds();
+        (!b.is_empty()).then(|| bounds_tuple(b))
+    }
+
+    /// This field as a constructive-geometry node (φ = threshold − F).
+    fn to_field(&self) -> Field {
+        Field { inner: RustField::Blobby(self.inner.clone()) }
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.primitives().len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Blobby(kernel={:?}, threshold={}, primitives={})",
+            self.kernel.name(),
+            self.inner.threshold(),
+            self.inner.primitives().len()
+        )
+    }
+}
+
+impl Blobby {
+    fn kernel_or_default(&self, kernel: Option<&str>) -> PyResult<Kernel> {
+        match kernel {
+            None => Ok(self.kernel),
+            Some(name) => {
+                let blobbiness = match self.kernel {
+                    Kernel::Blinn { blobbiness } => blobbiness,
+                    _ => isotrace_field::kernel::DEFAULT_BLOBBINESS,
+                };
+                kernel_from(name, blobbiness)
+            }
+        }
+    }
+
+    fn push(&mut self, p: Primitive) -> PyResult<usize> {
+        p.validate().map_err(PyValueError::new_err)?;
+        self.inner.push(p);
+        Ok(self.inner.primitives().len() - 1)
+    }
+}
+
+/// A node of the constructive-geometry tree; φ < 0 inside, gradients point outward.
+#[pyclass(module = "isotrace._isotrace", frozen)]
+#[derive(Clone)]
+pub struct Field {
+    pub(crate) inner: RustField,
+}
+
+/// Anything that is a field: a `Field`, a `Blobby` or a loaded `Scene`.
+pub(crate) fn field_of(obj: &Bound<'_, PyAny>) -> PyResult<RustField> {
+    if let Ok(f) = obj.cast::<Field>() {
+        return Ok(f.get().inner.clone());
+    }
+    if let Ok(b) = obj.cast::<Blobby>() {
+        return Ok(RustField::Blobby(b.borrow().inner.clone()));
+    }
+    if let Ok(s) = obj.cast::<crate::scene::Scene>() {
+        return Ok(s.get().inner.field.clone());
+    }
+    Err(PyTypeError::new_err(format!(
+        "expected an isotrace Field, Blobby or Scene, got {}",
+        obj.get_type().name()?
+    )))
+}
+
+fn shape(s: Shape) -> PyResult<Field> {
+    s.validate().map_err(PyValueError::new_err)?;
+    Ok(Field { inner: RustField::Shape(s) })
+}
+
+fn smooth(k: f64) -> PyResult<f64> {
+    if k.is_finite() && k >= 0.0 { Ok(k) } else { Err(PyValueError::new_err(format!("smooth must be a finite number ≥ 0, got {k}"))) }
+}
+
+#[pymethods]
+impl Field {
+    /// The ball of this radius around the origin.
+    #[staticmethod]
+    fn sphere(radius: f64) -> PyResult<Self> {
+        shape(Shape::Sphere { radius })
+    }
+
+    /// The box of these edge lengths centered at the origin.
+    #[staticmethod]
+    #[pyo3(name = "box")]
+    fn box_(size: &Bound<'_, PyAny>) -> PyResult<Self> {
+        shape(Shape::Box { half_extents: arrays::vec3(size, "size")? * 0.5 })
+    }
+
+    /// The box of these edge lengths with edges rounded by `rounding`.
+    #[staticmethod]
+    fn round_box(size: &Bound<'_, PyAny>, rounding: f64) -> PyResult<Self> {
+        shape(Shape::RoundBox { half_extents: arrays::vec3(size, "size")? * 0.5, rounding })
+    }
+
+    /// The torus around the y axis.
+    #[staticmethod]
+    fn torus(major_radius: f64, minor_radius: f64) -> PyResult<Self> {
+        shape(Shape::Torus { major: major_radius, minor: minor_radius })
+    }
+
+    /// The capped cylinder along the y axis, centered at the origin.
+    #[staticmethod]
+    fn cylinder(radius: f64, height: f64) -> PyResult<Self> {
+        shape(Shape::Cylinder { radius, half_height: 0.5 * height })
+    }
+
+    /// The points within `radius` of the segment from `start` to `end`.
+    #[staticmethod]
+    fn capsule(start: &Bound<'_, PyAny>, end: &Bound<'_, PyAny>, radius: f64) -> PyResult<Self> {
+        shape(Shape::Capsule { start: arrays::vec3(start, "start")?, end: arrays::vec3(end, "end")?, radius })
+    }
+
+    /// The half-space normal · p ≤ offset.
+    #[staticmethod]
+    #[pyo3(signature = (normal, offset = 0.0))]
+    fn plane(normal: &Bound<'_, PyAny>, offset: f64) -> PyResult<Self> {
+        let n = arrays::vec3(normal, "normal")?;
+        if !(n.is_finite() && n.length() > 0.0) {
+            return Err(PyValueError::new_err("normal must be a nonzero finite vector"));
+        }
+        shape(Shape::Plane { normal: n.normalize(), offset })
+    }
+
+    /// A blobby field as a node (the same as `blobby.to_field()`).
+    #[staticmethod]
+    fn blobby(blobby: &Blobby) -> Self {
+        blobby.to_field()
+    }
+
+    /// self ∪ other, blended over `smooth`.
+    #[pyo3(signature = (other, smooth = 0.0))]
+    fn union(&self, other: &Bound<'_, PyAny>, smooth: f64) -> PyResult<Self> {
+        Ok(Field { inner: self.inner.clone().union(field_of(other)?, self::smooth(smooth)?) })
+    }
+
+    /// self ∩ other, blended over `smooth`.
+    #[pyo3(signature = (other, smooth = 0.0))]
+    fn intersection(&self, other: &Bound<'_, PyAny>, smooth: f64) -> PyResult<Self> {
+        Ok(Field { inner: self.inner.clone().intersection(field_of(other)?, self::smooth(smooth)?) })
+    }
+
+    /// self − other, blended over `smooth`.
+    #[pyo3(signature = (other, smooth = 0.0))]
+    fn difference(&self, other: &Bound<'_, PyAny>, smooth: f64) -> PyResult<Self> {
+        Ok(Field { inner: self.inner.clone().difference(field_of(other)?, self::smooth(smooth)?) })
+    }
+
+    fn __or__(&self, other: &Bound<'_, PyAny>) -> PyResult<Self> {
+        self.union(other, 0.0)
+    }
+
+    fn __and__(&self, other: &Bound<'_, PyAny>) -> PyResult<Self> {
+        self.intersection(other, 0.0)
+    }
+
+    fn __sub__(&self, other: &Bound<'_, PyAny>) -> PyResult<Self> {
+        self.difference(other, 0.0)
+    }
+
+    /// This node moved by `offset`.
+    fn translate(&self, offset: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let t = arrays::vec3(offset, "offset")?;
+        if !t.is_finite() {
+            return Err(PyValueError::new_err("offset must be finite"));
+        }
+        Ok(Field { inner: self.inner.clone().translated(t) })
+    }
+
+    /// This node rotated about the origin by these angles in degrees, about x, then y, then z.
+    fn rotate(&self, degrees: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let d = arrays::vec3(degrees, "degrees")?;
+        if !d.is_finite() {
+            return Err(PyValueError::new_err("degrees must be finite"));
+        }
+        let q = DQuat::from_euler(EulerRot::ZYX, d.z.to_radians(), d.y.to_radians(), d.x.to_radians());
+        Ok(Field { inner: self.inner.clone().rotated(q) })
+    }
+
+    /// This node scaled about the origin by `factor` > 0 (uniform: distances stay distances).
+    fn scale(&self, factor: f64) -> PyResult<Self> {
+        if !(factor.is_finite() && factor > 0.0) {
+            return Err(PyValueError::new_err(format!("scale must be a positive finite number, got {factor}")));
+        }
+        Ok(Field { inner: self.inner.clone().scaled(factor) })
+    }
+
+    /// φ at each of the (N, 3) points (negative inside).
+    fn values<'py>(&self, py: Python<'py>, points: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let pts = arrays::points(points, "points")?;
+        let mut out = vec![0.0; pts.points.len()];
+        py.detach(|| {
+            self.inner.prepare();
+            self.inner.values(&pts.points, &mut out)
+        });
+        Ok(arrays::scalars(py, out, pts.single_precision))
+    }
+
+    /// ∇φ at each of the (N, 3) points (pointing outward).
+    fn gradients<'py>(&self, py: Python<'py>, points: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let pts = arrays::points(points, "points")?;
+        let mut out = vec![DVec3::ZERO; pts.points.len()];
+        py.detach(|| {
+            self.inner.prepare();
+            self.inner.gradients(&pts.points, &mut out)
+        });
+        arrays::vectors(py, out, pts.single_precision)
+    }
+
+    /// A sound interval (lo, hi) of φ over the box [lo, hi].
+    fn value_bounds(&self, lo: &Bound<'_, PyAny>, hi: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
+        let b = Aabb::new(arrays::vec3(lo, "lo")?, arrays::vec3(hi, "hi")?);
+        let i = self.inner.value_bounds(&b);
+        Ok((i.lo, i.hi))
+    }
+
+    /// A tight box around the solid, or None when it is unbounded or empty.
+    fn bounds(&self) -> Option<((f64, f64, f64), (f64, f64, f64))> {
+        self.inner.surface_bounds(6).map(bounds_tuple)
+    }
+
+    fn __repr__(&self) -> String {
+        let kind = match &self.inner {
+            RustField::Shape(s) => format!("{s:?}"),
+            RustField::Blobby(b) => format!("Blobby({} primitives)", b.primitives().len()),
+            RustField::Csg { op, smoothness, .. } => format!("{op:?}(smooth={smoothness})"),
+            RustField::Transformed { .. } => "Transformed".to_string(),
+        };
+        format!("Field({kind})")
+    }
+}

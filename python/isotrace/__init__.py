@@ -1,0 +1,41 @@
+"""isotrace: implicit surfaces in Python, numpy in and out.
+
+Blobby fields (sums of skeletal primitives with Blinn, Nishimura, Wyvill, Murakami or cubic force
+functions), signed-distance shapes with constructive geometry and smooth blends, scene files, and
+polygonization to watertight triangle meshes. The work runs in Rust on all cores, without the GIL.
+
+>>> import numpy as np, isotrace
+>>> f = isotrace.Blobby(kernel="soft", threshold=0.5)
+>>> f.add_ball(center=(0, 0, 0), radius=1.0, strength=1.0)
+0
+>>> float(f.values(np.array([[0.5, 0.0, 0.0]]))[0])   # Wyvill's kernel is 1/2 at half its radius
+0.5
+"""
+
+from ._isotrace import (
+    KERNELS,
+    Blobby,
+    Field,
+    Mesh,
+    Scene,
+    __version__,
+    builtin_scene,
+    builtin_scenes,
+    load_scene,
+    parse_scene,
+    polygonize,
+)
+
+__all__ = [
+    "KERNELS",
+    "Blobby",
+    "Field",
+    "Mesh",
+    "Scene",
+    "__version__",
+    "builtin_scene",
+    "builtin_scenes",
+    "load_scene",
+    "parse_scene",
+    "polygonize",
+]

@@ -1,0 +1,165 @@
+"""Type stubs of isotrace's compiled core. Every function that takes points takes an (N, 3) array of
+float32 or float64 (anything numpy can convert works too) and returns arrays of the same precision."""
+
+from os import PathLike
+from typing import Literal, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+Vec3 = Union[Sequence[float], npt.ArrayLike]
+Bounds = Tuple[Tuple[float, float, float], Tuple[float, float, float]]
+KernelName = Literal["blinn", "metaball", "soft", "murakami", "cubic"]
+
+KERNELS: list[str]
+"""The kernel names: "blinn", "metaball", "soft", "murakami", "cubic"."""
+__version__: str
+
+class Blobby:
+    """A blobby field: F(p) = sum of strength * kernel(distance(p, skeleton)^2, radius) over its
+    primitives (balls and segments); the solid is F >= threshold.
+
+    kernel: the default force function of primitives added without one: "blinn" (Blinn's Gaussian,
+    truncated at the radius), "metaball" (Nishimura), "soft" (Wyvill), "murakami" ((1 - r^2/R^2)^2),
+    "cubic" ((1 - r^2/R^2)^3). threshold: > 0. blobbiness: the b of Blinn's e^(-b r^2/R^2).
+    """
+
+    def __init__(self, kernel: KernelName = "soft", threshold: float = 0.5, blobbiness: float = 8.0) -> None: ...
+    def add_ball(self, center: Vec3, radius: float = 1.0, strength: float = 1.0, kernel: Optional[KernelName] = None) -> int:
+        """Adds a ball; `radius` is the support radius (the field is 0 beyond it); a negative
+        strength carves. Returns the primitive's index. Raises ValueError for a bad radius or NaN."""
+    def add_segment(
+        self, start: Vec3, end: Vec3, radius: float = 1.0, strength: float = 1.0, kernel: Optional[KernelName] = None
+    ) -> int:
+        """Adds a line segment (a skeletal capsule). Returns the primitive's index."""
+    def values(self, points: npt.ArrayLike) -> np.ndarray:
+        """F at each of the (N, 3) points: an (N,) array."""
+    def gradients(self, points: npt.ArrayLike) -> np.ndarray:
+        """The gradient of F at each of the (N, 3) points: an (N, 3) array (pointing inward)."""
+    @property
+    def threshold(self) -> float:
+        """The threshold: the surface is F = threshold."""
+    @property
+    def kernel(self) -> str:
+        """The default kernel's name."""
+    def bounds(self) -> Optional[Bounds]:
+        """The box outside which F = 0, or None with no primitive."""
+    def to_field(self) -> Field:
+        """This field as a constructive-geometry node, with value threshold - F."""
+    def __len__(self) -> int: ...
+
+class Field:
+    """A node of the constructive-geometry tree. Its value phi is negative inside, positive outside;
+    gradients point outward. Shapes are signed distances; a Blobby enters as threshold - F."""
+
+    @staticmethod
+    def sphere(radius: float) -> Field:
+        """The ball of this radius around the origin."""
+    @staticmethod
+    def box(size: Vec3) -> Field:
+        """The box with these edge lengths, centered at the origin."""
+    @staticmethod
+    def round_box(size: Vec3, rounding: float) -> Field:
+        """The box with these edge lengths and its edges rounded by `rounding`."""
+    @staticmethod
+    def torus(major_radius: float, minor_radius: float) -> Field:
+        """The torus around the y axis."""
+    @staticmethod
+    def cylinder(radius: float, height: float) -> Field:
+        """The capped cylinder along the y axis, centered at the origin."""
+    @staticmethod
+    def capsule(start: Vec3, end: Vec3, radius: float) -> Field:
+        """The points within `radius` of a segment."""
+    @staticmethod
+    def plane(normal: Vec3, offset: float = 0.0) -> Field:
+        """The half-space normal . p <= offset (unbounded: mesh it with explicit bounds)."""
+    @staticmethod
+    def blobby(blobby: Blobby) -> Field:
+        """A blobby field as a node."""
+    def union(self, other: Union[Field, Blobby], smooth: float = 0.0) -> Field:
+        """self | other, blended over a band of width about `smooth`."""
+    def intersection(self, other: Union[Field, Blobby], smooth: float = 0.0) -> Field:
+        """self & other, blended over `smooth`."""
+    def difference(self, other: Union[Field, Blobby], smooth: float = 0.0) -> Field:
+        """self - other, blended over `smooth`."""
+    def __or__(self, other: Union[Field, Blobby]) -> Field: ...
+    def __and__(self, other: Union[Field, Blobby]) -> Field: ...
+    def __sub__(self, other: Union[Field, Blobby]) -> Field: ...
+    def translate(self, offset: Vec3) -> Field:
+        """This node moved by `offset`."""
+    def rotate(self, degrees: Vec3) -> Field:
+        """This node rotated about the origin: degrees about x, then y, then z."""
+    def scale(self, factor: float) -> Field:
+        """This node scaled uniformly about the origin."""
+    def values(self, points: npt.ArrayLike) -> np.ndarray:
+        """phi at each of the (N, 3) points."""
+    def gradients(self, points: npt.ArrayLike) -> np.ndarray:
+        """The gradient of phi at each of the (N, 3) points."""
+    def value_bounds(self, lo: Vec3, hi: Vec3) -> Tuple[float, float]:
+        """A sound interval holding phi everywhere in the box [lo, hi]."""
+    def bounds(self) -> Optional[Bounds]:
+        """A tight box around the solid, or None when it is unbounded or empty."""
+
+class Scene:
+    """A scene loaded from a TOML file or built in: a field and its meshing defaults."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def description(self) -> str: ...
+    @property
+    def field(self) -> Field:
+        """The scene's surface."""
+    @property
+    def resolution(self) -> int:
+        """The default meshing resolution."""
+    def bounds(self) -> Bounds:
+        """The box to mesh: the scene's own, or a tight box around the surface."""
+
+class Mesh:
+    """An indexed triangle mesh (arrays are copied out on each access)."""
+
+    @property
+    def vertices(self) -> np.ndarray:
+        """(V, 3) float32 positions."""
+    @property
+    def faces(self) -> np.ndarray:
+        """(F, 3) uint32 vertex indices, counter-clockwise seen from outside."""
+    @property
+    def normals(self) -> np.ndarray:
+        """(V, 3) float32 unit outward normals, from the field's gradient."""
+    def save(self, path: Union[str, PathLike[str]]) -> None:
+        """Writes .ply (binary), .obj or .stl (binary), atomically. Raises OSError."""
+    def is_watertight(self) -> bool:
+        """Every edge shared by exactly two triangles in opposite directions."""
+    def is_manifold(self) -> bool:
+        """No edge shared by more than two triangles."""
+    def area(self) -> float: ...
+    def volume(self) -> float:
+        """The enclosed volume (positive for an outward-oriented closed mesh)."""
+    def euler_characteristic(self) -> int:
+        """V - E + F (2 for a sphere, 0 for a torus)."""
+    def __len__(self) -> int: ...
+
+def polygonize(
+    field: Union[Field, Blobby, Scene],
+    bounds: Optional[Tuple[Vec3, Vec3]] = None,
+    resolution: Optional[int] = None,
+    method: Literal["mc"] = "mc",
+    normals: bool = True,
+) -> Mesh:
+    """Meshes the surface phi = 0 (F = threshold for a Blobby) over `bounds` = (lo, hi), with
+    `resolution` cubic cells along the longest axis. Defaults: the scene's bounds and resolution,
+    else a box around the surface and 128. Raises ValueError for bad input or a grid too large."""
+
+def load_scene(path: Union[str, PathLike[str]]) -> Scene:
+    """Loads a TOML scene; errors raise ValueError("file:line:column: message")."""
+
+def parse_scene(source: str, file: str = "<string>") -> Scene:
+    """Parses TOML scene text; `file` names it in error messages."""
+
+def builtin_scene(name: str) -> Scene:
+    """A built-in scene by name."""
+
+def builtin_scenes() -> list[Tuple[str, str]]:
+    """The built-in scenes as (name, description) pairs."""

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Builds everything and runs every test: the Rust workspace (unit, property, integration and doc
+# tests), then the Python package, installed with `pip install .` into .venv, and its pytest suite.
+# Needs only Rust (cargo) and Python 3.9+; installs maturin, numpy and pytest into .venv itself.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PYTHON=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+  echo "== creating .venv"
+  "$PYTHON" -m venv .venv
+fi
+echo "== installing the Python build and test tools into .venv"
+.venv/bin/python -m pip install --quiet --disable-pip-version-check "maturin>=1.7,<2" "numpy>=1.21" "pytest>=7"
+
+echo "== Rust: cargo test (workspace)"
+cargo test --workspace --exclude isotrace-py
+
+echo "== Python: pip install . (maturin, release build)"
+.venv/bin/python -m pip install --quiet --disable-pip-version-check --no-build-isolation --force-reinstall --no-deps .
+
+echo "== Python: pytest"
+# Run from the tests folder so `import isotrace` finds the installed package, not ./python.
+(cd tests/python && ../../.venv/bin/python -m pytest -q -p no:cacheprovider .)

@@ -1,0 +1,175 @@
+"""Tests of the Python package: the API of issue 2, numpy in and out, errors as exceptions."""
+
+import os
+import pathlib
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import isotrace
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+def soft(r2, radius):
+    """Wyvill's soft object in numpy, the reference."""
+    q = r2 / radius**2
+    return np.where(q < 1, 1 - 4 / 9 * q**3 + 17 / 9 * q**2 - 22 / 9 * q, 0.0)
+
+
+def test_issue_example_runs(tmp_path):
+    f = isotrace.Blobby(kernel="soft", threshold=0.5)
+    assert f.add_ball(center=(0, 0, 0), radius=1.0, strength=1.0) == 0
+    assert f.add_segment((0, 0, 0), (1, 0, 0), radius=0.5, strength=1.0) == 1
+    points = np.random.default_rng(0).uniform(-2, 2, (1000, 3))
+    v = f.values(points)
+    g = f.gradients(points)
+    assert v.shape == (1000,) and v.dtype == np.float64
+    assert g.shape == (1000, 3)
+    mesh = isotrace.polygonize(f, bounds=((-2, -2, -2), (2, 2, 2)), resolution=64)
+    assert mesh.vertices.dtype == np.float32 and mesh.vertices.shape[1] == 3
+    assert mesh.faces.dtype == np.uint32 and mesh.faces.shape[1] == 3
+    assert mesh.normals.dtype == np.float32 and mesh.normals.shape == mesh.vertices.shape
+    assert len(mesh) == mesh.faces.shape[0] > 100
+    assert mesh.is_watertight() and mesh.is_manifold()
+    out = tmp_path / "out.ply"
+    mesh.save(str(out))
+    assert out.stat().st_size > 12 * len(mesh)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_values_match_numpy_reference(dtype):
+    rng = np.random.default_rng(1)
+    centers = rng.uniform(-0.6, 0.6, (32, 3))
+    f = isotrace.Blobby(kernel="soft", threshold=0.5)
+    for c in centers:
+        f.add_ball(c, radius=0.45)
+    points = rng.uniform(-1, 1, (5000, 3)).astype(dtype)
+    want = sum(soft(((points.astype(np.float64) - c) ** 2).sum(1), 0.45) for c in centers)
+    got = f.values(points)
+    assert got.dtype == dtype
+    tol = 1e-5 if dtype == np.float32 else 1e-12
+    np.testing.assert_allclose(got, want, atol=tol)
+
+
+def test_gradients_match_finite_differences():
+    f = isotrace.Blobby(kernel="cubic", threshold=0.3)
+    f.add_ball((0.1, 0.0, 0.0), radius=1.0)
+    f.add_segment((-0.5, 0.2, 0), (0.5, -0.1, 0.3), radius=0.7, strength=-0.4, kernel="murakami")
+    p = np.random.default_rng(2).uniform(-1, 1, (200, 3))
+    h = 1e-6
+    fd = np.stack([(f.values(p + h * e) - f.values(p - h * e)) / (2 * h) for e in np.eye(3)], 1)
+    np.testing.assert_allclose(f.gradients(p), fd, atol=1e-6)
+
+
+def test_single_ball_mesh_has_analytic_radius():
+    # Wyvill with R = 1 and tau = 1/2: the surface is the sphere r = 1/2.
+    f = isotrace.Blobby(kernel="soft", threshold=0.5)
+    f.add_ball((0, 0, 0), radius=1.0)
+    res = 64
+    mesh = isotrace.polygonize(f, bounds=((-1, -1, -1), (1, 1, 1)), resolution=res)
+    r = np.linalg.norm(mesh.vertices, axis=1)
+    assert np.abs(r - 0.5).max() < 0.5 * 2 / res
+    assert mesh.is_watertight()
+    assert mesh.euler_characteristic() == 2
+    assert mesh.volume() > 0
+    # normals point outward
+    assert (np.einsum("ij,ij->i", mesh.normals, mesh.vertices) > 0).all()
+
+
+def test_array_inputs_and_errors():
+    f = isotrace.Blobby()
+    f.add_ball([0, 0, 0], radius=1.0)
+    assert f.values([[0.0, 0.0, 0.0]])[0] == pytest.approx(1.0)
+    assert f.values(np.zeros((4, 3), dtype=np.int64)).shape == (4,)
+    strided = np.zeros((10, 6))[:, ::2]
+    assert f.values(strided).shape == (10,)
+    with pytest.raises(ValueError, match=r"\(N, 3\)"):
+        f.values(np.zeros((5, 2)))
+    with pytest.raises(ValueError, match="radius"):
+        f.add_ball((0, 0, 0), radius=-1.0)
+    with pytest.raises(ValueError, match="finite"):
+        f.add_ball((np.nan, 0, 0), radius=1.0)
+    with pytest.raises(ValueError, match="unknown kernel"):
+        isotrace.Blobby(kernel="gauss")
+    with pytest.raises(ValueError, match="threshold"):
+        isotrace.Blobby(threshold=0.0)
+    with pytest.raises(ValueError, match="resolution"):
+        isotrace.polygonize(f, bounds=((-1, -1, -1), (1, 1, 1)), resolution=100000)
+    with pytest.raises(ValueError, match="lo < hi"):
+        isotrace.polygonize(f, bounds=((1, -1, -1), (-1, 1, 1)), resolution=8)
+    with pytest.raises(TypeError):
+        isotrace.polygonize("not a field")
+
+
+def test_every_kernel_by_name():
+    assert isotrace.KERNELS == ["blinn", "metaball", "soft", "murakami", "cubic"]
+    for k in isotrace.KERNELS:
+        f = isotrace.Blobby(kernel=k, threshold=0.5)
+        f.add_ball((0, 0, 0), radius=1.0)
+        v = f.values(np.array([[0.0, 0, 0], [1.0, 0, 0], [0.3, 0, 0]]))
+        assert v[0] == pytest.approx(1.0) and v[1] == 0.0 and 0 < v[2] < 1
+        assert isotrace.polygonize(f, resolution=24).is_watertight()
+
+
+def test_csg_fields():
+    part = isotrace.Field.box((2, 2, 2)).difference(isotrace.Field.sphere(1.2), smooth=0.1)
+    v = part.values(np.array([[0.0, 0, 0], [0.95, 0.95, 0.95], [3.0, 0, 0]]))
+    assert v[0] > 0 and v[1] < 0 and v[2] > 0
+    lo, hi = part.value_bounds((2, 2, 2), (3, 3, 3))
+    assert lo > 0
+    blob = isotrace.Blobby()
+    blob.add_ball((0, 1.2, 0), radius=0.8)
+    shape = (isotrace.Field.torus(1.0, 0.25) | blob).rotate((90, 0, 0)).translate((0, 0, 0.5)).scale(0.5)
+    mesh = isotrace.polygonize(shape, resolution=48)
+    assert mesh.is_watertight()
+    with pytest.raises(ValueError, match="unbounded"):
+        isotrace.polygonize(isotrace.Field.plane((0, 1, 0)))
+    with pytest.raises(ValueError, match="positive"):
+        isotrace.Field.sphere(-1)
+
+
+def test_scenes(tmp_path):
+    names = [n for n, _ in isotrace.builtin_scenes()]
+    assert "two-metaballs" in names and "blob-cluster" in names and "csg-part" in names
+    for name in names:
+        scene = isotrace.builtin_scene(name)
+        mesh = isotrace.polygonize(scene, resolution=32)
+        assert len(mesh) > 0 and mesh.is_watertight(), name
+    for path in sorted((ROOT / "scenes").glob("*.toml")):
+        scene = isotrace.load_scene(str(path))
+        assert scene.field.bounds() is not None or scene.bounds()
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[nodes.a]\ntype = "sphere"\nradus = 1.0\n')
+    with pytest.raises(ValueError, match=r"bad\.toml:3:1: .*radus"):
+        isotrace.load_scene(str(bad))
+    with pytest.raises(ValueError, match="could not"):
+        isotrace.load_scene(str(tmp_path / "missing.toml"))
+    with pytest.raises(ValueError, match="built-in"):
+        isotrace.builtin_scene("nope")
+
+
+def test_polygonize_releases_the_gil():
+    f = isotrace.Blobby()
+    for i in range(64):
+        f.add_ball((np.sin(i), np.cos(i * 1.3), np.sin(i * 0.7)), radius=0.5)
+    ticks = []
+    stop = threading.Event()
+
+    def ticker():
+        while not stop.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.001)
+
+    t = threading.Thread(target=ticker)
+    t.start()
+    start = time.perf_counter()
+    isotrace.polygonize(f, resolution=160)
+    elapsed = time.perf_counter() - start
+    stop.set()
+    t.join()
+    during = [x for x in ticks if start < x < start + elapsed]
+    # with the GIL held the ticker could not run at all during the call
+    assert elapsed < 0.05 or len(during) >= 3, (elapsed, len(during))
