@@ -133,7 +133,7 @@ class Mesh:
     def is_watertight(self) -> bool:
         """Every edge shared by exactly two triangles in opposite directions."""
     def is_manifold(self) -> bool:
-        """No edge shared by more than two triangles."""
+        """No edge shared by more than two triangles, no repeated-index triangle, and no vertex where two sheets touch."""
     def area(self) -> float: ...
     def volume(self) -> float:
         """The enclosed volume (positive for an outward-oriented closed mesh)."""

@@ -173,3 +173,23 @@ def test_polygonize_releases_the_gil():
     during = [x for x in ticks if start < x < start + elapsed]
     # with the GIL held the ticker could not run at all during the call
     assert elapsed < 0.05 or len(during) >= 3, (elapsed, len(during))
+
+
+def test_docstrings_and_stubs_cover_the_module():
+    import doctest
+    import re
+
+    failures, tried = doctest.testmod(isotrace)
+    assert tried > 0 and failures == 0
+    stub = (pathlib.Path(isotrace.__file__).parent / "_isotrace.pyi").read_text()
+    declared = set(re.findall(r"^(?:class|def) (\w+)", stub, re.M))
+    for name in isotrace.__all__:
+        obj = getattr(isotrace, name)
+        if callable(obj):
+            assert name in declared, f"{name} has no stub"
+            assert obj.__doc__, f"{name} has no docstring"
+    for cls in (isotrace.Blobby, isotrace.Field, isotrace.Mesh, isotrace.Scene):
+        for attr in dir(cls):
+            if not attr.startswith("_"):
+                assert re.search(rf"def {attr}\b", stub), f"{cls.__name__}.{attr} has no stub"
+                assert getattr(cls, attr).__doc__, f"{cls.__name__}.{attr} has no docstring"

@@ -21,8 +21,8 @@ pub struct MeshArgs {
     pub resolution: Option<u32>,
     /// The region to mesh as six numbers x0,y0,z0,x1,y1,z1 (default: the scene's, else a box
     /// around the surface).
-    #[arg(long, value_delimiter = ',', num_args = 6, allow_hyphen_values = true)]
-    pub bounds: Option<Vec<f64>>,
+    #[arg(long, value_parser = parse_six, allow_hyphen_values = true, value_name = "x0,y0,z0,x1,y1,z1")]
+    pub bounds: Option<[f64; 6]>,
     /// The polygonization method; only marching cubes ("mc") for now.
     #[arg(long, default_value = "mc", value_parser = ["mc"])]
     pub method: String,
@@ -32,6 +32,15 @@ pub struct MeshArgs {
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// Parses `x0,y0,z0,x1,y1,z1`.
+fn parse_six(text: &str) -> Result<[f64; 6], String> {
+    let numbers: Vec<f64> = text
+        .split(',')
+        .map(|t| t.trim().parse::<f64>().map_err(|_| format!("{:?} is not a number", t.trim())))
+        .collect::<Result<_, _>>()?;
+    numbers.try_into().map_err(|v: Vec<f64>| format!("expected six numbers x0,y0,z0,x1,y1,z1, got {}", v.len()))
 }
 
 /// Runs `isotrace mesh`.

@@ -1,1 +1,114 @@
-//! placeholder
+//! Polygonization of implicit fields and sampled volumes into indexed triangle meshes.
+//!
+//! Today: [marching cubes](marching_cubes()) (Lorensen and Cline 1987) with a case table generated
+//! in code ([`table`]) and a Flying Edges style parallel driver (Schroeder, Maynard and Geveci
+//! 2015): one vertex per crossed lattice edge, no hash map, no merging pass. Meshes are watertight
+//! and consistently oriented (triangles and normals face φ > 0, outward) wherever the surface stays
+//! strictly inside the grid.
+//!
+//! ```
+//! use isotrace_field::{Blobby, Field, Kernel};
+//! use isotrace_geom::Point3;
+//! use isotrace_polygonize::{marching_cubes, GridSpec, MeshOptions};
+//! let mut blobs = Blobby::new(0.5);
+//! blobs.add_ball(Point3::new(-0.3, 0.0, 0.0), 1.0, 1.0, Kernel::SoftObject);
+//! blobs.add_ball(Point3::new(0.3, 0.0, 0.0), 1.0, 1.0, Kernel::SoftObject);
+//! let grid = GridSpec::cubic(blobs.support_bounds().expanded(0.1), 32);
+//! let mesh = marching_cubes(&Field::from(blobs), &grid, &MeshOptions::default(), None)?;
+//! assert!(mesh.is_watertight() && mesh.volume() > 0.0);
+//! # Ok::<(), isotrace_polygonize::PolygonizeError>(())
+//! ```
+
+mod error;
+mod grid;
+mod marching_cubes;
+pub mod table;
+
+pub use error::{PolygonizeError, human_bytes};
+pub use grid::{GridSpec, estimate_memory};
+pub use marching_cubes::{Progress, marching_cubes, marching_cubes_volume, marching_cubes_volume_with};
+
+use isotrace_field::Field;
+use isotrace_mesh::Mesh;
+
+/// The default memory limit of [`MeshOptions::max_bytes`]: 16 GiB.
+pub const DEFAULT_MAX_BYTES: u64 = 16 << 30;
+
+/// How to mesh. Build it with `MeshOptions { normals: false, ..MeshOptions::default() }` or the
+/// `with_` methods; new fields will come with defaults.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshOptions {
+    /// Compute per-vertex unit normals (default true).
+    pub normals: bool,
+    /// Refuse grids that would need more memory than this, in bytes (default [`DEFAULT_MAX_BYTES`]).
+    pub max_bytes: u64,
+    /// Skip sampling tiles of the grid whose field bounds ([`Field::value_bounds`]) prove them
+    /// inside or outside (default true). The mesh is the same either way when the bounds are
+    /// sound; turning this off is for checking that they are.
+    pub skip_by_bounds: bool,
+}
+
+impl Default for MeshOptions {
+    fn default() -> Self {
+        Self { normals: true, max_bytes: DEFAULT_MAX_BYTES, skip_by_bounds: true }
+    }
+}
+
+impl MeshOptions {
+    /// These options with normals on or off.
+    pub fn with_normals(mut self, normals: bool) -> Self {
+        self.normals = normals;
+        self
+    }
+
+    /// These options with skipping by bounds on or off.
+    pub fn with_skip_by_bounds(mut self, skip: bool) -> Self {
+        self.skip_by_bounds = skip;
+        self
+    }
+
+    /// These options with another memory limit.
+    pub fn with_max_bytes(mut self, max_bytes: u64) -> Self {
+        self.max_bytes = max_bytes;
+        self
+    }
+}
+
+/// A polygonization method.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Method {
+    /// Marching cubes over a uniform grid ([`marching_cubes()`]).
+    #[default]
+    MarchingCubes,
+}
+
+impl Method {
+    /// Every method (the shared property tests run each).
+    pub const ALL: &'static [Method] = &[Method::MarchingCubes];
+
+    /// The method's short name, as used by the CLI and Python: `mc`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::MarchingCubes => "mc",
+        }
+    }
+
+    /// The method of a short name.
+    pub fn from_name(name: &str) -> Option<Method> {
+        Method::ALL.iter().copied().find(|m| m.name() == name)
+    }
+}
+
+/// Meshes `field` over `grid` with `method`.
+pub fn polygonize(
+    field: &Field,
+    grid: &GridSpec,
+    method: Method,
+    options: &MeshOptions,
+    progress: Progress<'_>,
+) -> Result<Mesh, PolygonizeError> {
+    match method {
+        Method::MarchingCubes => marching_cubes(field, grid, options, progress),
+    }
+}

@@ -51,7 +51,8 @@ impl Mesh {
         self.inner.is_watertight()
     }
 
-    /// True when no edge is shared by more than two triangles.
+    /// True when no edge is shared by more than two triangles, no triangle repeats a vertex, and no
+    /// vertex joins two sheets that only touch there.
     fn is_manifold(&self) -> bool {
         self.inner.is_manifold()
     }

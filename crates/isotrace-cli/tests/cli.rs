@@ -1,0 +1,125 @@
+//! End-to-end tests of the `isotrace` binary: every command runs, errors are one clear line with
+//! a failing exit status, and nothing half-written is left behind.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn isotrace(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_isotrace")).args(args).current_dir(dir).output().expect("the binary runs")
+}
+
+/// A fresh scratch folder for one test.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("isotrace-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+#[test]
+fn help_for_every_command() {
+    let dir = scratch("help");
+    for command in [vec!["--help"], vec!["mesh", "--help"], vec!["scenes", "--help"], vec!["check", "--help"], vec!["plot-kernels", "--help"]] {
+        let out = isotrace(&command, &dir);
+        assert!(out.status.success(), "{command:?}");
+        assert!(text(&out.stdout).contains("Usage"), "{command:?}");
+    }
+}
+
+#[test]
+fn mesh_the_default_scene() {
+    let dir = scratch("default");
+    let out = isotrace(&["mesh", "--resolution", "48"], &dir);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(stdout.contains("watertight") && !stdout.contains("NOT"), "{stdout}");
+    let ply = std::fs::read(dir.join("blob-cluster.ply")).unwrap();
+    assert!(ply.starts_with(b"ply\nformat binary_little_endian 1.0\n"));
+    // no temporary file left behind
+    let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(names.len(), 1, "{names:?}");
+}
+
+#[test]
+fn mesh_every_format_and_a_scene_file() {
+    let dir = scratch("formats");
+    let scene = repo().join("scenes/csg-part.toml");
+    for ext in ["ply", "obj", "stl"] {
+        let output = format!("part.{ext}");
+        let out = isotrace(&["mesh", scene.to_str().unwrap(), "-o", &output, "-r", "40", "-q"], &dir);
+        assert!(out.status.success(), "{ext}: {}", text(&out.stderr));
+        assert!(std::fs::metadata(dir.join(&output)).unwrap().len() > 1000);
+    }
+    let out = isotrace(&["mesh", "two-metaballs", "-o", "x.xyz"], &dir);
+    assert!(!out.status.success());
+    assert!(text(&out.stderr).contains("xyz"), "{}", text(&out.stderr));
+    assert!(!dir.join("x.xyz").exists());
+}
+
+#[test]
+fn bad_scenes_give_one_positioned_line() {
+    let dir = scratch("bad");
+    std::fs::write(dir.join("bad.toml"), "[nodes.a]\ntype = \"sphere\"\nradius = nan\n").unwrap();
+    for command in [["check", "bad.toml"], ["mesh", "bad.toml"]] {
+        let out = isotrace(&command, &dir);
+        assert_eq!(out.status.code(), Some(1));
+        let err = text(&out.stderr);
+        assert!(err.starts_with("error: bad.toml:3:10: "), "{err}");
+        assert!(err.contains("finite"), "{err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+    }
+    assert!(!dir.join("a.ply").exists());
+    let out = isotrace(&["check", "no-such-scene"], &dir);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("built-in"));
+    let out = isotrace(&["mesh", "--resolution", "0"], &dir);
+    assert_eq!(out.status.code(), Some(2));
+    let out = isotrace(&["mesh", "--bounds", "1,1,1,0,0,0"], &dir);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("--bounds"));
+}
+
+#[test]
+fn empty_region_is_an_error_not_an_empty_file() {
+    let dir = scratch("empty");
+    let out = isotrace(&["mesh", "two-metaballs", "--bounds", "10,10,10,11,11,11", "-r", "8"], &dir);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("no triangles"), "{}", text(&out.stderr));
+    assert!(!dir.join("two-metaballs.ply").exists());
+}
+
+#[test]
+fn scenes_and_check() {
+    let dir = scratch("scenes");
+    let out = isotrace(&["scenes"], &dir);
+    let listing = text(&out.stdout);
+    for name in ["two-metaballs", "blob-cluster", "csg-part"] {
+        assert!(listing.contains(name), "{listing}");
+    }
+    let out = isotrace(&["check", "csg-part"], &dir);
+    assert!(out.status.success());
+    assert!(text(&out.stdout).contains("bounds"));
+}
+
+#[test]
+fn plot_kernels_writes_a_png() {
+    let dir = scratch("plot");
+    let out = isotrace(&["plot-kernels", "-o", "k.png", "--width", "400", "--height", "300"], &dir);
+    if !out.status.success() && text(&out.stderr).contains("no TrueType font") {
+        eprintln!("SKIPPED plot_kernels_writes_a_png: no TrueType font on this machine");
+        return;
+    }
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let png = std::fs::read(dir.join("k.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG"));
+    let out = isotrace(&["plot-kernels", "-o", "k.jpg"], &dir);
+    assert_eq!(out.status.code(), Some(1));
+}

@@ -1,0 +1,173 @@
+//! The sampling grid of marching cubes (Lorensen and Cline 1987): a box cut into `cells[0] × cells[1] × cells[2]` cells, sampled at the
+//! `(cells + 1)` lattice points per axis ([`GridSpec`]); and the memory a grid needs
+//! ([`estimate_memory`]).
+
+use crate::PolygonizeError;
+use isotrace_geom::{Aabb, Point3, Vector3};
+
+/// A box and how many cells it is cut into along each axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridSpec {
+    /// The box; lattice point (i, j, k) is at `min + (i, j, k) · cell_size`.
+    pub bounds: Aabb,
+    /// The cells along x, y and z.
+    pub cells: [usize; 3],
+}
+
+impl GridSpec {
+    /// A grid of `cells` over `bounds` (cells need not be cubes).
+    pub fn new(bounds: Aabb, cells: [usize; 3]) -> Self {
+        Self { bounds, cells }
+    }
+
+    /// A grid of cubic cells: `resolution` cells along the box's longest axis and, on the other
+    /// axes, as many whole cells as cover the box, the box grown symmetrically to fit them (a
+    /// flat axis gets one cell). Bad input (an empty or infinite box, resolution 0) gives a grid
+    /// that [`GridSpec::validate`] and the polygonizers refuse, never a panic.
+    pub fn cubic(bounds: Aabb, resolution: usize) -> Self {
+        let size = bounds.size();
+        let longest = size.max_element();
+        if resolution == 0 || bounds.is_empty() || !bounds.is_finite() || longest.is_nan() || longest <= 0.0 {
+            return Self { bounds, cells: [resolution; 3] };
+        }
+        let h = longest / resolution as f64;
+        let axis = (0..3).max_by(|&a, &b| size[a].total_cmp(&size[b])).expect("three axes");
+        let mut cells = [0usize; 3];
+        let (mut min, mut max) = (bounds.min, bounds.max);
+        for a in 0..3 {
+            if a == axis {
+                cells[a] = resolution;
+                continue;
+            }
+            // a relative slack keeps 10.000000001 cells from becoming 11
+            let n = ((size[a] / h) * (1.0 - 1e-9)).ceil().max(1.0);
+            cells[a] = n as usize;
+            let (c, half) = (0.5 * (bounds.min[a] + bounds.max[a]), 0.5 * n * h);
+            min[a] = c - half;
+            max[a] = c + half;
+        }
+        Self { bounds: Aabb::new(min, max), cells }
+    }
+
+    /// The lattice points per axis: `cells + 1`.
+    pub fn samples(&self) -> [usize; 3] {
+        self.cells.map(|c| c.saturating_add(1))
+    }
+
+    /// The number of lattice points (saturating).
+    pub fn sample_count(&self) -> u64 {
+        self.samples().iter().fold(1u64, |n, &s| n.saturating_mul(s as u64))
+    }
+
+    /// The number of cells (saturating).
+    pub fn cell_count(&self) -> u64 {
+        self.cells.iter().fold(1u64, |n, &s| n.saturating_mul(s as u64))
+    }
+
+    /// The edge lengths of one cell.
+    pub fn cell_size(&self) -> Vector3 {
+        self.bounds.size() / Vector3::new(self.cells[0] as f64, self.cells[1] as f64, self.cells[2] as f64)
+    }
+
+    /// The position of lattice point (i, j, k).
+    #[inline]
+    pub fn point(&self, i: usize, j: usize, k: usize) -> Point3 {
+        self.bounds.min + self.cell_size() * Vector3::new(i as f64, j as f64, k as f64)
+    }
+
+    /// Checks that the box is finite and not flat, and that every axis has cells.
+    pub fn validate(&self) -> Result<(), PolygonizeError> {
+        if self.cells.contains(&0) {
+            return Err(PolygonizeError::NoCells { cells: self.cells });
+        }
+        let b = &self.bounds;
+        if !b.is_finite() || !b.min.cmplt(b.max).all() || !self.cell_size().is_finite() {
+            return Err(PolygonizeError::EmptyBounds);
+        }
+        Ok(())
+    }
+}
+
+/// Bytes per stored sample (samples are kept as f32).
+pub(crate) const SAMPLE_BYTES: u64 = 4;
+/// Bytes per mesh vertex with its normal.
+pub(crate) const VERTEX_BYTES: u64 = 24;
+/// Bytes per triangle.
+pub(crate) const TRIANGLE_BYTES: u64 = 12;
+
+/// The bookkeeping for a lattice of `n` points per axis: per-row counts and offsets.
+pub(crate) fn bookkeeping_bytes(n: [usize; 3]) -> u64 {
+    let rows = (n[1] as u64).saturating_mul(n[2] as u64);
+    // two copies of the 24-byte row record, a vertex offset, a triangle offset and a cell-row count
+    rows.saturating_mul(2 * 24 + 3 * 8)
+}
+
+/// A guess of the mesh of a surface about as large as the grid's box: 2 vertices (and 4
+/// triangles) per cell of each axis-aligned cross-section.
+pub(crate) fn mesh_allowance(cells: [usize; 3]) -> u64 {
+    let [x, y, z] = cells.map(|c| c as u64);
+    let section = x.saturating_mul(y).saturating_add(y.saturating_mul(z)).saturating_add(z.saturating_mul(x));
+    let vertices = section.saturating_mul(2);
+    vertices.saturating_mul(VERTEX_BYTES).saturating_add(vertices.saturating_mul(2).saturating_mul(TRIANGLE_BYTES))
+}
+
+/// The bytes [`crate::marching_cubes`] needs for this grid: the f32 samples, per-row bookkeeping,
+/// and an allowance for the mesh of a surface about as large as the box (the limit is checked
+/// again with the exact mesh size once the crossings are counted).
+pub fn estimate_memory(grid: &GridSpec) -> u64 {
+    grid.sample_count()
+        .saturating_mul(SAMPLE_BYTES)
+        .saturating_add(bookkeeping_bytes(grid.samples()))
+        .saturating_add(mesh_allowance(grid.cells))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cubic_cells_grow_the_short_axes_symmetrically() {
+        let b = Aabb::new(Point3::new(0.0, 0.0, 0.0), Point3::new(4.0, 1.1, 2.0));
+        let g = GridSpec::cubic(b, 8);
+        assert_eq!(g.cells, [8, 3, 4]);
+        let h = g.cell_size();
+        assert!((h - Vector3::splat(0.5)).abs().max_element() < 1e-12, "{h}");
+        assert!((g.bounds.min.y - (0.55 - 0.75)).abs() < 1e-12);
+        assert!((g.bounds.max.y - (0.55 + 0.75)).abs() < 1e-12);
+        assert_eq!(g.bounds.min.x, 0.0);
+        assert_eq!(g.bounds.max.x, 4.0);
+        assert!(g.bounds.min.cmple(b.min).all() && g.bounds.max.cmpge(b.max).all());
+    }
+
+    #[test]
+    fn cubic_handles_exact_multiples_and_flat_boxes() {
+        let g = GridSpec::cubic(Aabb::new(Point3::ZERO, Point3::new(3.0, 0.3, 0.0)), 10);
+        assert_eq!(g.cells, [10, 1, 1]);
+        g.validate().unwrap();
+        let g = GridSpec::cubic(Aabb::new(Point3::ZERO, Point3::new(0.7, 0.7, 0.7)), 7);
+        assert_eq!(g.cells, [7, 7, 7]);
+    }
+
+    #[test]
+    fn bad_grids_are_refused_not_panicked_on() {
+        assert_eq!(GridSpec::cubic(Aabb::EMPTY, 10).validate(), Err(PolygonizeError::EmptyBounds));
+        assert_eq!(GridSpec::cubic(Aabb::EVERYTHING, 10).validate(), Err(PolygonizeError::EmptyBounds));
+        let p = Point3::new(f64::NAN, 0.0, 0.0);
+        assert_eq!(GridSpec::cubic(Aabb::new(p, Point3::ONE), 10).validate(), Err(PolygonizeError::EmptyBounds));
+        assert_eq!(GridSpec::cubic(Aabb::around(Point3::ZERO, 0.0), 10).validate(), Err(PolygonizeError::EmptyBounds));
+        assert!(matches!(
+            GridSpec::cubic(Aabb::around(Point3::ZERO, 1.0), 0).validate(),
+            Err(PolygonizeError::NoCells { .. })
+        ));
+    }
+
+    #[test]
+    fn memory_grows_with_the_cube_of_the_resolution() {
+        let b = Aabb::around(Point3::ZERO, 1.0);
+        let small = estimate_memory(&GridSpec::cubic(b, 100));
+        let large = estimate_memory(&GridSpec::cubic(b, 200));
+        assert!(small > 101u64.pow(3) * 4);
+        assert!(large > 5 * small && large < 8 * small, "{small} {large}");
+        assert_eq!(estimate_memory(&GridSpec::new(b, [usize::MAX; 3])), u64::MAX);
+    }
+}

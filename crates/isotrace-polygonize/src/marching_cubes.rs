@@ -1,0 +1,799 @@
+//! Marching cubes (Lorensen and Cline 1987) in the Flying Edges style (Schroeder, Maynard and
+//! Geveci 2015): one vertex per crossed lattice edge, a counting pass and prefix sums that size the
+//! output and give every edge its vertex index, and independent z-slabs processed in parallel;
+//! no hash map and no vertex-merging pass.
+//!
+//! The passes, over a lattice of `nx × ny × nz` points (x fastest in memory):
+//! 1. **Sample** the field at every lattice point (parallel over z-slices), stored as f32 φ. A
+//!    slice is cut into 16 × 16 tiles; a tile whose [`Field::value_bounds`] over its box grown by
+//!    one cell prove it all outside (or all inside) is filled with a placeholder of that sign
+//!    instead: no lattice edge from its points can cross, so only their sign is ever read and the
+//!    mesh is exactly the same ([`MeshOptions::skip_by_bounds`]). Each row's x-edges are scanned
+//!    for crossings while the row is in cache.
+//! 2. **Count**, for every x-row `(j, k)` of points, the crossed x-, y- and z-edges that start on
+//!    it, and for every row of cells the triangles its cases produce (parallel over slabs).
+//! 3. **Prefix sums** over rows give each row's first vertex (its x-edge vertices first, then its
+//!    y-edge, then its z-edge vertices, each in order of x) and each cell row's first triangle.
+//! 4. **Emit vertices** (parallel over z-slabs): linear interpolation t = φ₀ / (φ₀ − φ₁) along the
+//!    edge; normals from the field's analytic gradient.
+//! 5. **Emit triangles** (parallel over z-slabs): a sweep along each cell row keeps, for the four
+//!    point rows around it, running counts of crossed edges, which turn every edge of the current
+//!    cell into its vertex index in O(1).
+//!
+//! A corner is inside when φ ≤ 0 (so an exact 0 counts as inside everywhere, consistently, and
+//! cannot open a hole). Triangles face outward, toward φ > 0; see [`crate::table`].
+//! The mesh is closed wherever the surface stays inside the grid; where it meets the grid's
+//! boundary it is open there.
+
+use crate::grid::{SAMPLE_BYTES, TRIANGLE_BYTES, VERTEX_BYTES, bookkeeping_bytes, mesh_allowance};
+use crate::table::table;
+use crate::{GridSpec, MeshOptions, PolygonizeError, estimate_memory};
+use glam::{DVec3, Vec3};
+use isotrace_field::Field;
+use isotrace_geom::Aabb;
+use isotrace_mesh::Mesh;
+use rayon::prelude::*;
+use std::sync::LazyLock;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Lattice points per side of the square tiles of a z-slice that sampling tests against the
+/// field's bounds.
+const TILE: usize = 16;
+
+/// A progress callback: `(done, total)` work units, called from worker threads.
+pub type Progress<'a> = Option<&'a (dyn Fn(u64, u64) + Sync)>;
+
+/// The case table in the form the inner loops want.
+struct HotCase {
+    crossed: u16,
+    count: u8,
+    triangles: [[u8; 3]; 12],
+}
+
+static HOT: LazyLock<Vec<HotCase>> = LazyLock::new(|| {
+    table()
+        .cases
+        .iter()
+        .map(|c| {
+            let mut triangles = [[0u8; 3]; 12];
+            triangles[..c.triangles.len()].copy_from_slice(&c.triangles);
+            HotCase { crossed: c.crossed, count: c.triangles.len() as u8, triangles }
+        })
+        .collect()
+});
+
+/// Where the lattice values come from and how a crossed edge becomes a vertex.
+pub(crate) trait Source: Sync {
+    /// φ at flat lattice index `idx` (x fastest); finite.
+    fn phi(&self, idx: usize) -> f32;
+    /// The position and, if `normal`, the outward unit normal (zero when unavailable) of the
+    /// vertex at fraction `t` along the edge from lattice point `p` in the +`axis` direction.
+    fn vertex(&self, p: [usize; 3], axis: usize, t: f64, normal: bool) -> (Vec3, Vec3);
+    /// The world direction of the lattice's +`axis`.
+    fn axis_direction(&self, axis: usize) -> Vec3;
+}
+
+/// Counts work units and reports them.
+pub(crate) struct Reporter<'a> {
+    callback: Progress<'a>,
+    done: AtomicU64,
+    total: u64,
+}
+
+impl<'a> Reporter<'a> {
+    pub(crate) fn new(callback: Progress<'a>, total: u64) -> Self {
+        Self { callback, done: AtomicU64::new(0), total }
+    }
+
+    pub(crate) fn add(&self, units: u64) {
+        if let Some(f) = self.callback {
+            let done = self.done.fetch_add(units, Ordering::Relaxed) + units;
+            f(done.min(self.total), self.total);
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(f) = self.callback {
+            f(self.total, self.total);
+        }
+    }
+}
+
+/// What the core needs besides the source.
+pub(crate) struct Extract<'a> {
+    /// Lattice points per axis.
+    pub n: [usize; 3],
+    /// Compute normals.
+    pub normals: bool,
+    /// Reverse every triangle (the lattice-to-world map is a reflection).
+    pub flip: bool,
+    /// The memory limit, and the bytes already held (the samples).
+    pub max_bytes: u64,
+    pub held_bytes: u64,
+    pub progress: &'a Reporter<'a>,
+}
+
+/// What the passes know about one row of lattice points (fixed j, k).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Row {
+    /// Crossed x-, y- and z-edges starting on the row (y: toward j + 1, z: toward k + 1).
+    counts: [u32; 3],
+    /// The crossed x-edges lie in `xl..xr` (`xl = nx`, `xr = 0` when there are none), so points
+    /// `0..=xl` share the state of point 0 and points `xr..=nx` that of point nx (Flying Edges'
+    /// trimming).
+    xl: u32,
+    xr: u32,
+    /// Whether point 0 and point nx are inside.
+    left: bool,
+    right: bool,
+}
+
+impl Row {
+    /// Scans the x-edges of a row of `nx + 1` points.
+    #[inline]
+    pub(crate) fn scan(nx: usize, inside: impl Fn(usize) -> bool) -> Row {
+        let mut row = Row { xl: nx as u32, xr: 0, left: inside(0), ..Row::default() };
+        let mut prev = row.left;
+        for i in 0..nx {
+            let next = inside(i + 1);
+            if prev != next {
+                row.counts[0] += 1;
+                row.xl = row.xl.min(i as u32);
+                row.xr = i as u32 + 1;
+            }
+            prev = next;
+        }
+        row.right = prev;
+        row
+    }
+
+    fn is_uniform(&self) -> bool {
+        self.counts[0] == 0
+    }
+}
+
+/// The points `a..b` of two rows where a y- or z-edge between them can cross: outside it both
+/// rows are constant, and equal.
+fn pair_span(p: &Row, q: &Row, nx1: usize) -> (usize, usize) {
+    if p.is_uniform() && q.is_uniform() {
+        return if p.left != q.left { (0, nx1) } else { (0, 0) };
+    }
+    let lo = p.xl.min(q.xl) as usize;
+    let hi = p.xr.max(q.xr) as usize;
+    let a = if p.left != q.left { 0 } else { lo + 1 };
+    let b = if p.right != q.right { nx1 } else { hi };
+    (a, b.max(a))
+}
+
+/// The cells `a..b` of the cell row between four point rows that can be mixed.
+fn cell_span(r: [&Row; 4], nx: usize) -> (usize, usize) {
+    let left = r.iter().all(|x| x.left == r[0].left);
+    let right = r.iter().all(|x| x.right == r[0].right);
+    let a = if left { r.iter().map(|x| x.xl).min().expect("four") as usize } else { 0 };
+    let b = if right { r.iter().map(|x| x.xr).max().expect("four") as usize } else { nx };
+    (a, b.max(a))
+}
+
+/// Splits `s` into consecutive pieces of the given lengths.
+fn split_lengths<T>(mut s: &mut [T], lengths: impl Iterator<Item = usize>) -> Vec<&mut [T]> {
+    let mut out = Vec::new();
+    for len in lengths {
+        let (head, tail) = std::mem::take(&mut s).split_at_mut(len);
+        out.push(head);
+        s = tail;
+    }
+    out
+}
+
+pub(crate) fn try_zeroed<T: Clone + Default>(len: usize, what: &'static str) -> Result<Vec<T>, PolygonizeError> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(len).map_err(|_| PolygonizeError::OutOfMemory {
+        what,
+        bytes: (len as u64).saturating_mul(std::mem::size_of::<T>() as u64),
+    })?;
+    v.resize(len, T::default());
+    Ok(v)
+}
+
+/// The marching cubes core over any [`Source`]; `rows` holds every point row's x-edge scan
+/// ([`Row::scan`]), in order (j fastest, then k).
+pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -> Result<Mesh, PolygonizeError> {
+    let [nx1, ny1, nz1] = x.n;
+    let (nx, ny, nz) = (nx1 - 1, ny1 - 1, nz1 - 1);
+    let slice = nx1 * ny1;
+    let hot = &*HOT;
+    let inside = |idx: usize| src.phi(idx) <= 0.0;
+    debug_assert_eq!(rows.len(), ny1 * nz1);
+
+    // 2. counting the y- and z-edges, within the trimmed spans
+    {
+        let scanned = rows.clone();
+        rows.par_chunks_mut(ny1).enumerate().for_each(|(k, slab)| {
+            for (j, row) in slab.iter_mut().enumerate() {
+                let r = j + ny1 * k;
+                let base = nx1 * r;
+                if j < ny {
+                    let (a, b) = pair_span(&scanned[r], &scanned[r + 1], nx1);
+                    row.counts[1] = (a..b).filter(|&i| inside(base + i) != inside(base + nx1 + i)).count() as u32;
+                }
+                if k < nz {
+                    let (a, b) = pair_span(&scanned[r], &scanned[r + ny1], nx1);
+                    row.counts[2] = (a..b).filter(|&i| inside(base + i) != inside(base + slice + i)).count() as u32;
+                }
+            }
+        });
+    }
+    let column = |base: usize, i: usize| -> usize {
+        // the inside bits of the four corners at x = i of the cell row whose first point is `base`,
+        // at the corner-index positions 0, 2, 4, 6
+        (inside(base + i) as usize)
+            | (inside(base + nx1 + i) as usize) << 2
+            | (inside(base + slice + i) as usize) << 4
+            | (inside(base + slice + nx1 + i) as usize) << 6
+    };
+    let around = |j: usize, k: usize| {
+        let r0 = j + ny1 * k;
+        [r0, r0 + 1, r0 + ny1, r0 + ny1 + 1]
+    };
+    let mut cell_rows: Vec<u64> = try_zeroed(ny * nz, "row counts")?;
+    cell_rows.par_chunks_mut(ny).enumerate().for_each(|(k, slab)| {
+        for (j, out) in slab.iter_mut().enumerate() {
+            let r = around(j, k);
+            let (a, b) = cell_span(r.map(|r| &rows[r]), nx);
+            if a >= b {
+                continue;
+            }
+            let base = nx1 * r[0];
+            let mut left = column(base, a);
+            let mut count = 0u64;
+            for i in a..b {
+                let right = column(base, i + 1);
+                count += hot[left | (right << 1)].count as u64;
+                left = right;
+            }
+            *out = count;
+        }
+    });
+
+    // 3. prefix sums
+    let mut vertex_base: Vec<u64> = try_zeroed(rows.len() + 1, "row offsets")?;
+    for (r, c) in rows.iter().enumerate() {
+        vertex_base[r + 1] = vertex_base[r] + c.counts.iter().map(|&v| v as u64).sum::<u64>();
+    }
+    let mut triangle_base: Vec<u64> = try_zeroed(cell_rows.len() + 1, "row offsets")?;
+    for (r, &c) in cell_rows.iter().enumerate() {
+        triangle_base[r + 1] = triangle_base[r] + c;
+    }
+    drop(cell_rows);
+    let vertices = vertex_base[rows.len()];
+    let triangles = triangle_base[ny * nz];
+    if vertices > u32::MAX as u64 {
+        return Err(PolygonizeError::TooManyVertices { vertices });
+    }
+    let vertex_bytes = if x.normals { VERTEX_BYTES } else { VERTEX_BYTES / 2 };
+    let needed = x
+        .held_bytes
+        .saturating_add(bookkeeping_bytes(x.n))
+        .saturating_add(vertices.saturating_mul(vertex_bytes))
+        .saturating_add(triangles.saturating_mul(TRIANGLE_BYTES));
+    if needed > x.max_bytes {
+        return Err(PolygonizeError::TooLarge { cells: [nx, ny, nz], bytes: needed, limit: x.max_bytes });
+    }
+
+    // 4. vertices, by z-slabs of point rows
+    let mut positions: Vec<Vec3> = try_zeroed(vertices as usize, "vertex positions")?;
+    let mut normals: Vec<Vec3> = if x.normals { try_zeroed(vertices as usize, "vertex normals")? } else { Vec::new() };
+    let slab_vertices = (0..nz1).map(|k| (vertex_base[(k + 1) * ny1] - vertex_base[k * ny1]) as usize);
+    let pos_slabs = split_lengths(&mut positions, slab_vertices.clone());
+    let nrm_slabs: Vec<&mut [Vec3]> =
+        if x.normals { split_lengths(&mut normals, slab_vertices) } else { (0..nz1).map(|_| &mut [][..]).collect() };
+    let fallback: Vec<u32> = pos_slabs
+        .into_par_iter()
+        .zip(nrm_slabs)
+        .enumerate()
+        .map(|(k, (pos, nrm))| {
+            let first = vertex_base[k * ny1];
+            let mut fallback = Vec::new();
+            let mut o = 0usize;
+            let mut emit = |p: [usize; 3], axis: usize, a: usize, b: usize| {
+                let (fa, fb) = (src.phi(a) as f64, src.phi(b) as f64);
+                let t = fa / (fa - fb);
+                let (position, normal) = src.vertex(p, axis, t, x.normals);
+                pos[o] = position;
+                if x.normals {
+                    if normal == Vec3::ZERO {
+                        // provisional: along the edge, from its inside end to its outside end
+                        let d = src.axis_direction(axis);
+                        nrm[o] = if fa <= 0.0 { d } else { -d };
+                        fallback.push((first + o as u64) as u32);
+                    } else {
+                        nrm[o] = normal;
+                    }
+                }
+                o += 1;
+            };
+            for j in 0..ny1 {
+                let r = j + ny1 * k;
+                let row = &rows[r];
+                let base = nx1 * r;
+                if row.counts[0] > 0 {
+                    for i in row.xl as usize..row.xr as usize {
+                        if inside(base + i) != inside(base + i + 1) {
+                            emit([i, j, k], 0, base + i, base + i + 1);
+                        }
+                    }
+                }
+                if row.counts[1] > 0 {
+                    let (a, b) = pair_span(row, &rows[r + 1], nx1);
+                    for i in a..b {
+                        if inside(base + i) != inside(base + nx1 + i) {
+                            emit([i, j, k], 1, base + i, base + nx1 + i);
+                        }
+                    }
+                }
+                if row.counts[2] > 0 {
+                    let (a, b) = pair_span(row, &rows[r + ny1], nx1);
+                    for i in a..b {
+                        if inside(base + i) != inside(base + slice + i) {
+                            emit([i, j, k], 2, base + i, base + slice + i);
+                        }
+                    }
+                }
+            }
+            debug_assert_eq!(o, pos.len());
+            x.progress.add(ny1 as u64);
+            fallback
+        })
+        .flatten()
+        .collect();
+
+    // 5. triangles, by z-slabs of cell rows
+    let mut tris: Vec<[u32; 3]> = try_zeroed(triangles as usize, "triangles")?;
+    let slab_triangles = (0..nz).map(|k| (triangle_base[(k + 1) * ny] - triangle_base[k * ny]) as usize);
+    let tri_slabs = split_lengths(&mut tris, slab_triangles);
+    tri_slabs.into_par_iter().enumerate().for_each(|(k, out)| {
+        let mut o = 0usize;
+        for j in 0..ny {
+            // the four point rows around the cell row: (j, k), (j + 1, k), (j, k + 1), (j + 1, k + 1)
+            let r = around(j, k);
+            let (a, b) = cell_span(r.map(|r| &rows[r]), nx);
+            if a >= b {
+                continue;
+            }
+            let base = nx1 * r[0];
+            let vb = |row: usize, axis: usize| -> u32 {
+                (vertex_base[row] + rows[row].counts[..axis].iter().map(|&c| c as u64).sum::<u64>()) as u32
+            };
+            let xb = [vb(r[0], 0), vb(r[1], 0), vb(r[2], 0), vb(r[3], 0)];
+            let (yb0, yb2) = (vb(r[0], 1), vb(r[2], 1));
+            let (zb0, zb1) = (vb(r[0], 2), vb(r[1], 2));
+            // running counts of crossed edges before x = i (none before the span's start)
+            let mut cx = [0u32; 4];
+            let (mut cy0, mut cy2, mut cz0, mut cz1) = (0u32, 0u32, 0u32, 0u32);
+            let mut left = column(base, a);
+            for i in a..b {
+                let right = column(base, i + 1);
+                let mask = left | (right << 1);
+                left = right;
+                if mask == 0 || mask == 255 {
+                    continue;
+                }
+                let case = &hot[mask];
+                let cr = case.crossed as u32;
+                let bit = |e: u32| (cr >> e) & 1;
+                let mut id = [0u32; 12];
+                for e in 0..4 {
+                    id[e] = xb[e] + cx[e];
+                }
+                id[4] = yb0 + cy0;
+                id[5] = id[4] + bit(4);
+                id[6] = yb2 + cy2;
+                id[7] = id[6] + bit(6);
+                id[8] = zb0 + cz0;
+                id[9] = id[8] + bit(8);
+                id[10] = zb1 + cz1;
+                id[11] = id[10] + bit(10);
+                for t in &case.triangles[..case.count as usize] {
+                    let [a, b, c] = t.map(|e| id[e as usize]);
+                    out[o] = if x.flip { [a, c, b] } else { [a, b, c] };
+                    o += 1;
+                }
+                for (e, c) in cx.iter_mut().enumerate() {
+                    *c += bit(e as u32);
+                }
+                cy0 += bit(4);
+                cy2 += bit(6);
+                cz0 += bit(8);
+                cz1 += bit(10);
+            }
+            debug_assert!(cx.iter().zip(r).all(|(&c, row)| c == rows[row].counts[0]));
+        }
+        debug_assert_eq!(o, out.len());
+        x.progress.add(ny as u64);
+    });
+
+    let mut mesh = Mesh { positions, triangles: tris, normals };
+    if !fallback.is_empty() {
+        fix_normals(&mut mesh, &fallback);
+    }
+    x.progress.finish();
+    Ok(mesh)
+}
+
+/// Gives the vertices whose source normal failed the area-weighted average of their triangles'
+/// normals, keeping the provisional edge direction where that is zero too.
+fn fix_normals(mesh: &mut Mesh, which: &[u32]) {
+    let mut slot = vec![u32::MAX; mesh.positions.len()];
+    for (s, &v) in which.iter().enumerate() {
+        slot[v as usize] = s as u32;
+    }
+    let mut sum = vec![DVec3::ZERO; which.len()];
+    for t in &mesh.triangles {
+        if t.iter().all(|&v| slot[v as usize] == u32::MAX) {
+            continue;
+        }
+        let [a, b, c] = t.map(|v| mesh.positions[v as usize].as_dvec3());
+        let n = (b - a).cross(c - a);
+        for &v in t {
+            if slot[v as usize] != u32::MAX {
+                sum[slot[v as usize] as usize] += n;
+            }
+        }
+    }
+    for (s, &v) in which.iter().enumerate() {
+        if let Some(n) = sum[s].try_normalize() {
+            mesh.normals[v as usize] = n.as_vec3();
+        }
+    }
+}
+
+/// Converts φ to the stored f32: NaN stays NaN (and is refused), infinities and values beyond
+/// f32's range become ±f32::MAX.
+#[inline]
+fn to_f32(v: f64) -> f32 {
+    if v.is_nan() { f32::NAN } else { v.clamp(-(f32::MAX as f64), f32::MAX as f64) as f32 }
+}
+
+struct FieldSource<'a> {
+    field: &'a Field,
+    grid: &'a GridSpec,
+    h: DVec3,
+    values: &'a [f32],
+}
+
+impl Source for FieldSource<'_> {
+    #[inline]
+    fn phi(&self, idx: usize) -> f32 {
+        self.values[idx]
+    }
+
+    fn vertex(&self, p: [usize; 3], axis: usize, t: f64, normal: bool) -> (Vec3, Vec3) {
+        let mut q = self.grid.point(p[0], p[1], p[2]);
+        q[axis] += t * self.h[axis];
+        let n = if normal {
+            let g = self.field.value_and_gradient(q).1;
+            g.try_normalize().map_or(Vec3::ZERO, |g| g.as_vec3())
+        } else {
+            Vec3::ZERO
+        };
+        (q.as_vec3(), n)
+    }
+
+    fn axis_direction(&self, axis: usize) -> Vec3 {
+        Vec3::AXES[axis]
+    }
+}
+
+/// Meshes the surface φ = 0 of `field` over `grid` with marching cubes: one vertex per crossed
+/// lattice edge, triangles facing outward (toward φ > 0), unit normals from the field's gradient
+/// when `options.normals`. The mesh is watertight and consistently oriented wherever the surface
+/// stays strictly inside the grid's box.
+///
+/// `progress(done, total)` is called from worker threads as work completes; the units are
+/// lattice rows: (ny+1)(nz+1) sampled, then as many emitted, then ny·nz rows of cells.
+///
+/// Refuses an invalid grid, a grid whose memory ([`estimate_memory`], then the exact count)
+/// exceeds `options.max_bytes`, and a field that is NaN at a lattice point (naming the point).
+///
+/// ```
+/// use isotrace_field::{Field, Shape};
+/// use isotrace_geom::{Aabb, Point3};
+/// use isotrace_polygonize::{marching_cubes, GridSpec, MeshOptions};
+/// let sphere = Field::shape(Shape::Sphere { radius: 1.0 });
+/// let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 1.2), 24);
+/// let mesh = marching_cubes(&sphere, &grid, &MeshOptions::default(), None)?;
+/// assert!(mesh.is_watertight());
+/// assert!((mesh.volume() - 4.0 / 3.0 * std::f64::consts::PI).abs() < 0.05);
+/// # Ok::<(), isotrace_polygonize::PolygonizeError>(())
+/// ```
+pub fn marching_cubes(
+    field: &Field,
+    grid: &GridSpec,
+    options: &MeshOptions,
+    progress: Progress<'_>,
+) -> Result<Mesh, PolygonizeError> {
+    grid.validate()?;
+    let estimate = estimate_memory(grid);
+    if estimate > options.max_bytes {
+        return Err(PolygonizeError::TooLarge { cells: grid.cells, bytes: estimate, limit: options.max_bytes });
+    }
+    let n = grid.samples();
+    let [nx1, ny1, nz1] = n;
+    let reporter = Reporter::new(progress, 2 * (ny1 * nz1) as u64 + (grid.cells[1] * grid.cells[2]) as u64);
+    field.prepare();
+
+    // 1. sampling, by z-slices cut into tiles; then the x-edge scan of each row while it is in cache
+    let mut values: Vec<f32> = try_zeroed(nx1 * ny1 * nz1, "the field samples")?;
+    let mut rows: Vec<Row> = try_zeroed(ny1 * nz1, "row counts")?;
+    let h = grid.cell_size();
+    let point = |i: usize, j: usize, k: usize| grid.bounds.min + h * DVec3::new(i as f64, j as f64, k as f64);
+    let [nx, ny, nz] = grid.cells;
+    values.par_chunks_mut(nx1 * ny1).zip(rows.par_chunks_mut(ny1)).enumerate().for_each(|(k, (plane, infos))| {
+        for y0 in (0..ny1).step_by(TILE) {
+            let y1 = (y0 + TILE).min(ny1);
+            for x0 in (0..nx1).step_by(TILE) {
+                let x1 = (x0 + TILE).min(nx1);
+                // a tile whose bounds, grown by a cell, are of one sign needs no samples: no edge
+                // from its points crosses, so only their sign is ever read
+                let fill = options.skip_by_bounds.then(|| {
+                    let b = Aabb::new(
+                        point(x0.saturating_sub(1), y0.saturating_sub(1), k.saturating_sub(1)),
+                        point(x1.min(nx), y1.min(ny), (k + 1).min(nz)),
+                    );
+                    let bounds = field.value_bounds(&b);
+                    if bounds.lo > 0.0 {
+                        Some(f32::MAX)
+                    } else if bounds.hi <= 0.0 {
+                        Some(-f32::MAX)
+                    } else {
+                        None
+                    }
+                });
+                for j in y0..y1 {
+                    let row = &mut plane[j * nx1 + x0..j * nx1 + x1];
+                    match fill.flatten() {
+                        Some(v) => row.fill(v),
+                        None => {
+                            for (i, v) in (x0..x1).zip(row) {
+                                *v = to_f32(field.value(point(i, j, k)));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        for (j, info) in infos.iter_mut().enumerate() {
+            let row = &plane[j * nx1..(j + 1) * nx1];
+            *info = Row::scan(nx1 - 1, |i| row[i] <= 0.0);
+        }
+        reporter.add(ny1 as u64);
+    });
+    if let Some(idx) = values.par_iter().position_first(|v| v.is_nan()) {
+        let index = [idx % nx1, (idx / nx1) % ny1, idx / (nx1 * ny1)];
+        let p = grid.point(index[0], index[1], index[2]);
+        return Err(PolygonizeError::NonFinite { what: "the field", index, position: p.to_array() });
+    }
+
+    let src = FieldSource { field, grid, h: grid.cell_size(), values: &values };
+    let held = (values.len() as u64) * SAMPLE_BYTES;
+    extract(
+        &src,
+        rows,
+        &Extract { n, normals: options.normals, flip: false, max_bytes: options.max_bytes, held_bytes: held, progress: &reporter },
+    )
+}
+
+/// A volume in C order (`values[(i · dims[1] + j) · dims[2] + k]`, k fastest), φ = level − value.
+struct VolumeSource<'a> {
+    values: &'a [f32],
+    dims: [usize; 3],
+    level: f32,
+    spacing: [f64; 3],
+    origin: [f64; 3],
+}
+
+impl VolumeSource<'_> {
+    /// φ at array index (i, j, k).
+    #[inline]
+    fn at(&self, i: usize, j: usize, k: usize) -> f64 {
+        self.phi((i * self.dims[1] + j) * self.dims[2] + k) as f64
+    }
+
+    /// ∇φ at array index (i, j, k), by central differences (one-sided at the faces), in world units.
+    fn gradient(&self, ijk: [usize; 3]) -> DVec3 {
+        let mut g = [0.0; 3];
+        for (d, gd) in g.iter_mut().enumerate() {
+            let (mut lo, mut hi) = (ijk, ijk);
+            if ijk[d] > 0 {
+                lo[d] -= 1;
+            }
+            if ijk[d] + 1 < self.dims[d] {
+                hi[d] += 1;
+            }
+            let span = (hi[d] - lo[d]) as f64 * self.spacing[d];
+            *gd = (self.at(hi[0], hi[1], hi[2]) - self.at(lo[0], lo[1], lo[2])) / span;
+        }
+        DVec3::from_array(g)
+    }
+}
+
+impl Source for VolumeSource<'_> {
+    #[inline]
+    fn phi(&self, idx: usize) -> f32 {
+        (self.level - self.values[idx]).clamp(-f32::MAX, f32::MAX)
+    }
+
+    fn vertex(&self, p: [usize; 3], axis: usize, t: f64, normal: bool) -> (Vec3, Vec3) {
+        // lattice (a, b, c), a fastest, is the array's (k, j, i): world axis = 2 − lattice axis
+        let ijk0 = [p[2], p[1], p[0]];
+        let d = 2 - axis;
+        let mut ijk1 = ijk0;
+        ijk1[d] += 1;
+        let mut q = [0.0; 3];
+        for w in 0..3 {
+            q[w] = self.origin[w] + ijk0[w] as f64 * self.spacing[w];
+        }
+        q[d] += t * self.spacing[d];
+        let n = if normal {
+            let g = self.gradient(ijk0).lerp(self.gradient(ijk1), t);
+            g.try_normalize().map_or(Vec3::ZERO, |g| g.as_vec3())
+        } else {
+            Vec3::ZERO
+        };
+        (DVec3::from_array(q).as_vec3(), n)
+    }
+
+    fn axis_direction(&self, axis: usize) -> Vec3 {
+        Vec3::AXES[2 - axis]
+    }
+}
+
+/// Meshes the isosurface `value = level` of a sampled volume, like scikit-image's
+/// `measure.marching_cubes(volume, level, spacing=spacing)` with `gradient_direction="descent"`.
+///
+/// `values` is the volume in C order (numpy C-contiguous): `values[(i · dims[1] + j) · dims[2] + k]`,
+/// k fastest; sample (i, j, k) sits at `origin + (i, j, k) · spacing`. The object is where
+/// `value ≥ level`; triangles and normals face the decreasing values (outward for a density that
+/// is high inside). Normals come from central differences, interpolated along the edge.
+/// Infinite values are allowed (treated as very large); NaN is refused with the index of the
+/// first NaN in memory order.
+pub fn marching_cubes_volume(
+    values: &[f32],
+    dims: [usize; 3],
+    level: f32,
+    spacing: [f32; 3],
+    origin: [f32; 3],
+) -> Result<Mesh, PolygonizeError> {
+    marching_cubes_volume_with(values, dims, level, spacing, origin, &MeshOptions::default())
+}
+
+/// [`marching_cubes_volume`] with options (normals or not, the memory limit).
+pub fn marching_cubes_volume_with(
+    values: &[f32],
+    dims: [usize; 3],
+    level: f32,
+    spacing: [f32; 3],
+    origin: [f32; 3],
+    options: &MeshOptions,
+) -> Result<Mesh, PolygonizeError> {
+    let len = values.len();
+    if dims.iter().any(|&d| d < 2) {
+        return Err(PolygonizeError::BadDims { dims, len, reason: "every axis needs at least 2 samples" });
+    }
+    let product = dims.iter().try_fold(1usize, |n, &d| n.checked_mul(d));
+    if product != Some(len) {
+        return Err(PolygonizeError::BadDims { dims, len, reason: "their product is not the number of values" });
+    }
+    if !level.is_finite() {
+        return Err(PolygonizeError::BadParameter { name: "level", value: level.to_string(), expected: "a finite number" });
+    }
+    if !spacing.iter().all(|s| s.is_finite() && *s > 0.0) {
+        return Err(PolygonizeError::BadParameter {
+            name: "spacing",
+            value: format!("{spacing:?}"),
+            expected: "three positive finite numbers",
+        });
+    }
+    if !origin.iter().all(|o| o.is_finite()) {
+        return Err(PolygonizeError::BadParameter {
+            name: "origin",
+            value: format!("{origin:?}"),
+            expected: "three finite numbers",
+        });
+    }
+    let n = [dims[2], dims[1], dims[0]];
+    let cells = dims.map(|d| d - 1);
+    let estimate = bookkeeping_bytes(n).saturating_add(mesh_allowance(cells));
+    if estimate > options.max_bytes {
+        return Err(PolygonizeError::TooLarge { cells, bytes: estimate, limit: options.max_bytes });
+    }
+    if let Some(idx) = values.par_iter().position_first(|v| v.is_nan()) {
+        let index = [idx / (dims[1] * dims[2]), (idx / dims[2]) % dims[1], idx % dims[2]];
+        let position = [0, 1, 2].map(|d| origin[d] as f64 + index[d] as f64 * spacing[d] as f64);
+        return Err(PolygonizeError::NonFinite { what: "the volume", index, position });
+    }
+    let src = VolumeSource {
+        values,
+        dims,
+        level,
+        spacing: spacing.map(f64::from),
+        origin: origin.map(f64::from),
+    };
+    let reporter = Reporter::new(None, 0);
+    let (nx1, rows_count) = (n[0], n[1] * n[2]);
+    let mut rows: Vec<Row> = try_zeroed(rows_count, "row counts")?;
+    rows.par_iter_mut().enumerate().for_each(|(r, row)| *row = Row::scan(nx1 - 1, |i| src.phi(nx1 * r + i) <= 0.0));
+    extract(
+        &src,
+        rows,
+        &Extract { n, normals: options.normals, flip: true, max_bytes: options.max_bytes, held_bytes: 0, progress: &reporter },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every one of the 256 cases, alone in a 2 × 2 × 2 lattice (one cell) padded to 4 × 4 × 4 with
+    /// outside values, meshes to a closed, outward surface (the padding closes it).
+    #[test]
+    fn every_case_in_a_padded_block_is_closed_and_outward() {
+        for case in 0..=255u32 {
+            let dims = [4usize, 4, 4];
+            let mut v = vec![-1.0f32; 64]; // volume: value −1 < level 0 is outside
+            for c in 0..8 {
+                if case >> c & 1 == 1 {
+                    let (x, y, z) = (1 + (c & 1), 1 + ((c >> 1) & 1), 1 + ((c >> 2) & 1));
+                    v[(x * 4 + y) * 4 + z] = 1.0;
+                }
+            }
+            let mesh = marching_cubes_volume(&v, dims, 0.0, [1.0; 3], [0.0; 3]).unwrap();
+            assert_eq!(mesh.is_empty(), case == 0, "case {case}");
+            let r = mesh.edge_report();
+            assert!(r.is_watertight(), "case {case}: {r:?}");
+            assert!(mesh.is_manifold(), "case {case}");
+            if case != 0 {
+                assert!(mesh.volume() > 0.0, "case {case}: volume {}", mesh.volume());
+            }
+        }
+    }
+
+    /// Every pair of face-adjacent cells, each in any case that agrees on the shared face (16 face
+    /// patterns × 16 × 16 other corners, on each axis), padded with outside: closed and manifold.
+    /// Mesh edges are only ever shared between cells that share a face, so this covers every way
+    /// two cells' triangulations can conflict (for instance by both choosing the same diagonal).
+    #[test]
+    fn every_pair_of_adjacent_cells_meshes_closed() {
+        for axis in 0..3 {
+            let mut dims = [4usize, 4, 4];
+            dims[axis] = 5;
+            for bits in 0..(1u32 << 12) {
+                // the 3 × 2 × 2 points of the two cells, numbered with `axis` running 0..3
+                let mut v = vec![-1.0f32; dims.iter().product()];
+                for p in 0..12 {
+                    if bits >> p & 1 == 1 {
+                        let (s, u, w) = (p % 3, (p / 3) % 2, p / 6);
+                        let ijk = match axis {
+                            0 => [1 + s, 1 + u, 1 + w],
+                            1 => [1 + u, 1 + s, 1 + w],
+                            _ => [1 + u, 1 + w, 1 + s],
+                        };
+                        v[(ijk[0] * dims[1] + ijk[1]) * dims[2] + ijk[2]] = 1.0;
+                    }
+                }
+                let mesh = marching_cubes_volume(&v, dims, 0.0, [1.0; 3], [0.0; 3]).unwrap();
+                let r = mesh.edge_report();
+                assert!(r.is_watertight(), "axis {axis}, corners {bits:012b}: {r:?}");
+                assert!(mesh.is_manifold(), "axis {axis}, corners {bits:012b}");
+            }
+        }
+    }
+
+    #[test]
+    fn split_lengths_cuts_in_order() {
+        let mut v = [1, 2, 3, 4, 5, 6];
+        let parts = split_lengths(&mut v, [2usize, 0, 3, 1].into_iter());
+        assert_eq!(parts.iter().map(|p| p.len()).collect::<Vec<_>>(), vec![2, 0, 3, 1]);
+        assert_eq!(parts[2], &[3, 4, 5]);
+    }
+}
