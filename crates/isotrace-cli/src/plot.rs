@@ -69,7 +69,7 @@ fn curves() -> Vec<(String, Kernel)> {
     let mut v: Vec<(String, Kernel)> = Kernel::ALL
         .iter()
         .map(|k| match k {
-            Kernel::Blinn { blobbiness } => (format!("{} (b = {blobbiness})", k.title()), *k),
+            Kernel::Blinn { blobbiness } => (format!("Blinn blobby (b = {blobbiness})"), *k),
             _ => (k.title().to_string(), *k),
         })
         .collect();

@@ -98,8 +98,8 @@ impl Blobby {
     #[inline]
     pub fn sum(&self, p: Point3) -> f64 {
         let mut f = 0.0;
-        for &id in self.index().candidates(p) {
-            f += self.primitives[id as usize].value(p);
+        for q in self.index().candidates(p) {
+            f += q.value(p);
         }
         f
     }
@@ -109,8 +109,8 @@ impl Blobby {
     pub fn sum_and_gradient(&self, p: Point3) -> (f64, Vector3) {
         let mut f = 0.0;
         let mut g = Vector3::ZERO;
-        for &id in self.index().candidates(p) {
-            let (v, dv) = self.primitives[id as usize].value_and_gradient(p);
+        for q in self.index().candidates(p) {
+            let (v, dv) = q.value_and_gradient(p);
             f += v;
             g += dv;
         }

@@ -1,12 +1,86 @@
 //! A uniform grid over the primitives' supports, so that a field evaluation visits only the
 //! primitives whose support may contain the point (the "spatial index over supports" of DESIGN.md).
 //!
-//! Cells are cubes about the size of a typical support radius; each cell lists, in compressed
+//! Cells are cubes of half the median support radius; each cell lists, in compressed
 //! sparse rows, every primitive whose support box meets it (segments are pruned further by the
 //! distance from the cell to the segment). A point outside the grid has no primitive.
+//!
+//! Each cell's list holds a [`Packed`] copy of its primitives (skeleton, reciprocal radius,
+//! strength, kernel), contiguous in memory, so that an evaluation streams through one array with
+//! no indirection and no division.
 
-use crate::Primitive;
-use isotrace_geom::{Aabb, Point3};
+use crate::{Kernel, Primitive, Skeleton};
+use glam::DVec3;
+use isotrace_geom::{Aabb, Point3, Vector3};
+
+/// A primitive laid out for evaluation: a ball is a segment of zero length.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Packed {
+    start: DVec3,
+    axis: DVec3,
+    /// 1 / |axis|², or 0 for a ball (so that t = 0 and the closest point is `start`).
+    inverse_axis_length2: f64,
+    radius2: f64,
+    inverse_radius2: f64,
+    strength: f64,
+    kernel: Kernel,
+}
+
+impl Packed {
+    fn new(p: &Primitive) -> Self {
+        let (start, end) = match p.skeleton {
+            Skeleton::Point(c) => (c, c),
+            Skeleton::Segment(a, b) => (a, b),
+        };
+        let axis = end - start;
+        let len2 = axis.length_squared();
+        Self {
+            start,
+            axis,
+            inverse_axis_length2: if len2 > 0.0 { 1.0 / len2 } else { 0.0 },
+            radius2: p.radius * p.radius,
+            inverse_radius2: 1.0 / (p.radius * p.radius),
+            strength: p.strength,
+            kernel: p.kernel,
+        }
+    }
+
+    /// p minus its closest point on the skeleton.
+    #[inline(always)]
+    fn offset(&self, p: Point3) -> Vector3 {
+        let d = p - self.start;
+        // balls skip the projection (a well-predicted branch: scenes are mostly one kind)
+        if self.inverse_axis_length2 == 0.0 {
+            return d;
+        }
+        let t = (d.dot(self.axis) * self.inverse_axis_length2).clamp(0.0, 1.0);
+        d - self.axis * t
+    }
+
+    /// The primitive's field at p.
+    #[inline(always)]
+    pub(crate) fn value(&self, p: Point3) -> f64 {
+        let s = self.offset(p).length_squared();
+        if s >= self.radius2 {
+            return 0.0;
+        }
+        self.strength * self.kernel.value_normalized(s * self.inverse_radius2)
+    }
+
+    /// The primitive's field and gradient at p.
+    #[inline(always)]
+    pub(crate) fn value_and_gradient(&self, p: Point3) -> (f64, Vector3) {
+        let d = self.offset(p);
+        let s = d.length_squared();
+        if s >= self.radius2 {
+            return (0.0, Vector3::ZERO);
+        }
+        let q = s * self.inverse_radius2;
+        let value = self.strength * self.kernel.value_normalized(q);
+        let slope = self.strength * self.kernel.derivative_normalized(q) * self.inverse_radius2;
+        (value, d * (2.0 * slope))
+    }
+}
 
 /// Most cells the grid may have, whatever the primitives: 4M cells is 16 MiB of row starts.
 const MAX_CELLS: f64 = 4.0e6;
@@ -20,6 +94,7 @@ pub(crate) struct SupportGrid {
     dims: [usize; 3],
     starts: Vec<u32>,
     items: Vec<u32>,
+    packed: Vec<Packed>,
 }
 
 impl SupportGrid {
@@ -31,8 +106,9 @@ impl SupportGrid {
         let bounds = primitives.iter().fold(Aabb::EMPTY, |b, p| b.union(&p.support_bounds()));
         let mut radii: Vec<f64> = primitives.iter().map(|p| p.radius).collect();
         radii.sort_by(f64::total_cmp);
-        // A cell the size of the median radius: a ball then covers at most 3³ cells.
-        let mut cell = radii[radii.len() / 2];
+        // Cells half the median radius: a point then meets about 3× the primitives that reach it
+        // (1× would need infinitely small cells; the median radius gave 6× and ran 1.6× slower).
+        let mut cell = 0.5 * radii[radii.len() / 2];
         let size = bounds.size();
         let cells_for = |c: f64| (size / c).ceil().max(glam::DVec3::ONE).element_product();
         // Grow the cells until the grid and its lists fit the budget.
@@ -47,6 +123,7 @@ impl SupportGrid {
             dims,
             starts: vec![0; dims[0] * dims[1] * dims[2] + 1],
             items: Vec::new(),
+            packed: Vec::new(),
         };
         // Two passes: count, prefix-sum, fill.
         for pass in 0..2 {
@@ -79,6 +156,7 @@ impl SupportGrid {
                 grid.items = vec![0; *grid.starts.last().unwrap() as usize];
             }
         }
+        grid.packed = grid.items.iter().map(|&id| Packed::new(&primitives[id as usize])).collect();
         grid
     }
 
@@ -101,7 +179,7 @@ impl SupportGrid {
 
     /// The primitives whose support may contain `p`.
     #[inline]
-    pub(crate) fn candidates(&self, p: Point3) -> &[u32] {
+    pub(crate) fn candidates(&self, p: Point3) -> &[Packed] {
         if self.items.is_empty() {
             return &[];
         }
@@ -114,7 +192,7 @@ impl SupportGrid {
             return &[];
         }
         let c = self.flat(i, j, k);
-        &self.items[self.starts[c] as usize..self.starts[c + 1] as usize]
+        &self.packed[self.starts[c] as usize..self.starts[c + 1] as usize]
     }
 
     /// Every primitive whose support may meet the box `b`, each once, in increasing order.

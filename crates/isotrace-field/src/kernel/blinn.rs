@@ -4,6 +4,7 @@
 //! so this is Blinn's `a·e^(−b' r²)` (b' = b/R²) to within that.
 
 /// The kernel at q = (r/R)², unit strength, blobbiness `b`.
+#[inline]
 pub(crate) fn value(q: f64, b: f64) -> f64 {
     if q < 1.0 {
         let floor = (-b).exp();
@@ -14,6 +15,7 @@ pub(crate) fn value(q: f64, b: f64) -> f64 {
 }
 
 /// dk/dq at q.
+#[inline]
 pub(crate) fn derivative(q: f64, b: f64) -> f64 {
     if q < 1.0 { -b * (-b * q).exp() / (1.0 - (-b).exp()) } else { 0.0 }
 }

@@ -2,6 +2,7 @@
 //! the segment-tracing paper's benchmark scenes.
 
 /// The kernel at q = (r/R)², unit strength.
+#[inline]
 pub(crate) fn value(q: f64) -> f64 {
     if q < 1.0 {
         let t = 1.0 - q;
@@ -12,6 +13,7 @@ pub(crate) fn value(q: f64) -> f64 {
 }
 
 /// dk/dq at q.
+#[inline]
 pub(crate) fn derivative(q: f64) -> f64 {
     if q < 1.0 {
         let t = 1.0 - q;

@@ -3,6 +3,7 @@
 //! (The lecture's seed code calls this kernel "Blinn's"; it is Nishimura's.)
 
 /// The kernel at q = (r/R)², unit strength.
+#[inline]
 pub(crate) fn value(q: f64) -> f64 {
     if q < 1.0 / 9.0 {
         1.0 - 3.0 * q
@@ -15,6 +16,7 @@ pub(crate) fn value(q: f64) -> f64 {
 }
 
 /// dk/dq at q.
+#[inline]
 pub(crate) fn derivative(q: f64) -> f64 {
     if q < 1.0 / 9.0 {
         -3.0

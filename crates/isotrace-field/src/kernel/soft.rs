@@ -3,6 +3,7 @@
 //! with zero slope at x = 1.
 
 /// The kernel at q = (r/R)², unit strength.
+#[inline]
 pub(crate) fn value(q: f64) -> f64 {
     if q < 1.0 {
         1.0 + q * (-22.0 / 9.0 + q * (17.0 / 9.0 - q * 4.0 / 9.0))
@@ -12,6 +13,7 @@ pub(crate) fn value(q: f64) -> f64 {
 }
 
 /// dk/dq at q.
+#[inline]
 pub(crate) fn derivative(q: f64) -> f64 {
     if q < 1.0 {
         -22.0 / 9.0 + q * (34.0 / 9.0 - q * 4.0 / 3.0)
