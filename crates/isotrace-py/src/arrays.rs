@@ -7,6 +7,9 @@ use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
+/// A box as Python sees it: ((x0, y0, z0), (x1, y1, z1)).
+pub(crate) type BoundsTuple = ((f64, f64, f64), (f64, f64, f64));
+
 /// Points read from Python, in the field's f64, and whether they came as float32.
 pub(crate) struct Points {
     pub(crate) points: Vec<DVec3>,

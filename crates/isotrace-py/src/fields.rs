@@ -19,7 +19,7 @@ fn kernel_from(name: &str, blobbiness: f64) -> PyResult<Kernel> {
     }
 }
 
-fn bounds_tuple(b: Aabb) -> ((f64, f64, f64), (f64, f64, f64)) {
+fn bounds_tuple(b: Aabb) -> arrays::BoundsTuple {
     (b.min.into(), b.max.into())
 }
 
@@ -101,7 +101,7 @@ impl Blobby {
     }
 
     /// The box outside which F = 0, as ((x0, y0, z0), (x1, y1, z1)), or None with no primitive.
-    fn bounds(&self) -> Option<((f64, f64, f64), (f64, f64, f64))> {
+    fn bounds(&self) -> Option<arrays::BoundsTuple> {
         let b = self.inner.support_bounds();
         (!b.is_empty()).then(|| bounds_tuple(b))
     }
@@ -322,7 +322,7 @@ impl Field {
     }
 
     /// A tight box around the solid, or None when it is unbounded or empty.
-    fn bounds(&self) -> Option<((f64, f64, f64), (f64, f64, f64))> {
+    fn bounds(&self) -> Option<arrays::BoundsTuple> {
         self.inner.surface_bounds(6).map(bounds_tuple)
     }
 

@@ -115,6 +115,12 @@ pub fn polygonize(
     let f = field_of(field)?;
     f.validate().map_err(PyValueError::new_err)?;
     let resolution = resolution.or(scene.map(|s| s.inner.mesh.resolution)).unwrap_or(128);
+    if !(1..=isotrace_scene::MAX_RESOLUTION).contains(&resolution) {
+        return Err(PyValueError::new_err(format!(
+            "resolution must be between 1 and {}, got {resolution}",
+            isotrace_scene::MAX_RESOLUTION
+        )));
+    }
     let region = match (bounds, scene) {
         (Some(b), _) => parse_bounds(b)?,
         (None, Some(s)) => s.inner.bounds().map_err(|e| PyValueError::new_err(e.to_string()))?,
@@ -130,12 +136,6 @@ pub fn polygonize(
             b.expanded(2.0 * b.size().max_element() / resolution.max(1) as f64 + 1e-9)
         }
     };
-    if resolution < 1 || resolution > isotrace_scene::MAX_RESOLUTION {
-        return Err(PyValueError::new_err(format!(
-            "resolution must be between 1 and {}, got {resolution}",
-            isotrace_scene::MAX_RESOLUTION
-        )));
-    }
     let grid = GridSpec::cubic(region, resolution as usize);
     let options = MeshOptions { normals, ..MeshOptions::default() };
     let mesh = py.detach(|| {

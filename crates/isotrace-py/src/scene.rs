@@ -37,7 +37,7 @@ impl Scene {
     }
 
     /// The box to mesh: the scene's own, or a tight box around the surface.
-    fn bounds(&self) -> PyResult<((f64, f64, f64), (f64, f64, f64))> {
+    fn bounds(&self) -> PyResult<crate::arrays::BoundsTuple> {
         let b = self.inner.bounds().map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok((b.min.into(), b.max.into()))
     }
