@@ -1,0 +1,198 @@
+"""isotrace's benchmark harness: every standard workload of BENCHMARKS.md, isotrace and the anchors
+in the same run, as a table of seconds and ratios (these machines are noisy: compare ratios).
+
+    .venv/bin/python bench/run.py                 # every workload
+    .venv/bin/python bench/run.py volume512 animate
+    .venv/bin/python bench/run.py --list
+
+The anchors (VTK Flying Edges, scikit-image, PyMCubes, numpy + scikit-image) are used when they
+are installed: `bash bench/setup.sh` installs them into .venv. Each time is the best of a few runs.
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import workloads as W  # noqa: E402
+
+import isotrace  # noqa: E402
+
+
+def best(fn, reps=3):
+    times, out = [], None
+    for _ in range(reps):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return min(times), out
+
+
+def optional(module):
+    try:
+        return __import__(module)
+    except ImportError:
+        return None
+
+
+ROWS = []
+
+
+def row(workload, tool, seconds, triangles=None, note=""):
+    ROWS.append(dict(workload=workload, tool=tool, seconds=seconds, triangles=triangles, note=note))
+    tri = "" if triangles is None else f"{triangles:>10,}"
+    print(f"  {workload:<16} {tool:<34} {seconds:>9.4f} s {tri:>11} {note}", flush=True)
+
+
+def volume(n):
+    name = f"volume{n}"
+    vol = W.metaball_volume(n)
+    if not hasattr(isotrace, "marching_cubes"):
+        print(f"  {name}: isotrace.marching_cubes is not available in this build")
+        return
+    t, (v, f, _, _) = best(lambda: isotrace.marching_cubes(vol, W.ISO))
+    row(name, "isotrace.marching_cubes", t, len(f))
+    measure = optional("skimage.measure")
+    if measure is not None:
+        from skimage import measure
+        t, (v, f, _, _) = best(lambda: measure.marching_cubes(vol, W.ISO))
+        row(name, "skimage.measure.marching_cubes", t, len(f))
+    mcubes = optional("mcubes")
+    if mcubes is not None:
+        t, (v, f) = best(lambda: mcubes.marching_cubes(vol, W.ISO))
+        row(name, "PyMCubes", t, len(f))
+    vtk = optional("vtk")
+    if vtk is not None:
+        from vtk.util import numpy_support
+        img = vtk.vtkImageData()
+        img.SetDimensions(n, n, n)
+        img.GetPointData().SetScalars(numpy_support.numpy_to_vtk(vol.ravel(order="F"), deep=True))
+
+        def run():
+            fe = vtk.vtkFlyingEdges3D()
+            fe.SetInputData(img)
+            fe.SetValue(0, W.ISO)
+            fe.ComputeNormalsOff()
+            fe.Update()
+            return fe.GetOutput().GetNumberOfPolys()
+
+        t, tris = best(run)
+        row(name, "vtkFlyingEdges3D", t, tris)
+
+
+def blob_field(balls):
+    centers, radius = W.blob_set(balls)
+    f = isotrace.Blobby(kernel="soft", threshold=W.ISO)
+    for c in centers:
+        f.add_ball(c, radius=float(radius))
+    return f
+
+
+def blobs(balls, n):
+    name = f"blobs{balls}@{n}"
+    f = blob_field(balls)
+    # the workload's region is [-1, 1]³ at n³ samples: n − 1 cells along each axis
+    bounds = ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0))
+    methods = [m for m in ("octree", "mc") if m in getattr(isotrace, "METHODS", ["mc"])]
+    for method in methods:
+        t, mesh = best(lambda: isotrace.polygonize(f, bounds=bounds, resolution=n - 1, method=method), reps=3)
+        row(name, f"isotrace.polygonize({method})", t, len(mesh), "watertight" if mesh.is_watertight() else "NOT watertight")
+    measure = optional("skimage.measure")
+    if measure is not None and (balls, n) != (1024, 1024):
+        from skimage import measure
+
+        def run():
+            vol = W.metaball_volume(n, balls)
+            return measure.marching_cubes(vol, W.ISO)
+
+        t, (v, faces, _, _) = best(run, reps=1)
+        row(name, "numpy field + skimage", t, len(faces))
+
+
+ANIMATE = """
+import sys, time, numpy as np
+sys.path.insert(0, {bench!r})
+import workloads as W, isotrace
+method = {method!r}
+fields = []
+for k in range(120):
+    f = isotrace.Blobby(kernel="metaball", threshold=0.5)
+    for c in W.two_metaballs(k):
+        f.add_ball(c, radius=3.0)
+    fields.append(f)
+bounds = ((-3.0, -3.0, -3.0), (3.0, 3.0, 3.0))
+kw = dict(depth=5) if method == "octree" else dict(resolution=32)
+tris = [len(isotrace.polygonize(f, bounds=bounds, method=method, **kw)) for f in fields]
+best = 1e9
+for _ in range(5):
+    t = time.perf_counter()
+    for f in fields:
+        isotrace.polygonize(f, bounds=bounds, method=method, **kw)
+    best = min(best, time.perf_counter() - t)
+print(best, min(tris), max(tris))
+"""
+
+
+def animate():
+    methods = [m for m in ("octree", "mc") if m in getattr(isotrace, "METHODS", ["mc"])]
+    for method in methods:
+        env = dict(os.environ, RAYON_NUM_THREADS="1")
+        script = ANIMATE.format(bench=os.path.dirname(os.path.abspath(__file__)), method=method)
+        out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True)
+        if out.returncode != 0:
+            print(f"  animate ({method}) failed: {out.stderr.strip().splitlines()[-1]}")
+            continue
+        seconds, lo, hi = out.stdout.split()
+        fps = 120 / float(seconds)
+        row("animate", f"isotrace {method}, 1 thread, 120 frames", float(seconds), None, f"{fps:,.0f} frames/s, {lo}-{hi} triangles a frame")
+
+
+WORKLOADS = {
+    "volume512": lambda: volume(512),
+    "volume256": lambda: volume(256),
+    "blobs32@512": lambda: blobs(32, 512),
+    "blobs32@256": lambda: blobs(32, 256),
+    "blobs1024@1024": lambda: blobs(1024, 1024),
+    "animate": animate,
+}
+DEFAULT = ["volume512", "blobs32@512", "blobs1024@1024", "animate"]
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("workloads", nargs="*", default=DEFAULT)
+    parser.add_argument("--list", action="store_true", help="list the workloads")
+    parser.add_argument("--json", help="also write the rows to this JSON file")
+    args = parser.parse_args()
+    if args.list:
+        print("\n".join(WORKLOADS))
+        return
+    print(f"isotrace {isotrace.__version__}, {os.cpu_count()} cores")
+    for w in args.workloads:
+        if w not in WORKLOADS:
+            sys.exit(f"unknown workload {w!r}; known: {', '.join(WORKLOADS)}")
+        WORKLOADS[w]()
+    print("\nratios (anchor seconds / isotrace seconds, same run):")
+    by = {}
+    for r in ROWS:
+        by.setdefault(r["workload"], []).append(r)
+    for w, rows in by.items():
+        ours = [r for r in rows if r["tool"].startswith("isotrace")]
+        if not ours:
+            continue
+        o = min(ours, key=lambda r: r["seconds"])
+        for r in rows:
+            if not r["tool"].startswith("isotrace"):
+                print(f"  {w:<16} {r['tool']:<34} {r['seconds'] / o['seconds']:>7.1f}x  (isotrace: {o['tool']})")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(ROWS, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
