@@ -7,7 +7,7 @@ use crate::{Scene, parse};
 pub const DEFAULT_SCENE: &str = "blob-cluster";
 
 /// (name, description, TOML text) of every built-in scene.
-const SCENES: [(&str, &str, &str); 6] = [
+const SCENES: [(&str, &str, &str); 7] = [
     (
         "two-metaballs",
         "two Nishimura metaballs (strength 1, R = 3, threshold 0.5) at x = ±1.5, merged into a peanut",
@@ -37,6 +37,11 @@ const SCENES: [(&str, &str, &str); 6] = [
         "transforms",
         "rotated, scaled and translated copies of one shared torus-and-capsule node",
         include_str!("../../../scenes/transforms.toml"),
+    ),
+    (
+        "orbiting-metaballs",
+        "the lecture's animation: two Nishimura metaballs (R = 3, threshold 0.5) orbiting, 120 frames at 32³ cells",
+        include_str!("../../../scenes/orbiting-metaballs.toml"),
     ),
 ];
 

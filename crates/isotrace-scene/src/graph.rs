@@ -10,6 +10,7 @@
 
 use crate::SceneError;
 use crate::error::Source;
+use crate::motion::Motion;
 use crate::nodes::{NodeDef, NodeKind};
 use crate::reader::{Named, did_you_mean};
 use isotrace_field::{CsgOp, Field};
@@ -19,8 +20,12 @@ use std::ops::Range;
 /// The root as written in `[scene]`: its name and the span of the name.
 pub(crate) type RootRef<'a> = Option<Named<'a>>;
 
-/// Builds the root's field from the nodes (in text order).
-pub(crate) fn resolve(src: &Source<'_>, nodes: &[NodeDef<'_>], root: RootRef<'_>) -> Result<Field, SceneError> {
+/// Builds the root's field at time 0, and how it moves, from the nodes (in text order).
+pub(crate) fn resolve(
+    src: &Source<'_>,
+    nodes: &[NodeDef<'_>],
+    root: RootRef<'_>,
+) -> Result<(Field, Motion), SceneError> {
     let index: HashMap<&str, usize> = nodes.iter().enumerate().map(|(i, n)| (n.name, i)).collect();
     let names = || nodes.iter().map(|n| n.name);
     // operand lists as indices, checking that every name exists
@@ -65,7 +70,7 @@ pub(crate) fn resolve(src: &Source<'_>, nodes: &[NodeDef<'_>], root: RootRef<'_>
             ),
         ));
     }
-    let mut built: Vec<Option<Field>> = vec![None; nodes.len()];
+    let mut built: Vec<Option<(Field, Motion)>> = vec![None; nodes.len()];
     Ok(build(nodes, &edges, root, &mut built))
 }
 
@@ -168,35 +173,45 @@ fn pick_root(
     }
 }
 
-/// The field of node `i` (children built once and copied where shared).
+/// The field of node `i` at time 0 and its motion (children built once and copied where shared).
+///
+/// Still transforms are merged into still children ([`Field::transformed`]); a transform that
+/// moves, or that places a moving child, stays a node of its own so that [`Motion`] can pose it.
 fn build(
     nodes: &[NodeDef<'_>],
     edges: &[Vec<(usize, Range<usize>)>],
     i: usize,
-    built: &mut Vec<Option<Field>>,
-) -> Field {
+    built: &mut Vec<Option<(Field, Motion)>>,
+) -> (Field, Motion) {
     if let Some(f) = &built[i] {
         return f.clone();
     }
     let node = &nodes[i];
-    let field = match &node.kind {
-        NodeKind::Leaf(f) => f.clone(),
+    let (field, motion) = match &node.kind {
+        NodeKind::Leaf(f, m) => (f.clone(), m.clone()),
         NodeKind::Csg { op, smooth, .. } => {
             let mut operands = edges[i].iter().map(|(j, _)| build(nodes, edges, *j, built));
             let first = operands.next().expect("a Boolean node has at least two operands");
-            operands.fold(first, |acc, b| match op {
-                CsgOp::Union => acc.union(b, *smooth),
-                CsgOp::Intersection => acc.intersection(b, *smooth),
-                CsgOp::Difference => acc.difference(b, *smooth),
+            operands.fold(first, |(acc, acc_motion), (b, b_motion)| {
+                let field = match op {
+                    CsgOp::Union => acc.union(b, *smooth),
+                    CsgOp::Intersection => acc.intersection(b, *smooth),
+                    CsgOp::Difference => acc.difference(b, *smooth),
+                };
+                (field, Motion::csg(acc_motion, b_motion))
             })
         }
     };
-    let field = match node.transform {
-        Some(t) => field.transformed(t),
-        None => field,
+    let placed = match &node.transform {
+        None => (field, motion),
+        Some(track) if track.is_still() && motion.is_still() => (field.transformed(track.at(0.0)), Motion::Still),
+        Some(track) => (
+            Field::Transformed { transform: track.at(0.0), child: Box::new(field) },
+            Motion::Transformed(track.clone(), Box::new(motion)),
+        ),
     };
-    built[i] = Some(field.clone());
-    field
+    built[i] = Some(placed.clone());
+    placed
 }
 
 #[cfg(test)]

@@ -46,9 +46,11 @@
 //! assert_eq!(err.to_string(), "b.toml:3:10: radius must be a finite number, got nan");
 //! ```
 
+mod animation;
 mod builtin;
 mod error;
 mod graph;
+mod motion;
 mod nodes;
 mod reader;
 mod scene;
@@ -56,4 +58,7 @@ mod scene;
 pub use builtin::{DEFAULT_SCENE, builtin, builtin_names, builtin_source};
 pub use error::SceneError;
 pub use nodes::DEFAULT_THRESHOLD;
-pub use scene::{DEFAULT_RESOLUTION, MAX_RESOLUTION, MIN_RESOLUTION, MeshSettings, Scene, load, parse};
+pub use scene::{
+    AnimationSettings, DEFAULT_FPS, DEFAULT_FRAMES, DEFAULT_RESOLUTION, MAX_FPS, MAX_FRAMES, MAX_RESOLUTION,
+    MIN_RESOLUTION, MeshSettings, Scene, load, parse,
+};

@@ -2,10 +2,12 @@
 //! Boolean of other nodes named by reference, each optionally placed by a transform.
 
 use crate::SceneError;
+use crate::animation::{Track, TrackRules, track};
 use crate::error::Source;
+use crate::motion::{Motion, PrimitiveTrack, SkeletonTrack, TransformTrack};
 use crate::reader::{Named, TableReader, Value, describe, did_you_mean, table};
-use glam::{DQuat, DVec3};
-use isotrace_field::{Blobby, CsgOp, Field, Kernel, Primitive, Shape, Transform};
+use glam::DVec3;
+use isotrace_field::{Blobby, CsgOp, Field, Kernel, Shape};
 use std::ops::Range;
 use toml::de::DeValue;
 
@@ -48,15 +50,15 @@ pub(crate) struct NodeDef<'a> {
     pub(crate) span: Range<usize>,
     /// What it is.
     pub(crate) kind: NodeKind<'a>,
-    /// Where it is placed (`None`: as written).
-    pub(crate) transform: Option<Transform>,
+    /// Where it is placed, possibly over time (`None`: as written).
+    pub(crate) transform: Option<TransformTrack>,
 }
 
 /// What a node is.
 #[derive(Debug)]
 pub(crate) enum NodeKind<'a> {
-    /// A blobby sum or a shape.
-    Leaf(Field),
+    /// A blobby sum or a shape: its field at time 0, and how it moves.
+    Leaf(Field, Motion),
     /// A Boolean of the named nodes, folded from the left: at least two, or exactly one for an
     /// `instance` (a copy of another node, placed by its own transform).
     Csg {
@@ -113,12 +115,12 @@ pub(crate) fn parse_node<'a>(
     let allowed: Vec<&str> = ["type"].into_iter().chain(own_keys.iter().copied()).chain(TRANSFORM_KEYS).collect();
     let r = TableReader::new(src, t, span.clone(), format!("{what} ({ty})"), &allowed)?;
     let kind = match ty {
-        "blobby" => NodeKind::Leaf(blobby(&r, name)?),
+        "blobby" => blobby(&r, name)?,
         "union" => csg(&r, CsgOp::Union)?,
         "intersection" => csg(&r, CsgOp::Intersection)?,
         "difference" => csg(&r, CsgOp::Difference)?,
         "instance" => instance(&r)?,
-        _ => NodeKind::Leaf(Field::shape(shape(&r, ty)?)),
+        _ => NodeKind::Leaf(Field::shape(shape(&r, ty)?), Motion::Still),
     };
     Ok(NodeDef { name, span, kind, transform: transform(&r)? })
 }
@@ -217,27 +219,40 @@ fn kernel(r: &TableReader<'_, '_>, default: Kernel, whose: &str) -> Result<Kerne
     }
 }
 
-fn blobby(r: &TableReader<'_, '_>, name: &str) -> Result<Field, SceneError> {
+fn blobby<'a>(r: &TableReader<'_, '_>, name: &str) -> Result<NodeKind<'a>, SceneError> {
     let src = r.source();
     let threshold = r.optional_f64("threshold")?.unwrap_or(DEFAULT_THRESHOLD);
     Blobby::new(threshold).validate().map_err(|m| r.error_at("threshold", m))?;
     let node_kernel = kernel(r, Kernel::SoftObject, "this node's")?;
     let mut primitives = Vec::new();
     let lists = [("balls", "ball", &BALL_KEYS[..]), ("segments", "segment", &SEGMENT_KEYS[..])];
+    let position = TrackRules::<3>::any(true);
+    let positive_radius = |v: [f64; 1]| {
+        if v[0] > 0.0 { Ok(()) } else { Err(format!("radius must be a positive finite number, got {}", v[0])) }
+    };
+    let radius_rules = TrackRules { orbit: false, check: &positive_radius };
+    let any_number = TrackRules::<1>::any(false);
     for (key, singular, keys) in lists {
         for (i, item) in r.optional_array(key)?.unwrap_or_default().iter().enumerate() {
             let what = format!("{singular} {} of node \"{name}\"", i + 1);
             let t = table(src, &format!("each element of {key}"), item)?;
             let p = TableReader::new(src, t, item.span(), what, keys)?;
-            let radius = p.required_f64("radius")?;
-            let strength = p.optional_f64("strength")?.unwrap_or(1.0);
-            let k = kernel(&p, node_kernel, "its")?;
-            let primitive = if key == "balls" {
-                Primitive::ball(p.required_vec3("center")?, radius, strength, k)
-            } else {
-                Primitive::segment(p.required_vec3("start")?, p.required_vec3("end")?, radius, strength, k)
+            let radius = p.required("radius", |v| track(src, "radius", v, &radius_rules))?;
+            let strength = match p.get("strength") {
+                Some(v) => track(src, "strength", v, &any_number)?,
+                None => Track::Still([1.0]),
             };
-            primitive.validate().map_err(|m| placed(&p, keys, m))?;
+            let kernel = kernel(&p, node_kernel, "its")?;
+            let skeleton = if key == "balls" {
+                SkeletonTrack::Ball(p.required("center", |v| track(src, "center", v, &position))?)
+            } else {
+                SkeletonTrack::Segment(
+                    p.required("start", |v| track(src, "start", v, &position))?,
+                    p.required("end", |v| track(src, "end", v, &position))?,
+                )
+            };
+            let primitive = PrimitiveTrack { skeleton, radius, strength, kernel };
+            primitive.at(0.0).validate().map_err(|m| placed(&p, keys, m))?;
             primitives.push(primitive);
         }
     }
@@ -247,12 +262,15 @@ fn blobby(r: &TableReader<'_, '_>, name: &str) -> Result<Field, SceneError> {
              or segments = [{{ start = [0, 0, 0], end = [1, 0, 0], radius = 0.5 }}]"
         )));
     }
-    if !primitives.iter().any(|p| p.strength > 0.0) {
+    if !primitives.iter().any(|p| p.strength.max(0) > 0.0) {
         return Err(r.error(format!(
             "blobby node \"{name}\" has no primitive of positive strength, so its field never reaches the threshold and its surface is empty"
         )));
     }
-    Ok(Field::from(Blobby::from_primitives(threshold, primitives)))
+    let field = Field::from(Blobby::from_primitives(threshold, primitives.iter().map(|p| p.at(0.0)).collect()));
+    let still = primitives.iter().all(PrimitiveTrack::is_still);
+    let motion = if still { Motion::Still } else { Motion::Blobby(primitives) };
+    Ok(NodeKind::Leaf(field, motion))
 }
 
 fn csg<'a>(r: &TableReader<'a, '_>, op: CsgOp) -> Result<NodeKind<'a>, SceneError> {
@@ -283,35 +301,36 @@ fn instance<'a>(r: &TableReader<'a, '_>) -> Result<NodeKind<'a>, SceneError> {
     Ok(NodeKind::Csg { op: CsgOp::Union, of: vec![(name, span)], smooth: 0.0 })
 }
 
-/// The optional `translate`, `rotate` (degrees about x, then y, then z) and `scale` (uniform).
-fn transform(r: &TableReader<'_, '_>) -> Result<Option<Transform>, SceneError> {
-    let translation = r.optional_vec3("translate")?;
-    let degrees = r.optional_vec3("rotate")?;
-    let scale = match r.get("scale") {
-        Some(v) if matches!(v.get_ref(), DeValue::Array(_)) => {
-            return Err(r.error_at(
-                "scale",
-                "scale must be a single number: a non-uniform scale [x, y, z] would stretch distances unevenly and \
-                 break the distance and slope bounds that meshing and ray tracing rely on; change the node's own sizes instead",
-            ));
-        }
-        Some(_) => {
-            let s = r.optional_f64("scale")?.unwrap_or(1.0);
-            if s <= 0.0 {
-                return Err(r.error_at("scale", format!("scale must be a positive number, got {s}")));
-            }
-            Some(s)
-        }
-        None => None,
+/// The optional `translate`, `rotate` (degrees about x, then y, then z) and `scale` (uniform),
+/// each possibly animated.
+fn transform(r: &TableReader<'_, '_>) -> Result<Option<TransformTrack>, SceneError> {
+    let src = r.source();
+    if let Some(v) = r.get("scale")
+        && matches!(v.get_ref(), DeValue::Array(_))
+    {
+        return Err(r.error_at(
+            "scale",
+            "scale must be a single number: a non-uniform scale [x, y, z] would stretch distances unevenly and \
+             break the distance and slope bounds that meshing and ray tracing rely on; change the node's own sizes instead",
+        ));
+    }
+    let position = TrackRules::<3>::any(true);
+    let angles = TrackRules::<3>::any(false);
+    let positive = |v: [f64; 1]| {
+        if v[0] > 0.0 { Ok(()) } else { Err(format!("scale must be a positive number, got {}", v[0])) }
     };
-    if translation.is_none() && degrees.is_none() && scale.is_none() {
+    let scale_rules = TrackRules { orbit: false, check: &positive };
+    let translate = r.get("translate").map(|v| track(src, "translate", v, &position)).transpose()?;
+    let rotate = r.get("rotate").map(|v| track(src, "rotate", v, &angles)).transpose()?;
+    let scale = r.get("scale").map(|v| track(src, "scale", v, &scale_rules)).transpose()?;
+    if translate.is_none() && rotate.is_none() && scale.is_none() {
         return Ok(None);
     }
-    let d = degrees.unwrap_or(DVec3::ZERO);
-    let rotation = DQuat::from_rotation_z(d.z.to_radians())
-        * DQuat::from_rotation_y(d.y.to_radians())
-        * DQuat::from_rotation_x(d.x.to_radians());
-    Ok(Some(Transform { translation: translation.unwrap_or(DVec3::ZERO), rotation, scale: scale.unwrap_or(1.0) }))
+    Ok(Some(TransformTrack {
+        translate: translate.unwrap_or(Track::Still([0.0; 3])),
+        rotate: rotate.unwrap_or(Track::Still([0.0; 3])),
+        scale: scale.unwrap_or(Track::Still([1.0])),
+    }))
 }
 
 #[cfg(test)]
@@ -331,14 +350,14 @@ mod tests {
     #[test]
     fn box_takes_full_sizes() {
         let n = node("[a]\ntype = \"box\"\nsize = [2, 4, 6]").unwrap();
-        let NodeKind::Leaf(Field::Shape(Shape::Box { half_extents })) = n.kind else { panic!() };
+        let NodeKind::Leaf(Field::Shape(Shape::Box { half_extents }), _) = n.kind else { panic!() };
         assert_eq!(half_extents, DVec3::new(1.0, 2.0, 3.0));
     }
 
     #[test]
     fn rotation_order_is_x_then_y_then_z() {
         let n = node("[a]\ntype = \"sphere\"\nradius = 1\nrotate = [90, 90, 0]").unwrap();
-        let t = n.transform.unwrap();
+        let t = n.transform.unwrap().at(0.0);
         // x then y: +y goes to +z (about x), then +z goes to +x (about y)
         assert!((t.rotation * DVec3::Y - DVec3::X).length() < 1e-12);
     }
@@ -346,7 +365,7 @@ mod tests {
     #[test]
     fn plane_normal_is_normalized() {
         let n = node("[a]\ntype = \"plane\"\nnormal = [0, 2, 0]\noffset = 1").unwrap();
-        let NodeKind::Leaf(Field::Shape(Shape::Plane { normal, offset })) = n.kind else { panic!() };
+        let NodeKind::Leaf(Field::Shape(Shape::Plane { normal, offset }), _) = n.kind else { panic!() };
         assert_eq!((normal, offset), (DVec3::Y, 1.0));
     }
 
@@ -358,7 +377,7 @@ mod tests {
              { center = [2, 0, 0], radius = 1, kernel = \"blinn\" }, { center = [3, 0, 0], radius = 1, blobbiness = 2 }]",
         )
         .unwrap();
-        let NodeKind::Leaf(Field::Blobby(b)) = n.kind else { panic!() };
+        let NodeKind::Leaf(Field::Blobby(b), _) = n.kind else { panic!() };
         let kernels: Vec<Kernel> = b.primitives().iter().map(|p| p.kernel).collect();
         assert_eq!(
             kernels,
@@ -390,7 +409,7 @@ mod tests {
         let n = node("[a]\ntype = \"instance\"\nof = \"b\"\nscale = 2").unwrap();
         let NodeKind::Csg { of, .. } = n.kind else { panic!() };
         assert_eq!(of[0].0, "b");
-        assert_eq!(n.transform.unwrap().scale, 2.0);
+        assert_eq!(n.transform.unwrap().at(0.0).scale, 2.0);
         let e = node("[a]\ntype = \"instance\"\nof = [\"b\"]").unwrap_err();
         assert_eq!((e.line, e.column), (3, 6));
     }

@@ -89,9 +89,31 @@ pub(crate) fn number(src: &Source<'_>, name: &str, value: &Value<'_>) -> Result<
             }
             x
         }
-        other => return Err(src.error(value.span(), format!("{name} must be a number, got {}", describe(other)))),
+        other => {
+            return Err(not_animatable(src, name, value).unwrap_or_else(|| {
+                src.error(value.span(), format!("{name} must be a number, got {}", describe(other)))
+            }));
+        }
     };
     Ok(x)
+}
+
+/// The keys that may be animated, for messages.
+pub(crate) const ANIMATABLE: &str = "a ball's center, a segment's start and end, a primitive's radius and strength, \
+                                     and any node's translate, rotate and scale";
+
+/// For a table of keys or an orbit given to a key that cannot change over time: the error saying so.
+fn not_animatable(src: &Source<'_>, name: &str, value: &Value<'_>) -> Option<SceneError> {
+    let DeValue::Table(t) = value.get_ref() else { return None };
+    (t.get("keys").is_some() || t.get("orbit").is_some()).then(|| {
+        src.error(
+            value.span(),
+            format!(
+                "{name} cannot be animated; keys and orbits may be given to {ANIMATABLE} \
+                 (see docs/scene-format.md#animation)"
+            ),
+        )
+    })
 }
 
 /// A value as an integer (floats are refused, even integral ones).
@@ -132,6 +154,9 @@ pub(crate) fn vec3(src: &Source<'_>, name: &str, value: &Value<'_>) -> Result<DV
     let items = match value.get_ref() {
         DeValue::Array(a) => a,
         other => {
+            if let Some(e) = not_animatable(src, name, value) {
+                return Err(e);
+            }
             return Err(src.error(
                 value.span(),
                 format!("{name} must be an array of 3 numbers [x, y, z], got {}", describe(other)),
@@ -218,7 +243,8 @@ impl<'a, 'i> TableReader<'a, 'i> {
         self.src.error(self.span(), message)
     }
 
-    fn required<T>(
+    /// A required key, read by `read` (the error names the table when the key is missing).
+    pub(crate) fn required<T>(
         &self,
         key: &str,
         read: impl FnOnce(&'a Value<'i>) -> Result<T, SceneError>,
@@ -255,11 +281,6 @@ impl<'a, 'i> TableReader<'a, 'i> {
     /// A required `[x, y, z]`.
     pub(crate) fn required_vec3(&self, key: &str) -> Result<DVec3, SceneError> {
         self.required(key, |v| vec3(self.src, key, v))
-    }
-
-    /// An optional `[x, y, z]`.
-    pub(crate) fn optional_vec3(&self, key: &str) -> Result<Option<DVec3>, SceneError> {
-        self.optional(key, |v| vec3(self.src, key, v))
     }
 
     /// A required string, with its span.
@@ -340,7 +361,7 @@ mod tests {
             let e = r.required_vec3("v").unwrap_err();
             assert_eq!((e.line, e.column), (3, 9));
             assert_eq!(e.message, "v.y must be a number, got the string \"x\"");
-            assert!(r.optional_vec3("s").unwrap_err().message.contains("got the integer 4"));
+            assert!(vec3(r.source(), "s", r.get("s").unwrap()).unwrap_err().message.contains("got the integer 4"));
         });
     }
 

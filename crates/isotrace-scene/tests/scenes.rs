@@ -110,3 +110,41 @@ fn csg_part_has_holes_and_a_boss() {
     assert!(at(0.0, 0.0, 0.0) > 0.0 && at(0.0, 1.0, 0.0) > 0.0, "the bore");
     assert!(at(0.5, 1.0, 0.0) < 0.0, "the boss");
 }
+
+#[test]
+fn orbiting_metaballs_is_the_lecture_animation() {
+    use isotrace_field::{Field, Kernel, Skeleton};
+    let scene = builtin("orbiting-metaballs").unwrap();
+    assert!(scene.is_animated() && scene.loops());
+    assert_eq!((scene.frames(), scene.animation.fps), (120, 30.0));
+    assert_eq!(scene.mesh.resolution, 32);
+    assert_eq!(scene.bounds().unwrap(), Aabb::new(glam::DVec3::splat(-3.0), glam::DVec3::splat(3.0)));
+    for frame in 0..120 {
+        let t = scene.frame_time(frame, 120);
+        assert_eq!(t, f64::from(frame) / 120.0);
+        let Field::Blobby(b) = scene.field_at(t) else { panic!() };
+        assert_eq!(b.threshold(), 0.5);
+        let theta = std::f64::consts::TAU * t;
+        let c = glam::DVec3::new(1.5 * theta.cos(), 0.75 * theta.sin(), 0.0);
+        let centers: Vec<_> = b
+            .primitives()
+            .iter()
+            .map(|p| {
+                assert_eq!((p.kernel, p.radius, p.strength), (Kernel::Metaball, 3.0, 1.0));
+                let Skeleton::Point(center) = p.skeleton else { panic!() };
+                center
+            })
+            .collect();
+        assert!((centers[0] - c).length() < 1e-12 && (centers[1] + c).length() < 1e-12, "frame {frame}: {centers:?}");
+    }
+}
+
+#[test]
+fn still_scenes_are_not_animated() {
+    for &(name, _) in builtin_names().iter().filter(|(n, _)| *n != "orbiting-metaballs") {
+        let scene = builtin(name).unwrap();
+        assert!(!scene.is_animated(), "{name}");
+        assert_eq!(scene.frames(), 1, "{name}");
+        assert_eq!(scene.field_at(0.5), scene.field, "{name}");
+    }
+}
