@@ -2,8 +2,10 @@
 //! The only crate that knows the terminal: library errors are printed here, once, as
 //! `error: ...`, and the process exits with status 1 (2 for bad command lines, from clap).
 
+mod animate;
 mod mesh;
 mod plot;
+mod preview;
 mod scenes;
 
 use clap::{Parser, Subcommand};
@@ -21,6 +23,8 @@ struct Cli {
 enum Command {
     /// Mesh a scene's surface with marching cubes and write it (.ply, .obj or .stl).
     Mesh(mesh::MeshArgs),
+    /// Mesh every frame of an animated scene, and write an animated preview (.gif or .png).
+    Animate(animate::AnimateArgs),
     /// List the built-in scenes.
     Scenes,
     /// Validate a scene file (or a built-in name) and summarize it.
@@ -33,6 +37,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Mesh(args) => mesh::run(&args),
+        Command::Animate(args) => animate::run(&args),
         Command::Scenes => scenes::list(),
         Command::Check(args) => scenes::check(&args),
         Command::PlotKernels(args) => plot::run(&args),

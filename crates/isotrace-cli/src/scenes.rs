@@ -51,6 +51,10 @@ pub fn check(args: &CheckArgs) -> Result<(), String> {
     );
     println!("  resolution  {}", scene.mesh.resolution);
     println!("  primitives  {}", count_leaves(&scene.field));
+    if scene.is_animated() {
+        let loops = if scene.loops() { ", loops" } else { "" };
+        println!("  animation   {} frames at {} fps{loops}", scene.frames(), scene.animation.fps);
+    }
     Ok(())
 }
 

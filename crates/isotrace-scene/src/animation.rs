@@ -83,11 +83,10 @@ impl<const N: usize> Keys<N> {
             }
         }
         if self.is_closed() {
-            for c in 0..N {
-                let s = blend(t[n - 1] - t[n - 2], secant(n - 2, c), t[1] - t[0], secant(0, c));
-                slopes[0][c] = s;
-                slopes[n - 1][c] = s;
-            }
+            let seam: [f64; N] =
+                std::array::from_fn(|c| blend(t[n - 1] - t[n - 2], secant(n - 2, c), t[1] - t[0], secant(0, c)));
+            slopes[0] = seam;
+            slopes[n - 1] = seam;
         }
         slopes
     }
@@ -307,13 +306,16 @@ pub(crate) fn track<const N: usize>(
     }
 }
 
+/// A value of a track, checked by [`TrackRules::check`] and placed at its text when it fails.
+type Checked<'c, const N: usize> = dyn Fn([f64; N], &Value<'_>) -> Result<[f64; N], SceneError> + 'c;
+
 /// `keys = [[t, v], ...]` and `interpolate`.
 fn keyframes<const N: usize>(
     src: &Source<'_>,
     name: &str,
     keys_value: &Value<'_>,
     r: &TableReader<'_, '_>,
-    checked: &dyn Fn([f64; N], &Value<'_>) -> Result<[f64; N], SceneError>,
+    checked: &Checked<'_, N>,
 ) -> Result<Track<N>, SceneError> {
     let example = if N == 1 { "[0.5, 2]" } else { "[0.5, [1, 0, 0]]" };
     let items = array(src, "keys", keys_value)?;

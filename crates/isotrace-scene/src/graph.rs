@@ -207,7 +207,7 @@ fn build(
         Some(track) if track.is_still() && motion.is_still() => (field.transformed(track.at(0.0)), Motion::Still),
         Some(track) => (
             Field::Transformed { transform: track.at(0.0), child: Box::new(field) },
-            Motion::Transformed(track.clone(), Box::new(motion)),
+            Motion::Transformed(Box::new(track.clone()), Box::new(motion)),
         ),
     };
     built[i] = Some(placed.clone());

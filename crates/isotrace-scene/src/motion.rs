@@ -101,7 +101,7 @@ pub(crate) enum Motion {
     /// A Boolean node: the motions of its two operands.
     Csg(Box<Motion>, Box<Motion>),
     /// A transformed node whose transform, or whose child, moves (never merged with the child's).
-    Transformed(TransformTrack, Box<Motion>),
+    Transformed(Box<TransformTrack>, Box<Motion>),
 }
 
 impl Motion {
@@ -194,7 +194,7 @@ mod tests {
         assert!((t.rotation * glam::DVec3::Z - glam::DVec3::X).length() < 1e-12);
         assert_eq!(t.scale, 2.0);
         let mut keys = Vec::new();
-        assert!(!Motion::Transformed(spin, Box::new(Motion::Still)).loops_and_key_times(&mut keys));
+        assert!(!Motion::Transformed(Box::new(spin), Box::new(Motion::Still)).loops_and_key_times(&mut keys));
         assert!(motion.loops_and_key_times(&mut keys) && keys.is_empty());
     }
 }
