@@ -148,3 +148,17 @@ fn still_scenes_are_not_animated() {
         assert_eq!(scene.field_at(0.5), scene.field, "{name}");
     }
 }
+
+#[test]
+fn the_animation_example_of_the_format_docs_moves() {
+    let docs =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/scene-format.md")).unwrap();
+    let section = &docs[docs.find("## Animation").expect("an Animation section")..];
+    let start = section.find("```toml\n").unwrap() + "```toml\n".len();
+    let example = &section[start..start + section[start..].find("```").unwrap()];
+    let scene = isotrace_scene::parse(example, "example.toml").unwrap_or_else(|e| panic!("{e}"));
+    assert!(scene.is_animated() && !scene.loops(), "the last ball fades out, so it does not loop");
+    assert_ne!(scene.field_at(0.25), scene.field_at(0.75));
+    let bounds = scene.bounds().unwrap();
+    assert!(bounds.is_finite() && !bounds.is_empty(), "{bounds:?}");
+}
