@@ -173,11 +173,11 @@ pub fn run(args: &AnimateArgs) -> Result<(), String> {
         print_summary(&scene, args, &grid, &tally, elapsed);
     }
     if !tally.not_watertight.is_empty() {
-        return Err(format!(
-            "{} of {frames} frames are not watertight (frames {:?}); the surface may leave the bounds",
+        eprintln!(
+            "warning: {} of {frames} frames are not watertight (frames {:?}): the surface leaves the bounds there",
             tally.not_watertight.len(),
             tally.not_watertight
-        ));
+        );
     }
     Ok(())
 }

@@ -51,7 +51,7 @@ impl AtomicFile {
             .create(true)
             .truncate(true)
             .open(&temporary)
-            .map_err(|e| format!("cannot create {}: {e}", temporary.display()))?;
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         Ok(AtomicFile { path: path.to_path_buf(), temporary, writer: Some(BufWriter::with_capacity(1 << 20, file)) })
     }
 

@@ -123,3 +123,23 @@ fn bad_arguments_are_clear_errors() {
     assert_eq!(out.status.code(), Some(1));
     assert!(text(&out.stderr).starts_with("error: bad.toml:3:10: radius cannot be animated"), "{}", text(&out.stderr));
 }
+
+#[test]
+fn frames_cut_by_the_bounds_are_reported_and_empty_frames_written() {
+    let dir = scratch("cut");
+    let scene = "[mesh]\nresolution = 16\nbounds = [[-2, -2, -2], [2, 2, 2]]\n\
+                 [nodes.b]\ntype = \"blobby\"\n\
+                 balls = [{ radius = 2, center = { keys = [[0, [0, 0, 0]], [1, [6, 0, 0]]] } }]\n";
+    std::fs::write(dir.join("leaving.toml"), scene).unwrap();
+    let out = isotrace(&["animate", "leaving.toml", "-o", "f", "-n", "5"], &dir);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
+    assert!(
+        stdout.contains("5 frames") && stdout.contains("empty") && stdout.contains("NOT all watertight"),
+        "{stdout}"
+    );
+    assert!(stderr.starts_with("warning: ") && stderr.contains("not watertight"), "{stderr}");
+    let last = Mesh::load(dir.join("f/frame_0004.ply")).unwrap();
+    assert!(last.is_empty(), "the ball has left the box");
+    assert!(Mesh::load(dir.join("f/frame_0000.ply")).unwrap().is_watertight());
+}
