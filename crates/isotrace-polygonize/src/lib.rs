@@ -23,10 +23,12 @@ mod error;
 mod grid;
 mod marching_cubes;
 pub mod table;
+mod tetrahedra;
 
 pub use error::{PolygonizeError, human_bytes};
 pub use grid::{GridSpec, estimate_memory};
 pub use marching_cubes::{Progress, marching_cubes, marching_cubes_volume, marching_cubes_volume_with};
+pub use tetrahedra::{Decomposition, estimate_tetrahedra_memory, marching_tetrahedra};
 
 use isotrace_field::Field;
 use isotrace_mesh::Mesh;
@@ -81,16 +83,22 @@ pub enum Method {
     /// Marching cubes over a uniform grid ([`marching_cubes()`]).
     #[default]
     MarchingCubes,
+    /// Marching tetrahedra, 6 tetrahedra a cube around its main diagonal ([`marching_tetrahedra`]).
+    Tetrahedra6,
+    /// Marching tetrahedra, 5 tetrahedra a cube with alternating parity ([`marching_tetrahedra`]).
+    Tetrahedra5,
 }
 
 impl Method {
     /// Every method (the shared property tests run each).
-    pub const ALL: &'static [Method] = &[Method::MarchingCubes];
+    pub const ALL: &'static [Method] = &[Method::MarchingCubes, Method::Tetrahedra6, Method::Tetrahedra5];
 
-    /// The method's short name, as used by the CLI and Python: `mc`.
+    /// The method's short name, as used by the CLI and Python: `mc`, `mt6`, `mt5`.
     pub fn name(self) -> &'static str {
         match self {
             Method::MarchingCubes => "mc",
+            Method::Tetrahedra6 => "mt6",
+            Method::Tetrahedra5 => "mt5",
         }
     }
 
@@ -110,5 +118,7 @@ pub fn polygonize(
 ) -> Result<Mesh, PolygonizeError> {
     match method {
         Method::MarchingCubes => marching_cubes(field, grid, options, progress),
+        Method::Tetrahedra6 => marching_tetrahedra(field, grid, Decomposition::Six, options, progress),
+        Method::Tetrahedra5 => marching_tetrahedra(field, grid, Decomposition::Five, options, progress),
     }
 }

@@ -92,7 +92,7 @@ impl<'a> Reporter<'a> {
         }
     }
 
-    fn finish(&self) {
+    pub(crate) fn finish(&self) {
         if let Some(f) = self.callback {
             f(self.total, self.total);
         }
@@ -121,11 +121,11 @@ pub(crate) struct Row {
     /// The crossed x-edges lie in `xl..xr` (`xl = nx`, `xr = 0` when there are none), so points
     /// `0..=xl` share the state of point 0 and points `xr..=nx` that of point nx (Flying Edges'
     /// trimming).
-    xl: u32,
-    xr: u32,
+    pub(crate) xl: u32,
+    pub(crate) xr: u32,
     /// Whether point 0 and point nx are inside.
-    left: bool,
-    right: bool,
+    pub(crate) left: bool,
+    pub(crate) right: bool,
 }
 
 impl Row {
@@ -175,7 +175,7 @@ fn cell_span(r: [&Row; 4], nx: usize) -> (usize, usize) {
 }
 
 /// Splits `s` into consecutive pieces of the given lengths.
-fn split_lengths<T>(mut s: &mut [T], lengths: impl Iterator<Item = usize>) -> Vec<&mut [T]> {
+pub(crate) fn split_lengths<T>(mut s: &mut [T], lengths: impl Iterator<Item = usize>) -> Vec<&mut [T]> {
     let mut out = Vec::new();
     for len in lengths {
         let (head, tail) = std::mem::take(&mut s).split_at_mut(len);
@@ -422,7 +422,7 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
 
 /// Gives the vertices whose source normal failed the area-weighted average of their triangles'
 /// normals, keeping the provisional edge direction where that is zero too.
-fn fix_normals(mesh: &mut Mesh, which: &[u32]) {
+pub(crate) fn fix_normals(mesh: &mut Mesh, which: &[u32]) {
     let mut slot = vec![u32::MAX; mesh.positions.len()];
     for (s, &v) in which.iter().enumerate() {
         slot[v as usize] = s as u32;
@@ -484,45 +484,17 @@ impl Source for FieldSource<'_> {
     }
 }
 
-/// Meshes the surface φ = 0 of `field` over `grid` with marching cubes: one vertex per crossed
-/// lattice edge, triangles facing outward (toward φ > 0), unit normals from the field's gradient
-/// when `options.normals`. The mesh is watertight and consistently oriented wherever the surface
-/// stays strictly inside the grid's box.
-///
-/// `progress(done, total)` is called from worker threads as work completes; the units are
-/// lattice rows: (ny+1)(nz+1) sampled, then as many emitted, then ny·nz rows of cells.
-///
-/// Refuses an invalid grid, a grid whose memory ([`estimate_memory`], then the exact count)
-/// exceeds `options.max_bytes`, and a field that is NaN at a lattice point (naming the point).
-///
-/// ```
-/// use isotrace_field::{Field, Shape};
-/// use isotrace_geom::{Aabb, Point3};
-/// use isotrace_polygonize::{marching_cubes, GridSpec, MeshOptions};
-/// let sphere = Field::shape(Shape::Sphere { radius: 1.0 });
-/// let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 1.2), 24);
-/// let mesh = marching_cubes(&sphere, &grid, &MeshOptions::default(), None)?;
-/// assert!(mesh.is_watertight());
-/// assert!((mesh.volume() - 4.0 / 3.0 * std::f64::consts::PI).abs() < 0.05);
-/// # Ok::<(), isotrace_polygonize::PolygonizeError>(())
-/// ```
-pub fn marching_cubes(
+/// Pass 1: samples `field` at every lattice point of `grid` (parallel over z-slices cut into
+/// tiles, skipping tiles proven one-signed when `options.skip_by_bounds`), scanning each row's
+/// x-edges while it is in cache; refuses NaN. Returns the samples (x fastest) and the row scans.
+/// Reports `(ny+1)(nz+1)` progress units.
+pub(crate) fn sample_field(
     field: &Field,
     grid: &GridSpec,
     options: &MeshOptions,
-    progress: Progress<'_>,
-) -> Result<Mesh, PolygonizeError> {
-    grid.validate()?;
-    let estimate = estimate_memory(grid);
-    if estimate > options.max_bytes {
-        return Err(PolygonizeError::TooLarge { cells: grid.cells, bytes: estimate, limit: options.max_bytes });
-    }
-    let n = grid.samples();
-    let [nx1, ny1, nz1] = n;
-    let reporter = Reporter::new(progress, 2 * (ny1 * nz1) as u64 + (grid.cells[1] * grid.cells[2]) as u64);
-    field.prepare();
-
-    // 1. sampling, by z-slices cut into tiles; then the x-edge scan of each row while it is in cache
+    reporter: &Reporter<'_>,
+) -> Result<(Vec<f32>, Vec<Row>), PolygonizeError> {
+    let [nx1, ny1, nz1] = grid.samples();
     let mut values: Vec<f32> = try_zeroed(nx1 * ny1 * nz1, "the field samples")?;
     let mut rows: Vec<Row> = try_zeroed(ny1 * nz1, "row counts")?;
     let h = grid.cell_size();
@@ -573,7 +545,47 @@ pub fn marching_cubes(
         let p = grid.point(index[0], index[1], index[2]);
         return Err(PolygonizeError::NonFinite { what: "the field", index, position: p.to_array() });
     }
+    Ok((values, rows))
+}
 
+/// Meshes the surface φ = 0 of `field` over `grid` with marching cubes: one vertex per crossed
+/// lattice edge, triangles facing outward (toward φ > 0), unit normals from the field's gradient
+/// when `options.normals`. The mesh is watertight and consistently oriented wherever the surface
+/// stays strictly inside the grid's box.
+///
+/// `progress(done, total)` is called from worker threads as work completes; the units are
+/// lattice rows: (ny+1)(nz+1) sampled, then as many emitted, then ny·nz rows of cells.
+///
+/// Refuses an invalid grid, a grid whose memory ([`estimate_memory`], then the exact count)
+/// exceeds `options.max_bytes`, and a field that is NaN at a lattice point (naming the point).
+///
+/// ```
+/// use isotrace_field::{Field, Shape};
+/// use isotrace_geom::{Aabb, Point3};
+/// use isotrace_polygonize::{marching_cubes, GridSpec, MeshOptions};
+/// let sphere = Field::shape(Shape::Sphere { radius: 1.0 });
+/// let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 1.2), 24);
+/// let mesh = marching_cubes(&sphere, &grid, &MeshOptions::default(), None)?;
+/// assert!(mesh.is_watertight());
+/// assert!((mesh.volume() - 4.0 / 3.0 * std::f64::consts::PI).abs() < 0.05);
+/// # Ok::<(), isotrace_polygonize::PolygonizeError>(())
+/// ```
+pub fn marching_cubes(
+    field: &Field,
+    grid: &GridSpec,
+    options: &MeshOptions,
+    progress: Progress<'_>,
+) -> Result<Mesh, PolygonizeError> {
+    grid.validate()?;
+    let estimate = estimate_memory(grid);
+    if estimate > options.max_bytes {
+        return Err(PolygonizeError::TooLarge { cells: grid.cells, bytes: estimate, limit: options.max_bytes });
+    }
+    let n = grid.samples();
+    let [_, ny1, nz1] = n;
+    let reporter = Reporter::new(progress, 2 * (ny1 * nz1) as u64 + (grid.cells[1] * grid.cells[2]) as u64);
+    field.prepare();
+    let (values, rows) = sample_field(field, grid, options, &reporter)?;
     let src = FieldSource { field, grid, h: grid.cell_size(), values: &values };
     let held = (values.len() as u64) * SAMPLE_BYTES;
     extract(
