@@ -20,7 +20,7 @@ pub enum MeshError {
     },
     /// The file name's extension names no supported format.
     #[error(
-        "cannot tell the mesh format of {}: extension {extension:?} is not supported (use .ply, .obj or .stl)",
+        "cannot tell the mesh format of {}: extension {extension:?} is not supported (use .ply, .obj, .stl or .glb)",
         path.display()
     )]
     UnsupportedFormat {

@@ -1,5 +1,6 @@
-//! Mesh files: writers for binary PLY, OBJ and binary STL, readers for PLY (ASCII and binary, as
-//! written by common tools), OBJ and STL (binary and ASCII), and format choice by extension.
+//! Mesh files: writers for binary PLY, OBJ, binary STL and glTF binary (.glb), readers for PLY
+//! (ASCII and binary, as written by common tools), OBJ, STL (binary and ASCII) and simple GLB
+//! files, and format choice by extension.
 //!
 //! [`Mesh::save`] writes atomically: into a temporary file in the destination's directory, which
 //! is flushed, synced and then renamed over the destination, so a failed write never leaves a
@@ -15,6 +16,7 @@
 //! # Ok::<(), isotrace_mesh::MeshError>(())
 //! ```
 
+mod gltf;
 mod obj;
 mod ply;
 mod stl;
@@ -34,11 +36,13 @@ pub enum Format {
     Obj,
     /// STL: written binary; read binary and ASCII.
     Stl,
+    /// glTF 2.0 binary (.glb): one mesh, one indexed triangle primitive.
+    Glb,
 }
 
 impl Format {
     /// Every format.
-    pub const ALL: [Format; 3] = [Format::Ply, Format::Obj, Format::Stl];
+    pub const ALL: [Format; 4] = [Format::Ply, Format::Obj, Format::Stl, Format::Glb];
 
     /// The usual file extension, without the dot.
     pub fn extension(self) -> &'static str {
@@ -46,6 +50,7 @@ impl Format {
             Format::Ply => "ply",
             Format::Obj => "obj",
             Format::Stl => "stl",
+            Format::Glb => "glb",
         }
     }
 
@@ -55,6 +60,7 @@ impl Format {
             Format::Ply => "PLY",
             Format::Obj => "OBJ",
             Format::Stl => "STL",
+            Format::Glb => "glTF binary",
         }
     }
 
@@ -69,7 +75,7 @@ impl Format {
 }
 
 impl Mesh {
-    /// Writes the mesh to `path` in the format its extension names (.ply, .obj, .stl; any case),
+    /// Writes the mesh to `path` in the format its extension names (.ply, .obj, .stl, .glb; any case),
     /// atomically. See the [module page](crate::io).
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), MeshError> {
         let path = path.as_ref();
@@ -84,10 +90,14 @@ impl Mesh {
         if format == Format::Stl && u32::try_from(self.triangles.len()).is_err() {
             return Err(MeshError::TooLargeForFormat { format: "binary STL", count: self.triangles.len(), what: "triangles" });
         }
+        if format == Format::Glb && u32::try_from(gltf::file_size(self)).is_err() {
+            return Err(MeshError::TooLargeForFormat { format: "glTF binary (4 GiB)", count: self.triangles.len(), what: "triangles" });
+        }
         write_atomically(path, |w| match format {
             Format::Ply => self.write_ply(w),
             Format::Obj => self.write_obj(w),
             Format::Stl => self.write_stl(w),
+            Format::Glb => self.write_glb(w),
         })
     }
 
@@ -107,6 +117,7 @@ impl Mesh {
             Format::Ply => ply::read(bytes),
             Format::Obj => obj::read(bytes),
             Format::Stl => stl::read(bytes),
+            Format::Glb => gltf::read(bytes),
         }
         .map_err(parse)?;
         mesh.validate()?;
@@ -134,6 +145,14 @@ impl Mesh {
     /// normal (from its corners), its three corners and a zero attribute word.
     pub fn write_stl<W: Write>(&self, w: W) -> io::Result<()> {
         stl::write(self, w)
+    }
+
+    /// Writes glTF 2.0 binary: a JSON chunk describing one mesh with one triangle primitive
+    /// (`POSITION` with its bounds, `NORMAL` when the mesh has normals, UNSIGNED_INT indices)
+    /// and a BIN chunk holding them, every section 4-byte aligned. An empty mesh is a document
+    /// with no mesh; vertices without triangles are a point primitive.
+    pub fn write_glb<W: Write>(&self, w: W) -> io::Result<()> {
+        gltf::write(self, w)
     }
 }
 
