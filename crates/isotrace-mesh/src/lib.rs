@@ -1,8 +1,8 @@
 //! Indexed triangle meshes for isotrace: the [`Mesh`] type (f32 positions, u32 triangles, optional
 //! per-vertex normals), measures (area, signed volume, bounds), topological checks (boundary,
 //! non-manifold and inconsistently oriented edges, watertightness, Euler characteristic, connected
-//! components), exact-position welding, and readers and writers for PLY, OBJ, STL and glTF
-//! binary (.glb).
+//! components, and per component its genus ([`Component`])), exact-position welding, and readers
+//! and writers for PLY, OBJ, STL and glTF binary (.glb).
 //!
 //! Conventions: triangles are counter-clockwise seen from outside (their right-hand normal points
 //! outward), so a closed, outward-oriented mesh has a positive [`Mesh::volume`].
@@ -16,11 +16,13 @@
 //! assert!((cube.area() - 6.0).abs() < 1e-12);
 //! ```
 
+mod components;
 mod error;
 pub mod io;
 mod mesh;
 mod topology;
 
+pub use components::Component;
 pub use error::MeshError;
 pub use io::Format;
 pub use mesh::Mesh;
