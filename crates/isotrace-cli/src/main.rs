@@ -2,6 +2,7 @@
 //! The only crate that knows the terminal: library errors are printed here, once, as
 //! `error: ...`, and the process exits with status 1 (2 for bad command lines, from clap).
 
+mod check_mesh;
 mod mesh;
 mod plot;
 mod scenes;
@@ -27,6 +28,8 @@ enum Command {
     Check(scenes::CheckArgs),
     /// Plot every force function F(r) on one chart (the lecture's "comparison of force functions").
     PlotKernels(plot::PlotArgs),
+    /// Check a mesh file (.ply, .obj, .stl, .glb): watertight, manifold, orientation, genus, area, volume.
+    CheckMesh(check_mesh::CheckMeshArgs),
 }
 
 fn main() -> ExitCode {
@@ -36,6 +39,10 @@ fn main() -> ExitCode {
         Command::Scenes => scenes::list(),
         Command::Check(args) => scenes::check(&args),
         Command::PlotKernels(args) => plot::run(&args),
+        Command::CheckMesh(args) => match check_mesh::run(&args) {
+            Ok(passed) if !passed => return ExitCode::FAILURE,
+            other => other.map(|_| ()),
+        },
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
