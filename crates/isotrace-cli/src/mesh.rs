@@ -12,7 +12,7 @@ use std::time::Instant;
 pub struct MeshArgs {
     /// A scene file (TOML) or a built-in scene name; the default is the built-in `blob-cluster`.
     pub scene: Option<String>,
-    /// The output mesh; the format follows the extension: .ply (binary), .obj, .stl (binary).
+    /// The output mesh; the format follows the extension: .ply (binary), .obj, .stl (binary), .glb.
     /// Default: `<scene name>.ply`.
     #[arg(short, long)]
     pub output: Option<PathBuf>,

@@ -89,9 +89,10 @@ fn a_torus_has_genus_one() {
 #[test]
 fn a_mesh_with_a_hole_fails() {
     let dir = scratch("hole");
-    std::fs::write(dir.join("holed.obj"), cube_obj(|t| {
+    let holed = cube_obj(|t| {
         t.remove(4);
-    })).unwrap();
+    });
+    std::fs::write(dir.join("holed.obj"), holed).unwrap();
     let out = isotrace(&["check-mesh", "holed.obj"], &dir);
     let report = text(&out.stdout);
     assert_eq!(out.status.code(), Some(1), "{report}");

@@ -4,7 +4,8 @@
 //! in code ([`table`]) and a Flying Edges style parallel driver (Schroeder, Maynard and Geveci
 //! 2015): one vertex per crossed lattice edge, no hash map, no merging pass. Meshes are watertight
 //! and consistently oriented (triangles and normals face φ > 0, outward) wherever the surface stays
-//! strictly inside the grid.
+//! strictly inside the grid. Also [marching tetrahedra](marching_tetrahedra()) with six or five
+//! (alternating) tetrahedra a cube, on the same driver.
 //!
 //! ```
 //! use isotrace_field::{Blobby, Field, Kernel};

@@ -304,7 +304,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Mesh, String> {
                     }
                     None => (0..part.positions.len() as u32).collect(),
                 };
-                if indices.len() % 3 != 0 {
+                if !indices.len().is_multiple_of(3) {
                     return Err(format!("{what}: {} indices is not a whole number of triangles", indices.len()));
                 }
                 if let Some(bad) = indices.iter().find(|&&i| i as usize >= part.positions.len()) {

@@ -64,7 +64,7 @@ fn every_tetrahedron_case_is_oriented_outward() {
     for (config, cube) in CUBES.iter().enumerate() {
         for t in &cube.tetrahedra {
             let v = t.map(corner);
-            for case in 0..16usize {
+            for (case, triangles) in cases.iter().enumerate() {
                 for _ in 0..20 {
                     let phi: [f64; 4] = std::array::from_fn(|u| {
                         let m = 0.01 + rng.next();
@@ -79,7 +79,7 @@ fn every_tetrahedron_case_is_oriented_outward() {
                         let s = phi[a] / (phi[a] - phi[b]);
                         v[a] + s * (v[b] - v[a])
                     };
-                    for tri in &cases[case] {
+                    for tri in triangles {
                         let [p, q, r] = tri.map(at);
                         let n = (q - p).cross(r - p);
                         assert!(n.length() > 1e-12, "config {config}, tetrahedron {t:?}, case {case:04b}: degenerate");
@@ -298,12 +298,12 @@ fn one_vertex_per_crossed_edge_against_brute_force() {
 
 #[test]
 fn slots_match_the_cube_edges_for_both_parities() {
-    for slot in 0..SLOTS {
-        assert_eq!(slot_of_mask(SLOT_MASK[slot]), slot);
+    for (slot, &mask) in SLOT_MASK.iter().enumerate() {
+        assert_eq!(slot_of_mask(mask), slot);
         for odd in [false, true] {
             let [a, b] = slot_ends(Decomposition::Five, slot, odd);
-            assert_eq!(a ^ b, SLOT_MASK[slot], "slot {slot}: the ends span the slot's axes");
-            assert_eq!(slot_ends(Decomposition::Six, slot, odd), [0, SLOT_MASK[slot]]);
+            assert_eq!(a ^ b, mask, "slot {slot}: the ends span the slot's axes");
+            assert_eq!(slot_ends(Decomposition::Six, slot, odd), [0, mask]);
         }
     }
     assert_eq!(slot_count(Decomposition::Five), 6);
