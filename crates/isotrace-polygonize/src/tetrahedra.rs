@@ -53,12 +53,16 @@ use isotrace_mesh::Mesh;
 use rayon::prelude::*;
 use std::sync::LazyLock;
 
-/// How each lattice cube is cut into tetrahedra.
+/// How each lattice cube is cut into tetrahedra for [`marching_tetrahedra`]. Both tile space
+/// consistently: every cube face is cut along the same diagonal from both sides.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Decomposition {
-    /// Six tetrahedra around the main diagonal, the same in every cube.
+    /// Six tetrahedra around the main diagonal from corner (0, 0, 0) to (1, 1, 1), the same in
+    /// every cube (`mt6`).
     Six,
-    /// Five tetrahedra, the central one alternating with the parity of `i + j + k`.
+    /// Five tetrahedra: a central one on four pairwise-diagonal corners, those whose lattice
+    /// coordinates have an even sum `i + j + k`, so it alternates from cube to cube, and four
+    /// corner ones (`mt5`).
     Five,
 }
 
@@ -556,7 +560,9 @@ pub fn estimate_tetrahedra_memory(grid: &GridSpec) -> u64 {
 /// decomposition of the cubes: one vertex per crossed edge of the tetrahedral mesh, triangles
 /// facing outward (toward φ > 0), unit normals from the field's gradient when
 /// `options.normals`. The mesh is watertight, manifold and consistently oriented wherever the
-/// surface stays strictly inside the grid's box. See the [module page](self).
+/// surface stays strictly inside the grid's box. It is exactly the zero set of the piecewise-linear
+/// interpolant of the samples over the tetrahedra ([`Decomposition`]), so no ambiguity rule is
+/// needed; it has about three times the triangles of [`marching_cubes()`](crate::marching_cubes()).
 ///
 /// `progress(done, total)` is called from worker threads; the units are lattice rows:
 /// (ny+1)(nz+1) sampled, then as many emitted, then ny·nz rows of cells.
