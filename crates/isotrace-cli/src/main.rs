@@ -3,6 +3,7 @@
 //! `error: ...`, and the process exits with status 1 (2 for bad command lines, from clap).
 
 mod animate;
+mod check_mesh;
 mod mesh;
 mod plot;
 mod preview;
@@ -21,7 +22,7 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Mesh a scene's surface with marching cubes and write it (.ply, .obj or .stl).
+    /// Mesh a scene's surface with marching cubes and write it (.ply, .obj, .stl or .glb).
     Mesh(mesh::MeshArgs),
     /// Mesh every frame of an animated scene, and write an animated preview (.gif or .png).
     Animate(animate::AnimateArgs),
@@ -31,6 +32,8 @@ enum Command {
     Check(scenes::CheckArgs),
     /// Plot every force function F(r) on one chart (the lecture's "comparison of force functions").
     PlotKernels(plot::PlotArgs),
+    /// Check a mesh file (.ply, .obj, .stl, .glb): watertight, manifold, orientation, genus, area, volume.
+    CheckMesh(check_mesh::CheckMeshArgs),
 }
 
 fn main() -> ExitCode {
@@ -41,6 +44,10 @@ fn main() -> ExitCode {
         Command::Scenes => scenes::list(),
         Command::Check(args) => scenes::check(&args),
         Command::PlotKernels(args) => plot::run(&args),
+        Command::CheckMesh(args) => match check_mesh::run(&args) {
+            Ok(passed) if !passed => return ExitCode::FAILURE,
+            other => other.map(|_| ()),
+        },
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
