@@ -146,22 +146,20 @@ impl Blobby {
 
     /// Sound bounds of F over the box `b`: the sum of each reaching primitive's exact range.
     pub fn sum_bounds(&self, b: &Aabb) -> Interval {
-        let mut ids = Vec::new();
-        self.index().candidates_in(b, &mut ids);
         let (mut lo, mut hi) = (0.0, 0.0);
-        for id in ids {
+        self.index().for_each_candidate_in(b, |id| {
             let (l, h) = self.primitives[id as usize].value_range(b);
             lo += l;
             hi += h;
-        }
+        });
         Interval::new(lo, hi)
     }
 
     /// A bound on |∇F| over the box `b`: the sum of the reaching primitives' slope bounds.
     pub fn slope_bound(&self, b: &Aabb) -> f64 {
-        let mut ids = Vec::new();
-        self.index().candidates_in(b, &mut ids);
-        ids.iter().map(|&id| self.primitives[id as usize].slope_bound(b)).sum()
+        let mut sum = 0.0;
+        self.index().for_each_candidate_in(b, |id| sum += self.primitives[id as usize].slope_bound(b));
+        sum
     }
 
     /// The global Lipschitz constant Σ |aᵢ| max|kᵢ'|: safe but, for many primitives, very loose.

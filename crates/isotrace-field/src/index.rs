@@ -171,9 +171,11 @@ impl SupportGrid {
 
     /// The inclusive range of cells that meet the box (clamped to the grid).
     fn cell_range(&self, b: &Aabb) -> ([usize; 3], [usize; 3]) {
-        let lo = ((b.min - self.origin) * self.inverse_cell).floor();
-        let hi = ((b.max - self.origin) * self.inverse_cell).floor();
-        let clamp = |v: f64, a: usize| (v.max(0.0) as usize).min(self.dims[a] - 1);
+        let lo = (b.min - self.origin) * self.inverse_cell;
+        let hi = (b.max - self.origin) * self.inverse_cell;
+        // `as usize` truncates toward zero and saturates (negative and NaN give 0), which is the
+        // floor wherever the clamp leaves the value, without a call to libm's floor
+        let clamp = |v: f64, a: usize| (v as usize).min(self.dims[a] - 1);
         ([clamp(lo.x, 0), clamp(lo.y, 1), clamp(lo.z, 2)], [clamp(hi.x, 0), clamp(hi.y, 1), clamp(hi.z, 2)])
     }
 
@@ -193,6 +195,49 @@ impl SupportGrid {
         }
         let c = self.flat(i, j, k);
         &self.packed[self.starts[c] as usize..self.starts[c + 1] as usize]
+    }
+
+    /// Calls `f` with every primitive whose support may meet the box `b`, each once, in
+    /// increasing order. A box within one cell (the common case for the small boxes of
+    /// polygonizers) reads that cell's list as it is; a larger box collects, sorts and dedups the
+    /// lists in a per-thread buffer, so that neither allocates once warm.
+    #[inline]
+    pub(crate) fn for_each_candidate_in(&self, b: &Aabb, mut f: impl FnMut(u32)) {
+        thread_local! {
+            static SCRATCH: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
+        }
+        if self.items.is_empty() || b.is_empty() {
+            return;
+        }
+        let (lo, hi) = self.cell_range(b);
+        if lo == hi {
+            if !self.bounds().overlaps(b) {
+                return;
+            }
+            let c = self.flat(lo[0], lo[1], lo[2]);
+            for &id in &self.items[self.starts[c] as usize..self.starts[c + 1] as usize] {
+                f(id);
+            }
+            return;
+        }
+        SCRATCH.with(|scratch| match scratch.try_borrow_mut() {
+            Ok(mut ids) => {
+                self.candidates_in(b, &mut ids);
+                ids.iter().for_each(|&id| f(id));
+            }
+            // re-entered from `f` itself: fall back to a buffer of its own
+            Err(_) => {
+                let mut ids = Vec::new();
+                self.candidates_in(b, &mut ids);
+                ids.iter().for_each(|&id| f(id));
+            }
+        });
+    }
+
+    /// The box the grid covers.
+    fn bounds(&self) -> Aabb {
+        let size = glam::DVec3::new(self.dims[0] as f64, self.dims[1] as f64, self.dims[2] as f64) * self.cell;
+        Aabb::new(self.origin, self.origin + size)
     }
 
     /// Every primitive whose support may meet the box `b`, each once, in increasing order.

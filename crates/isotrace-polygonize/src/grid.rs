@@ -49,6 +49,32 @@ impl GridSpec {
         Self { bounds: Aabb::new(min, max), cells }
     }
 
+    /// The grid of an octree of depth `depth` over `bounds`: 2^depth cubic cells along the box's
+    /// longest axis ([`GridSpec::cubic`]), so that the octree's root cube, 2^depth cells a side,
+    /// covers it. Depth 5 is the 32-cell grid of the classic animated-blobs demo. Refuses depths
+    /// above [`GridSpec::MAX_DEPTH`].
+    ///
+    /// ```
+    /// use isotrace_geom::{Aabb, Point3};
+    /// use isotrace_polygonize::GridSpec;
+    /// let grid = GridSpec::for_depth(Aabb::around(Point3::ZERO, 3.0), 5)?;
+    /// assert_eq!(grid.cells, [32, 32, 32]);
+    /// # Ok::<(), isotrace_polygonize::PolygonizeError>(())
+    /// ```
+    pub fn for_depth(bounds: Aabb, depth: u32) -> Result<Self, PolygonizeError> {
+        if depth > Self::MAX_DEPTH {
+            return Err(PolygonizeError::BadParameter {
+                name: "depth",
+                value: depth.to_string(),
+                expected: "at most 19 (the octree indexes at most 2²⁰ − 1 cells a side)",
+            });
+        }
+        Ok(Self::cubic(bounds, 1 << depth))
+    }
+
+    /// The deepest octree [`GridSpec::for_depth`] accepts.
+    pub const MAX_DEPTH: u32 = 19;
+
     /// The lattice points per axis: `cells + 1`.
     pub fn samples(&self) -> [usize; 3] {
         self.cells.map(|c| c.saturating_add(1))

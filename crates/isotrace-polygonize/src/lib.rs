@@ -2,7 +2,11 @@
 //!
 //! Today: [marching cubes](marching_cubes()) (Lorensen and Cline 1987) with a case table generated
 //! in code ([`table`]) and a Flying Edges style parallel driver (Schroeder, Maynard and Geveci
-//! 2015): one vertex per crossed lattice edge, no hash map, no merging pass. Meshes are watertight
+//! 2015): one vertex per crossed lattice edge, no hash map, no merging pass; the adaptive
+//! [octree](octree()) that skips space by the field's bounds and meshes at one level; and
+//! [continuation](continuation()) from the primitives (Bloomenthal 1988). The last two mesh a
+//! sparse set of lattice cells with the dense driver's case table and interpolation, so all three
+//! give the same mesh where they mesh the same cells. Meshes are watertight
 //! and consistently oriented (triangles and normals face φ > 0, outward) wherever the surface stays
 //! strictly inside the grid.
 //!
@@ -19,14 +23,20 @@
 //! # Ok::<(), isotrace_polygonize::PolygonizeError>(())
 //! ```
 
+pub mod continuation;
 mod error;
 mod grid;
+mod lattice_map;
 mod marching_cubes;
+pub mod octree;
+mod sparse;
 pub mod table;
 
 pub use error::{PolygonizeError, human_bytes};
 pub use grid::{GridSpec, estimate_memory};
+pub use continuation::{Continuation, ContinuationStats, continuation, seed_points};
 pub use marching_cubes::{Progress, marching_cubes, marching_cubes_volume, marching_cubes_volume_with};
+pub use octree::{DEFAULT_LEAF_SIZE, Octree, OctreeStats, octree};
 
 use isotrace_field::Field;
 use isotrace_mesh::Mesh;
@@ -81,16 +91,25 @@ pub enum Method {
     /// Marching cubes over a uniform grid ([`marching_cubes()`]).
     #[default]
     MarchingCubes,
+    /// The adaptive octree ([`octree()`]): the marching cubes mesh of the same grid, sampling
+    /// only the cells that the field's bounds cannot prove empty or full. With a depth D, use
+    /// [`GridSpec::for_depth`] (2^D cells along the longest axis).
+    Octree,
+    /// Continuation from the primitives ([`continuation()`]): the marching cubes mesh of the
+    /// surface components the seeds reach, sampling only cells on the surface.
+    Continuation,
 }
 
 impl Method {
     /// Every method (the shared property tests run each).
-    pub const ALL: &'static [Method] = &[Method::MarchingCubes];
+    pub const ALL: &'static [Method] = &[Method::MarchingCubes, Method::Octree, Method::Continuation];
 
-    /// The method's short name, as used by the CLI and Python: `mc`.
+    /// The method's short name, as used by the CLI and Python: `mc`, `octree`, `continuation`.
     pub fn name(self) -> &'static str {
         match self {
             Method::MarchingCubes => "mc",
+            Method::Octree => "octree",
+            Method::Continuation => "continuation",
         }
     }
 
@@ -100,7 +119,10 @@ impl Method {
     }
 }
 
-/// Meshes `field` over `grid` with `method`.
+/// Meshes `field` over `grid` with `method`. Every method meshes on the lattice of `grid`; for the
+/// octree, a depth D (`--depth D` in the CLI, `depth=D` in Python) stands for the grid
+/// [`GridSpec::for_depth`]`(bounds, D)` of 2^D cells along the longest axis, and a resolution N
+/// works too (the octree's root block is clipped to the grid).
 pub fn polygonize(
     field: &Field,
     grid: &GridSpec,
@@ -110,5 +132,7 @@ pub fn polygonize(
 ) -> Result<Mesh, PolygonizeError> {
     match method {
         Method::MarchingCubes => marching_cubes(field, grid, options, progress),
+        Method::Octree => octree(field, grid, options, progress),
+        Method::Continuation => continuation(field, grid, options, progress),
     }
 }

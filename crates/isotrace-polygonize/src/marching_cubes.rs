@@ -44,10 +44,13 @@ const TILE: usize = 16;
 pub type Progress<'a> = Option<&'a (dyn Fn(u64, u64) + Sync)>;
 
 /// The case table in the form the inner loops want.
-struct HotCase {
-    crossed: u16,
-    count: u8,
-    triangles: [[u8; 3]; 12],
+pub(crate) struct HotCase {
+    /// The 12-bit mask of the crossed edges.
+    pub(crate) crossed: u16,
+    /// The number of triangles.
+    pub(crate) count: u8,
+    /// The triangles (the first `count`), as edge indices, facing outward.
+    pub(crate) triangles: [[u8; 3]; 12],
 }
 
 static HOT: LazyLock<Vec<HotCase>> = LazyLock::new(|| {
@@ -61,6 +64,17 @@ static HOT: LazyLock<Vec<HotCase>> = LazyLock::new(|| {
         })
         .collect()
 });
+
+/// The triangulation of one cell, given the mask of its inside corners (bit `c` set when corner
+/// `c` has φ ≤ 0) and, lazily, its eight φ values in corner order: the one place where every
+/// polygonizer on the marching cubes lattice (dense, octree, continuation) turns a cell into
+/// triangles, so that they all agree. Today a lookup of the generated table by the mask alone; a
+/// rule that reads values (an asymptotic decider) would call `values` for the ambiguous masks.
+#[inline(always)]
+pub(crate) fn cell_case(mask: usize, values: impl FnOnce() -> [f32; 8]) -> &'static HotCase {
+    let _ = values;
+    &HOT[mask]
+}
 
 /// Where the lattice values come from and how a crossed edge becomes a vertex.
 pub(crate) trait Source: Sync {
@@ -92,7 +106,7 @@ impl<'a> Reporter<'a> {
         }
     }
 
-    fn finish(&self) {
+    pub(crate) fn finish(&self) {
         if let Some(f) = self.callback {
             f(self.total, self.total);
         }
@@ -201,8 +215,11 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
     let [nx1, ny1, nz1] = x.n;
     let (nx, ny, nz) = (nx1 - 1, ny1 - 1, nz1 - 1);
     let slice = nx1 * ny1;
-    let hot = &*HOT;
     let inside = |idx: usize| src.phi(idx) <= 0.0;
+    // φ at the eight corners of the cell whose lowest corner is `base + i`, in corner order
+    let corner_values = |base: usize, i: usize| {
+        std::array::from_fn(|c| src.phi(base + i + (c & 1) + nx1 * ((c >> 1) & 1) + slice * (c >> 2)))
+    };
     debug_assert_eq!(rows.len(), ny1 * nz1);
 
     // 2. counting the y- and z-edges, within the trimmed spans
@@ -248,7 +265,7 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
             let mut count = 0u64;
             for i in a..b {
                 let right = column(base, i + 1);
-                count += hot[left | (right << 1)].count as u64;
+                count += cell_case(left | (right << 1), || corner_values(base, i)).count as u64;
                 left = right;
             }
             *out = count;
@@ -378,7 +395,7 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
                 if mask == 0 || mask == 255 {
                     continue;
                 }
-                let case = &hot[mask];
+                let case = cell_case(mask, || corner_values(base, i));
                 let cr = case.crossed as u32;
                 let bit = |e: u32| (cr >> e) & 1;
                 let mut id = [0u32; 12];
@@ -422,7 +439,7 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
 
 /// Gives the vertices whose source normal failed the area-weighted average of their triangles'
 /// normals, keeping the provisional edge direction where that is zero too.
-fn fix_normals(mesh: &mut Mesh, which: &[u32]) {
+pub(crate) fn fix_normals(mesh: &mut Mesh, which: &[u32]) {
     let mut slot = vec![u32::MAX; mesh.positions.len()];
     for (s, &v) in which.iter().enumerate() {
         slot[v as usize] = s as u32;
@@ -450,8 +467,34 @@ fn fix_normals(mesh: &mut Mesh, which: &[u32]) {
 /// Converts φ to the stored f32: NaN stays NaN (and is refused), infinities and values beyond
 /// f32's range become ±f32::MAX.
 #[inline]
-fn to_f32(v: f64) -> f32 {
+pub(crate) fn to_f32(v: f64) -> f32 {
     if v.is_nan() { f32::NAN } else { v.clamp(-(f32::MAX as f64), f32::MAX as f64) as f32 }
+}
+
+/// The vertex at fraction `t` along the lattice edge from point `p` in the +`axis` direction of
+/// the lattice with lowest point `min` and cell size `h` (a grid's `bounds.min` and
+/// `cell_size()`, so that the point is [`GridSpec::point`]'s), and, if `normal`, the field's unit
+/// gradient there (zero where the gradient vanishes): shared by every polygonizer of fields on
+/// the lattice, so that they agree to the bit.
+#[inline]
+pub(crate) fn field_vertex(
+    field: &Field,
+    min: DVec3,
+    h: DVec3,
+    p: [usize; 3],
+    axis: usize,
+    t: f64,
+    normal: bool,
+) -> (Vec3, Vec3) {
+    let mut q = min + h * DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+    q[axis] += t * h[axis];
+    let n = if normal {
+        let g = field.value_and_gradient(q).1;
+        g.try_normalize().map_or(Vec3::ZERO, |g| g.as_vec3())
+    } else {
+        Vec3::ZERO
+    };
+    (q.as_vec3(), n)
 }
 
 struct FieldSource<'a> {
@@ -468,15 +511,7 @@ impl Source for FieldSource<'_> {
     }
 
     fn vertex(&self, p: [usize; 3], axis: usize, t: f64, normal: bool) -> (Vec3, Vec3) {
-        let mut q = self.grid.point(p[0], p[1], p[2]);
-        q[axis] += t * self.h[axis];
-        let n = if normal {
-            let g = self.field.value_and_gradient(q).1;
-            g.try_normalize().map_or(Vec3::ZERO, |g| g.as_vec3())
-        } else {
-            Vec3::ZERO
-        };
-        (q.as_vec3(), n)
+        field_vertex(self.field, self.grid.bounds.min, self.h, p, axis, t, normal)
     }
 
     fn axis_direction(&self, axis: usize) -> Vec3 {
