@@ -7,9 +7,11 @@
 //! midpoint) and every shape (its center, or points on its core: a capsule's segment, a torus's
 //! tube), mapped to world coordinates through the tree's transforms ([`seed_points`]), plus any
 //! points given with [`Continuation::with_seeds`]. From the lattice point nearest a seed point a
-//! ray is marched along each of the six lattice axes, one lattice point at a time, to the first
-//! sign change; if none of the six finds one, along the twenty diagonals of the 3 × 3 × 3
-//! neighbourhood. Marching on lattice points means the sign change is found exactly where marching
+//! ray is marched along each of the six lattice axes, one lattice point at a time, and every sign
+//! change on it gives a seed cell (not only the first: a hollow shell has an inner and an outer
+//! surface), until [`Field::value_bounds`] over the rest of the ray proves it of one sign; if
+//! none of the six finds a sign change, the twenty diagonals of the 3 × 3 × 3 neighbourhood are
+//! marched too. Marching on lattice points means a sign change is found exactly where marching
 //! cubes sees it, on a crossed lattice edge: Bloomenthal's root finding (bisection between the two
 //! samples) would locate the surface point on that edge, but the seed needs only the cell holding
 //! the edge, so no root is solved for; the vertex on the edge is later placed by the same linear
@@ -22,11 +24,16 @@
 //!
 //! **What it finds.** The mesh is the union of whole surface components of the dense marching
 //! cubes mesh on the same grid: exactly those whose cells a seed reaches (every cell of a
-//! component is connected to the others through crossed faces). When every component contains a
-//! seed point, or is met by a seed's rays before any other surface, nothing is lost and the mesh
-//! is the dense one, vertex for vertex (only the numbering differs). A component that no ray
-//! reaches first (one with no primitive nearby, say a sliver left between a positive and a negative
-//! primitive) is missed; give a point in it with [`Continuation::with_seeds`].
+//! component is connected to the others through crossed faces). A ray from a seed's lattice point
+//! to the grid's boundary crosses every surface that separates that point from the boundary, so
+//! (when the grid's boundary is outside, as it should be) **every surface that encloses a seed's
+//! lattice point is found**: the outer surface of the component holding it, and every shell around
+//! that; so is every other surface the rays cross. When every component holds a seed's lattice
+//! point (as with blobs whose strength exceeds the threshold, their centers inside, and larger
+//! than a cell), nothing is lost and the mesh is the dense one, vertex for vertex (only the
+//! numbering differs). A surface that encloses no seed's lattice point and that no ray crosses (a component
+//! smaller than a cell at a center, or a sliver left between positive and negative primitives, off
+//! their axes) is missed; give a point in it with [`Continuation::with_seeds`].
 //! The output is deterministic: the same for any number of threads.
 //!
 //! ```
@@ -45,12 +52,13 @@
 //! ```
 
 use crate::lattice_map::{LatticeMap, point_key};
-use crate::marching_cubes::{Progress, Reporter};
+use crate::marching_cubes::{Progress, Reporter, to_f32};
 use crate::sparse::{SparseMesher, check_grid};
 use crate::table::{CORNERS, face_corners};
 use crate::{GridSpec, MeshOptions, PolygonizeError};
 use isotrace_field::{Field, Shape, Skeleton};
-use isotrace_geom::Point3;
+use glam::DVec3;
+use isotrace_geom::{Aabb, Point3};
 use isotrace_mesh::Mesh;
 
 /// What one continuation polygonization did.
@@ -60,7 +68,7 @@ pub struct ContinuationStats {
     pub seed_points: u64,
     /// Rays marched (six per seed point, and twenty more where those six find nothing).
     pub rays: u64,
-    /// Rays that found a sign change (each gives a seed cell).
+    /// Sign changes found on the rays (each gives a seed cell).
     pub seed_cells: u64,
     /// Seed cells not already reached from an earlier one: the regions grown (a region holds one
     /// or more surface components; usually one).
@@ -285,7 +293,8 @@ impl Continuation {
     }
 
     /// Marches rays from the lattice point nearest `seed` and records the cells of the crossed
-    /// edges they find.
+    /// edges they meet: every crossing on the ray, not only the first (a hollow shell has two
+    /// surfaces), until the field's bounds over the rest of the ray prove it of one sign.
     fn seed_from(
         &mut self,
         field: &Field,
@@ -296,30 +305,51 @@ impl Continuation {
         if !seed.is_finite() {
             return Ok(());
         }
-        let g = (seed - grid.bounds.min) / grid.cell_size();
+        let (min, h) = (grid.bounds.min, grid.cell_size());
+        let margin = 1e-3 * h.min_element();
+        let g = (seed - min) / h;
         let start = [0, 1, 2].map(|a| g[a].round().clamp(0.0, cells[a] as f64) as i64);
         let points = &mut self.mesher.points;
         let mut inside =
             |p: [i64; 3]| -> Result<bool, PolygonizeError> { Ok(points.get(field, grid, p.map(|c| c as u32))? <= 0.0) };
         let in_grid = |p: [i64; 3]| (0..3).all(|a| p[a] >= 0 && p[a] <= cells[a] as i64);
+        // whether the ray from p along d to the grid's boundary is provably all inside (or all
+        // outside), in the f32 in which samples are classified
+        let rest_is = |p: [i64; 3], d: [i32; 3], inside: bool| {
+            let steps = (0..3)
+                .filter(|&a| d[a] != 0)
+                .map(|a| if d[a] > 0 { cells[a] as i64 - p[a] } else { p[a] })
+                .min()
+                .unwrap_or(0);
+            let at = |t: i64| min + h * DVec3::from_array([0, 1, 2].map(|a| (p[a] + t * d[a] as i64) as f64));
+            let (a, b) = (at(0), at(steps));
+            let bounds = field.value_bounds(&Aabb::new(a.min(b), a.max(b)).expanded(margin));
+            if inside { to_f32(bounds.hi) <= 0.0 } else { to_f32(bounds.lo) > 0.0 }
+        };
         let start_inside = inside(start)?;
         let mut found = false;
-        for (r, d) in DIRECTIONS.iter().enumerate() {
+        for (r, &d) in DIRECTIONS.iter().enumerate() {
             if r == 6 && found {
                 break;
             }
             self.stats.rays += 1;
-            let mut p = start;
+            let (mut p, mut side) = (start, start_inside);
+            let mut check = true;
             loop {
+                if check && rest_is(p, d, side) {
+                    break;
+                }
+                check = false;
                 let q = [p[0] + d[0] as i64, p[1] + d[1] as i64, p[2] + d[2] as i64];
                 if !in_grid(q) {
                     break;
                 }
-                if inside(q)? != start_inside {
+                let q_inside = inside(q)?;
+                if q_inside != side {
                     // the crossed lattice edge on the axis path from p to q (one exists: the path's
                     // ends differ)
                     let mut a_point = p;
-                    let mut a_inside = start_inside;
+                    let mut a_inside = side;
                     for axis in 0..3 {
                         if d[axis] == 0 {
                             continue;
@@ -344,7 +374,8 @@ impl Continuation {
                         a_point = b_point;
                         a_inside = b_inside;
                     }
-                    break;
+                    side = q_inside;
+                    check = true;
                 }
                 p = q;
             }

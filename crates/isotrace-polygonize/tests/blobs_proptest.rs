@@ -1,61 +1,140 @@
-//! The shared watertightness property test: for every method in [`Method::ALL`], random blobby
-//! configurations (several soft-object balls, random centers and radii, some touching) mesh to
-//! closed, manifold, consistently outward surfaces whose volume matches the sampled inside.
+//! The shared property test of every polygonizer in [`Method::ALL`]: random blobby configurations
+//! (balls and segments, every kernel, negative strengths, touching and near-touching pairs) mesh
+//! to watertight, manifold, outward surfaces with the right number of components.
+//!
+//! The right number of components comes from the lattice itself, not from another polygonizer:
+//! see [`common::ExpectedComponents`]. A closed, consistent mesh of the lattice separates the
+//! inside and outside components of its samples, one surface between each adjacent pair, and
+//! regions and surfaces form a tree, so there are (inside + outside components − 1) surfaces.
+//! Methods differ only in how they connect diagonal neighbours (marching cubes with this table:
+//! inside by 6-connectivity, outside by 18; tetrahedra: along their diagonals), so the count is
+//! exact wherever 6- and 26-connectivity agree on both sides (robust topology, most random
+//! scenes: [`most_random_scenes_have_robust_topology`]) and bounded by them elsewhere.
 
 mod common;
 
-use isotrace_field::{Blobby, Field, Kernel};
-use isotrace_geom::Point3;
+use common::{ExpectedComponents, PrimitiveSpec, boundary_is_outside, primitive_specs};
+use isotrace_field::{Blobby, Field};
+use isotrace_geom::{Point3, Vector3};
 use isotrace_polygonize::{GridSpec, MeshOptions, Method, polygonize};
 use proptest::prelude::*;
+use proptest::strategy::ValueTree;
+use proptest::test_runner::TestRunner;
 
-/// Balls as (x, y, z, radius), the resolution and the threshold.
-type Scene = (Vec<(f64, f64, f64, f64)>, usize, f64);
+/// A random scene: primitives, the threshold, the resolution, and a partner for the first
+/// positive ball at `gap` (relative) beyond touching, in direction `direction`.
+#[derive(Clone, Debug)]
+struct Scene {
+    primitives: Vec<PrimitiveSpec>,
+    threshold: f64,
+    resolution: usize,
+    gap: f64,
+    direction: [f64; 3],
+}
 
-fn blob_scene() -> impl Strategy<Value = Scene> {
+fn scene() -> impl Strategy<Value = Scene> {
     (
-        prop::collection::vec((-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64, 0.4..1.2f64), 1..7),
-        8usize..40,
-        0.3..0.7f64,
+        primitive_specs(1..6, 0.4..1.2, 0.5..2.0, 0.2),
+        0.2..0.8f64,
+        8usize..33,
+        prop::sample::select(vec![-0.05, 0.0, 0.01, 0.05, 0.2]),
+        prop::array::uniform3(-1.0..1.0f64),
     )
+        .prop_map(|(primitives, threshold, resolution, gap, direction)| Scene {
+            primitives,
+            threshold,
+            resolution,
+            gap,
+            direction,
+        })
+}
+
+impl Scene {
+    fn field(&self) -> Blobby {
+        let mut blobs = Blobby::new(self.threshold);
+        for p in &self.primitives {
+            blobs.push(p.primitive());
+        }
+        // a partner for the first positive ball, touching (its iso-sphere tangent) or nearly
+        let ball = self.primitives.iter().find(|p| p.offset.is_none() && p.strength > 0.0);
+        let direction = Vector3::from_array(self.direction).try_normalize().unwrap_or(Vector3::X);
+        if let Some(b) = ball
+            && let Some(d) = b.kernel().iso_distance(b.strength, self.threshold, b.radius)
+        {
+            let mut partner = b.primitive();
+            partner.skeleton = isotrace_field::Skeleton::Point(
+                Point3::from_array(b.a) + direction * (2.0 * d * (1.0 + self.gap)),
+            );
+            blobs.push(partner);
+        }
+        blobs
+    }
+
+    fn grid(&self, blobs: &Blobby) -> Option<GridSpec> {
+        // outside the positive supports F ≤ 0 < τ: one cell of margin keeps the boundary outside
+        let support = blobs.support_bounds();
+        (!support.is_empty())
+            .then(|| GridSpec::cubic(support.expanded(support.size().max_element() / self.resolution as f64), self.resolution))
+    }
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
     #[test]
-    fn random_blobs_mesh_watertight_and_outward((balls, resolution, threshold) in blob_scene()) {
-        let mut blobs = Blobby::new(threshold);
-        for &(x, y, z, r) in &balls {
-            blobs.add_ball(Point3::new(x, y, z), r, 1.0, Kernel::SoftObject);
-        }
-        // a pair of touching balls: centers one iso-diameter apart
-        if let Some(&(x, y, z, r)) = balls.first() {
-            blobs.add_ball(Point3::new(x + r, y, z), r, 1.0, Kernel::SoftObject);
-        }
-        // outside the supports F = 0 < τ: a margin of one cell keeps the boundary outside
-        let support = blobs.support_bounds();
-        let grid = GridSpec::cubic(support.expanded(support.size().max_element() / resolution as f64), resolution);
+    fn every_method_meshes_random_blobs_closed_outward_with_the_right_components(scene in scene()) {
+        let blobs = scene.field();
+        let Some(grid) = scene.grid(&blobs) else { return Ok(()) };
         let field = Field::from(blobs);
+        prop_assert!(boundary_is_outside(&field, &grid));
+        let expected = ExpectedComponents::of(&field, &grid);
         for &method in Method::ALL {
             let mesh = polygonize(&field, &grid, method, &MeshOptions::default(), None).unwrap();
             // skipping space by the field's bounds must not change a thing
-            let unskipped = polygonize(&field, &grid, method, &MeshOptions::default().with_skip_by_bounds(false), None).unwrap();
+            let unskipped =
+                polygonize(&field, &grid, method, &MeshOptions::default().with_skip_by_bounds(false), None).unwrap();
             prop_assert!(mesh == unskipped, "{:?}: skipping by bounds changed the mesh", method);
             let report = mesh.edge_report();
             prop_assert!(report.is_watertight(), "{:?}: {:?}", method, report);
-            prop_assert_eq!(report.inconsistent, 0);
             prop_assert!(mesh.is_manifold(), "{:?}", method);
             prop_assert_eq!(mesh.euler_characteristic() % 2, 0);
+            let components = mesh.connected_components();
+            prop_assert!(
+                expected.admits(components),
+                "{:?}: {} components, expected {:?}", method, components, expected
+            );
             if !mesh.is_empty() {
                 prop_assert!(mesh.volume() > 0.0, "{:?}: volume {}", method, mesh.volume());
                 let (agree, min_cos) = common::orientation_agreement(&mesh, &field);
-                // on coarse grids a blob may be smaller than a cell and triangle normals only roughly
-                // follow the gradient; the volume's sign above is the orientation check that always holds
-                let needed = if resolution >= 24 { 0.95 } else { 0.6 };
+                // on coarse grids a blob may be smaller than a cell and triangle normals only
+                // roughly follow the gradient; the volume's sign above always holds
+                let needed = if scene.resolution >= 24 { 0.95 } else { 0.6 };
                 prop_assert!(agree > needed, "{:?}: {} of triangles agree with the gradient", method, agree);
                 prop_assert!(min_cos > 0.0, "{:?}: a vertex normal points inward ({})", method, min_cos);
             }
         }
     }
+}
+
+/// The component check above is exact only for scenes of robust topology: make sure those are
+/// most of the scenes it sees, so that it is a real test.
+#[test]
+fn most_random_scenes_have_robust_topology() {
+    let mut runner = TestRunner::deterministic();
+    let strategy = scene();
+    let (mut meshed, mut exact) = (0, 0);
+    for _ in 0..64 {
+        let scene = strategy.new_tree(&mut runner).unwrap().current();
+        let blobs = scene.field();
+        let Some(grid) = scene.grid(&blobs) else { continue };
+        let field = Field::from(blobs);
+        let expected = ExpectedComponents::of(&field, &grid);
+        if expected.at_most == 0 {
+            continue;
+        }
+        meshed += 1;
+        exact += expected.is_exact() as usize;
+    }
+    assert!(meshed >= 40, "{meshed} of 64 scenes have a surface");
+    assert!(exact * 4 >= meshed * 3, "only {exact} of {meshed} scenes have robust topology");
 }

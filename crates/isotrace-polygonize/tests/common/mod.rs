@@ -80,3 +80,171 @@ pub fn assert_same_mesh(a: &Mesh, b: &Mesh, what: &str) {
         assert!(d < 1e-5, "{what}: normals differ by {d}");
     }
 }
+
+/// The connected components of the lattice points of `grid` on one side of the surface, as
+/// marching cubes classifies them (inside: f32 φ ≤ 0), under 6-connectivity (neighbours across a
+/// lattice edge) or 26-connectivity (the whole 3 × 3 × 3 neighbourhood).
+pub fn lattice_components(field: &Field, grid: &isotrace_polygonize::GridSpec, inside: bool, connectivity: u32) -> usize {
+    assert!(connectivity == 6 || connectivity == 26);
+    let n = grid.samples();
+    let index = |i: usize, j: usize, k: usize| i + n[0] * (j + n[1] * k);
+    let mut class = vec![false; n[0] * n[1] * n[2]];
+    for k in 0..n[2] {
+        for j in 0..n[1] {
+            for i in 0..n[0] {
+                class[index(i, j, k)] = ((field.value(grid.point(i, j, k)) as f32) <= 0.0) == inside;
+            }
+        }
+    }
+    let offsets: Vec<[i64; 3]> = (0..27)
+        .map(|c| [c % 3 - 1, (c / 3) % 3 - 1, c / 9 - 1])
+        .filter(|d| {
+            let nonzero = d.iter().filter(|&&x| x != 0).count();
+            nonzero > 0 && (connectivity == 26 || nonzero == 1)
+        })
+        .collect();
+    let mut seen = vec![false; class.len()];
+    let mut components = 0;
+    let mut stack = Vec::new();
+    for start in 0..class.len() {
+        if !class[start] || seen[start] {
+            continue;
+        }
+        components += 1;
+        seen[start] = true;
+        stack.push(start);
+        while let Some(p) = stack.pop() {
+            let (i, j, k) = ((p % n[0]) as i64, ((p / n[0]) % n[1]) as i64, (p / (n[0] * n[1])) as i64);
+            for d in &offsets {
+                let (a, b, c) = (i + d[0], j + d[1], k + d[2]);
+                if a < 0 || b < 0 || c < 0 || a >= n[0] as i64 || b >= n[1] as i64 || c >= n[2] as i64 {
+                    continue;
+                }
+                let q = index(a as usize, b as usize, c as usize);
+                if class[q] && !seen[q] {
+                    seen[q] = true;
+                    stack.push(q);
+                }
+            }
+        }
+    }
+    components
+}
+
+/// What a closed, consistently oriented polygonizer of the lattice must produce: its surface
+/// components separate the inside and outside lattice components, one surface between each
+/// adjacent pair, and (S³ being simply connected) regions and surfaces form a tree, so there are
+/// (inside components + outside components − 1) surfaces. Which components those are depends on
+/// how a method connects diagonal neighbours, between 6-connectivity and 26-connectivity; where
+/// both give the same counts on both sides the topology is robust and the count is exact for
+/// every method; elsewhere it lies between the two.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ExpectedComponents {
+    /// The fewest surface components a consistent method can produce.
+    pub at_least: usize,
+    /// The most.
+    pub at_most: usize,
+}
+
+impl ExpectedComponents {
+    /// The expectation for `field` on `grid`, whose boundary points must all be outside.
+    pub fn of(field: &Field, grid: &isotrace_polygonize::GridSpec) -> Self {
+        let (in6, in26) = (lattice_components(field, grid, true, 6), lattice_components(field, grid, true, 26));
+        let (out6, out26) = (lattice_components(field, grid, false, 6), lattice_components(field, grid, false, 26));
+        if in6 + in26 == 0 {
+            return Self { at_least: 0, at_most: 0 };
+        }
+        Self { at_least: in26 + out26 - 1, at_most: in6 + out6 - 1 }
+    }
+
+    /// Whether every consistent method must give the same count.
+    pub fn is_exact(&self) -> bool {
+        self.at_least == self.at_most
+    }
+
+    /// Whether `count` is possible.
+    pub fn admits(&self, count: usize) -> bool {
+        (self.at_least..=self.at_most).contains(&count)
+    }
+}
+
+/// Whether every lattice point on the boundary of `grid` is outside.
+pub fn boundary_is_outside(field: &Field, grid: &isotrace_polygonize::GridSpec) -> bool {
+    let n = grid.samples();
+    for k in 0..n[2] {
+        for j in 0..n[1] {
+            for i in 0..n[0] {
+                let on_boundary = i == 0 || j == 0 || k == 0 || i + 1 == n[0] || j + 1 == n[1] || k + 1 == n[2];
+                if on_boundary && (field.value(grid.point(i, j, k)) as f32) <= 0.0 {
+                    return false;
+                }
+            }
+        }
+    }
+    true
+}
+
+/// One random primitive: a ball at `a`, or the segment from `a` to `a + offset`.
+#[derive(Clone, Debug)]
+pub struct PrimitiveSpec {
+    pub a: [f64; 3],
+    pub offset: Option<[f64; 3]>,
+    pub radius: f64,
+    pub strength: f64,
+    /// 0 Blinn (with `blobbiness`), 1 metaball, 2 soft object, 3 Murakami, 4 cubic.
+    pub kernel: usize,
+    pub blobbiness: f64,
+}
+
+impl PrimitiveSpec {
+    pub fn kernel(&self) -> isotrace_field::Kernel {
+        use isotrace_field::Kernel;
+        match self.kernel {
+            0 => Kernel::Blinn { blobbiness: self.blobbiness },
+            1 => Kernel::Metaball,
+            2 => Kernel::SoftObject,
+            3 => Kernel::Murakami,
+            _ => Kernel::Cubic,
+        }
+    }
+
+    pub fn primitive(&self) -> isotrace_field::Primitive {
+        let a = Point3::from_array(self.a);
+        match self.offset {
+            None => isotrace_field::Primitive::ball(a, self.radius, self.strength, self.kernel()),
+            Some(d) => {
+                isotrace_field::Primitive::segment(a, a + Point3::from_array(d), self.radius, self.strength, self.kernel())
+            }
+        }
+    }
+}
+
+/// Random primitives: balls and segments, every kernel, strengths in `strength` (negative with
+/// probability `negative` in [−1, −0.2]), centers in [−1, 1]³, radii in `radius`.
+pub fn primitive_specs(
+    count: std::ops::Range<usize>,
+    radius: std::ops::Range<f64>,
+    strength: std::ops::Range<f64>,
+    negative: f64,
+) -> impl proptest::strategy::Strategy<Value = Vec<PrimitiveSpec>> {
+    use proptest::prelude::*;
+    let one = (
+        prop::array::uniform3(-1.0..1.0f64),
+        prop::option::weighted(0.35, prop::array::uniform3(-0.8..0.8f64)),
+        radius,
+        strength,
+        prop::bool::weighted(negative),
+        -1.0..-0.2f64,
+        0usize..5,
+        2.0..12.0f64,
+    )
+        .prop_map(|(a, offset, radius, strength, is_negative, negative_strength, kernel, blobbiness)| PrimitiveSpec {
+            a,
+            offset,
+            radius,
+            strength: if is_negative { negative_strength } else { strength },
+            kernel,
+            blobbiness,
+        });
+    prop::collection::vec(one, count)
+}
