@@ -352,3 +352,73 @@ impl SparseMesher {
         Ok(counts)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use isotrace_field::{Blobby, Kernel};
+    use isotrace_geom::{Aabb, Point3};
+
+    fn field() -> Field {
+        let mut blobs = Blobby::new(0.5);
+        blobs.add_ball(Point3::new(0.1, 0.0, -0.1), 1.0, 1.0, Kernel::SoftObject);
+        blobs.add_segment(Point3::new(-0.4, 0.3, 0.0), Point3::new(0.5, -0.2, 0.2), 0.5, 1.0, Kernel::Cubic);
+        Field::from(blobs)
+    }
+
+    /// Every cell of a 7 × 5 × 6 grid, as single cells and as blocks of 2 and 4 (clipped at the
+    /// grid's far faces): the same triangles at the same positions, in the same count of samples.
+    #[test]
+    fn blocks_of_any_size_mesh_like_single_cells() {
+        let field = field();
+        let grid = GridSpec::new(Aabb::around(Point3::ZERO, 0.8), [7, 5, 6]);
+        let mut reference: Option<(Vec<[[u32; 3]; 3]>, usize)> = None;
+        for block in [1u32, 2, 4] {
+            let blocks: Vec<[u32; 3]> = (0..6)
+                .step_by(block as usize)
+                .flat_map(|k| (0..5).step_by(block as usize).flat_map(move |j| (0..7).step_by(block as usize).map(move |i| [i, j, k])))
+                .collect();
+            let mut mesher = SparseMesher::default();
+            mesher.clear(&grid);
+            let mut mesh = Mesh::default();
+            let counts = mesher.mesh(&field, &grid, &blocks, block, true, u64::MAX, &mut mesh).unwrap();
+            assert_eq!(counts.cells, 7 * 5 * 6, "block {block}");
+            assert_eq!(mesher.points.len(), 8 * 6 * 7, "block {block}");
+            assert!(mesh.is_watertight() && mesh.volume() > 0.0, "block {block}");
+            let mut triangles: Vec<[[u32; 3]; 3]> = mesh
+                .triangles
+                .iter()
+                .map(|t| {
+                    let c = t.map(|v| mesh.positions[v as usize].to_array().map(f32::to_bits));
+                    let first = (0..3).min_by_key(|&i| c[i]).unwrap();
+                    [c[first], c[(first + 1) % 3], c[(first + 2) % 3]]
+                })
+                .collect();
+            triangles.sort_unstable();
+            match &reference {
+                None => reference = Some((triangles, mesh.vertex_count())),
+                Some((t, v)) => assert!(*t == triangles && *v == mesh.vertex_count(), "block {block}"),
+            }
+        }
+    }
+
+    #[test]
+    fn the_cache_evaluates_each_point_once_and_reports_nan() {
+        let field = field();
+        let grid = GridSpec::new(Aabb::around(Point3::ZERO, 1.0), [4, 4, 4]);
+        let mut cache = PointCache::default();
+        cache.clear(&grid);
+        let a = cache.request([1, 2, 3]);
+        assert_eq!(cache.request([1, 2, 3]), a);
+        cache.request([0, 0, 0]);
+        cache.flush(&field, &grid).unwrap();
+        assert_eq!(cache.len(), 2);
+        assert_eq!(cache.value(a), to_f32(field.value(grid.point(1, 2, 3))));
+        assert_eq!(cache.get(&field, &grid, [1, 2, 3]).unwrap(), cache.value(a));
+        assert_eq!(cache.index_of([4, 4, 4]), None);
+        let nan = Field::shape(isotrace_field::Shape::Sphere { radius: f64::NAN });
+        cache.clear(&grid);
+        let e = cache.get(&nan, &grid, [4, 0, 2]).unwrap_err();
+        assert_eq!(e, PolygonizeError::NonFinite { what: "the field", index: [4, 0, 2], position: [1.0, -1.0, 0.0] });
+    }
+}

@@ -70,14 +70,15 @@ pub fn assert_same_mesh(a: &Mesh, b: &Mesh, what: &str) {
     let normal_of = |m: &Mesh| {
         let mut v: Vec<([u32; 3], [f32; 3])> =
             m.positions.iter().zip(&m.normals).map(|(p, n)| (p.to_array().map(f32::to_bits), n.to_array())).collect();
-        v.sort_unstable_by_key(|e| e.0);
+        // vertices on different edges can share a position (where φ is 0 at a lattice point)
+        v.sort_unstable_by_key(|e| (e.0, e.1.map(f32::to_bits)));
         v
     };
     assert_eq!(a.normals.len(), b.normals.len(), "{what}: normal counts");
     for (x, y) in normal_of(a).iter().zip(normal_of(b)) {
         assert_eq!(x.0, y.0, "{what}: vertex positions differ");
         let d = (0..3).map(|k| (x.1[k] - y.1[k]).abs()).fold(0.0, f32::max);
-        assert!(d < 1e-5, "{what}: normals differ by {d}");
+        assert!(d < 1e-5, "{what}: normals differ by {d} at {:?}: {:?} vs {:?}", x.0.map(f32::from_bits), x.1, y.1);
     }
 }
 
