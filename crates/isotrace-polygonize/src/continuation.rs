@@ -1,7 +1,8 @@
 //! Continuation (Bloomenthal, "Polygonization of implicit surfaces", CAGD 5(4), 1988): find a
 //! surface cell from each primitive, then grow from cell to cell across the faces the surface
 //! crosses, so that only cells on the surface are ever sampled; mesh them with the sparse
-//! marching cubes mesher ([`crate::sparse`]).
+//! marching cubes mesher that the adaptive octree uses too (the dense driver's per-cell
+//! triangulation and interpolation).
 //!
 //! **Seeds.** Every primitive of every blobby leaf (a ball's center; a segment's ends and
 //! midpoint) and every shape (its center, or points on its core: a capsule's segment, a torus's
@@ -94,7 +95,7 @@ const DIRECTIONS: [[i32; 3]; 26] = {
     }
     let mut i = 0;
     while i < 27 {
-        let v = [(i % 3) as i32 - 1, ((i / 3) % 3) as i32 - 1, (i / 9) as i32 - 1];
+        let v = [i % 3 - 1, (i / 3) % 3 - 1, i / 9 - 1];
         let nonzero = (v[0] != 0) as i32 + (v[1] != 0) as i32 + (v[2] != 0) as i32;
         if nonzero >= 2 {
             d[n] = v;

@@ -7,16 +7,20 @@
 //! is split recursively into octants; an octant is **discarded when [`Field::value_bounds`] over
 //! its box (grown by a thousandth of a cell, against rounding) proves it all inside or all
 //! outside**. Bounds, not corner signs: a blob or a thin sheet that misses every corner of a coarse
-//! octant is still inside its bounds, so it is never lost (corner signs would drop it).
-//! Subdivision goes down to unit lattice cells; the surviving leaves go to the sparse marching
-//! cubes mesher ([`crate::sparse`]) with the dense driver's case table and interpolation.
+//! octant is still inside its bounds, so it is never lost (corner signs would drop it). For a
+//! blobby field the bound is the same sum of each primitive's exact range, over a list of the
+//! primitives reaching the parent octant that is handed down the tree (so no index is searched per
+//! octant). Subdivision stops at leaves of 2 × 2 × 2 lattice cells by default (1 or 4 with
+//! [`Octree::with_leaf_size`]); the cells of the surviving leaves go to the sparse marching cubes
+//! mesher, with the dense driver's per-cell triangulation and interpolation, which classifies each
+//! cell by its corners exactly as the dense driver does.
 //!
-//! **Meshes at one level; skips empty space adaptively.** Every leaf is one lattice cell of the
-//! grid, so there are no cells of different sizes to crack apart: the mesh is watertight and
+//! **Meshes at one level; skips empty space adaptively.** Every cell meshed is one lattice cell of
+//! the grid, so there are no cells of different sizes to crack apart: the mesh is watertight and
 //! manifold by construction, and it is *the same mesh as dense [`marching_cubes`](crate::marching_cubes())
 //! on the same grid* (the same vertices and triangles; only their numbering differs), because a
-//! discarded cell's corners all have one sign and hold no triangle either way. What adapts is the
-//! work: the field is sampled only at the corners of surviving leaves.
+//! discarded octant's lattice points all have one sign and its cells hold no triangle either way.
+//! What adapts is the work: the field is sampled only at the lattice points of surviving leaves.
 //!
 //! Depth D means 2^D cells along the grid's longest axis ([`GridSpec::for_depth`]); any grid
 //! works (the root block is clipped to it). Subtrees are processed in parallel with rayon above
@@ -93,9 +97,10 @@ impl Default for Octree {
     }
 }
 
-/// The default [`Octree::with_leaf_size`]: 2, which measured fastest (about 1.5× faster than 1 on
-/// the `animate` workload: a bounds test costs about as much as four samples, and the cells of a
-/// surviving 2 × 2 × 2 block mostly hold the surface anyway).
+/// The default [`Octree::with_leaf_size`]: 2, which measured fastest on the `animate` workload
+/// (0.50 ms a frame, against 0.70 ms with leaves of 1 and 0.59 ms with leaves of 4): leaves of 1
+/// test four times as many octants (5,196 against 1,286 a frame) to save a third of the samples
+/// (3,614 against 5,611), and a test costs about two samples.
 pub const DEFAULT_LEAF_SIZE: u32 = 2;
 
 /// How octants are bounded.
