@@ -6,7 +6,7 @@
 
 use isotrace_field::{Blobby, Field, Kernel};
 use isotrace_geom::Point3;
-use isotrace_polygonize::{GridSpec, MeshOptions, marching_cubes};
+use isotrace_polygonize::{Continuation, GridSpec, MeshOptions, Octree, marching_cubes};
 use std::time::Instant;
 
 /// A small deterministic generator (SplitMix64), so every run meshes the same scene.
@@ -87,5 +87,28 @@ fn main() {
             m.euler_characteristic(),
             m.connected_components()
         );
+    }
+
+    // the sparse methods on the same grid: the same mesh, from fewer samples
+    let options = MeshOptions::default();
+    let mut octree = Octree::new();
+    let mut continuation = Continuation::new();
+    for name in ["octree", "continuation"] {
+        let mut best = f64::INFINITY;
+        let mut triangles = 0;
+        for _ in 0..runs {
+            let start = Instant::now();
+            let m = if name == "octree" {
+                octree.polygonize(&field, &grid, &options)
+            } else {
+                continuation.polygonize(&field, &grid, &options)
+            }
+            .expect("meshing");
+            best = best.min(start.elapsed().as_secs_f64());
+            triangles = m.triangle_count();
+        }
+        let evaluations =
+            if name == "octree" { octree.stats().evaluations } else { continuation.stats().evaluations };
+        println!("{name}: best of {runs}: {best:.3} s; {triangles} triangles, {evaluations} field evaluations");
     }
 }
