@@ -93,6 +93,16 @@ pub enum PolygonizeError {
         /// What it must be.
         expected: &'static str,
     },
+    /// The iso level lies outside the range of the volume's values.
+    #[error("surface level must be within the volume's data range: level {level} is outside [{min}, {max}]")]
+    LevelOutsideRange {
+        /// The level asked for.
+        level: f64,
+        /// The smallest value of the volume.
+        min: f64,
+        /// The largest value of the volume.
+        max: f64,
+    },
     /// The mesh would have more vertices than 32-bit indices can address.
     #[error("the mesh would have {vertices} vertices, more than 32-bit indices can address; lower the resolution")]
     TooManyVertices {

@@ -23,10 +23,12 @@ mod error;
 mod grid;
 mod marching_cubes;
 pub mod table;
+mod volume;
 
 pub use error::{PolygonizeError, human_bytes};
 pub use grid::{GridSpec, estimate_memory};
 pub use marching_cubes::{Progress, marching_cubes, marching_cubes_volume, marching_cubes_volume_with};
+pub use volume::{Facing, VolumeMesh, VolumeNormals, VolumeOptions, marching_cubes_volume_ext};
 
 use isotrace_field::Field;
 use isotrace_mesh::Mesh;

@@ -71,6 +71,12 @@ pub(crate) trait Source: Sync {
     fn vertex(&self, p: [usize; 3], axis: usize, t: f64, normal: bool) -> (Vec3, Vec3);
     /// The world direction of the lattice's +`axis`.
     fn axis_direction(&self, axis: usize) -> Vec3;
+    /// Whether the cell whose lowest lattice point is `cell` is meshed (a mask can switch cells
+    /// off; a switched-off cell makes no triangles).
+    #[inline]
+    fn cell_enabled(&self, _cell: [usize; 3]) -> bool {
+        true
+    }
 }
 
 /// Counts work units and reports them.
@@ -197,7 +203,26 @@ pub(crate) fn try_zeroed<T: Clone + Default>(len: usize, what: &'static str) -> 
 
 /// The marching cubes core over any [`Source`]; `rows` holds every point row's x-edge scan
 /// ([`Row::scan`]), in order (j fastest, then k).
-pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -> Result<Mesh, PolygonizeError> {
+pub(crate) fn extract<S: Source>(src: &S, rows: Vec<Row>, x: &Extract<'_>) -> Result<Mesh, PolygonizeError> {
+    extract_impl(src, rows, x, false).map(|(mesh, _)| mesh)
+}
+
+/// [`extract`], also giving every vertex's lattice edge as `3 · (flat index of its lower lattice
+/// point) + axis` (x fastest, as the source's `phi`).
+pub(crate) fn extract_with_edges<S: Source>(
+    src: &S,
+    rows: Vec<Row>,
+    x: &Extract<'_>,
+) -> Result<(Mesh, Vec<u64>), PolygonizeError> {
+    extract_impl(src, rows, x, true)
+}
+
+fn extract_impl<S: Source>(
+    src: &S,
+    mut rows: Vec<Row>,
+    x: &Extract<'_>,
+    record_edges: bool,
+) -> Result<(Mesh, Vec<u64>), PolygonizeError> {
     let [nx1, ny1, nz1] = x.n;
     let (nx, ny, nz) = (nx1 - 1, ny1 - 1, nz1 - 1);
     let slice = nx1 * ny1;
@@ -248,7 +273,9 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
             let mut count = 0u64;
             for i in a..b {
                 let right = column(base, i + 1);
-                count += hot[left | (right << 1)].count as u64;
+                if src.cell_enabled([i, j, k]) {
+                    count += hot[left | (right << 1)].count as u64;
+                }
                 left = right;
             }
             *out = count;
@@ -284,14 +311,21 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
     let mut positions: Vec<Vec3> = try_zeroed(vertices as usize, "vertex positions")?;
     let mut normals: Vec<Vec3> = if x.normals { try_zeroed(vertices as usize, "vertex normals")? } else { Vec::new() };
     let slab_vertices = (0..nz1).map(|k| (vertex_base[(k + 1) * ny1] - vertex_base[k * ny1]) as usize);
+    let mut edges: Vec<u64> = if record_edges { try_zeroed(vertices as usize, "vertex edges")? } else { Vec::new() };
     let pos_slabs = split_lengths(&mut positions, slab_vertices.clone());
-    let nrm_slabs: Vec<&mut [Vec3]> =
-        if x.normals { split_lengths(&mut normals, slab_vertices) } else { (0..nz1).map(|_| &mut [][..]).collect() };
+    let nrm_slabs: Vec<&mut [Vec3]> = if x.normals {
+        split_lengths(&mut normals, slab_vertices.clone())
+    } else {
+        (0..nz1).map(|_| &mut [][..]).collect()
+    };
+    let edge_slabs: Vec<&mut [u64]> =
+        if record_edges { split_lengths(&mut edges, slab_vertices) } else { (0..nz1).map(|_| &mut [][..]).collect() };
     let fallback: Vec<u32> = pos_slabs
         .into_par_iter()
         .zip(nrm_slabs)
+        .zip(edge_slabs)
         .enumerate()
-        .map(|(k, (pos, nrm))| {
+        .map(|(k, ((pos, nrm), edg))| {
             let first = vertex_base[k * ny1];
             let mut fallback = Vec::new();
             let mut o = 0usize;
@@ -300,6 +334,9 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
                 let t = fa / (fa - fb);
                 let (position, normal) = src.vertex(p, axis, t, x.normals);
                 pos[o] = position;
+                if record_edges {
+                    edg[o] = 3 * a as u64 + axis as u64;
+                }
                 if x.normals {
                     if normal == Vec3::ZERO {
                         // provisional: along the edge, from its inside end to its outside end
@@ -379,6 +416,7 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
                     continue;
                 }
                 let case = &hot[mask];
+                let enabled = src.cell_enabled([i, j, k]);
                 let cr = case.crossed as u32;
                 let bit = |e: u32| (cr >> e) & 1;
                 let mut id = [0u32; 12];
@@ -393,10 +431,12 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
                 id[9] = id[8] + bit(8);
                 id[10] = zb1 + cz1;
                 id[11] = id[10] + bit(10);
-                for t in &case.triangles[..case.count as usize] {
-                    let [a, b, c] = t.map(|e| id[e as usize]);
-                    out[o] = if x.flip { [a, c, b] } else { [a, b, c] };
-                    o += 1;
+                if enabled {
+                    for t in &case.triangles[..case.count as usize] {
+                        let [a, b, c] = t.map(|e| id[e as usize]);
+                        out[o] = if x.flip { [a, c, b] } else { [a, b, c] };
+                        o += 1;
+                    }
                 }
                 for (e, c) in cx.iter_mut().enumerate() {
                     *c += bit(e as u32);
@@ -417,7 +457,7 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
         fix_normals(&mut mesh, &fallback);
     }
     x.progress.finish();
-    Ok(mesh)
+    Ok((mesh, edges))
 }
 
 /// Gives the vertices whose source normal failed the area-weighted average of their triangles'
@@ -584,12 +624,12 @@ pub fn marching_cubes(
 }
 
 /// A volume in C order (`values[(i · dims[1] + j) · dims[2] + k]`, k fastest), φ = level − value.
-struct VolumeSource<'a> {
-    values: &'a [f32],
-    dims: [usize; 3],
-    level: f32,
-    spacing: [f64; 3],
-    origin: [f64; 3],
+pub(crate) struct VolumeSource<'a> {
+    pub(crate) values: &'a [f32],
+    pub(crate) dims: [usize; 3],
+    pub(crate) level: f32,
+    pub(crate) spacing: [f64; 3],
+    pub(crate) origin: [f64; 3],
 }
 
 impl VolumeSource<'_> {
@@ -600,7 +640,7 @@ impl VolumeSource<'_> {
     }
 
     /// ∇φ at array index (i, j, k), by central differences (one-sided at the faces), in world units.
-    fn gradient(&self, ijk: [usize; 3]) -> DVec3 {
+    pub(crate) fn gradient(&self, ijk: [usize; 3]) -> DVec3 {
         let mut g = [0.0; 3];
         for (d, gd) in g.iter_mut().enumerate() {
             let (mut lo, mut hi) = (ijk, ijk);
