@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds everything and runs every test: the Rust workspace (unit, property, integration and doc
 # tests), then the Python package, installed with `pip install .` into .venv, and its pytest suite.
-# Needs only Rust (cargo) and Python 3.9+; installs maturin, numpy and pytest into .venv itself.
+# Needs only Rust (cargo) and Python 3.9+; installs maturin, numpy, pytest, scikit-image (the reference
+# isotrace.marching_cubes is tested against) and trimesh (for Mesh.to_trimesh) into .venv itself.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -12,7 +13,7 @@ if [ ! -x .venv/bin/python ]; then
   "$PYTHON" -m venv .venv
 fi
 echo "== installing the Python build and test tools into .venv"
-.venv/bin/python -m pip install --quiet --disable-pip-version-check "maturin>=1.7,<2" "numpy>=1.21" "pytest>=7"
+.venv/bin/python -m pip install --quiet --disable-pip-version-check "maturin>=1.7,<2" "numpy>=1.21" "pytest>=7" "scikit-image>=0.19" "trimesh>=4"
 
 echo "== Rust: cargo test (workspace)"
 cargo test --workspace --exclude isotrace-py

@@ -14,6 +14,7 @@ polygonization to watertight triangle meshes. The work runs in Rust on all cores
 
 from ._isotrace import (
     KERNELS,
+    METHODS,
     Blobby,
     Field,
     Mesh,
@@ -22,12 +23,14 @@ from ._isotrace import (
     builtin_scene,
     builtin_scenes,
     load_scene,
+    marching_cubes,
     parse_scene,
     polygonize,
 )
 
 __all__ = [
     "KERNELS",
+    "METHODS",
     "Blobby",
     "Field",
     "Mesh",
@@ -36,6 +39,7 @@ __all__ = [
     "builtin_scene",
     "builtin_scenes",
     "load_scene",
+    "marching_cubes",
     "parse_scene",
     "polygonize",
 ]

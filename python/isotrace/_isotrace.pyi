@@ -2,7 +2,7 @@
 float32 or float64 (anything numpy can convert works too) and returns arrays of the same precision."""
 
 from os import PathLike
-from typing import Literal, Optional, Sequence, Tuple, Union
+from typing import Any, Literal, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -13,6 +13,8 @@ KernelName = Literal["blinn", "metaball", "soft", "murakami", "cubic"]
 
 KERNELS: list[str]
 """The kernel names: "blinn", "metaball", "soft", "murakami", "cubic"."""
+METHODS: list[str]
+"""The polygonization methods `polygonize` accepts, by name ("mc": marching cubes, first)."""
 __version__: str
 
 class Blobby:
@@ -117,40 +119,91 @@ class Scene:
         """The box to mesh: the scene's own, or a tight box around the surface."""
 
 class Mesh:
-    """An indexed triangle mesh (arrays are copied out on each access)."""
+    """An indexed triangle mesh. Its arrays are read-only numpy arrays, made on first access and
+    the same objects after (no copy per access): copy one (`mesh.vertices.copy()`) to change it."""
+
+    def __init__(self, vertices: npt.ArrayLike, faces: npt.ArrayLike, normals: Optional[npt.ArrayLike] = None) -> None:
+        """A mesh of your own arrays (for instance another library's, to check it with is_watertight()).
+        Raises ValueError for bad shapes or a face index out of range."""
 
     @property
     def vertices(self) -> np.ndarray:
-        """(V, 3) float32 positions."""
+        """(V, 3) float32 positions, read-only."""
     @property
     def faces(self) -> np.ndarray:
-        """(F, 3) uint32 vertex indices, counter-clockwise seen from outside."""
+        """(F, 3) uint32 vertex indices, counter-clockwise seen from outside, read-only."""
     @property
     def normals(self) -> np.ndarray:
-        """(V, 3) float32 unit outward normals, from the field's gradient."""
+        """(V, 3) float32 unit outward normals, from the field's gradient, read-only."""
     def save(self, path: Union[str, PathLike[str]]) -> None:
         """Writes .ply (binary), .obj or .stl (binary), atomically. Raises OSError."""
     def is_watertight(self) -> bool:
         """Every edge shared by exactly two triangles in opposite directions."""
     def is_manifold(self) -> bool:
         """No edge shared by more than two triangles, no repeated-index triangle, and no vertex where two sheets touch."""
-    def area(self) -> float: ...
+    def area(self) -> float:
+        """The total surface area."""
     def volume(self) -> float:
         """The enclosed volume (positive for an outward-oriented closed mesh)."""
     def euler_characteristic(self) -> int:
         """V - E + F (2 for a sphere, 0 for a torus)."""
+    def components(self) -> int:
+        """The number of connected pieces (triangles sharing a vertex are connected)."""
+    def genus(self) -> int:
+        """The genus of the closed surface, summed over its pieces: (2 * components - euler_characteristic) / 2.
+        Raises ValueError for a mesh that is not watertight."""
+    def to_trimesh(self) -> Any:
+        """A trimesh.Trimesh(vertices, faces, vertex_normals=normals, process=False).
+        Raises ImportError (saying `pip install trimesh`) when trimesh is not installed."""
     def __len__(self) -> int: ...
+
+MethodName = Literal["mc", "mt6", "mt5", "octree", "continuation"]
 
 def polygonize(
     field: Union[Field, Blobby, Scene],
     bounds: Optional[Tuple[Vec3, Vec3]] = None,
     resolution: Optional[int] = None,
-    method: Literal["mc"] = "mc",
+    method: Union[MethodName, str] = "mc",
+    depth: Optional[int] = None,
     normals: bool = True,
 ) -> Mesh:
     """Meshes the surface phi = 0 (F = threshold for a Blobby) over `bounds` = (lo, hi), with
-    `resolution` cubic cells along the longest axis. Defaults: the scene's bounds and resolution,
-    else a box around the surface and 128. Raises ValueError for bad input or a grid too large."""
+    `resolution` cubic cells along the longest axis, or `depth` D meaning resolution 2**D (not
+    both). `method` is one of METHODS. Defaults: the scene's bounds and resolution, else a box
+    around the surface and 128. Raises ValueError for bad input, an unknown method (listing the
+    known ones) or a grid too large."""
+
+def marching_cubes(
+    volume: npt.ArrayLike,
+    level: Optional[float] = None,
+    *,
+    spacing: Sequence[float] = (1.0, 1.0, 1.0),
+    gradient_direction: Literal["descent", "ascent"] = "descent",
+    step_size: int = 1,
+    allow_degenerate: bool = True,
+    method: Literal["lewiner"] = "lewiner",
+    mask: Optional[npt.ArrayLike] = None,
+) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Marching cubes of a 3-D volume; a drop-in for skimage.measure.marching_cubes (method "lewiner").
+
+    volume: any 3-D array (computed in float32, read in place when C-contiguous float32).
+    level: the iso value; None means (min + max) / 2. The object is where volume > level.
+    spacing: the voxel size along each array axis. gradient_direction: "descent" (default) gives
+    triangles whose right-hand normals point toward increasing values, "ascent" the reverse.
+    step_size: mesh every step_size-th sample (volume[::s, ::s, ::s] with spacing * s).
+    allow_degenerate: False merges the vertices a sample exactly at the level makes coincide and
+    removes the zero-area triangles they leave. mask: a boolean array of the volume's shape; the
+    cell whose highest corner is (i, j, k) is meshed only where mask[i, j, k] is true.
+
+    Returns (verts, faces, normals, values): verts (V, 3) float32 in index order (i, j, k) times
+    spacing; faces (F, 3) int32; normals (V, 3) float32 toward decreasing values, computed from the
+    data as scikit-image does (in index units); values (V,) float32, the largest range of the data
+    over the cells around each vertex.
+
+    Raises ValueError for a volume that is not 3-D or smaller than 2x2x2, a level outside the data's
+    range, NaN in the volume (naming the first NaN's index), a mask of another shape, bad spacing,
+    step_size or gradient_direction; RuntimeError("No surface found at the given iso value.") when
+    nothing crosses the level, as scikit-image does."""
 
 def load_scene(path: Union[str, PathLike[str]]) -> Scene:
     """Loads a TOML scene; errors raise ValueError("file:line:column: message")."""

@@ -73,8 +73,10 @@ pub enum VolumeNormals {
 /// [`VolumeOptions::default`] or [`VolumeOptions::skimage`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct VolumeOptions<'a> {
-    /// The iso level; `None` means the middle of the data's range, (min + max) / 2.
-    pub level: Option<f32>,
+    /// The iso level; `None` means the middle of the data's range, (min + max) / 2. It is kept in
+    /// f64 (the samples are f32), as scikit-image does: vertices interpolate
+    /// `t = (level − a) / (b − a)` in f64.
+    pub level: Option<f64>,
     /// The distance between samples along each array axis (default 1).
     pub spacing: [f32; 3],
     /// The position of sample (0, 0, 0) (default 0).
@@ -141,7 +143,7 @@ pub struct VolumeMesh {
     /// [`VolumeOptions::values`]).
     pub values: Vec<f32>,
     /// The level used.
-    pub level: f32,
+    pub level: f64,
 }
 
 /// The smallest and largest value of a volume, or the flat index of its first NaN.
@@ -185,6 +187,7 @@ fn subsample<T: Copy + Send + Sync + Default>(values: &[T], dims: [usize; 3], st
 /// at the level counts as outside), cells switched off by the mask.
 struct Sampled<'a> {
     vol: VolumeSource<'a>,
+    level: f64,
     mask: Option<&'a [bool]>,
     strict: bool,
 }
@@ -200,23 +203,27 @@ impl Sampled<'_> {
     /// crosses: exactly 0 or 1 where an end is at the level.
     #[inline]
     fn crossing(&self, a: usize, b: usize) -> f64 {
-        let level = self.vol.level;
-        if self.vol.values[a] == level {
+        let (va, vb) = (self.vol.values[a] as f64, self.vol.values[b] as f64);
+        if va == self.level {
             return 0.0;
         }
-        if self.vol.values[b] == level {
+        if vb == self.level {
             return 1.0;
         }
-        let (fa, fb) = (self.phi(a) as f64, self.phi(b) as f64);
-        fa / (fa - fb)
+        ((self.level - va) / (vb - va)).clamp(0.0, 1.0)
     }
 }
 
 impl Source for Sampled<'_> {
     #[inline]
     fn phi(&self, idx: usize) -> f32 {
-        let p = self.vol.phi(idx);
-        if self.strict && p == 0.0 { f32::MIN_POSITIVE } else { p }
+        let d = self.level - self.vol.values[idx] as f64;
+        if d == 0.0 {
+            return if self.strict { f32::MIN_POSITIVE } else { 0.0 };
+        }
+        // keep the sign of tiny differences that f32 would round to zero
+        let p = (d as f32).clamp(-f32::MAX, f32::MAX);
+        if p == 0.0 { f32::MIN_POSITIVE.copysign(d as f32) } else { p }
     }
 
     fn vertex(&self, p: [usize; 3], axis: usize, _t: f64, normal: bool) -> (Vec3, Vec3) {
@@ -379,16 +386,16 @@ fn compact(out: &mut VolumeMesh, edges: &[u64], src: &Sampled<'_>, merge: bool) 
     let n_vertices = out.mesh.positions.len();
     let mut target: Vec<u32> = (0..n_vertices as u32).collect();
     if merge {
-        let level = src.vol.level;
+        let level = src.level;
         let dims = src.vol.dims;
         let strides = [1usize, dims[2], dims[1] * dims[2]]; // lattice axis → flat stride
         let mut at_sample: HashMap<usize, u32> = HashMap::new();
         for (v, &code) in edges.iter().enumerate() {
             let (a, axis) = ((code / 3) as usize, (code % 3) as usize);
             let b = a + strides[axis];
-            let sample = if src.vol.values[a] == level {
+            let sample = if src.vol.values[a] as f64 == level {
                 a
-            } else if src.vol.values[b] == level {
+            } else if src.vol.values[b] as f64 == level {
                 b
             } else {
                 continue;
@@ -526,7 +533,7 @@ pub fn marching_cubes_volume_ext(
         let position = [0, 1, 2].map(|d| origin[d] as f64 + index[d] as f64 * spacing[d] as f64);
         PolygonizeError::NonFinite { what: "the volume", index, position }
     })?;
-    let level = options.level.unwrap_or_else(|| ((min as f64 + max as f64) / 2.0) as f32);
+    let level = options.level.unwrap_or((min as f64 + max as f64) / 2.0);
     if !level.is_finite() {
         return Err(PolygonizeError::BadParameter {
             name: "level",
@@ -534,8 +541,8 @@ pub fn marching_cubes_volume_ext(
             expected: "a finite number (the volume's range is not finite: give a level)",
         });
     }
-    if level < min || level > max {
-        return Err(PolygonizeError::LevelOutsideRange { level: level as f64, min: min as f64, max: max as f64 });
+    if level < min as f64 || level > max as f64 {
+        return Err(PolygonizeError::LevelOutsideRange { level, min: min as f64, max: max as f64 });
     }
 
     let sub = dims.map(|d| (d - 1) / step + 1);
@@ -557,10 +564,11 @@ pub fn marching_cubes_volume_ext(
         vol: VolumeSource {
             values: &samples,
             dims: sub,
-            level,
+            level: level as f32,
             spacing: spacing.map(|s| s as f64 * step as f64),
             origin: origin.map(f64::from),
         },
+        level,
         mask: mask.as_deref(),
         strict: !options.at_level_inside,
     };
@@ -679,7 +687,7 @@ mod tests {
         let cases = [
             VolumeOptions { step: 0, ..ok.clone() },
             VolumeOptions { mask: Some(&mask), ..ok.clone() },
-            VolumeOptions { level: Some(f32::NAN), ..ok.clone() },
+            VolumeOptions { level: Some(f64::NAN), ..ok.clone() },
             VolumeOptions { spacing: [1.0, -1.0, 1.0], ..ok.clone() },
             VolumeOptions { origin: [f32::INFINITY, 0.0, 0.0], ..ok.clone() },
         ];

@@ -8,6 +8,7 @@ mod arrays;
 mod fields;
 mod mesh;
 mod scene;
+mod volume;
 
 use pyo3::prelude::*;
 
@@ -19,11 +20,13 @@ fn _isotrace(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<mesh::Mesh>()?;
     m.add_class::<scene::Scene>()?;
     m.add_function(wrap_pyfunction!(mesh::polygonize, m)?)?;
+    m.add_function(wrap_pyfunction!(volume::marching_cubes, m)?)?;
     m.add_function(wrap_pyfunction!(scene::load_scene, m)?)?;
     m.add_function(wrap_pyfunction!(scene::parse_scene, m)?)?;
     m.add_function(wrap_pyfunction!(scene::builtin_scene, m)?)?;
     m.add_function(wrap_pyfunction!(scene::builtin_scenes, m)?)?;
     m.add("KERNELS", isotrace_field::Kernel::NAMES.to_vec())?;
+    m.add("METHODS", isotrace_polygonize::Method::ALL.iter().map(|m| m.name()).collect::<Vec<_>>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -3,42 +3,121 @@
 use crate::fields::field_of;
 use crate::scene::Scene;
 use isotrace_geom::Aabb;
-use isotrace_polygonize::{GridSpec, MeshOptions};
+use isotrace_polygonize::{GridSpec, MeshOptions, Method};
 use numpy::ndarray::Array2;
-use numpy::PyArray2;
-use pyo3::exceptions::{PyOSError, PyValueError};
+use numpy::{PyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyImportError, PyOSError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::PyDict;
 
-/// An indexed triangle mesh. `vertices` (V, 3) float32, `faces` (F, 3) uint32, `normals` (V, 3)
-/// float32 are numpy arrays, copied out on each access.
+/// An indexed triangle mesh. `vertices` (V, 3) float32, `faces` (F, 3) uint32 and `normals`
+/// (V, 3) float32 are read-only numpy arrays, made on first access and the same object after.
 #[pyclass(module = "isotrace._isotrace", frozen)]
 pub struct Mesh {
     pub(crate) inner: isotrace_mesh::Mesh,
+    vertices: PyOnceLock<Py<PyArray2<f32>>>,
+    faces: PyOnceLock<Py<PyArray2<u32>>>,
+    normals: PyOnceLock<Py<PyArray2<f32>>>,
 }
 
-fn rows<T: Copy + numpy::Element>(py: Python<'_>, flat: Vec<T>) -> Bound<'_, PyArray2<T>> {
+impl Mesh {
+    /// Wraps a mesh; its arrays are made on first access.
+    pub(crate) fn new(inner: isotrace_mesh::Mesh) -> Self {
+        Self { inner, vertices: PyOnceLock::new(), faces: PyOnceLock::new(), normals: PyOnceLock::new() }
+    }
+}
+
+/// An (n, 3) read-only array of `flat`.
+fn frozen_rows<T: Copy + numpy::Element>(py: Python<'_>, flat: Vec<T>) -> PyResult<Py<PyArray2<T>>> {
     let n = flat.len() / 3;
-    PyArray2::from_owned_array(py, Array2::from_shape_vec((n, 3), flat).expect("n × 3"))
+    let a = PyArray2::from_owned_array(py, Array2::from_shape_vec((n, 3), flat).expect("n × 3"));
+    let kwargs = PyDict::new(py);
+    kwargs.set_item("write", false)?;
+    a.call_method("setflags", (), Some(&kwargs))?;
+    Ok(a.unbind())
+}
+
+/// Reads an (F, 3) array of vertex indices below `vertices`.
+fn faces_of(obj: &Bound<'_, PyAny>, vertices: usize) -> PyResult<Vec<[u32; 3]>> {
+    let np = obj.py().import("numpy")?;
+    let a = np
+        .call_method1("asarray", (obj, "int64"))
+        .map_err(|_| PyValueError::new_err("faces must be an (F, 3) array of vertex indices"))?;
+    let a: numpy::PyReadonlyArray2<'_, i64> =
+        a.extract().map_err(|_| PyValueError::new_err("faces must be an (F, 3) array of vertex indices"))?;
+    let shape = a.shape().to_vec();
+    if shape[1] != 3 {
+        return Err(PyValueError::new_err(format!("faces must have shape (F, 3), got {shape:?}")));
+    }
+    let view = a.as_array();
+    let mut out = Vec::with_capacity(shape[0]);
+    for (f, row) in view.rows().into_iter().enumerate() {
+        let mut t = [0u32; 3];
+        for (k, &v) in row.iter().enumerate() {
+            if v < 0 || v as u64 >= vertices as u64 {
+                return Err(PyValueError::new_err(format!(
+                    "face {f} refers to vertex {v}, but there are {vertices} vertices"
+                )));
+            }
+            t[k] = v as u32;
+        }
+        out.push(t);
+    }
+    Ok(out)
 }
 
 #[pymethods]
 impl Mesh {
-    /// Vertex positions, (V, 3) float32.
-    #[getter]
-    fn vertices<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
-        rows(py, self.inner.positions.iter().flat_map(|p| p.to_array()).collect())
+    /// A mesh of your own arrays: `vertices` (V, 3), `faces` (F, 3) vertex indices, optional
+    /// `normals` (V, 3); for instance to check another library's mesh with `is_watertight()`.
+    #[new]
+    #[pyo3(signature = (vertices, faces, normals = None))]
+    fn py_new(vertices: &Bound<'_, PyAny>, faces: &Bound<'_, PyAny>, normals: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let positions: Vec<glam::Vec3> =
+            crate::arrays::points(vertices, "vertices")?.points.iter().map(|p| p.as_vec3()).collect();
+        let triangles = faces_of(faces, positions.len())?;
+        let normals: Vec<glam::Vec3> = match normals {
+            None => Vec::new(),
+            Some(n) => {
+                let n: Vec<glam::Vec3> = crate::arrays::points(n, "normals")?.points.iter().map(|p| p.as_vec3()).collect();
+                if n.len() != positions.len() {
+                    return Err(PyValueError::new_err(format!(
+                        "normals must have one row per vertex: {} rows for {} vertices",
+                        n.len(),
+                        positions.len()
+                    )));
+                }
+                n
+            }
+        };
+        Ok(Mesh::new(isotrace_mesh::Mesh { positions, triangles, normals }))
     }
 
-    /// Triangles as vertex indices, (F, 3) uint32, counter-clockwise seen from outside.
+    /// Vertex positions, (V, 3) float32, read-only (the same array on every access; copy it to
+    /// change it).
     #[getter]
-    fn faces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<u32>> {
-        rows(py, self.inner.triangles.iter().flatten().copied().collect())
+    fn vertices<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let a = self
+            .vertices
+            .get_or_try_init(py, || frozen_rows(py, self.inner.positions.iter().flat_map(|p| p.to_array()).collect()))?;
+        Ok(a.bind(py).clone())
     }
 
-    /// Unit vertex normals pointing outward, (V, 3) float32 (empty when not computed).
+    /// Triangles as vertex indices, (F, 3) uint32, counter-clockwise seen from outside; read-only.
     #[getter]
-    fn normals<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
-        rows(py, self.inner.normals.iter().flat_map(|p| p.to_array()).collect())
+    fn faces<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<u32>>> {
+        let a = self.faces.get_or_try_init(py, || frozen_rows(py, self.inner.triangles.iter().flatten().copied().collect()))?;
+        Ok(a.bind(py).clone())
+    }
+
+    /// Unit vertex normals pointing outward, (V, 3) float32 (empty when not computed); read-only.
+    #[getter]
+    fn normals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let a = self
+            .normals
+            .get_or_try_init(py, || frozen_rows(py, self.inner.normals.iter().flat_map(|p| p.to_array()).collect()))?;
+        Ok(a.bind(py).clone())
     }
 
     /// Writes the mesh; the format follows the extension (.ply, .obj, .stl). Atomic.
@@ -67,9 +146,42 @@ impl Mesh {
         self.inner.volume()
     }
 
-    /// V − E + F.
+    /// V − E + F (2 for a sphere, 0 for a torus).
     fn euler_characteristic(&self) -> i64 {
         self.inner.euler_characteristic()
+    }
+
+    /// The number of connected pieces (triangles sharing a vertex are connected).
+    fn components(&self) -> usize {
+        self.inner.connected_components()
+    }
+
+    /// The genus of the closed surface, summed over its pieces: (2 · components − χ) / 2 (0 for
+    /// spheres, 1 for a torus). Raises ValueError for a mesh that is not watertight.
+    fn genus(&self) -> PyResult<i64> {
+        if !self.inner.is_watertight() {
+            return Err(PyValueError::new_err(
+                "genus is defined for a closed surface; this mesh is not watertight (see is_watertight())",
+            ));
+        }
+        let twice = 2 * self.inner.connected_components() as i64 - self.inner.euler_characteristic();
+        Ok(twice / 2)
+    }
+
+    /// This mesh as a `trimesh.Trimesh` (vertices, faces and vertex normals, `process=False` so
+    /// nothing is merged or reordered). Raises ImportError when trimesh is not installed.
+    fn to_trimesh<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let trimesh = py.import("trimesh").map_err(|_| {
+            PyImportError::new_err("Mesh.to_trimesh() needs the trimesh package: pip install trimesh")
+        })?;
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("vertices", self.vertices(py)?)?;
+        kwargs.set_item("faces", self.faces(py)?)?;
+        if !self.inner.normals.is_empty() {
+            kwargs.set_item("vertex_normals", self.normals(py)?)?;
+        }
+        kwargs.set_item("process", false)?;
+        trimesh.getattr("Trimesh")?.call((), Some(&kwargs))
     }
 
     /// The number of triangles.
@@ -95,22 +207,43 @@ fn parse_bounds(obj: &Bound<'_, PyAny>) -> PyResult<Aabb> {
     Ok(Aabb::new(lo, hi))
 }
 
+/// The method of a name, or a ValueError listing the names.
+pub(crate) fn method_of(name: &str) -> PyResult<Method> {
+    Method::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+        PyValueError::new_err(format!("unknown method {name:?}; expected one of: {}", names.join(", ")))
+    })
+}
+
 /// Polygonizes a field (a `Field`, `Blobby` or `Scene`) over `bounds` = (lo, hi) with `resolution`
-/// cells along the longest axis. `bounds` defaults to the scene's, or a box around the surface;
-/// `resolution` to the scene's, or 128. `method` is "mc" (marching cubes). Releases the GIL.
+/// cells along the longest axis, or `depth` D meaning resolution 2**D (give one of the two).
+/// `bounds` defaults to the scene's, or a box around the surface; `resolution` to the scene's, or
+/// 128. `method` is one of `METHODS` ("mc": marching cubes). Releases the GIL.
 #[pyfunction]
-#[pyo3(signature = (field, bounds = None, resolution = None, method = "mc", normals = true))]
+#[pyo3(signature = (field, bounds = None, resolution = None, method = "mc", depth = None, normals = true))]
 pub fn polygonize(
     py: Python<'_>,
     field: &Bound<'_, PyAny>,
     bounds: Option<&Bound<'_, PyAny>>,
     resolution: Option<u32>,
     method: &str,
+    depth: Option<u32>,
     normals: bool,
 ) -> PyResult<Mesh> {
-    if method != "mc" {
-        return Err(PyValueError::new_err(format!("unknown method {method:?}; expected \"mc\" (marching cubes)")));
-    }
+    let method = method_of(method)?;
+    let max_depth = isotrace_scene::MAX_RESOLUTION.ilog2();
+    let resolution = match (resolution, depth) {
+        (Some(_), Some(_)) => {
+            return Err(PyValueError::new_err(
+                "give resolution or depth, not both (depth D means resolution 2**D)",
+            ));
+        }
+        (None, Some(d)) if d > max_depth => {
+            return Err(PyValueError::new_err(format!("depth must be between 0 and {max_depth}, got {d}")));
+        }
+        (None, Some(d)) => Some(1u32 << d),
+        (r, None) => r,
+    };
     let scene = field.cast::<Scene>().ok().map(|s| s.get());
     let f = field_of(field)?;
     f.validate().map_err(PyValueError::new_err)?;
@@ -140,7 +273,7 @@ pub fn polygonize(
     let options = MeshOptions { normals, ..MeshOptions::default() };
     let mesh = py.detach(|| {
         f.prepare();
-        isotrace_polygonize::marching_cubes(&f, &grid, &options, None)
+        isotrace_polygonize::polygonize(&f, &grid, method, &options, None)
     });
-    mesh.map(|inner| Mesh { inner }).map_err(|e| PyValueError::new_err(e.to_string()))
+    mesh.map(Mesh::new).map_err(|e| PyValueError::new_err(e.to_string()))
 }

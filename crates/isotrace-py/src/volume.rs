@@ -1,0 +1,166 @@
+//! `marching_cubes`: a drop-in for scikit-image's `measure.marching_cubes` (its default method,
+//! "lewiner"), meshing a numpy volume in Rust on all cores without the GIL.
+
+use isotrace_polygonize::{Facing, PolygonizeError, VolumeOptions, marching_cubes_volume_ext};
+use numpy::ndarray::{Array1, Array2};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyMemoryError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// The four arrays scikit-image returns: verts, faces, normals, values.
+type Meshed<'py> = (Bound<'py, PyAny>, Bound<'py, PyArray2<i32>>, Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<f32>>);
+
+fn polygonize_error(e: PolygonizeError) -> PyErr {
+    match e {
+        PolygonizeError::OutOfMemory { .. } => PyMemoryError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// `numpy.ascontiguousarray(obj, dtype=dtype)`: no copy when it already is.
+fn contiguous<'py>(obj: &Bound<'py, PyAny>, dtype: &str) -> PyResult<Bound<'py, PyAny>> {
+    let np = obj.py().import("numpy")?;
+    let kwargs = PyDict::new(obj.py());
+    kwargs.set_item("dtype", dtype)?;
+    np.call_method("ascontiguousarray", (obj,), Some(&kwargs))
+}
+
+fn spacing_of(obj: &Bound<'_, PyAny>) -> PyResult<[f32; 3]> {
+    let bad = || PyValueError::new_err("`spacing` must consist of three floats");
+    let v: Vec<f64> = obj.extract().or_else(|_| obj.call_method0("tolist").and_then(|l| l.extract())).map_err(|_| bad())?;
+    let s: [f64; 3] = v.try_into().map_err(|_| bad())?;
+    Ok(s.map(|x| x as f32))
+}
+
+fn step_of(obj: &Bound<'_, PyAny>) -> PyResult<usize> {
+    let step: f64 = obj.extract().map_err(|_| PyValueError::new_err("step_size must be an integer of at least one"))?;
+    if !(step >= 1.0) {
+        return Err(PyValueError::new_err(format!("step_size must be at least one, got {step}")));
+    }
+    // like int(step_size)
+    Ok(step.min(usize::MAX as f64).floor() as usize)
+}
+
+fn rows<'py, T: numpy::Element>(py: Python<'py>, flat: Vec<T>) -> Bound<'py, PyArray2<T>> {
+    let n = flat.len() / 3;
+    PyArray2::from_owned_array(py, Array2::from_shape_vec((n, 3), flat).expect("n × 3"))
+}
+
+/// Marching cubes of a 3-D volume, a drop-in for `skimage.measure.marching_cubes`: the same
+/// arguments, return arrays and conventions. Returns (verts, faces, normals, values): verts
+/// (V, 3) in index order (i, j, k) times `spacing` (float32, or as numpy promotes float32 times
+/// the spacing given, as in scikit-image); faces (F, 3) int32; normals (V, 3)
+/// float32 pointing toward decreasing values; values (V,) float32, the largest range of the data
+/// in the cells around each vertex. The object is where volume > level.
+#[pyfunction]
+#[pyo3(signature = (volume, level = None, *, spacing = None, gradient_direction = "descent", step_size = None,
+                    allow_degenerate = true, method = "lewiner", mask = None),
+       text_signature = "(volume, level=None, *, spacing=(1.0, 1.0, 1.0), gradient_direction='descent', step_size=1, \
+                         allow_degenerate=True, method='lewiner', mask=None)")]
+pub fn marching_cubes<'py>(
+    py: Python<'py>,
+    volume: &Bound<'py, PyAny>,
+    level: Option<f64>,
+    spacing: Option<&Bound<'py, PyAny>>,
+    gradient_direction: &str,
+    step_size: Option<&Bound<'py, PyAny>>,
+    allow_degenerate: bool,
+    method: &str,
+    mask: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Meshed<'py>> {
+    let np = py.import("numpy")?;
+    let array = np.call_method1("asarray", (volume,))?;
+    if array.getattr("ndim")?.extract::<usize>()? != 3 {
+        return Err(PyValueError::new_err(format!(
+            "Input volume should be a 3D numpy array, got {} dimensions",
+            array.getattr("ndim")?.extract::<usize>()?
+        )));
+    }
+    let shape: Vec<usize> = array.getattr("shape")?.extract()?;
+    if shape.iter().any(|&s| s < 2) {
+        return Err(PyValueError::new_err(format!("Input array must be at least 2x2x2, got shape {shape:?}")));
+    }
+    let facing = match gradient_direction {
+        "descent" => Facing::Increasing,
+        "ascent" => Facing::Decreasing,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "Incorrect input {other:?} in `gradient_direction`: expected \"descent\" or \"ascent\""
+            )));
+        }
+    };
+    match method {
+        "lewiner" => {}
+        "lorensen" => {
+            return Err(PyValueError::new_err(
+                "method \"lorensen\" is not supported by isotrace.marching_cubes; use the default, \"lewiner\"",
+            ));
+        }
+        other => return Err(PyValueError::new_err(format!("method should be either 'lewiner' or 'lorensen', got {other:?}"))),
+    }
+    // Like scikit-image, mesh in index units and multiply by the spacing with numpy afterwards, so
+    // that the vertices' dtype follows numpy's promotion the same way (float64 for a tuple of floats).
+    let scale = match spacing {
+        Some(s) if spacing_of(s)? != [1.0; 3] => Some(np.call_method1("asarray", (s,))?),
+        Some(_) | None => None,
+    };
+    let step = match step_size {
+        Some(s) => step_of(s)?,
+        None => 1,
+    };
+    let level = match level {
+        Some(l) if !l.is_finite() => return Err(PyValueError::new_err(format!("level must be a finite number, got {l}"))),
+        Some(l) => Some(l),
+        None => None,
+    };
+    // like scikit-image, compute in float32
+    let values = contiguous(&array, "float32")?;
+    let values: PyReadonlyArray3<'_, f32> = values.extract()?;
+    let mask = match mask {
+        None => None,
+        Some(m) => {
+            let m = np.call_method1("asarray", (m,))?;
+            let mshape: Vec<usize> = m.getattr("shape")?.extract()?;
+            if mshape != shape {
+                return Err(PyValueError::new_err(format!(
+                    "volume and mask must have the same shape, got {shape:?} and {mshape:?}"
+                )));
+            }
+            let m: PyReadonlyArray3<'_, bool> = contiguous(&m, "bool")?.extract()?;
+            Some(m)
+        }
+    };
+    let dims = [shape[0], shape[1], shape[2]];
+    let flat = values.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let mask_flat = match &mask {
+        Some(m) => Some(m.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?),
+        None => None,
+    };
+    debug_assert_eq!(values.len(), flat.len());
+    let options = VolumeOptions {
+        level,
+        step,
+        mask: mask_flat,
+        facing,
+        drop_degenerate: !allow_degenerate,
+        ..VolumeOptions::skimage()
+    };
+    let out = py.detach(|| marching_cubes_volume_ext(flat, dims, &options)).map_err(polygonize_error)?;
+    if out.mesh.triangles.is_empty() {
+        return Err(PyRuntimeError::new_err("No surface found at the given iso value."));
+    }
+    if out.mesh.positions.len() > i32::MAX as usize {
+        return Err(PyValueError::new_err("the mesh has more vertices than int32 faces can index"));
+    }
+    let mesh = out.mesh;
+    let verts = rows(py, mesh.positions.iter().flat_map(|p| p.to_array()).collect());
+    let verts = match scale {
+        Some(s) => np.call_method1("multiply", (verts, s))?,
+        None => verts.into_any(),
+    };
+    let faces = rows(py, mesh.triangles.iter().flatten().map(|&v| v as i32).collect());
+    let normals = rows(py, mesh.normals.iter().flat_map(|p| p.to_array()).collect());
+    let values = PyArray1::from_owned_array(py, Array1::from_vec(out.values));
+    Ok((verts, faces, normals, values))
+}
