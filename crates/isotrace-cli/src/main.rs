@@ -19,7 +19,7 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Mesh a scene's surface with marching cubes and write it (.ply, .obj or .stl).
+    /// Mesh a scene's surface (marching cubes or another --method) and write it (.ply, .obj or .stl).
     Mesh(mesh::MeshArgs),
     /// List the built-in scenes.
     Scenes,

@@ -1,9 +1,10 @@
-//! `isotrace mesh`: polygonize a scene with marching cubes and write the mesh atomically.
+//! `isotrace mesh`: polygonize a scene (with marching cubes, or any method of
+//! [`isotrace_polygonize::Method`] by name) and write the mesh atomically.
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use isotrace_geom::{Aabb, Point3};
-use isotrace_polygonize::{GridSpec, MeshOptions};
+use isotrace_polygonize::{GridSpec, MeshOptions, Method};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -19,19 +20,32 @@ pub struct MeshArgs {
     /// Cells along the longest axis of the bounds (default: the scene's, else 128).
     #[arg(short, long, value_parser = clap::value_parser!(u32).range(1..=isotrace_scene::MAX_RESOLUTION as i64))]
     pub resolution: Option<u32>,
+    /// Subdivision depth D: resolution 2^D (the octree's levels); instead of --resolution.
+    #[arg(short, long, conflicts_with = "resolution",
+          value_parser = clap::value_parser!(u32).range(0..=isotrace_scene::MAX_RESOLUTION.ilog2() as i64))]
+    pub depth: Option<u32>,
     /// The region to mesh as six numbers x0,y0,z0,x1,y1,z1 (default: the scene's, else a box
     /// around the surface).
     #[arg(long, value_parser = parse_six, allow_hyphen_values = true, value_name = "x0,y0,z0,x1,y1,z1")]
     pub bounds: Option<[f64; 6]>,
-    /// The polygonization method; only marching cubes ("mc") for now.
-    #[arg(long, default_value = "mc", value_parser = ["mc"])]
-    pub method: String,
+    /// The polygonization method by name: mc (marching cubes), or any other the build has
+    /// (mt6, mt5, octree, continuation); an unknown name lists the known ones.
+    #[arg(short, long, default_value = "mc", value_parser = parse_method)]
+    pub method: Method,
     /// Skip the per-vertex normals.
     #[arg(long)]
     pub no_normals: bool,
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// Parses a method name ([`Method::from_name`]).
+fn parse_method(name: &str) -> Result<Method, String> {
+    Method::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+        format!("unknown method {name:?}; the methods are: {}", names.join(", "))
+    })
 }
 
 /// Parses `x0,y0,z0,x1,y1,z1`.
@@ -46,7 +60,7 @@ fn parse_six(text: &str) -> Result<[f64; 6], String> {
 /// Runs `isotrace mesh`.
 pub fn run(args: &MeshArgs) -> Result<(), String> {
     let mut scene = crate::scenes::resolve(args.scene.as_deref())?;
-    if let Some(r) = args.resolution {
+    if let Some(r) = args.resolution.or(args.depth.map(|d| 1 << d)) {
         scene.mesh.resolution = r;
     }
     if let Some(b) = &args.bounds {
@@ -73,7 +87,7 @@ pub fn run(args: &MeshArgs) -> Result<(), String> {
     };
     let options = MeshOptions { normals: !args.no_normals, ..MeshOptions::default() };
     scene.field.prepare();
-    let mesh = isotrace_polygonize::marching_cubes(&scene.field, &grid, &options, Some(&progress))
+    let mesh = isotrace_polygonize::polygonize(&scene.field, &grid, args.method, &options, Some(&progress))
         .map_err(|e| e.to_string())?;
     bar.finish_and_clear();
     let meshed = start.elapsed();
@@ -88,8 +102,9 @@ pub fn run(args: &MeshArgs) -> Result<(), String> {
     if !args.quiet {
         let report = mesh.edge_report();
         println!(
-            "{}: {} triangles, {} vertices, {}×{}×{} cells, {:.3} s; {}; wrote {}",
+            "{} ({}): {} triangles, {} vertices, {}×{}×{} cells, {:.3} s; {}; wrote {}",
             scene.name,
+            args.method.name(),
             mesh.triangle_count(),
             mesh.vertex_count(),
             grid.cells[0],

@@ -123,3 +123,37 @@ fn plot_kernels_writes_a_png() {
     let out = isotrace(&["plot-kernels", "-o", "k.jpg"], &dir);
     assert_eq!(out.status.code(), Some(1));
 }
+
+#[test]
+fn mesh_with_every_method_by_name() {
+    let dir = scratch("methods");
+    for method in isotrace_polygonize::Method::ALL {
+        let name = method.name();
+        let output = format!("{name}.ply");
+        let out = isotrace(&["mesh", "two-metaballs", "--method", name, "--depth", "5", "-o", &output], &dir);
+        assert!(out.status.success(), "{name}: {}", text(&out.stderr));
+        let stdout = text(&out.stdout);
+        assert!(stdout.contains(&format!("({name})")) && stdout.contains("watertight") && !stdout.contains("NOT"), "{stdout}");
+        assert!(std::fs::metadata(dir.join(&output)).unwrap().len() > 1000);
+    }
+    let out = isotrace(&["mesh", "two-metaballs", "--method", "marching-squares"], &dir);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    for method in isotrace_polygonize::Method::ALL {
+        assert!(err.contains(method.name()), "{err}");
+    }
+}
+
+#[test]
+fn depth_is_a_power_of_two_resolution_and_excludes_it() {
+    let dir = scratch("depth");
+    let a = isotrace(&["mesh", "two-metaballs", "--depth", "5", "-o", "a.ply", "-q"], &dir);
+    let b = isotrace(&["mesh", "two-metaballs", "--resolution", "32", "-o", "b.ply", "-q"], &dir);
+    assert!(a.status.success() && b.status.success(), "{}", text(&a.stderr));
+    assert_eq!(std::fs::read(dir.join("a.ply")).unwrap(), std::fs::read(dir.join("b.ply")).unwrap());
+    let out = isotrace(&["mesh", "two-metaballs", "--depth", "5", "--resolution", "32"], &dir);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("cannot be used with"), "{}", text(&out.stderr));
+    let out = isotrace(&["mesh", "two-metaballs", "--depth", "12"], &dir);
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -414,8 +414,8 @@ fn compact(out: &mut VolumeMesh, edges: &[u64], src: &Sampled<'_>, merge: bool) 
     if merge {
         let has_normals = !mesh.normals.is_empty();
         let mut sums: HashMap<u32, Vec3> = HashMap::new();
-        for v in 0..n_vertices {
-            let t = target[v] as usize;
+        for (v, &t) in target.iter().enumerate() {
+            let t = t as usize;
             if t != v {
                 if !out.values.is_empty() {
                     out.values[t] = out.values[t].max(out.values[v]);
@@ -694,7 +694,7 @@ mod tests {
         for o in &cases {
             assert!(matches!(marching_cubes_volume_ext(&v, dims, o), Err(PolygonizeError::BadParameter { .. })), "{o:?}");
         }
-        v[(1 * 3 + 2) * 3 + 1] = f32::NAN;
+        v[(3 + 2) * 3 + 1] = f32::NAN; // [1, 2, 1]
         v[(2 * 3 + 2) * 3 + 2] = f32::NAN;
         let e = marching_cubes_volume_ext(&v, dims, &ok).unwrap_err();
         assert!(matches!(e, PolygonizeError::NonFinite { index: [1, 2, 1], .. }), "{e}");

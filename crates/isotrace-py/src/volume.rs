@@ -35,7 +35,7 @@ fn spacing_of(obj: &Bound<'_, PyAny>) -> PyResult<[f32; 3]> {
 
 fn step_of(obj: &Bound<'_, PyAny>) -> PyResult<usize> {
     let step: f64 = obj.extract().map_err(|_| PyValueError::new_err("step_size must be an integer of at least one"))?;
-    if !(step >= 1.0) {
+    if step.is_nan() || step < 1.0 {
         return Err(PyValueError::new_err(format!("step_size must be at least one, got {step}")));
     }
     // like int(step_size)
