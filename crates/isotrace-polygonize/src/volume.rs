@@ -188,8 +188,19 @@ fn subsample<T: Copy + Send + Sync + Default>(values: &[T], dims: [usize; 3], st
 struct Sampled<'a> {
     vol: VolumeSource<'a>,
     level: f64,
+    /// The smallest f32 that is inside: φ = `inside_from` − value is ≤ 0 exactly for the samples
+    /// inside (f32 subtraction keeps the sign), so the hot loops compare in f32. `None` when that
+    /// f32 would be infinite (a level at the top of f32's range), where φ is taken in f64.
+    inside_from: Option<f32>,
     mask: Option<&'a [bool]>,
     strict: bool,
+}
+
+/// The smallest f32 above `level` (`strict`) or at least `level`, if finite.
+fn smallest_f32_inside(level: f64, strict: bool) -> Option<f32> {
+    let f = level as f32;
+    let from = if (f as f64) > level || (!strict && f as f64 == level) { f } else { f.next_up() };
+    from.is_finite().then_some(from)
 }
 
 impl Sampled<'_> {
@@ -217,6 +228,9 @@ impl Sampled<'_> {
 impl Source for Sampled<'_> {
     #[inline]
     fn phi(&self, idx: usize) -> f32 {
+        if let Some(from) = self.inside_from {
+            return (from - self.vol.values[idx]).clamp(-f32::MAX, f32::MAX);
+        }
         let d = self.level - self.vol.values[idx] as f64;
         if d == 0.0 {
             return if self.strict { f32::MIN_POSITIVE } else { 0.0 };
@@ -569,6 +583,7 @@ pub fn marching_cubes_volume_ext(
             origin: origin.map(f64::from),
         },
         level,
+        inside_from: smallest_f32_inside(level, !options.at_level_inside),
         mask: mask.as_deref(),
         strict: !options.at_level_inside,
     };
@@ -642,6 +657,32 @@ mod tests {
             assert!(p.dot(*q) > 0.9999, "{p} {q}");
         }
         assert!(b.values.is_empty());
+    }
+
+    /// The f32 threshold classifies every f32 exactly as the f64 level does.
+    #[test]
+    fn the_f32_threshold_agrees_with_the_f64_level() {
+        for level in [0.45f64, 0.5, -3.25, 1e-40, 0.0, 1e30, f32::MAX as f64 * 0.999] {
+            for strict in [false, true] {
+                let from = smallest_f32_inside(level, strict).unwrap();
+                let near = [from.next_down().next_down(), from.next_down(), from, from.next_up(), level as f32];
+                for v in near {
+                    let inside = if strict { v as f64 > level } else { v as f64 >= level };
+                    assert_eq!(from - v <= 0.0, inside, "level {level}, strict {strict}, v {v}");
+                }
+            }
+        }
+        assert_eq!(smallest_f32_inside(f32::MAX as f64, true), None);
+        let v = [0.0f32, f32::INFINITY, 1.0, f32::MAX];
+        let src = Sampled {
+            vol: VolumeSource { values: &v, dims: [1, 1, 4], level: 0.0, spacing: [1.0; 3], origin: [0.0; 3] },
+            level: f32::MAX as f64,
+            inside_from: None,
+            mask: None,
+            strict: true,
+        };
+        let inside: Vec<bool> = (0..4).map(|i| src.phi(i) <= 0.0).collect();
+        assert_eq!(inside, [false, true, false, false]);
     }
 
     #[test]
