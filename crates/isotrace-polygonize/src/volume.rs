@@ -214,7 +214,13 @@ impl Sampled<'_> {
     /// crosses: exactly 0 or 1 where an end is at the level.
     #[inline]
     fn crossing(&self, a: usize, b: usize) -> f64 {
-        let (va, vb) = (self.vol.values[a] as f64, self.vol.values[b] as f64);
+        self.crossing_values(self.vol.values[a], self.vol.values[b])
+    }
+
+    /// [`Sampled::crossing`] of the edge between samples of these values.
+    #[inline]
+    fn crossing_values(&self, va: f32, vb: f32) -> f64 {
+        let (va, vb) = (va as f64, vb as f64);
         if va == self.level {
             return 0.0;
         }
@@ -222,6 +228,18 @@ impl Sampled<'_> {
             return 1.0;
         }
         ((self.level - va) / (vb - va)).clamp(0.0, 1.0)
+    }
+}
+
+impl Sampled<'_> {
+    /// Whether a sample of this value is inside (φ ≤ 0).
+    #[inline]
+    fn inside_value(&self, v: f32) -> bool {
+        match self.inside_from {
+            Some(from) => v >= from,
+            None if self.strict => v as f64 > self.level,
+            None => v as f64 >= self.level,
+        }
     }
 }
 
@@ -298,8 +316,12 @@ static USES: LazyLock<Vec<[u8; 12]>> = LazyLock::new(|| {
 fn cell_attributes(src: &Sampled<'_>, edges: &[u64], normals: bool, values: bool) -> (Vec<Vec3>, Vec<f32>) {
     let dims = src.vol.dims;
     let n = [dims[2], dims[1], dims[0]];
+    // the flat stride of each lattice axis (lattice axis a is array axis 2 − a)
+    let stride = [1isize, dims[2] as isize, (dims[1] * dims[2]) as isize];
     let uses = &*USES;
+    let samples = src.vol.values;
     let per_vertex = |&code: &u64| -> (Vec3, f32) {
+        // the lattice's flat index is the array's C-order index
         let (flat, axis) = ((code / 3) as usize, (code % 3) as usize);
         let p = [flat % n[0], (flat / n[0]) % n[1], flat / (n[0] * n[1])];
         let (u, v) = match axis {
@@ -307,9 +329,30 @@ fn cell_attributes(src: &Sampled<'_>, edges: &[u64], normals: bool, values: bool
             1 => (0, 2),
             _ => (0, 1),
         };
+        // the samples around the edge, read once: nb[1 + du][1 + dv][de] at offsets du, dv ∈ {−1, 0, 1}
+        // along lattice axes u, v and de ∈ {0, 1} along the edge
+        let has = |w: usize, d: isize| if d < 0 { p[w] > 0 } else { d == 0 || p[w] + 1 < n[w] };
+        let mut nb = [[[0f32; 2]; 3]; 3];
+        for (a, plane) in nb.iter_mut().enumerate() {
+            let du = a as isize - 1;
+            if !has(u, du) {
+                continue;
+            }
+            for (b, pair) in plane.iter_mut().enumerate() {
+                let dv = b as isize - 1;
+                if !has(v, dv) {
+                    continue;
+                }
+                let at = flat as isize + du * stride[u] + dv * stride[v];
+                pair[0] = samples[at as usize];
+                pair[1] = samples[(at + stride[axis]) as usize];
+            }
+        }
+        let (va, vb) = (nb[1][1][0], nb[1][1][1]);
+        let t = src.crossing_values(va, vb);
         let mut sum = DVec3::ZERO;
         let mut range = f32::NEG_INFINITY;
-        for (du, dv) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+        for (du, dv) in [(0usize, 0usize), (1, 0), (0, 1), (1, 1)] {
             if p[u] < du || p[v] < dv || p[u] - du + 1 >= n[u] || p[v] - dv + 1 >= n[v] {
                 continue;
             }
@@ -319,17 +362,18 @@ fn cell_attributes(src: &Sampled<'_>, edges: &[u64], normals: bool, values: bool
             if !src.cell_enabled(cell) {
                 continue;
             }
-            // the cell's samples in array order, s[x][y][z] at array (i0 + x, j0 + y, k0 + z)
-            let (i0, j0, k0) = (cell[2], cell[1], cell[0]);
+            // the cell's samples in array order: s[x][y][z] at array offsets (x, y, z) from its lowest
+            // sample; lattice coordinate l on axis w sits at nb offset l − du (w = u), l − dv (w = v)
             let mut s = [[[0f32; 2]; 2]; 2];
             let mut case = 0usize;
             for (x, plane) in s.iter_mut().enumerate() {
                 for (y, pair) in plane.iter_mut().enumerate() {
                     for (z, out) in pair.iter_mut().enumerate() {
-                        let idx = src.flat([i0 + x, j0 + y, k0 + z]);
-                        *out = src.vol.values[idx];
-                        if src.phi(idx) <= 0.0 {
-                            case |= 1 << (z | y << 1 | x << 2); // table corner: lattice (k, j, i) bits
+                        let l = [z, y, x]; // lattice coordinates in the cell
+                        let val = nb[l[u] + 1 - du][l[v] + 1 - dv][l[axis]];
+                        *out = val;
+                        if src.inside_value(val) {
+                            case |= 1 << (z | y << 1 | x << 2); // table corner: lattice bits
                         }
                     }
                 }
@@ -353,7 +397,6 @@ fn cell_attributes(src: &Sampled<'_>, edges: &[u64], normals: bool, values: bool
             lo[2 - v] = dv;
             let mut hi = lo;
             hi[2 - axis] = 1;
-            let t = src.crossing(src.flat([i0 + lo[0], j0 + lo[1], k0 + lo[2]]), src.flat([i0 + hi[0], j0 + hi[1], k0 + hi[2]]));
             let g = |c: [usize; 3]| {
                 // scikit-image reads corner (x, 1, z)'s gradient at (x, 1, 1 − z)
                 let [x, y, mut z] = c;
@@ -372,12 +415,8 @@ fn cell_attributes(src: &Sampled<'_>, edges: &[u64], normals: bool, values: bool
             (-sum).try_normalize().map_or_else(
                 || {
                     // no gradient: along the edge, toward its lower value
-                    let d = 2 - axis;
-                    let mut b = [p[2], p[1], p[0]];
-                    let a = src.flat(b);
-                    b[d] += 1;
                     let mut e = Vec3::ZERO;
-                    e[d] = if src.vol.values[a] > src.vol.values[src.flat(b)] { 1.0 } else { -1.0 };
+                    e[2 - axis] = if va > vb { 1.0 } else { -1.0 };
                     e
                 },
                 |n| n.as_vec3(),
@@ -542,12 +581,26 @@ pub fn marching_cubes_volume_ext(
     {
         return Err(PolygonizeError::BadParameter { name: "level", value: level.to_string(), expected: "a finite number" });
     }
-    let (min, max) = value_range(values).map_err(|idx| {
+    let nan_at = |idx: usize| {
         let index = [idx / (dims[1] * dims[2]), (idx / dims[2]) % dims[1], idx % dims[2]];
         let position = [0, 1, 2].map(|d| origin[d] as f64 + index[d] as f64 * spacing[d] as f64);
         PolygonizeError::NonFinite { what: "the volume", index, position }
-    })?;
-    let level = options.level.unwrap_or((min as f64 + max as f64) / 2.0);
+    };
+    let within = |level: f64, (min, max): (f32, f32)| {
+        if level < min as f64 || level > max as f64 {
+            return Err(PolygonizeError::LevelOutsideRange { level, min: min as f64, max: max as f64 });
+        }
+        Ok(())
+    };
+    // with a level and every sample meshed, the range (and NaN) is found in the rows' scan, in the
+    // same pass over memory; otherwise first
+    let fused = step == 1 && options.level.is_some();
+    let range = if fused { None } else { Some(value_range(values).map_err(nan_at)?) };
+    let level = match (options.level, range) {
+        (Some(level), _) => level,
+        (None, Some((min, max))) => (min as f64 + max as f64) / 2.0,
+        (None, None) => unreachable!("no level means the range was found first"),
+    };
     if !level.is_finite() {
         return Err(PolygonizeError::BadParameter {
             name: "level",
@@ -555,8 +608,8 @@ pub fn marching_cubes_volume_ext(
             expected: "a finite number (the volume's range is not finite: give a level)",
         });
     }
-    if level < min as f64 || level > max as f64 {
-        return Err(PolygonizeError::LevelOutsideRange { level, min: min as f64, max: max as f64 });
+    if let Some(range) = range {
+        within(level, range)?;
     }
 
     let sub = dims.map(|d| (d - 1) / step + 1);
@@ -589,7 +642,29 @@ pub fn marching_cubes_volume_ext(
     };
     let reporter = Reporter::new(None, 0);
     let mut rows: Vec<Row> = try_zeroed(n[1] * n[2], "row counts")?;
-    rows.par_iter_mut().enumerate().for_each(|(r, row)| *row = Row::scan(n[0] - 1, |i| src.phi(n[0] * r + i) <= 0.0));
+    let scan = |(r, row): (usize, &mut Row)| *row = Row::scan(n[0] - 1, |i| src.phi(n[0] * r + i) <= 0.0);
+    if fused {
+        let (lo, hi, nan) = rows
+            .par_iter_mut()
+            .enumerate()
+            .map(|(r, row)| {
+                let (mut lo, mut hi, mut nan) = (f32::INFINITY, f32::NEG_INFINITY, false);
+                for &v in &values[n[0] * r..n[0] * (r + 1)] {
+                    lo = lo.min(v);
+                    hi = hi.max(v);
+                    nan |= v.is_nan();
+                }
+                scan((r, row));
+                (lo, hi, nan)
+            })
+            .reduce(|| (f32::INFINITY, f32::NEG_INFINITY, false), |a, b| (a.0.min(b.0), a.1.max(b.1), a.2 | b.2));
+        if nan {
+            return Err(nan_at(values.par_iter().position_first(|v| v.is_nan()).expect("a NaN was seen")));
+        }
+        within(level, (lo, hi))?;
+    } else {
+        rows.par_iter_mut().enumerate().for_each(scan);
+    }
     let held = if step == 1 { 0 } else { (samples.len() * 4) as u64 };
     let (mut mesh, edges) = extract_with_edges(
         &src,
@@ -737,8 +812,11 @@ mod tests {
         }
         v[(3 + 2) * 3 + 1] = f32::NAN; // [1, 2, 1]
         v[(2 * 3 + 2) * 3 + 2] = f32::NAN;
-        let e = marching_cubes_volume_ext(&v, dims, &ok).unwrap_err();
-        assert!(matches!(e, PolygonizeError::NonFinite { index: [1, 2, 1], .. }), "{e}");
+        // found first (no level) or in the rows' scan (a level): the same first NaN
+        for level in [None, Some(0.5)] {
+            let e = marching_cubes_volume_ext(&v, dims, &VolumeOptions { level, ..ok.clone() }).unwrap_err();
+            assert!(matches!(e, PolygonizeError::NonFinite { index: [1, 2, 1], .. }), "{e}");
+        }
         assert!(matches!(marching_cubes_volume_ext(&v[..18], [2, 3, 3], &ok), Err(PolygonizeError::NonFinite { .. })));
         assert!(matches!(marching_cubes_volume_ext(&v, [1, 3, 9], &ok), Err(PolygonizeError::BadDims { .. })));
     }
