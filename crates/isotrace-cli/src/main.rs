@@ -22,7 +22,7 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Mesh a scene's surface with marching cubes and write it (.ply, .obj, .stl or .glb).
+    /// Mesh a scene's surface (marching cubes or another --method) and write it (.ply, .obj, .stl or .glb).
     Mesh(mesh::MeshArgs),
     /// Mesh every frame of an animated scene, and write an animated preview (.gif or .png).
     Animate(animate::AnimateArgs),

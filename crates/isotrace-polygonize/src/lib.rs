@@ -33,6 +33,7 @@ pub mod octree;
 mod sparse;
 pub mod table;
 mod tetrahedra;
+mod volume;
 
 pub use error::{PolygonizeError, human_bytes};
 pub use grid::{GridSpec, estimate_memory};
@@ -40,6 +41,7 @@ pub use continuation::{Continuation, ContinuationStats, continuation, seed_point
 pub use marching_cubes::{Progress, marching_cubes, marching_cubes_volume, marching_cubes_volume_with};
 pub use tetrahedra::{Decomposition, estimate_tetrahedra_memory, marching_tetrahedra};
 pub use octree::{DEFAULT_LEAF_SIZE, Octree, OctreeStats, octree};
+pub use volume::{Facing, VolumeMesh, VolumeNormals, VolumeOptions, marching_cubes_volume_ext};
 
 use isotrace_field::Field;
 use isotrace_mesh::Mesh;
