@@ -23,7 +23,10 @@ mod error;
 mod grid;
 mod marching_cubes;
 pub mod table;
+mod triangulate;
+pub mod decider;
 
+pub use decider::{CellTriangulation, cell_triangles};
 pub use error::{PolygonizeError, human_bytes};
 pub use grid::{GridSpec, estimate_memory};
 pub use marching_cubes::{Progress, marching_cubes, marching_cubes_volume, marching_cubes_volume_with};

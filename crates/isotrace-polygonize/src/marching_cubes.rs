@@ -26,14 +26,13 @@
 //! boundary it is open there.
 
 use crate::grid::{SAMPLE_BYTES, TRIANGLE_BYTES, VERTEX_BYTES, bookkeeping_bytes, mesh_allowance};
-use crate::table::table;
+use crate::decider::{HOT, interior_point, triangulate_cell};
 use crate::{GridSpec, MeshOptions, PolygonizeError, estimate_memory};
 use glam::{DVec3, Vec3};
 use isotrace_field::Field;
 use isotrace_geom::Aabb;
 use isotrace_mesh::Mesh;
 use rayon::prelude::*;
-use std::sync::LazyLock;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Lattice points per side of the square tiles of a z-slice that sampling tests against the
@@ -42,25 +41,6 @@ const TILE: usize = 16;
 
 /// A progress callback: `(done, total)` work units, called from worker threads.
 pub type Progress<'a> = Option<&'a (dyn Fn(u64, u64) + Sync)>;
-
-/// The case table in the form the inner loops want.
-struct HotCase {
-    crossed: u16,
-    count: u8,
-    triangles: [[u8; 3]; 12],
-}
-
-static HOT: LazyLock<Vec<HotCase>> = LazyLock::new(|| {
-    table()
-        .cases
-        .iter()
-        .map(|c| {
-            let mut triangles = [[0u8; 3]; 12];
-            triangles[..c.triangles.len()].copy_from_slice(&c.triangles);
-            HotCase { crossed: c.crossed, count: c.triangles.len() as u8, triangles }
-        })
-        .collect()
-});
 
 /// Where the lattice values come from and how a crossed edge becomes a vertex.
 pub(crate) trait Source: Sync {
@@ -235,7 +215,12 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
         let r0 = j + ny1 * k;
         [r0, r0 + 1, r0 + ny1, r0 + ny1 + 1]
     };
-    let mut cell_rows: Vec<u64> = try_zeroed(ny * nz, "row counts")?;
+    // the φ values of the cell at x = i of the cell row whose first point is `base`, in corner order
+    let cell_phi = |base: usize, i: usize| -> [f32; 8] {
+        std::array::from_fn(|c| src.phi(base + i + (c & 1) + ((c >> 1) & 1) * nx1 + ((c >> 2) & 1) * slice))
+    };
+    // per cell row: triangles, interior vertices
+    let mut cell_rows: Vec<(u64, u64)> = try_zeroed(ny * nz, "row counts")?;
     cell_rows.par_chunks_mut(ny).enumerate().for_each(|(k, slab)| {
         for (j, out) in slab.iter_mut().enumerate() {
             let r = around(j, k);
@@ -245,13 +230,20 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
             }
             let base = nx1 * r[0];
             let mut left = column(base, a);
-            let mut count = 0u64;
+            let (mut count, mut interior) = (0u64, 0u64);
             for i in a..b {
                 let right = column(base, i + 1);
-                count += hot[left | (right << 1)].count as u64;
+                let case = &hot[left | (right << 1)];
+                count += case.count as u64;
+                if case.decide {
+                    // ambiguous: the decisions read the cell's values (rare on smooth fields)
+                    let cell = triangulate_cell(&cell_phi(base, i));
+                    count += cell.triangles.len() as u64;
+                    interior += cell.interior.len() as u64;
+                }
                 left = right;
             }
-            *out = count;
+            *out = (count, interior);
         }
     });
 
@@ -260,12 +252,17 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
     for (r, c) in rows.iter().enumerate() {
         vertex_base[r + 1] = vertex_base[r] + c.counts.iter().map(|&v| v as u64).sum::<u64>();
     }
+    // the interior vertices of ambiguous cells come after every edge vertex
+    let edge_vertices = vertex_base[rows.len()];
     let mut triangle_base: Vec<u64> = try_zeroed(cell_rows.len() + 1, "row offsets")?;
-    for (r, &c) in cell_rows.iter().enumerate() {
-        triangle_base[r + 1] = triangle_base[r] + c;
+    let mut interior_base: Vec<u64> = try_zeroed(cell_rows.len() + 1, "row offsets")?;
+    for (r, &(t, v)) in cell_rows.iter().enumerate() {
+        triangle_base[r + 1] = triangle_base[r] + t;
+        interior_base[r + 1] = interior_base[r] + v;
     }
     drop(cell_rows);
-    let vertices = vertex_base[rows.len()];
+    let interior_vertices = interior_base[ny * nz];
+    let vertices = edge_vertices + interior_vertices;
     let triangles = triangle_base[ny * nz];
     if vertices > u32::MAX as u64 {
         return Err(PolygonizeError::TooManyVertices { vertices });
@@ -283,11 +280,13 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
     // 4. vertices, by z-slabs of point rows
     let mut positions: Vec<Vec3> = try_zeroed(vertices as usize, "vertex positions")?;
     let mut normals: Vec<Vec3> = if x.normals { try_zeroed(vertices as usize, "vertex normals")? } else { Vec::new() };
+    let (edge_positions, interior_positions) = positions.split_at_mut(edge_vertices as usize);
+    let (edge_normals, interior_normals) = normals.split_at_mut(if x.normals { edge_vertices as usize } else { 0 });
     let slab_vertices = (0..nz1).map(|k| (vertex_base[(k + 1) * ny1] - vertex_base[k * ny1]) as usize);
-    let pos_slabs = split_lengths(&mut positions, slab_vertices.clone());
+    let pos_slabs = split_lengths(edge_positions, slab_vertices.clone());
     let nrm_slabs: Vec<&mut [Vec3]> =
-        if x.normals { split_lengths(&mut normals, slab_vertices) } else { (0..nz1).map(|_| &mut [][..]).collect() };
-    let fallback: Vec<u32> = pos_slabs
+        if x.normals { split_lengths(edge_normals, slab_vertices) } else { (0..nz1).map(|_| &mut [][..]).collect() };
+    let mut fallback: Vec<u32> = pos_slabs
         .into_par_iter()
         .zip(nrm_slabs)
         .enumerate()
@@ -347,70 +346,111 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
         .flatten()
         .collect();
 
-    // 5. triangles, by z-slabs of cell rows
+    // 5. triangles, and the interior vertices of ambiguous cells, by z-slabs of cell rows
+    let (edge_positions, edge_normals) = (&*edge_positions, &*edge_normals);
     let mut tris: Vec<[u32; 3]> = try_zeroed(triangles as usize, "triangles")?;
     let slab_triangles = (0..nz).map(|k| (triangle_base[(k + 1) * ny] - triangle_base[k * ny]) as usize);
     let tri_slabs = split_lengths(&mut tris, slab_triangles);
-    tri_slabs.into_par_iter().enumerate().for_each(|(k, out)| {
-        let mut o = 0usize;
-        for j in 0..ny {
-            // the four point rows around the cell row: (j, k), (j + 1, k), (j, k + 1), (j + 1, k + 1)
-            let r = around(j, k);
-            let (a, b) = cell_span(r.map(|r| &rows[r]), nx);
-            if a >= b {
-                continue;
-            }
-            let base = nx1 * r[0];
-            let vb = |row: usize, axis: usize| -> u32 {
-                (vertex_base[row] + rows[row].counts[..axis].iter().map(|&c| c as u64).sum::<u64>()) as u32
-            };
-            let xb = [vb(r[0], 0), vb(r[1], 0), vb(r[2], 0), vb(r[3], 0)];
-            let (yb0, yb2) = (vb(r[0], 1), vb(r[2], 1));
-            let (zb0, zb1) = (vb(r[0], 2), vb(r[1], 2));
-            // running counts of crossed edges before x = i (none before the span's start)
-            let mut cx = [0u32; 4];
-            let (mut cy0, mut cy2, mut cz0, mut cz1) = (0u32, 0u32, 0u32, 0u32);
-            let mut left = column(base, a);
-            for i in a..b {
-                let right = column(base, i + 1);
-                let mask = left | (right << 1);
-                left = right;
-                if mask == 0 || mask == 255 {
+    let slab_interior = (0..nz).map(|k| (interior_base[(k + 1) * ny] - interior_base[k * ny]) as usize);
+    let int_pos_slabs = split_lengths(interior_positions, slab_interior.clone());
+    let int_nrm_slabs: Vec<&mut [Vec3]> =
+        if x.normals { split_lengths(interior_normals, slab_interior) } else { (0..nz).map(|_| &mut [][..]).collect() };
+    let interior_fallback: Vec<u32> = tri_slabs
+        .into_par_iter()
+        .zip(int_pos_slabs)
+        .zip(int_nrm_slabs)
+        .enumerate()
+        .map(|(k, ((out, int_pos), int_nrm))| {
+            let mut o = 0usize;
+            let mut v = 0usize;
+            let mut fallback = Vec::new();
+            let first_interior = edge_vertices + interior_base[k * ny];
+            for j in 0..ny {
+                // the four point rows around the cell row: (j, k), (j + 1, k), (j, k + 1), (j + 1, k + 1)
+                let r = around(j, k);
+                let (a, b) = cell_span(r.map(|r| &rows[r]), nx);
+                if a >= b {
                     continue;
                 }
-                let case = &hot[mask];
-                let cr = case.crossed as u32;
-                let bit = |e: u32| (cr >> e) & 1;
-                let mut id = [0u32; 12];
-                for e in 0..4 {
-                    id[e] = xb[e] + cx[e];
+                let base = nx1 * r[0];
+                let vb = |row: usize, axis: usize| -> u32 {
+                    (vertex_base[row] + rows[row].counts[..axis].iter().map(|&c| c as u64).sum::<u64>()) as u32
+                };
+                let xb = [vb(r[0], 0), vb(r[1], 0), vb(r[2], 0), vb(r[3], 0)];
+                let (yb0, yb2) = (vb(r[0], 1), vb(r[2], 1));
+                let (zb0, zb1) = (vb(r[0], 2), vb(r[1], 2));
+                // running counts of crossed edges before x = i (none before the span's start)
+                let mut cx = [0u32; 4];
+                let (mut cy0, mut cy2, mut cz0, mut cz1) = (0u32, 0u32, 0u32, 0u32);
+                let mut left = column(base, a);
+                for i in a..b {
+                    let right = column(base, i + 1);
+                    let mask = left | (right << 1);
+                    left = right;
+                    if mask == 0 || mask == 255 {
+                        continue;
+                    }
+                    let case = &hot[mask];
+                    let cr = case.crossed as u32;
+                    let bit = |e: u32| (cr >> e) & 1;
+                    // edge vertex ids 0..12, then the cell's interior vertices
+                    let mut id = [0u32; 16];
+                    for e in 0..4 {
+                        id[e] = xb[e] + cx[e];
+                    }
+                    id[4] = yb0 + cy0;
+                    id[5] = id[4] + bit(4);
+                    id[6] = yb2 + cy2;
+                    id[7] = id[6] + bit(6);
+                    id[8] = zb0 + cz0;
+                    id[9] = id[8] + bit(8);
+                    id[10] = zb1 + cz1;
+                    id[11] = id[10] + bit(10);
+                    let cell_triangles = if case.decide {
+                        let cell = triangulate_cell(&cell_phi(base, i));
+                        for (n, w) in cell.interior.iter().enumerate() {
+                            id[12 + n] = (first_interior + v as u64) as u32;
+                            let p = interior_point(w, |e| edge_positions[id[e] as usize].to_array());
+                            int_pos[v] = Vec3::from_array(p);
+                            if x.normals {
+                                let nsum = interior_point(w, |e| edge_normals[id[e] as usize].to_array());
+                                match Vec3::from_array(nsum).try_normalize() {
+                                    Some(nrm) => int_nrm[v] = nrm,
+                                    None => {
+                                        int_nrm[v] = Vec3::X;
+                                        fallback.push(id[12 + n]);
+                                    }
+                                }
+                            }
+                            v += 1;
+                        }
+                        cell.triangles
+                    } else {
+                        &case.triangles[..case.count as usize]
+                    };
+                    for t in cell_triangles {
+                        let [a, b, c] = t.map(|e| id[e as usize]);
+                        out[o] = if x.flip { [a, c, b] } else { [a, b, c] };
+                        o += 1;
+                    }
+                    for (e, c) in cx.iter_mut().enumerate() {
+                        *c += bit(e as u32);
+                    }
+                    cy0 += bit(4);
+                    cy2 += bit(6);
+                    cz0 += bit(8);
+                    cz1 += bit(10);
                 }
-                id[4] = yb0 + cy0;
-                id[5] = id[4] + bit(4);
-                id[6] = yb2 + cy2;
-                id[7] = id[6] + bit(6);
-                id[8] = zb0 + cz0;
-                id[9] = id[8] + bit(8);
-                id[10] = zb1 + cz1;
-                id[11] = id[10] + bit(10);
-                for t in &case.triangles[..case.count as usize] {
-                    let [a, b, c] = t.map(|e| id[e as usize]);
-                    out[o] = if x.flip { [a, c, b] } else { [a, b, c] };
-                    o += 1;
-                }
-                for (e, c) in cx.iter_mut().enumerate() {
-                    *c += bit(e as u32);
-                }
-                cy0 += bit(4);
-                cy2 += bit(6);
-                cz0 += bit(8);
-                cz1 += bit(10);
+                debug_assert!(cx.iter().zip(r).all(|(&c, row)| c == rows[row].counts[0]));
             }
-            debug_assert!(cx.iter().zip(r).all(|(&c, row)| c == rows[row].counts[0]));
-        }
-        debug_assert_eq!(o, out.len());
-        x.progress.add(ny as u64);
-    });
+            debug_assert_eq!(o, out.len());
+            debug_assert_eq!(v, int_pos.len());
+            x.progress.add(ny as u64);
+            fallback
+        })
+        .flatten()
+        .collect();
+    fallback.extend(interior_fallback);
 
     let mut mesh = Mesh { positions, triangles: tris, normals };
     if !fallback.is_empty() {

@@ -1,33 +1,46 @@
-//! The marching cubes case table (Lorensen and Cline 1987), generated in code, not copied.
+//! The marching cubes case table (Lorensen and Cline 1987), generated in code, not copied, with
+//! every ambiguity resolved as the trilinear interpolant of the cell resolves it: faces by the
+//! asymptotic decider (Nielson and Hamann 1991), interiors by the tunnels of Chernyaev's MC33
+//! (1995; Lewiner et al. 2003). The decisions themselves, which read the corner values, are in
+//! [`crate::decider`]; this module builds what each combination of decisions gives.
 //!
 //! Corner `i` of a cell sits at `(i & 1, (i >> 1) & 1, (i >> 2) & 1)`; a case is the 8-bit mask of
 //! the corners that are *inside* (φ ≤ 0). Edge `4a + k` runs along axis `a` from the corner with
 //! bit `a` clear to the one with it set; `k = b₀ + 2 b₁` gives the corner's coordinates on the two
-//! other axes, in increasing axis order ([`EDGES`]).
+//! other axes, in increasing axis order ([`EDGES`]). Face `2a + s` is the face `x_a = s`.
 //!
-//! For each of the 256 cases the table is built in four steps:
-//! 1. **Face segments.** On each of the 6 faces, the crossed edges (signs differ at the ends) are
-//!    joined by iso-segments: with 2 crossings, one segment; with 4 (an *ambiguous* face, the two
-//!    inside corners diagonal), two segments, each cutting off one inside corner: **inside corners
-//!    are kept separate** (outside is connected across the face). The rule reads only the face's
-//!    own 4 signs, so the two cells sharing a face split it identically: that is what makes the
-//!    mesh watertight.
+//! A face whose corners alternate in sign around it (two inside corners on one diagonal) is
+//! *ambiguous*: its iso-segments may join the two inside corners or keep them apart. A *decision
+//! mask* holds one bit per face, set where the inside corners are joined across it; only the bits
+//! of the case's ambiguous faces ([`ambiguous_faces`]) mean anything. For each case and each
+//! decision mask, a [`Configuration`] is built in five steps:
+//! 1. **Face segments** ([`face_segments`]). On each face, the crossed edges are joined by
+//!    iso-segments: with 2 crossings, one segment; with 4, two segments, each cutting off one
+//!    inside corner (inside kept apart) or one outside corner (inside joined). A face's segments
+//!    depend only on its own signs and its decision, which the decider takes from the face's own 4
+//!    values, so two cells sharing a face split it identically: that is what makes the mesh
+//!    watertight.
 //! 2. **Orientation.** Each segment P→Q is directed along d = n × i, n the face's outward normal
-//!    and i a direction in the face toward the inside corners the segment cuts off. The direction
-//!    then follows Stokes' rule for a surface whose normal points away from the inside, and the two
-//!    cells sharing a face traverse its segments in opposite directions.
+//!    and i a direction in the face toward the inside. The direction then follows Stokes' rule for
+//!    a surface whose normal points away from the inside, and the two cells sharing a face
+//!    traverse its segments in opposite directions.
 //! 3. **Loops.** Every crossed edge is the head of one segment and the tail of one, so the directed
 //!    segments form closed loops (3 to 12 edges long).
-//! 4. **Triangulation.** Each loop is cut into triangles whose vertex order follows the loop, so
-//!    their right-hand normals point outward (toward φ > 0). Among all triangulations of the loop
-//!    the one maximizing the smallest triangle quality (in the geometry of edge midpoints) is taken,
-//!    with one constraint: no diagonal may join two edges of the same cube face, since the
-//!    neighbour across that face might choose the same diagonal and the mesh edge would then be
-//!    shared by four triangles.
+//! 4. **Patches.** The loops cut the cell's boundary into patches of one sign; a corner's patch is
+//!    found by joining corners along uncrossed edges and across ambiguous faces as decided.
+//! 5. **Variants.** Each loop may bound its own disk (the default), or two loops that border a
+//!    common patch may bound one tube through the cell, which joins the two patches on their far
+//!    sides into one region of the cell (MC33's tunnels: cases 4.1.2, 6.1.2, 7.4.2, 10.1.2,
+//!    12.1.2, 13.5.2 and their complements). Each [`Variant`] records the partition of the
+//!    corners into the cell's regions it produces; the interior test picks the variant whose
+//!    partition the trilinear interpolant has ([`crate::decider`]).
 //!
-//! Interior ambiguities (Chernyaev's cases with a possible tunnel) are resolved implicitly: each
-//! loop becomes its own disk. The table is built once, on first use ([`table`]).
+//! Triangulations ([`crate::triangulate`]) use only the loops' edge vertices and follow the loop
+//! direction, so right-hand normals point outward (toward φ > 0); they maximize the smallest
+//! triangle quality, and no chord joins two edges of one face (the neighbour across it could draw
+//! the same chord). The table is built once, on first use ([`table`]).
 
+use crate::triangulate;
 use std::sync::LazyLock;
 
 /// The corner positions: corner `i` at `(i & 1, (i >> 1) & 1, (i >> 2) & 1)`.
@@ -62,6 +75,37 @@ pub const EDGES: [[u8; 2]; 12] = {
     e
 };
 
+/// The four corners of each face `2 · axis + side`, in cyclic order: corners 0 and 2 of the list
+/// are one diagonal, 1 and 3 the other.
+pub const FACE_CORNERS: [[u8; 4]; 6] = {
+    let mut f = [[0u8; 4]; 6];
+    let mut face = 0;
+    while face < 6 {
+        let (a, side) = (face / 2, face % 2);
+        let (u, v) = match a {
+            0 => (1, 2),
+            1 => (0, 2),
+            _ => (0, 1),
+        };
+        let st = [(0, 0), (1, 0), (1, 1), (0, 1)];
+        let mut k = 0;
+        while k < 4 {
+            f[face][k] = ((side << a) | (st[k].0 << u) | (st[k].1 << v)) as u8;
+            k += 1;
+        }
+        face += 1;
+    }
+    f
+};
+
+/// The first index that stands for an interior vertex in [`Variant::triangles`] (edges are
+/// 0..12). Interior vertices belong to their cell alone, so no neighbour can disagree about them.
+pub const FIRST_INTERIOR: u8 = 12;
+
+/// An interior vertex: the weights (summing to 1) of the 12 edge vertices whose weighted mean it
+/// is; only crossed edges have weight.
+pub type InteriorVertex = [f32; 12];
+
 /// The axis an edge runs along.
 pub const fn edge_axis(edge: usize) -> usize {
     edge / 4
@@ -84,67 +128,62 @@ pub fn edge_faces(edge: usize) -> [usize; 2] {
 
 /// The four corners of face `2 · axis + side`, in cyclic order.
 pub fn face_corners(face: usize) -> [usize; 4] {
-    let (a, side) = (face / 2, face % 2);
-    let (u, v) = match a {
-        0 => (1, 2),
-        1 => (0, 2),
-        _ => (0, 1),
-    };
-    [(0, 0), (1, 0), (1, 1), (0, 1)].map(|(s, t)| (side << a) | (s << u) | (t << v))
+    FACE_CORNERS[face].map(usize::from)
 }
 
 /// The edge joining two corners that differ in one bit.
-fn edge_between(a: usize, b: usize) -> usize {
+pub(crate) fn edge_between(a: usize, b: usize) -> usize {
     EDGES.iter().position(|e| (e[0] as usize, e[1] as usize) == (a.min(b), a.max(b))).expect("adjacent corners")
 }
 
 /// Whether the case's corner is inside.
-fn inside(case: u8, corner: usize) -> bool {
+pub(crate) fn inside(case: u8, corner: usize) -> bool {
     (case >> corner) & 1 == 1
 }
 
-/// One case of the table.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct Case {
-    /// The 12-bit mask of the crossed edges.
-    pub crossed: u16,
-    /// The closed loops of crossed edges, each in the direction of its surface's boundary.
-    pub loops: Vec<Vec<u8>>,
-    /// The triangles, as edge indices, counter-clockwise seen from outside (φ > 0).
-    pub triangles: Vec<[u8; 3]>,
+/// The 12-bit mask of the edges a case crosses (signs differ at the ends).
+pub fn crossed_edges(case: u8) -> u16 {
+    (0..12)
+        .filter(|&e| inside(case, EDGES[e][0] as usize) != inside(case, EDGES[e][1] as usize))
+        .fold(0, |m, e| m | (1 << e))
 }
 
-/// The generated table: one [`Case`] per corner mask.
-#[derive(Debug)]
-pub struct CaseTable {
-    /// Indexed by the mask of inside corners.
-    pub cases: Vec<Case>,
+/// The 6-bit mask of a case's ambiguous faces: those whose corners alternate in sign.
+pub fn ambiguous_faces(case: u8) -> u8 {
+    (0..6).filter(|&f| is_ambiguous(case, f)).fold(0, |m, f| m | (1 << f))
+}
+
+fn is_ambiguous(case: u8, face: usize) -> bool {
+    let c = face_corners(face).map(|c| inside(case, c));
+    c[0] == c[2] && c[1] == c[3] && c[0] != c[1]
 }
 
 /// Twice the corner coordinates, so that edge midpoints are integer points.
-fn corner2(c: usize) -> [i32; 3] {
+pub(crate) fn corner2(c: usize) -> [i32; 3] {
     CORNERS[c].map(|x| 2 * x as i32)
 }
 
-fn midpoint2(edge: usize) -> [i32; 3] {
+/// Twice the midpoint of an edge.
+pub(crate) fn midpoint2(edge: usize) -> [i32; 3] {
     let (a, b) = (corner2(EDGES[edge][0] as usize), corner2(EDGES[edge][1] as usize));
     [0, 1, 2].map(|k| (a[k] + b[k]) / 2)
 }
 
-fn sub(a: [i32; 3], b: [i32; 3]) -> [i32; 3] {
+pub(crate) fn sub(a: [i32; 3], b: [i32; 3]) -> [i32; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
-fn cross(a: [i32; 3], b: [i32; 3]) -> [i32; 3] {
+pub(crate) fn cross(a: [i32; 3], b: [i32; 3]) -> [i32; 3] {
     [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
-fn dot(a: [i32; 3], b: [i32; 3]) -> i32 {
+pub(crate) fn dot(a: [i32; 3], b: [i32; 3]) -> i32 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-/// The directed iso-segments (tail edge, head edge) of a case on one face.
-pub fn face_segments(case: u8, face: usize) -> Vec<(u8, u8)> {
+/// The directed iso-segments (tail edge, head edge) of a case on one face; `joined` says, for an
+/// ambiguous face, whether the inside corners are joined across it (it is ignored otherwise).
+pub fn face_segments(case: u8, face: usize, joined: bool) -> Vec<(u8, u8)> {
     let corners = face_corners(face);
     let ins = corners.map(|c| inside(case, c));
     let (axis, side) = (face / 2, face % 2);
@@ -153,7 +192,7 @@ pub fn face_segments(case: u8, face: usize) -> Vec<(u8, u8)> {
     // face edge k joins cyclic corners k and k + 1
     let edge = |k: usize| edge_between(corners[k % 4], corners[(k + 1) % 4]);
     let crossed: Vec<usize> = (0..4).filter(|&k| ins[k] != ins[(k + 1) % 4]).collect();
-    // (the two crossed face edges, a direction toward the inside corners they cut off), scaled
+    // (the two crossed face edges, a direction toward the inside of the face), scaled
     let mut undirected: Vec<(usize, usize, [i32; 3])> = Vec::new();
     match crossed.len() {
         0 => {}
@@ -174,13 +213,15 @@ pub fn face_segments(case: u8, face: usize) -> Vec<(u8, u8)> {
             undirected.push((edge(crossed[0]), edge(crossed[1]), i));
         }
         4 => {
-            // ambiguous face: cut off each inside corner on its own
-            for k in (0..4).filter(|&k| ins[k]) {
+            // ambiguous face: cut off each corner of the sign kept apart on its own
+            for k in (0..4).filter(|&k| ins[k] != joined) {
                 let (e0, e1) = (edge(k + 3), edge(k)); // the face edges before and after corner k
                 let (m0, m1) = (midpoint2(e0), midpoint2(e1));
                 let mid2 = [0, 1, 2].map(|d| m0[d] + m1[d]);
                 let c = corner2(corners[k]);
-                let i = [0, 1, 2].map(|d| 2 * c[d] - mid2[d]);
+                // toward the corner when it is inside, away from it when it is outside
+                let toward = [0, 1, 2].map(|d| 2 * c[d] - mid2[d]);
+                let i = if ins[k] { toward } else { toward.map(|x| -x) };
                 undirected.push((e0, e1, i));
             }
         }
@@ -203,71 +244,134 @@ pub fn share_a_face(a: usize, b: usize) -> bool {
     fa.iter().any(|f| fb.contains(f))
 }
 
-/// The quality 4√3 · area / (sum of squared sides) of a triangle of edge midpoints: 1 for an
-/// equilateral triangle, 0 for a degenerate one.
-fn quality(a: usize, b: usize, c: usize) -> f64 {
-    let [pa, pb, pc] = [a, b, c].map(|e| midpoint2(e).map(f64::from));
-    let d = |p: [f64; 3], q: [f64; 3]| [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
-    let (u, v, w) = (d(pa, pb), d(pa, pc), d(pb, pc));
-    let cr = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
-    let area = 0.5 * (cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2]).sqrt();
-    let l2 = |x: [f64; 3]| x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
-    4.0 * 3f64.sqrt() * area / (l2(u) + l2(v) + l2(w))
+/// A partition of the 8 corners: each corner's label is the smallest corner of its class.
+pub type Partition = [u8; 8];
+
+/// The partition of the corners by a union-find's classes, labelled canonically.
+pub(crate) fn canonical(parent: &mut [u8; 8]) -> Partition {
+    fn find(p: &mut [u8; 8], mut x: u8) -> u8 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    let mut label = [u8::MAX; 8];
+    let mut out = [0u8; 8];
+    for c in 0..8u8 {
+        let root = find(parent, c);
+        if label[root as usize] == u8::MAX {
+            label[root as usize] = c;
+        }
+        out[c as usize] = label[root as usize];
+    }
+    out
 }
 
-/// The triangulation of a loop that maximizes the smallest triangle quality (then the sum), among
-/// those with no diagonal between edges of a common face. Dynamic programming over sub-polygons.
-fn triangulate(lp: &[u8]) -> Option<Vec<[u8; 3]>> {
-    let m = lp.len();
-    let e = |i: usize| lp[i] as usize;
-    // chord (i, j) allowed: a loop side, or a diagonal joining edges on no common face
-    let allowed = |i: usize, j: usize| j == i + 1 || (i == 0 && j == m - 1) || !share_a_face(e(i), e(j));
-    // best[i][j]: (min quality, sum quality, split k) for the polygon i..=j, with chord (i, j)
-    let mut best = vec![vec![None::<(f64, f64, usize)>; m]; m];
-    for len in 2..m {
-        for i in 0..m - len {
-            let j = i + len;
-            if !allowed(i, j) {
-                continue;
-            }
-            for k in i + 1..j {
-                let left = if k == i + 1 { Some((f64::INFINITY, 0.0, 0)) } else { best[i][k] };
-                let right = if j == k + 1 { Some((f64::INFINITY, 0.0, 0)) } else { best[k][j] };
-                let (Some(l), Some(r)) = (left, right) else { continue };
-                let q = quality(e(i), e(k), e(j));
-                let cand = (l.0.min(r.0).min(q), l.1 + r.1 + q, k);
-                let better = match best[i][j] {
-                    None => true,
-                    Some(b) => cand.0 > b.0 + 1e-12 || (cand.0 > b.0 - 1e-12 && cand.1 > b.1 + 1e-12),
-                };
-                if better {
-                    best[i][j] = Some(cand);
-                }
-            }
+pub(crate) fn union(parent: &mut [u8; 8], a: u8, b: u8) {
+    fn find(p: &[u8; 8], mut x: u8) -> u8 {
+        while p[x as usize] != x {
+            x = p[x as usize];
         }
+        x
     }
-    best[0][m - 1]?;
-    let mut out = Vec::with_capacity(m - 2);
-    let mut stack = vec![(0, m - 1)];
-    while let Some((i, j)) = stack.pop() {
-        if j < i + 2 {
-            continue;
-        }
-        let k = best[i][j].expect("reachable").2;
-        out.push([lp[i], lp[k], lp[j]]);
-        stack.push((i, k));
-        stack.push((k, j));
+    let (ra, rb) = (find(parent, a), find(parent, b));
+    if ra != rb {
+        parent[ra.max(rb) as usize] = ra.min(rb);
     }
-    Some(out)
 }
 
-/// Builds one case.
-pub fn build_case(case: u8) -> Case {
-    let crossed = (0..12).filter(|&e| inside(case, EDGES[e][0] as usize) != inside(case, EDGES[e][1] as usize));
-    let crossed: u16 = crossed.fold(0, |m, e| m | (1 << e));
+/// One way the surface inside a cell can run, given its boundary loops.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Variant {
+    /// The two loops (indices into [`Configuration::loops`]) joined by a tube, or `None` when
+    /// every loop bounds its own disk.
+    pub tube: Option<[u8; 2]>,
+    /// The partition of the corners into the connected regions of the cell this surface leaves
+    /// (inside and outside regions alike).
+    pub regions: Partition,
+    /// The triangles, counter-clockwise seen from outside (φ > 0): indices below
+    /// [`FIRST_INTERIOR`] are edges, the others the interior vertices
+    /// `interior[index - FIRST_INTERIOR]`.
+    pub triangles: Vec<[u8; 3]>,
+    /// The cell's own vertices, each a fixed weighted mean of its edge vertices.
+    pub interior: Vec<InteriorVertex>,
+}
+
+/// A case together with the decisions on its ambiguous faces.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Configuration {
+    /// The decision mask: bit f set where the inside corners are joined across face f (only the
+    /// case's ambiguous faces have bits).
+    pub decisions: u8,
+    /// The closed loops of crossed edges, each in the direction of its surface's boundary.
+    pub loops: Vec<Vec<u8>>,
+    /// The partition of the corners into the patches the loops cut the cell's boundary into.
+    pub patches: Partition,
+    /// The variants: first the disks, then one tube for each pair of loops that border a common
+    /// patch and can be joined (see [`Variant`]).
+    pub variants: Vec<Variant>,
+}
+
+/// One case of the table: a corner mask, with every combination of decisions on its ambiguous
+/// faces.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Case {
+    /// The 12-bit mask of the crossed edges.
+    pub crossed: u16,
+    /// The 6-bit mask of the ambiguous faces.
+    pub ambiguous: u8,
+    /// The configurations, indexed by the decision bits of the ambiguous faces packed in face
+    /// order ([`Case::configuration`] does the packing).
+    pub configurations: Vec<Configuration>,
+}
+
+impl Case {
+    /// The configuration of a decision mask (bits of faces that are not ambiguous are ignored).
+    pub fn configuration(&self, decisions: u8) -> &Configuration {
+        &self.configurations[pack(decisions, self.ambiguous)]
+    }
+}
+
+/// The bits of `decisions` at the set bits of `ambiguous`, packed to the low bits in face order.
+pub(crate) fn pack(decisions: u8, ambiguous: u8) -> usize {
+    let mut out = 0;
+    let mut k = 0;
+    for f in 0..6 {
+        if ambiguous & (1 << f) != 0 {
+            out |= (((decisions >> f) & 1) as usize) << k;
+            k += 1;
+        }
+    }
+    out
+}
+
+/// The inverse of [`pack`].
+fn unpack(index: usize, ambiguous: u8) -> u8 {
+    let mut out = 0u8;
+    let mut k = 0;
+    for f in 0..6 {
+        if ambiguous & (1 << f) != 0 {
+            out |= (((index >> k) & 1) as u8) << f;
+            k += 1;
+        }
+    }
+    out
+}
+
+/// The generated table: one [`Case`] per corner mask.
+#[derive(Debug)]
+pub struct CaseTable {
+    /// Indexed by the mask of inside corners.
+    pub cases: Vec<Case>,
+}
+
+/// The loops of a case under a decision mask.
+fn build_loops(case: u8, decisions: u8) -> Vec<Vec<u8>> {
+    let crossed = crossed_edges(case);
     let mut next = [u8::MAX; 12];
     for face in 0..6 {
-        for (a, b) in face_segments(case, face) {
+        for (a, b) in face_segments(case, face, decisions & (1 << face) != 0) {
             assert_eq!(next[a as usize], u8::MAX, "case {case}: edge {a} starts two segments");
             next[a as usize] = b;
         }
@@ -289,11 +393,126 @@ pub fn build_case(case: u8) -> Case {
         }
         loops.push(lp);
     }
-    let triangles = loops
-        .iter()
-        .flat_map(|lp| triangulate(lp).unwrap_or_else(|| panic!("case {case}: loop {lp:?} has no allowed triangulation")))
-        .collect();
-    Case { crossed, loops, triangles }
+    loops
+}
+
+/// The patches of a case under a decision mask: corners joined along uncrossed edges and across
+/// ambiguous faces on the side the decision joins.
+pub fn patches(case: u8, decisions: u8) -> Partition {
+    let mut parent = [0, 1, 2, 3, 4, 5, 6, 7];
+    for [a, b] in EDGES {
+        if inside(case, a as usize) == inside(case, b as usize) {
+            union(&mut parent, a, b);
+        }
+    }
+    for face in 0..6 {
+        if is_ambiguous(case, face) {
+            let c = FACE_CORNERS[face];
+            let joined = decisions & (1 << face) != 0;
+            // the diagonal (c0, c2) is joined when its sign is the one the decision joins
+            if inside(case, c[0] as usize) == joined {
+                union(&mut parent, c[0], c[2]);
+            } else {
+                union(&mut parent, c[1], c[3]);
+            }
+        }
+    }
+    canonical(&mut parent)
+}
+
+/// The (inside, outside) patch labels on the two sides of a loop.
+fn loop_sides(case: u8, patches: &Partition, lp: &[u8]) -> (u8, u8) {
+    let [a, b] = EDGES[lp[0] as usize];
+    let (i, o) = if inside(case, a as usize) { (a, b) } else { (b, a) };
+    (patches[i as usize], patches[o as usize])
+}
+
+/// `partition` with the classes labelled `x` and `y` merged.
+fn merged(partition: &Partition, x: u8, y: u8) -> Partition {
+    let mut parent = [0, 1, 2, 3, 4, 5, 6, 7];
+    for c in 0..8u8 {
+        union(&mut parent, c, partition[c as usize]);
+    }
+    union(&mut parent, x, y);
+    canonical(&mut parent)
+}
+
+/// Builds the configuration of a case under a decision mask (see the module page).
+pub fn build_configuration(case: u8, decisions: u8) -> Configuration {
+    let decisions = decisions & ambiguous_faces(case);
+    let loops = build_loops(case, decisions);
+    let patches = patches(case, decisions);
+    let sides: Vec<(u8, u8)> = loops.iter().map(|lp| loop_sides(case, &patches, lp)).collect();
+    let mut variants = vec![variant(&loops, None, patches)];
+    for i in 0..loops.len() {
+        for j in i + 1..loops.len() {
+            let ((ia, oa), (ib, ob)) = (sides[i], sides[j]);
+            // loops bordering a common patch; the tube joins the patches on their far sides
+            let far = if ia == ib {
+                (oa, ob)
+            } else if oa == ob {
+                (ia, ib)
+            } else {
+                continue;
+            };
+            variants.push(variant(&loops, Some([i, j]), merged(&patches, far.0, far.1)));
+        }
+    }
+    Configuration { decisions, loops, patches, variants }
+}
+
+/// The variant of a configuration's loops with a tube between `tube` (or none), every other loop
+/// a disk. A loop with no allowed triangulation becomes a fan around an interior vertex at the
+/// mean of its vertices; a tube's forbidden rungs are split by interior vertices at
+/// (p + q + g) / 3, p and q the rung's ends and g the mean of both loops' vertices (off the
+/// cell's faces, since g is inside the cell).
+fn variant(loops: &[Vec<u8>], tube: Option<[usize; 2]>, regions: Partition) -> Variant {
+    let mut triangles = Vec::new();
+    let mut interior: Vec<InteriorVertex> = Vec::new();
+    let next = |interior: &Vec<InteriorVertex>| FIRST_INTERIOR + interior.len() as u8;
+    if let Some([i, j]) = tube {
+        let t = triangulate::tube(&loops[i], &loops[j]);
+        let first = next(&interior);
+        let both: Vec<u8> = loops[i].iter().chain(&loops[j]).copied().collect();
+        for [p, q] in &t.split {
+            let mut w = [0f32; 12];
+            for &e in &both {
+                w[e as usize] += 1.0 / (3.0 * both.len() as f32);
+            }
+            w[*p as usize] += 1.0 / 3.0;
+            w[*q as usize] += 1.0 / 3.0;
+            interior.push(w);
+        }
+        let renumber = |v: u8| if v >= triangulate::SPLIT { first + (v - triangulate::SPLIT) } else { v };
+        triangles.extend(t.triangles.iter().map(|tri| tri.map(renumber)));
+    }
+    for (k, lp) in loops.iter().enumerate() {
+        if tube.is_some_and(|t| t.contains(&k)) {
+            continue;
+        }
+        match triangulate::disk(lp) {
+            Some(t) => triangles.extend(t),
+            None => {
+                let c = next(&interior);
+                let mut w = [0f32; 12];
+                for &e in lp {
+                    w[e as usize] = 1.0 / lp.len() as f32;
+                }
+                interior.push(w);
+                let m = lp.len();
+                triangles.extend((0..m).map(|i| [lp[i], lp[(i + 1) % m], c]));
+            }
+        }
+    }
+    Variant { tube: tube.map(|t| t.map(|k| k as u8)), regions, triangles, interior }
+}
+
+/// Builds one case with all its configurations.
+pub fn build_case(case: u8) -> Case {
+    let ambiguous = ambiguous_faces(case);
+    let count = 1usize << ambiguous.count_ones();
+    let configurations = (0..count).map(|index| build_configuration(case, unpack(index, ambiguous))).collect();
+    Case { crossed: crossed_edges(case), ambiguous, configurations }
 }
 
 static TABLE: LazyLock<CaseTable> = LazyLock::new(|| CaseTable { cases: (0..=255u8).map(build_case).collect() });
@@ -301,214 +520,4 @@ static TABLE: LazyLock<CaseTable> = LazyLock::new(|| CaseTable { cases: (0..=255
 /// The table, built on first use.
 pub fn table() -> &'static CaseTable {
     &TABLE
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use std::collections::HashMap;
-
-    #[test]
-    fn edges_and_faces_are_consistent() {
-        for (e, [a, b]) in EDGES.iter().enumerate() {
-            assert_eq!(b - a, 1 << edge_axis(e), "edge {e}");
-            for f in edge_faces(e) {
-                let c = face_corners(f);
-                assert!(c.contains(&(*a as usize)) && c.contains(&(*b as usize)));
-            }
-        }
-        assert_eq!(EDGES[0], [0, 1]);
-        assert_eq!(EDGES[4], [0, 2]);
-        assert_eq!(EDGES[8], [0, 4]);
-        assert_eq!(EDGES[11], [3, 7]);
-    }
-
-    #[test]
-    fn empty_and_full_cases_have_no_triangles() {
-        assert!(table().cases[0].triangles.is_empty());
-        assert!(table().cases[255].triangles.is_empty());
-    }
-
-    #[test]
-    fn triangles_use_only_crossed_edges_and_every_crossed_edge_once_per_loop() {
-        for (c, case) in table().cases.iter().enumerate() {
-            let mut seen = 0u16;
-            for lp in &case.loops {
-                assert!(lp.len() >= 3, "case {c}");
-                for &e in lp {
-                    assert_eq!(seen & (1 << e), 0, "case {c}: edge {e} in two loops");
-                    seen |= 1 << e;
-                }
-            }
-            assert_eq!(seen, case.crossed, "case {c}");
-            let expected: usize = case.loops.iter().map(|l| l.len() - 2).sum();
-            assert_eq!(case.triangles.len(), expected, "case {c}");
-            for t in &case.triangles {
-                for &e in t {
-                    assert!(case.crossed & (1 << e) != 0, "case {c}: triangle uses uncrossed edge {e}");
-                }
-                assert!(t[0] != t[1] && t[1] != t[2] && t[0] != t[2], "case {c}");
-                assert!(quality(t[0] as usize, t[1] as usize, t[2] as usize) > 0.1, "case {c}: sliver {t:?}");
-            }
-        }
-    }
-
-    /// The triangles of a case form disks whose boundaries are exactly its loops, traversed in
-    /// loop order, and whose inner edges are shared by two triangles in opposite directions.
-    #[test]
-    fn triangles_tile_the_loops_consistently() {
-        for (c, case) in table().cases.iter().enumerate() {
-            let mut directed: HashMap<(u8, u8), i32> = HashMap::new();
-            for t in &case.triangles {
-                for k in 0..3 {
-                    *directed.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
-                }
-            }
-            let mut boundary: Vec<(u8, u8)> = directed
-                .iter()
-                .filter(|&(&(a, b), &n)| n > 0 && !directed.contains_key(&(b, a)))
-                .map(|(&k, _)| k)
-                .collect();
-            for (&(a, b), &n) in &directed {
-                assert_eq!(n, 1, "case {c}: directed edge {a}->{b} used {n} times");
-            }
-            boundary.sort();
-            let mut segments: Vec<(u8, u8)> =
-                case.loops.iter().flat_map(|l| (0..l.len()).map(move |k| (l[k], l[(k + 1) % l.len()]))).collect();
-            segments.sort();
-            assert_eq!(boundary, segments, "case {c}");
-        }
-    }
-
-    #[test]
-    fn loops_are_made_of_face_segments() {
-        for (c, case) in table().cases.iter().enumerate() {
-            let mut all: Vec<(u8, u8)> = (0..6).flat_map(|f| face_segments(c as u8, f)).collect();
-            all.sort();
-            let mut segments: Vec<(u8, u8)> =
-                case.loops.iter().flat_map(|l| (0..l.len()).map(move |k| (l[k], l[(k + 1) % l.len()]))).collect();
-            segments.sort();
-            assert_eq!(all, segments, "case {c}");
-        }
-    }
-
-    /// The watertightness invariant: two cells sharing a face (one's side-1 face, the other's
-    /// side-0 face on the same axis) with the same signs on it put the same segments on it, in
-    /// opposite directions.
-    #[test]
-    fn shared_faces_are_split_identically_and_traversed_oppositely() {
-        for axis in 0..3 {
-            let (lo, hi) = (face_corners(2 * axis), face_corners(2 * axis + 1));
-            let shift = 1usize << axis;
-            for a in 0..=255u8 {
-                for b in 0..=255u8 {
-                    // cell a's upper face is cell b's lower face: corner hi[k] of a is lo[k] of b
-                    if (0..4).any(|k| inside(a, hi[k]) != inside(b, lo[k])) {
-                        continue;
-                    }
-                    // map an edge of a's upper face to the same geometric edge of b's lower face
-                    let to_b = |e: u8| {
-                        let [p, q] = EDGES[e as usize];
-                        edge_between(p as usize - shift, q as usize - shift) as u8
-                    };
-                    let mut sa: Vec<(u8, u8)> =
-                        face_segments(a, 2 * axis + 1).into_iter().map(|(p, q)| (to_b(q), to_b(p))).collect();
-                    let mut sb = face_segments(b, 2 * axis);
-                    sa.sort();
-                    sb.sort();
-                    assert_eq!(sa, sb, "axis {axis}, cases {a} and {b}");
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn no_diagonal_joins_two_edges_of_one_face() {
-        for (c, case) in table().cases.iter().enumerate() {
-            for lp in &case.loops {
-                let m = lp.len();
-                let sides: Vec<(u8, u8)> = (0..m).map(|k| (lp[k].min(lp[(k + 1) % m]), lp[k].max(lp[(k + 1) % m]))).collect();
-                for t in case.triangles.iter().filter(|t| t.iter().all(|e| lp.contains(e))) {
-                    for k in 0..3 {
-                        let (a, b) = (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]));
-                        if !sides.contains(&(a, b)) {
-                            assert!(!share_a_face(a as usize, b as usize), "case {c}: diagonal {a}-{b}");
-                        }
-                    }
-                }
-            }
-        }
-    }
-
-    /// Complementary cases cross the same edges. Where no face is ambiguous, the rule cannot tell
-    /// inside from outside, and the complement's loops are the case's loops reversed.
-    #[test]
-    fn complements_cross_the_same_edges_and_reverse_unambiguous_loops() {
-        let canon = |l: &[u8]| {
-            let k = (0..l.len()).min_by_key(|&k| l[k]).expect("non-empty");
-            let mut v = l[k..].to_vec();
-            v.extend_from_slice(&l[..k]);
-            v
-        };
-        let mut unambiguous = 0;
-        for c in 0..=255u8 {
-            let (a, b) = (&table().cases[c as usize], &table().cases[!c as usize]);
-            assert_eq!(a.crossed, b.crossed, "case {c}");
-            let ambiguous = (0..6).any(|f| face_segments(c, f).len() == 2);
-            if ambiguous {
-                continue;
-            }
-            unambiguous += 1;
-            let mut la: Vec<Vec<u8>> = a.loops.iter().map(|l| canon(&l.iter().rev().copied().collect::<Vec<_>>())).collect();
-            let mut lb: Vec<Vec<u8>> = b.loops.iter().map(|l| canon(l)).collect();
-            la.sort();
-            lb.sort();
-            assert_eq!(la, lb, "case {c}");
-        }
-        assert!(unambiguous > 100, "{unambiguous}");
-    }
-
-    /// A single inside corner is cut off by one triangle whose normal points away from it.
-    #[test]
-    fn single_corner_triangles_face_away_from_the_corner() {
-        for corner in 0..8 {
-            for (mask, sign) in [(1u8 << corner, 1), (!(1u8 << corner), -1)] {
-                let case = &table().cases[mask as usize];
-                assert_eq!(case.triangles.len(), 1);
-                let t = case.triangles[0].map(|e| midpoint2(e as usize));
-                let n = cross(sub(t[1], t[0]), sub(t[2], t[0]));
-                let away = sub(t[0], corner2(corner));
-                assert!(sign * dot(n, away) > 0, "corner {corner}, mask {mask}");
-            }
-        }
-    }
-
-    /// In every case the surface's area vector (the sum of triangle area vectors) points from the
-    /// inside corners toward the outside ones wherever the two centroids differ.
-    #[test]
-    fn area_vectors_point_outward() {
-        for (c, case) in table().cases.iter().enumerate() {
-            let mut area = [0i32; 3];
-            for t in &case.triangles {
-                let p = t.map(|e| midpoint2(e as usize));
-                let n = cross(sub(p[1], p[0]), sub(p[2], p[0]));
-                for d in 0..3 {
-                    area[d] += n[d];
-                }
-            }
-            let (mut s_in, mut s_out, mut n_in) = ([0i32; 3], [0i32; 3], 0);
-            for k in 0..8 {
-                let p = corner2(k);
-                let s = if inside(c as u8, k) { n_in += 1; &mut s_in } else { &mut s_out };
-                for d in 0..3 {
-                    s[d] += p[d];
-                }
-            }
-            let n_out = 8 - n_in;
-            let dir = [0, 1, 2].map(|d| s_out[d] * n_in - s_in[d] * n_out);
-            if dir != [0; 3] && n_in > 0 && n_out > 0 {
-                assert!(dot(area, dir) > 0, "case {c}: area {area:?} vs {dir:?}");
-            }
-        }
-    }
 }

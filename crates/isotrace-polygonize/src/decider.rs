@@ -1,0 +1,333 @@
+//! The decisions that make marching cubes follow the trilinear interpolant of each cell: the
+//! asymptotic decider on faces (Nielson and Hamann 1991) and an interior test for tunnels (the
+//! ambiguity of Chernyaev's MC33, 1995, tested as in Lewiner et al. 2003 by slicing the cell),
+//! and the one entry point every polygonizer uses to triangulate a cell, [`cell_triangles`].
+//!
+//! **Faces.** On a face whose corners alternate in sign, the bilinear interpolant has a saddle of
+//! value (φ₀φ₂ − φ₁φ₃)/(φ₀ + φ₂ − φ₁ − φ₃), corners 0 and 2 inside (φ ≤ 0), 1 and 3 outside. The
+//! denominator is negative, so the saddle is inside, and the inside corners are joined across the
+//! face, exactly when φ₀φ₂ ≥ φ₁φ₃. Products of two f32 values are exact in f64, so the test is
+//! exact, reads the face's 4 values only and is symmetric in them: the two cells sharing a face
+//! always decide alike, which keeps the mesh watertight.
+//!
+//! **Interior.** Once the faces are decided, the loops on the cell's boundary are fixed, and so
+//! are the patches of one sign they cut the boundary into. The surface inside may still be one
+//! disk per loop or a tube joining two loops (MC33's cases 4.1.2, 6.1.2, 7.4.2, 10.1.2, 12.1.2,
+//! 13.5.2 and their complements), which merges two patches into one region of the cell. Which
+//! patches the trilinear interpolant F connects inside the cell is found by sweeping planes
+//! z = t: in each the interpolant is bilinear, with corner values linear in t, and its sign regions
+//! are read off by the face rule above (the "plane of the saddle" of Lewiner et al.). Their
+//! structure can change only where a corner value crosses zero or where
+//! q(t) = a(t)c(t) − b(t)d(t), the saddle's numerator, does (one root of a linear, two of a
+//! quadratic equation); sampling one plane between consecutive events and joining same-signed
+//! corners of neighbouring planes gives the connected regions of F ≤ 0 and F > 0 in the cell,
+//! as a partition of its corners. The variant of the table with that partition is taken; where
+//! none has it (ties and rounding at degenerate values), the disks. The interior decision is the
+//! cell's alone, so it cannot break watertightness.
+//!
+//! **Cost.** Only cells whose case has an ambiguous face or a possible tube read their values; the
+//! others (the great majority on smooth fields) take their triangles straight from a 256-entry table.
+//!
+//! ```
+//! use isotrace_polygonize::cell_triangles;
+//! // corners 0 and 7 (opposite ends of the body diagonal) inside, the rest barely outside:
+//! // the trilinear interpolant joins them by a tunnel (MC33 case 4.1.2), one surface of 6 triangles
+//! let values = [-1.0, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, -1.0];
+//! let cell = cell_triangles(&values, 0.0)?;
+//! assert_eq!(cell.case, 0b1000_0001);
+//! assert!(cell.tube.is_some());
+//! assert_eq!(cell.triangles.len(), 6);
+//! // values far from the level: two separate corners, one triangle each
+//! let values = [-1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0];
+//! let cell = cell_triangles(&values, 0.0)?;
+//! assert!(cell.tube.is_none() && cell.triangles.len() == 2);
+//! # Ok::<(), isotrace_polygonize::PolygonizeError>(())
+//! ```
+
+use crate::PolygonizeError;
+use crate::table::{CORNERS, Configuration, FACE_CORNERS, InteriorVertex, Partition, Variant, canonical, table};
+use std::sync::LazyLock;
+
+/// Whether the inside corners of an ambiguous face are joined across it (the asymptotic decider):
+/// `inside` are the φ values of the face's two inside corners, `outside` those of the others.
+#[inline]
+pub fn joined_across(inside: [f32; 2], outside: [f32; 2]) -> bool {
+    // exact: a product of two f32 values fits an f64
+    (inside[0] as f64) * (inside[1] as f64) >= (outside[0] as f64) * (outside[1] as f64)
+}
+
+/// The decision mask of a cell: bit f set where face f is ambiguous and its inside corners are
+/// joined across it.
+pub fn face_decisions(phi: &[f32; 8]) -> u8 {
+    let mut mask = 0;
+    for (f, c) in FACE_CORNERS.iter().enumerate() {
+        let v = c.map(|c| phi[c as usize]);
+        let ins = v.map(|x| x <= 0.0);
+        if ins[0] == ins[2] && ins[1] == ins[3] && ins[0] != ins[1] {
+            let (i, o) = if ins[0] { ([v[0], v[2]], [v[1], v[3]]) } else { ([v[1], v[3]], [v[0], v[2]]) };
+            if joined_across(i, o) {
+                mask |= 1 << f;
+            }
+        }
+    }
+    mask
+}
+
+/// A union-find over the (plane, column) items of the sweep.
+struct Sets([u8; 40]);
+
+impl Sets {
+    fn new() -> Self {
+        let mut p = [0u8; 40];
+        for (i, x) in p.iter_mut().enumerate() {
+            *x = i as u8;
+        }
+        Sets(p)
+    }
+
+    fn find(&mut self, mut x: u8) -> u8 {
+        while self.0[x as usize] != x {
+            self.0[x as usize] = self.0[self.0[x as usize] as usize];
+            x = self.0[x as usize];
+        }
+        x
+    }
+
+    fn union(&mut self, a: u8, b: u8) {
+        let (ra, rb) = (self.find(a), self.find(b));
+        if ra != rb {
+            self.0[ra.max(rb) as usize] = ra.min(rb);
+        }
+    }
+}
+
+/// The roots in (0, 1) of α t² + β t + γ.
+fn quadratic_roots(alpha: f64, beta: f64, gamma: f64, out: &mut Vec<f64>) {
+    let scale = alpha.abs().max(beta.abs()).max(gamma.abs());
+    if scale == 0.0 || !scale.is_finite() {
+        return;
+    }
+    let (a, b, c) = (alpha / scale, beta / scale, gamma / scale);
+    if a.abs() < 1e-12 {
+        if b != 0.0 {
+            out.push(-c / b);
+        }
+    } else {
+        let disc = b * b - 4.0 * a * c;
+        if disc >= 0.0 {
+            // the stable pair: no cancellation in either root
+            let q = -0.5 * (b + b.signum() * disc.sqrt());
+            out.push(q / a);
+            if q != 0.0 {
+                out.push(c / q);
+            }
+        }
+    }
+    out.retain(|t| *t > 0.0 && *t < 1.0);
+}
+
+/// The partition of the corners into the connected regions of F ≤ 0 and F > 0 inside the cell,
+/// F the trilinear interpolant of `phi`, by sweeping planes z = t (see the module page); the
+/// classes of `patches` (the boundary's patches) are joined from the start.
+pub fn interior_regions(phi: &[f32; 8], patches: &Partition) -> Partition {
+    let v = phi.map(f64::from);
+    // column c of the sweep runs from corner c (z = 0) to corner c + 4 (z = 1)
+    let d = [0, 1, 2, 3].map(|c| v[c + 4] - v[c]);
+    let mut events: Vec<f64> = Vec::with_capacity(8);
+    for c in 0..4 {
+        if (v[c] <= 0.0) != (v[c + 4] <= 0.0) {
+            events.push(v[c] / (v[c] - v[c + 4]));
+        }
+    }
+    // q(t) = a₀(t) a₃(t) − a₁(t) a₂(t), the diagonals (0, 3) and (1, 2) of the plane
+    let mut roots = Vec::with_capacity(2);
+    quadratic_roots(
+        d[0] * d[3] - d[1] * d[2],
+        v[0] * d[3] + v[3] * d[0] - v[1] * d[2] - v[2] * d[1],
+        v[0] * v[3] - v[1] * v[2],
+        &mut roots,
+    );
+    events.extend(roots);
+    events.retain(|t| *t > 0.0 && *t < 1.0);
+    events.sort_by(f64::total_cmp);
+    events.dedup();
+    // one plane at each end and one between consecutive events
+    let mut planes: Vec<f64> = Vec::with_capacity(events.len() + 3);
+    planes.push(0.0);
+    let mut prev = 0.0;
+    for &e in events.iter().chain(std::iter::once(&1.0)) {
+        planes.push(0.5 * (prev + e));
+        prev = e;
+    }
+    planes.push(1.0);
+    let mut sets = Sets::new();
+    let item = |plane: usize, column: usize| (4 * plane + column) as u8;
+    let mut below = [false; 4];
+    for (p, &t) in planes.iter().enumerate() {
+        let a: [f64; 4] = if t == 1.0 { [4, 5, 6, 7].map(|c| v[c]) } else { [0, 1, 2, 3].map(|c| (1.0 - t) * v[c] + t * v[c + 4]) };
+        let ins = a.map(|x| x <= 0.0);
+        // the plane's square: columns 0 (0, 0), 1 (1, 0), 3 (1, 1), 2 (0, 1) in cyclic order
+        for (x, y) in [(0, 1), (1, 3), (3, 2), (2, 0)] {
+            if ins[x] == ins[y] {
+                sets.union(item(p, x), item(p, y));
+            }
+        }
+        if ins[0] == ins[3] && ins[1] == ins[2] && ins[0] != ins[1] {
+            let (i, o) = if ins[0] { ((0, 3), (1, 2)) } else { ((1, 2), (0, 3)) };
+            let joined = a[i.0] * a[i.1] >= a[o.0] * a[o.1];
+            let pair = if joined { i } else { o };
+            sets.union(item(p, pair.0), item(p, pair.1));
+        }
+        if p > 0 {
+            for c in 0..4 {
+                if ins[c] == below[c] {
+                    sets.union(item(p - 1, c), item(p, c));
+                }
+            }
+        }
+        below = ins;
+    }
+    let last = planes.len() - 1;
+    let corner_item = |k: usize| if k < 4 { item(0, k) } else { item(last, k - 4) };
+    for k in 0..8 {
+        sets.union(corner_item(k), corner_item(patches[k] as usize));
+    }
+    let mut parent = [0u8; 8];
+    let roots: [u8; 8] = std::array::from_fn(|k| sets.find(corner_item(k)));
+    for k in 0..8 {
+        parent[k] = (0..8).find(|&j| roots[j] == roots[k]).expect("itself") as u8;
+    }
+    canonical(&mut parent)
+}
+
+/// The variant of a configuration the trilinear interpolant of `phi` has: its index in
+/// [`Configuration::variants`] (0, the disks, unless a tube's partition matches).
+pub fn interior_variant(phi: &[f32; 8], config: &Configuration) -> usize {
+    if config.variants.len() == 1 {
+        return 0;
+    }
+    let regions = interior_regions(phi, &config.patches);
+    config.variants.iter().position(|v| v.regions == regions).unwrap_or(0)
+}
+
+/// The triangulation of one cell, as the table gives it for the cell's values.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellTriangulation {
+    /// The corner mask: bit i set where corner i (at `(i & 1, (i >> 1) & 1, (i >> 2) & 1)`) is
+    /// inside.
+    pub case: u8,
+    /// The face decisions ([`face_decisions`]).
+    pub decisions: u8,
+    /// The crossed edges, a 12-bit mask (edge numbering of [`crate::table::EDGES`]).
+    pub crossed: u16,
+    /// The two loops joined by a tunnel, if any (indices into the configuration's loops).
+    pub tube: Option<[u8; 2]>,
+    /// The triangles, counter-clockwise seen from outside (toward larger values): indices
+    /// 0..12 are the vertices on the crossed edges, 12 and up the interior vertices.
+    pub triangles: &'static [[u8; 3]],
+    /// The interior vertices, each the weighted mean of the edge vertices
+    /// ([`CellTriangulation::interior_position`]).
+    pub interior: &'static [InteriorVertex],
+}
+
+impl CellTriangulation {
+    /// The position of interior vertex `k` (triangle index `12 + k`) from the cell's edge vertex
+    /// positions (only crossed edges are read). The dense driver computes it exactly so.
+    pub fn interior_position(&self, k: usize, edge_positions: &[[f32; 3]; 12]) -> [f32; 3] {
+        interior_point(&self.interior[k], |e| edge_positions[e])
+    }
+}
+
+/// The weighted mean `w` of the points `p(e)` over the edges with weight, in f32, edge order.
+#[inline]
+pub(crate) fn interior_point(w: &InteriorVertex, p: impl Fn(usize) -> [f32; 3]) -> [f32; 3] {
+    let mut out = [0f32; 3];
+    for (e, &we) in w.iter().enumerate() {
+        if we != 0.0 {
+            let q = p(e);
+            for d in 0..3 {
+                out[d] += we * q[d];
+            }
+        }
+    }
+    out
+}
+
+/// Triangulates one cell from its 8 corner values: corner i (at `(i & 1, (i >> 1) & 1,
+/// (i >> 2) & 1)`, see [`CORNERS`]) is inside when `values[i] ≤ level`, and the surface faces
+/// the larger values. Faces and interior are decided as the module page says, so any two
+/// polygonizers that call this with the same values (the dense driver does, with φ and level 0)
+/// produce the same triangles, and neighbouring cells fit.
+///
+/// Refuses NaN values or level.
+pub fn cell_triangles(values: &[f32; 8], level: f32) -> Result<CellTriangulation, PolygonizeError> {
+    if level.is_nan() {
+        return Err(PolygonizeError::BadParameter { name: "level", value: level.to_string(), expected: "a number" });
+    }
+    if let Some(i) = values.iter().position(|v| v.is_nan()) {
+        return Err(PolygonizeError::NonFinite {
+            what: "the cell",
+            index: CORNERS[i].map(usize::from),
+            position: CORNERS[i].map(f64::from),
+        });
+    }
+    let phi = values.map(|v| if level == 0.0 { v } else { (v - level).clamp(-f32::MAX, f32::MAX) });
+    Ok(triangulate_cell(&phi))
+}
+
+/// [`cell_triangles`] on φ values (inside φ ≤ 0), with no checks.
+pub(crate) fn triangulate_cell(phi: &[f32; 8]) -> CellTriangulation {
+    let case = phi.iter().enumerate().fold(0u8, |m, (i, &v)| m | (((v <= 0.0) as u8) << i));
+    let (decisions, config, variant) = decide(case, phi);
+    let v: &Variant = &config.variants[variant];
+    CellTriangulation {
+        case,
+        decisions,
+        crossed: table().cases[case as usize].crossed,
+        tube: v.tube,
+        triangles: &v.triangles,
+        interior: &v.interior,
+    }
+}
+
+/// The decisions, configuration and variant of a cell of case `case` with values `phi`.
+#[inline]
+pub(crate) fn decide(case: u8, phi: &[f32; 8]) -> (u8, &'static Configuration, usize) {
+    let c = &table().cases[case as usize];
+    let decisions = if c.ambiguous == 0 { 0 } else { face_decisions(phi) & c.ambiguous };
+    let config = c.configuration(decisions);
+    (decisions, config, interior_variant(phi, config))
+}
+
+/// The table in the form the dense driver's inner loops want: for each case, its triangles when
+/// it needs no decision, or a flag that it does.
+pub(crate) struct HotCase {
+    /// The crossed edges.
+    pub crossed: u16,
+    /// The triangle count when `!decide`.
+    pub count: u8,
+    /// Whether the case has an ambiguous face or a possible tube, so its values must be read.
+    pub decide: bool,
+    /// The triangles when `!decide`.
+    pub triangles: [[u8; 3]; 12],
+}
+
+/// The 256 hot cases.
+pub(crate) static HOT: LazyLock<Vec<HotCase>> = LazyLock::new(|| {
+    table()
+        .cases
+        .iter()
+        .map(|c| {
+            let decide = c.ambiguous != 0 || c.configurations[0].variants.len() > 1;
+            let t = &c.configurations[0].variants[0].triangles;
+            let mut triangles = [[0u8; 3]; 12];
+            let count = if decide {
+                0
+            } else {
+                triangles[..t.len()].copy_from_slice(t);
+                t.len() as u8
+            };
+            HotCase { crossed: c.crossed, count, decide, triangles }
+        })
+        .collect()
+});
