@@ -521,3 +521,7 @@ static TABLE: LazyLock<CaseTable> = LazyLock::new(|| CaseTable { cases: (0..=255
 pub fn table() -> &'static CaseTable {
     &TABLE
 }
+
+#[cfg(test)]
+#[path = "table_tests.rs"]
+mod tests;

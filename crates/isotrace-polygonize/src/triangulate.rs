@@ -107,68 +107,76 @@ fn better_band(a: BandScore, b: Option<BandScore>) -> bool {
 /// Two loops bounding one annulus run opposite ways around it, so the band walks `a` forward and
 /// `b` backward: from the rung (aᵢ, bⱼ) an *a-step* adds the triangle (aᵢ, aᵢ₊₁, bⱼ), a *b-step*
 /// the triangle (bⱼ, aᵢ, bⱼ₋₁). Every rung then appears once in each direction, and the loop
-/// sides keep their directions. The band is a closed path of m a-steps and n b-steps; it passes
-/// some rung (a₀, bₛ), so trying each s as the start covers every band. The band with the fewest
-/// forbidden rungs (two edges of one face), then the best quality, is taken; each forbidden rung
-/// it keeps is split by an interior vertex (the two triangles beside it each become two or three),
-/// so the mesh never holds a chord between two edges of one face.
+/// sides keep their directions. The band is a cyclic sequence of m a-steps and n b-steps through
+/// m + n distinct rungs; it has a rung entered by a b-step and left by an a-step, so trying every
+/// rung as that *anchor* covers every band: from the anchor, an a-step first, a b-step last, and
+/// no rung twice (the path stays off the anchor's copies). The band with the fewest forbidden
+/// rungs (two edges of one face), then the best quality, is taken; each forbidden rung it keeps
+/// is split by an interior vertex (the two triangles beside it each become two or three), so the
+/// mesh never holds a chord between two edges of one face.
 pub(crate) fn tube(a: &[u8], b: &[u8]) -> Tube {
     let (m, n) = (a.len(), b.len());
-    let mut best: Option<(BandScore, usize, Vec<bool>)> = None;
-    for s in 0..n {
-        // rung (i, j): a[i mod m] with b[(s - j) mod n]
-        let bi = |j: usize| b[(s + n * 2 - j % n) % n] as usize;
-        let ai = |i: usize| a[i % m] as usize;
-        let cost = |i: usize, j: usize| share_a_face(ai(i), bi(j)) as u32;
-        // dp[i][j]: best score reaching rung (i, j) from (0, 0), and whether the last step was an a-step
-        let mut dp = vec![vec![None::<(BandScore, bool)>; n + 1]; m + 1];
-        dp[0][0] = Some(((cost(0, 0), f64::INFINITY, 0.0), false));
-        for i in 0..=m {
-            for j in 0..=n {
-                if (i, j) == (0, 0) {
-                    continue;
-                }
-                // the closing rung (m, n) is the starting one, already counted
-                let here = if (i, j) == (m, n) { 0 } else { cost(i, j) };
-                let mut cell: Option<(BandScore, bool)> = None;
-                let mut consider = |from: Option<(BandScore, bool)>, q: f64, a_step: bool| {
-                    if let Some((sc, _)) = from {
-                        let cand = (sc.0 + here, sc.1.min(q), sc.2 + q);
-                        if better_band(cand, cell.map(|c| c.0)) {
-                            cell = Some((cand, a_step));
-                        }
+    // (score, anchor, steps: true for an a-step)
+    let mut best: Option<(BandScore, (usize, usize), Vec<bool>)> = None;
+    for i0 in 0..m {
+        for s in 0..n {
+            // rung (i, j): a[(i0 + i) mod m] with b[(s - j) mod n]
+            let ai = |i: usize| a[(i0 + i) % m] as usize;
+            let bi = |j: usize| b[(s + n - j % n) % n] as usize;
+            let cost = |i: usize, j: usize| share_a_face(ai(i), bi(j)) as u32;
+            // rungs the path may use: not (0, j > 0), (m, 0) or (i < m, n), copies of the anchor's
+            let open = |i: usize, j: usize| !((i == 0 && j > 0) || (i == m && j == 0) || (j == n && i < m));
+            // dp[i][j]: best score reaching rung (i, j), and whether the last step was an a-step
+            let mut dp = vec![vec![None::<(BandScore, bool)>; n + 1]; m + 1];
+            dp[0][0] = Some(((cost(0, 0), f64::INFINITY, 0.0), false));
+            for i in 0..=m {
+                for j in 0..=n {
+                    if (i, j) == (0, 0) || !open(i, j) {
+                        continue;
                     }
-                };
-                if i > 0 {
-                    consider(dp[i - 1][j], quality(ai(i - 1), ai(i), bi(j)), true);
+                    // the closing rung (m, n) is the anchor, already counted
+                    let here = if (i, j) == (m, n) { 0 } else { cost(i, j) };
+                    let mut cell: Option<(BandScore, bool)> = None;
+                    let mut consider = |from: Option<(BandScore, bool)>, q: f64, a_step: bool| {
+                        if let Some((sc, _)) = from {
+                            let cand = (sc.0 + here, sc.1.min(q), sc.2 + q);
+                            if better_band(cand, cell.map(|c| c.0)) {
+                                cell = Some((cand, a_step));
+                            }
+                        }
+                    };
+                    // the anchor is left by an a-step and re-entered by a b-step
+                    if i > 0 && (i, j) != (m, n) {
+                        consider(dp[i - 1][j], quality(ai(i - 1), ai(i), bi(j)), true);
+                    }
+                    if j > 0 {
+                        consider(dp[i][j - 1], quality(bi(j - 1), ai(i), bi(j)), false);
+                    }
+                    dp[i][j] = cell;
                 }
-                if j > 0 {
-                    consider(dp[i][j - 1], quality(bi(j - 1), ai(i), bi(j)), false);
+            }
+            let Some((score, _)) = dp[m][n] else { continue };
+            if !better_band(score, best.as_ref().map(|b| b.0)) {
+                continue;
+            }
+            let mut steps = Vec::with_capacity(m + n);
+            let (mut i, mut j) = (m, n);
+            while (i, j) != (0, 0) {
+                let a_step = dp[i][j].expect("on the path").1;
+                steps.push(a_step);
+                if a_step {
+                    i -= 1;
+                } else {
+                    j -= 1;
                 }
-                dp[i][j] = cell;
             }
+            steps.reverse();
+            best = Some((score, (i0, s), steps));
         }
-        let (score, _) = dp[m][n].expect("every rung is reachable");
-        if !better_band(score, best.as_ref().map(|b| b.0)) {
-            continue;
-        }
-        let mut steps = Vec::with_capacity(m + n);
-        let (mut i, mut j) = (m, n);
-        while (i, j) != (0, 0) {
-            let a_step = dp[i][j].expect("on the path").1;
-            steps.push(a_step);
-            if a_step {
-                i -= 1;
-            } else {
-                j -= 1;
-            }
-        }
-        steps.reverse();
-        best = Some((score, s, steps));
     }
-    let (_, s, steps) = best.expect("a loop has at least one rung");
-    let bi = |j: usize| b[(s + n * 2 - j % n) % n];
-    let ai = |i: usize| a[i % m];
+    let (_, (i0, s), steps) = best.expect("loops of 3 or more edges have a band");
+    let ai = |i: usize| a[(i0 + i) % m];
+    let bi = |j: usize| b[(s + n - j % n) % n];
     // the rungs along the band, and a placeholder vertex for each forbidden one
     let mut split: Vec<[u8; 2]> = Vec::new();
     let mut mid = |p: u8, q: u8| -> Option<u8> {
@@ -222,3 +230,93 @@ fn split_triangle(t: [u8; 3], mids: [Option<u8>; 3]) -> Vec<[u8; 3]> {
     }
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::table::table;
+    use std::collections::HashMap;
+
+    fn directed(tris: &[[u8; 3]]) -> HashMap<(u8, u8), i32> {
+        let mut d = HashMap::new();
+        for t in tris {
+            for k in 0..3 {
+                *d.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
+            }
+        }
+        d
+    }
+
+    #[test]
+    fn a_triangle_loop_is_its_own_disk() {
+        assert_eq!(disk(&[0, 4, 8]).expect("a triangle"), vec![[0, 4, 8]]);
+    }
+
+    /// The body-diagonal tunnel (MC33 case 4.1.2): the loops around corners 0 and 7 share no face,
+    /// so they join into a prism of 6 triangles with no interior vertex, each rung used once each
+    /// way, each loop side once in its own direction.
+    #[test]
+    fn the_body_diagonal_tube_is_a_prism() {
+        let cfg = &table().cases[0b1000_0001].configurations[0];
+        let (a, b) = (&cfg.loops[0], &cfg.loops[1]);
+        let t = tube(a, b);
+        assert!(t.split.is_empty());
+        assert_eq!(t.triangles.len(), 6);
+        let d = directed(&t.triangles);
+        let side = |l: &[u8], p: u8, q: u8| (0..l.len()).any(|k| (l[k], l[(k + 1) % l.len()]) == (p, q));
+        for (&(p, q), &n) in &d {
+            assert_eq!(n, 1, "{p}->{q}");
+            assert!(side(a, p, q) || side(b, p, q) || d.contains_key(&(q, p)), "{p}->{q} is neither a side nor paired");
+        }
+        for l in [a, b] {
+            for k in 0..l.len() {
+                assert!(d.contains_key(&(l[k], l[(k + 1) % l.len()])));
+            }
+        }
+    }
+
+    /// MC33 case 10.1.2 (corners 2, 3 and 4, 5: two opposite edges): every band between the two
+    /// 4-loops needs rungs across a common face, which are split by interior vertices.
+    #[test]
+    fn forbidden_rungs_are_split() {
+        let cfg = &table().cases[0b0011_1100].configurations[0];
+        assert_eq!(cfg.loops.len(), 2);
+        let t = tube(&cfg.loops[0], &cfg.loops[1]);
+        assert!(!t.split.is_empty());
+        for r in &t.split {
+            assert!(share_a_face(r[0] as usize, r[1] as usize));
+        }
+        for tri in &t.triangles {
+            for k in 0..3 {
+                let (p, q) = (tri[k], tri[(k + 1) % 3]);
+                if p < SPLIT && q < SPLIT && cfg.loops.iter().all(|l| !(l.contains(&p) && l.contains(&q))) {
+                    assert!(!share_a_face(p as usize, q as usize), "rung {p}-{q} kept");
+                }
+            }
+        }
+        let d = directed(&t.triangles);
+        assert!(d.values().all(|&n| n == 1));
+    }
+
+    #[test]
+    fn split_triangles_keep_their_orientation() {
+        // each piece's sides are sub-sides of the original's in its direction, or inner edges paired
+        for mids in [[None, None, None], [Some(40), None, None], [None, Some(41), Some(42)], [Some(40), Some(41), None]] {
+            let parts = split_triangle([0, 1, 2], mids);
+            assert_eq!(parts.len(), 1 + mids.iter().flatten().count());
+            let d = directed(&parts);
+            assert!(d.values().all(|&n| n == 1));
+            let mut boundary: Vec<(u8, u8)> = d.keys().filter(|&&(p, q)| !d.contains_key(&(q, p))).copied().collect();
+            let mut chain: Vec<u8> = Vec::new();
+            for k in 0..3u8 {
+                chain.push(k);
+                if let Some(m) = mids[k as usize] {
+                    chain.push(m);
+                }
+            }
+            let mut expected: Vec<(u8, u8)> = (0..chain.len()).map(|k| (chain[k], chain[(k + 1) % chain.len()])).collect();
+            boundary.sort();
+            expected.sort();
+            assert_eq!(boundary, expected, "{mids:?}");
+        }
+    }
+}
