@@ -189,8 +189,8 @@ pub fn interior_regions(phi: &[f32; 8], patches: &Partition) -> Partition {
     }
     let last = planes.len() - 1;
     let corner_item = |k: usize| if k < 4 { item(0, k) } else { item(last, k - 4) };
-    for k in 0..8 {
-        sets.union(corner_item(k), corner_item(patches[k] as usize));
+    for (k, &p) in patches.iter().enumerate() {
+        sets.union(corner_item(k), corner_item(p as usize));
     }
     let mut parent = [0u8; 8];
     let roots: [u8; 8] = std::array::from_fn(|k| sets.find(corner_item(k)));
@@ -331,3 +331,301 @@ pub(crate) static HOT: LazyLock<Vec<HotCase>> = LazyLock::new(|| {
         })
         .collect()
 });
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::table::FIRST_INTERIOR;
+
+    /// A small deterministic generator (xorshift), uniform in [0, 1).
+    struct Rng(u64);
+
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    fn trilinear(v: &[f32; 8], p: [f64; 3]) -> f64 {
+        (0..8)
+            .map(|c| {
+                let w: f64 = (0..3).map(|d| if (c >> d) & 1 == 1 { p[d] } else { 1.0 - p[d] }).product();
+                w * v[c] as f64
+            })
+            .sum()
+    }
+
+    /// The partition of the corners into the connected regions of F ≤ 0 and F > 0, F the
+    /// trilinear interpolant, by flood fill over an (n + 1)³ sampling (6-neighbours), and the
+    /// number of regions.
+    fn flood(v: &[f32; 8], n: usize) -> (Partition, usize) {
+        let m = n + 1;
+        let idx = |i: usize, j: usize, k: usize| (k * m + j) * m + i;
+        let mut ins = vec![false; m * m * m];
+        for k in 0..m {
+            for j in 0..m {
+                for i in 0..m {
+                    ins[idx(i, j, k)] = trilinear(v, [i, j, k].map(|x| x as f64 / n as f64)) <= 0.0;
+                }
+            }
+        }
+        let mut label = vec![u32::MAX; m * m * m];
+        let mut regions = 0;
+        for s in 0..label.len() {
+            if label[s] != u32::MAX {
+                continue;
+            }
+            label[s] = regions;
+            let mut stack = vec![s];
+            while let Some(p) = stack.pop() {
+                let (i, j, k) = (p % m, (p / m) % m, p / (m * m));
+                let mut visit = |q: usize| {
+                    if label[q] == u32::MAX && ins[q] == ins[p] {
+                        label[q] = regions;
+                        stack.push(q);
+                    }
+                };
+                if i > 0 {
+                    visit(p - 1);
+                }
+                if i + 1 < m {
+                    visit(p + 1);
+                }
+                if j > 0 {
+                    visit(p - m);
+                }
+                if j + 1 < m {
+                    visit(p + m);
+                }
+                if k > 0 {
+                    visit(p - m * m);
+                }
+                if k + 1 < m {
+                    visit(p + m * m);
+                }
+            }
+            regions += 1;
+        }
+        let corner: [u32; 8] = std::array::from_fn(|c| label[idx(n * (c & 1), n * ((c >> 1) & 1), n * ((c >> 2) & 1))]);
+        let partition = std::array::from_fn(|c| (0..8).find(|&d| corner[d] == corner[c]).expect("itself") as u8);
+        (partition, regions as usize)
+    }
+
+    /// The connected components of a cell's triangles (sharing vertices).
+    fn components(tris: &[[u8; 3]]) -> usize {
+        let mut parent: Vec<usize> = (0..32).collect();
+        fn find(p: &mut [usize], mut x: usize) -> usize {
+            while p[x] != x {
+                x = p[x];
+            }
+            x
+        }
+        let mut used = [false; 32];
+        for t in tris {
+            for k in 0..3 {
+                used[t[k] as usize] = true;
+                let (a, b) = (find(&mut parent, t[k] as usize), find(&mut parent, t[(k + 1) % 3] as usize));
+                parent[a.max(b)] = a.min(b);
+            }
+        }
+        (0..32).filter(|&v| used[v] && find(&mut parent, v) == v).count()
+    }
+
+    /// Whether the cell's regions stay the same under small perturbations of its values (2% of
+    /// the largest magnitude), so that a finite sampling can resolve them: thin tunnels and
+    /// near-touching sheets are left out of the comparisons with flood fill.
+    fn stable(rng: &mut Rng, v: &[f32; 8]) -> bool {
+        let scale = v.iter().fold(0f32, |m, x| m.max(x.abs()));
+        let regions = |v: &[f32; 8]| {
+            let cell = triangulate_cell(v);
+            let config = table().cases[cell.case as usize].configuration(cell.decisions);
+            (cell.case, interior_regions(v, &config.patches))
+        };
+        let here = regions(v);
+        (0..8).all(|_| {
+            let w: [f32; 8] = std::array::from_fn(|c| v[c] + 0.02 * scale * (rng.next() as f32 * 2.0 - 1.0));
+            regions(&w) == here
+        })
+    }
+
+    /// Random values with the signs of `case`, magnitudes spread toward 0.
+    fn values_of_case(rng: &mut Rng, case: u8) -> [f32; 8] {
+        std::array::from_fn(|c| {
+            let m = (rng.next() * rng.next()).max(1e-6) as f32;
+            if (case >> c) & 1 == 1 { -m } else { m }
+        })
+    }
+
+    #[test]
+    fn the_face_rule_is_the_saddle_test() {
+        let mut rng = Rng(7);
+        for _ in 0..10_000 {
+            let v = [0, 1, 2, 3].map(|_| (rng.next() * 2.0 - 1.0) as f32);
+            let ins = v.map(|x| x <= 0.0);
+            if !(ins[0] == ins[2] && ins[1] == ins[3] && ins[0] != ins[1]) {
+                continue;
+            }
+            let (i, o) = if ins[0] { ([v[0], v[2]], [v[1], v[3]]) } else { ([v[1], v[3]], [v[0], v[2]]) };
+            let [v0, v1, v2, v3] = v.map(f64::from);
+            let saddle = (v0 * v2 - v1 * v3) / (v0 + v2 - v1 - v3);
+            if saddle.abs() > 1e-9 {
+                assert_eq!(joined_across(i, o), saddle <= 0.0, "{v:?}: saddle {saddle}");
+            }
+            // symmetric: the order of each pair does not matter
+            assert_eq!(joined_across(i, o), joined_across([i[1], i[0]], [o[1], o[0]]));
+        }
+        // a tie (saddle exactly at the level) joins the inside, as φ = 0 counts as inside
+        assert!(joined_across([-1.0, -1.0], [1.0, 1.0]));
+        assert!(!joined_across([-1.0, -0.5], [1.0, 1.0]));
+        assert!(joined_across([-2.0, -1.0], [1.0, 1.0]));
+    }
+
+    /// Two cells sharing a face, each with its own other corners, decide that face alike.
+    #[test]
+    fn cells_sharing_a_face_decide_it_alike() {
+        let mut rng = Rng(11);
+        for axis in 0..3 {
+            for _ in 0..2000 {
+                let lower: [f32; 8] = std::array::from_fn(|_| (rng.next() * 2.0 - 1.0) as f32);
+                // the upper neighbour's side-0 corners are the lower cell's side-1 corners
+                let upper: [f32; 8] = std::array::from_fn(|c| {
+                    if (c >> axis) & 1 == 0 { lower[c | (1 << axis)] } else { (rng.next() * 2.0 - 1.0) as f32 }
+                });
+                let (a, b) = (face_decisions(&lower), face_decisions(&upper));
+                assert_eq!((a >> (2 * axis + 1)) & 1, (b >> (2 * axis)) & 1, "axis {axis}: {lower:?} / {upper:?}");
+            }
+        }
+    }
+
+    /// The sweep finds the regions of the trilinear interpolant: on random cells with a possible
+    /// tunnel, its partition of the corners is the one a fine flood fill of the interpolant finds,
+    /// and the cell's surface has one component fewer than the cell has regions.
+    #[test]
+    fn the_interior_test_matches_a_fine_sampling_of_the_trilinear_interpolant() {
+        let mut rng = Rng(12345);
+        let (mut compared, mut tubes, mut candidates) = (0, 0, 0);
+        while candidates < 150 {
+            let v: [f32; 8] = std::array::from_fn(|_| (rng.next() * 2.0 - 1.0) as f32);
+            let cell = triangulate_cell(&v);
+            let config = table().cases[cell.case as usize].configuration(cell.decisions);
+            if config.variants.len() == 1 {
+                continue;
+            }
+            candidates += 1;
+            if !stable(&mut rng, &v) {
+                continue; // a feature too thin for the sampling to resolve
+            }
+            let fine = flood(&v, 24);
+            compared += 1;
+            let regions = interior_regions(&v, &config.patches);
+            assert_eq!(regions, fine.0, "{v:?}");
+            assert_eq!(components(cell.triangles) + 1, fine.1, "{v:?}");
+            tubes += cell.tube.is_some() as usize;
+        }
+        assert!(compared >= 100, "{compared} of 150 compared");
+        assert!(tubes >= 1, "no tunnel among {compared}");
+    }
+
+    /// MC33's interior ambiguities, each with values on both sides of its interior test: the
+    /// sweep picks the disks or the tunnel exactly as the trilinear interpolant has it.
+    #[test]
+    fn known_tunnel_configurations_follow_the_interpolant() {
+        // (name, inside corners, decision mask)
+        let known: [(&str, u8, u8); 7] = [
+            ("4.1.2: two corners on a body diagonal", 0b1000_0001, 0),
+            ("6.1.2: an edge and a body-opposite corner", 0b1000_0011, 0),
+            ("7.4.2: three corners, every face joined", 0b0001_0110, 0b01_0101),
+            ("10.1.2: two opposite edges", 0b0011_1100, 0),
+            ("10.1.2, complement sign", 0b0011_1100, 0b00_0011),
+            ("12.1.2: an L of three corners and a fourth", 0b0110_1010, 0),
+            ("13.5.2: the checkerboard, three faces each way", 0b0110_1001, 0b01_0110),
+        ];
+        let mut rng = Rng(99);
+        for (name, case, decisions) in known {
+            let config = table().cases[case as usize].configuration(decisions);
+            assert!(config.variants.len() > 1, "{name}");
+            let mut seen = vec![0usize; config.variants.len()];
+            let mut checked = vec![0usize; config.variants.len()];
+            for _ in 0..200_000 {
+                let v = values_of_case(&mut rng, case);
+                if face_decisions(&v) & table().cases[case as usize].ambiguous != decisions {
+                    continue;
+                }
+                let k = interior_variant(&v, config);
+                seen[k] += 1;
+                if checked[k] < 3 && stable(&mut rng, &v) {
+                    assert_eq!(config.variants[k].regions, flood(&v, 24).0, "{name}: {v:?}");
+                    checked[k] += 1;
+                }
+                if checked[0] >= 3 && checked[1..].iter().sum::<usize>() >= 2 {
+                    break;
+                }
+            }
+            assert!(checked[0] >= 3, "{name}: disks checked {checked:?}, seen {seen:?}");
+            assert!(checked[1..].iter().sum::<usize>() >= 2, "{name}: tunnels checked {checked:?}, seen {seen:?}");
+        }
+    }
+
+    /// The body-diagonal pair at the exact saddle: values chosen so the interpolant's centre
+    /// value crosses the level. The disks (two components) turn into the tube (one component).
+    #[test]
+    fn the_body_diagonal_joins_when_the_centre_is_inside() {
+        for (outside, tube) in [(1.0f32, false), (0.5, false), (0.1, true), (0.05, true)] {
+            let v = [-1.0, outside, outside, outside, outside, outside, outside, -1.0];
+            let cell = cell_triangles(&v, 0.0).unwrap();
+            assert_eq!(cell.tube.is_some(), tube, "outside {outside}");
+            assert_eq!(components(cell.triangles), if tube { 1 } else { 2 });
+            assert_eq!(flood(&v, 24).1, if tube { 2 } else { 3 }, "outside {outside}");
+        }
+    }
+
+    #[test]
+    fn cell_triangles_takes_a_level_and_refuses_nan() {
+        let v = [0.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0];
+        let at = cell_triangles(&v, 1.0).unwrap();
+        assert_eq!(at.case, 1);
+        assert_eq!(at.triangles.len(), 1);
+        assert_eq!(at.crossed, 0b1_0001_0001);
+        let shifted = cell_triangles(&v.map(|x| x - 1.0), 0.0).unwrap();
+        assert_eq!(at, shifted);
+        let mut bad = v;
+        bad[5] = f32::NAN;
+        let e = cell_triangles(&bad, 0.0).unwrap_err();
+        assert!(matches!(e, PolygonizeError::NonFinite { index: [1, 0, 1], .. }), "{e:?}");
+        assert!(e.to_string().contains("NaN"), "{e}");
+        assert!(matches!(cell_triangles(&v, f32::NAN), Err(PolygonizeError::BadParameter { name: "level", .. })));
+        // infinities are values like any other
+        let inf = cell_triangles(&[f32::NEG_INFINITY, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, f32::INFINITY], 0.0).unwrap();
+        assert_eq!(inf.case, 1);
+    }
+
+    /// Interior vertices sit at the weighted mean of the edge vertices, strictly inside the cell.
+    #[test]
+    fn interior_vertices_lie_inside_the_cell() {
+        let mut rng = Rng(5);
+        let mut found = 0;
+        for _ in 0..20_000 {
+            let v: [f32; 8] = std::array::from_fn(|_| (rng.next() * 2.0 - 1.0) as f32);
+            let cell = triangulate_cell(&v);
+            if cell.interior.is_empty() {
+                continue;
+            }
+            found += 1;
+            // edge vertices by linear interpolation
+            let edges: [[f32; 3]; 12] = std::array::from_fn(|e| {
+                let [a, b] = crate::table::EDGES[e].map(usize::from);
+                let t = if (cell.crossed >> e) & 1 == 1 { v[a] / (v[a] - v[b]) } else { 0.5 };
+                std::array::from_fn(|d| CORNERS[a][d] as f32 + t * (CORNERS[b][d] as f32 - CORNERS[a][d] as f32))
+            });
+            for k in 0..cell.interior.len() {
+                let p = cell.interior_position(k, &edges);
+                assert!(p.iter().all(|&x| x > 0.0 && x < 1.0), "{p:?} for {v:?}");
+            }
+            assert!(cell.triangles.iter().flatten().any(|&i| i >= FIRST_INTERIOR));
+        }
+        assert!(found > 100, "{found}");
+    }
+}

@@ -829,6 +829,123 @@ mod tests {
         }
     }
 
+    /// A small deterministic generator (xorshift), uniform in [0, 1).
+    struct Rng(u64);
+
+    impl Rng {
+        fn next(&mut self) -> f32 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            ((self.0 >> 11) as f64 / (1u64 << 53) as f64) as f32
+        }
+    }
+
+    /// A volume of `n`³ random values (density: inside where value ≥ 0) inside a layer of outside
+    /// values, in C order.
+    fn random_volume(rng: &mut Rng, n: usize) -> (Vec<f32>, [usize; 3]) {
+        let d = n + 2;
+        let mut v = vec![-1.0f32; d * d * d];
+        for i in 1..=n {
+            for j in 1..=n {
+                for k in 1..=n {
+                    v[(i * d + j) * d + k] = rng.next() * 2.0 - 1.0;
+                }
+            }
+        }
+        (v, [d; 3])
+    }
+
+    /// Random volumes are full of ambiguous faces and tunnels: their meshes are closed and
+    /// manifold, and every cell has exactly the triangles and interior vertices
+    /// [`crate::cell_triangles`] gives it.
+    #[test]
+    fn random_volumes_mesh_closed_with_the_cell_api_triangles() {
+        let mut rng = Rng(2024);
+        let (mut tubes, mut interior) = (0, 0);
+        for round in 0..24 {
+            let (v, dims) = random_volume(&mut rng, 5);
+            let mesh = marching_cubes_volume(&v, dims, 0.0, [1.0; 3], [0.0; 3]).unwrap();
+            let r = mesh.edge_report();
+            assert!(r.is_watertight() && r.inconsistent == 0, "round {round}: {r:?}");
+            assert!(mesh.is_manifold(), "round {round}");
+            assert!(mesh.volume() > 0.0, "round {round}");
+            // the same count cell by cell through the public API (φ = level − value)
+            let d = dims[0];
+            let (mut triangles, mut vertices) = (0, 0u64);
+            for i in 0..d - 1 {
+                for j in 0..d - 1 {
+                    for k in 0..d - 1 {
+                        // lattice corner (x, y, z) is array index (z, y, x) here
+                        let phi: [f32; 8] = std::array::from_fn(|c| {
+                            let (x, y, z) = (k + (c & 1), j + ((c >> 1) & 1), i + ((c >> 2) & 1));
+                            -v[(z * d + y) * d + x]
+                        });
+                        let cell = crate::cell_triangles(&phi, 0.0).unwrap();
+                        triangles += cell.triangles.len();
+                        vertices += cell.interior.len() as u64;
+                        tubes += cell.tube.is_some() as usize;
+                        interior += cell.interior.len();
+                    }
+                }
+            }
+            let crossed = (0..v.len())
+                .flat_map(|p| {
+                    let (i, j, k) = (p / (d * d), (p / d) % d, p % d);
+                    [(i + 1 < d).then(|| p + d * d), (j + 1 < d).then(|| p + d), (k + 1 < d).then(|| p + 1)]
+                        .into_iter()
+                        .flatten()
+                        .map(move |q| (p, q))
+                })
+                .filter(|&(p, q)| (v[p] >= 0.0) != (v[q] >= 0.0))
+                .count() as u64;
+            assert_eq!(mesh.triangle_count(), triangles, "round {round}");
+            assert_eq!(mesh.vertex_count() as u64, crossed + vertices, "round {round}");
+        }
+        assert!(tubes > 0 && interior > 0, "{tubes} tubes, {interior} interior vertices");
+    }
+
+    /// One cell whose tunnel needs interior vertices (MC33 10.1.2): the dense driver places them
+    /// where [`crate::CellTriangulation::interior_position`] says and emits the API's triangles.
+    #[test]
+    fn the_dense_driver_and_the_cell_api_agree_on_a_tunnel() {
+        // corners 2, 3 and 4, 5 inside; the faces x = 0 and x = 1 keep them apart (0.1 < 0.25), the
+        // plane x = ½ joins them (0.55² > 0.25): the tunnel of two opposite edges
+        let phi: [f32; 8] = [0.5, 0.5, -1.0, -0.1, -0.1, -1.0, 0.5, 0.5];
+        let cell = crate::cell_triangles(&phi, 0.0).unwrap();
+        assert!(cell.tube.is_some() && !cell.interior.is_empty());
+        // as a 2 × 2 × 2 volume: lattice corner (x, y, z) at array index (z, y, x), value −φ
+        let v: Vec<f32> = (0..8).map(|a| {
+            let (i, j, k) = (a >> 2, (a >> 1) & 1, a & 1);
+            -phi[k | (j << 1) | (i << 2)]
+        }).collect();
+        let mesh = marching_cubes_volume_with(&v, [2, 2, 2], 0.0, [1.0; 3], [0.0; 3], &MeshOptions::default().with_normals(false)).unwrap();
+        assert_eq!(mesh.triangle_count(), cell.triangles.len());
+        // the API's vertices in world coordinates (x and z swap)
+        let edge: [[f32; 3]; 12] = std::array::from_fn(|e| {
+            let [a, b] = crate::table::EDGES[e].map(usize::from);
+            let t = if (cell.crossed >> e) & 1 == 1 { phi[a] / (phi[a] - phi[b]) } else { 0.0 };
+            let p: [f32; 3] = std::array::from_fn(|d| {
+                let (ca, cb) = (crate::table::CORNERS[a][d] as f32, crate::table::CORNERS[b][d] as f32);
+                ca + t * (cb - ca)
+            });
+            p
+        });
+        let world = |p: [f32; 3]| Vec3::new(p[2], p[1], p[0]);
+        let vertex = |i: u8| {
+            if i < 12 { world(edge[i as usize]) } else { world(cell.interior_position(i as usize - 12, &edge)) }
+        };
+        for t in cell.triangles {
+            // the reflection reverses the order
+            let expected = [vertex(t[0]), vertex(t[2]), vertex(t[1])];
+            let found = mesh.triangles.iter().any(|m| {
+                let p = m.map(|i| mesh.positions[i as usize]);
+                (0..3).any(|r| (0..3).all(|k| p[(k + r) % 3].distance(expected[k]) < 1e-6))
+            });
+            assert!(found, "triangle {t:?} at {expected:?}");
+        }
+    }
+
     #[test]
     fn split_lengths_cuts_in_order() {
         let mut v = [1, 2, 3, 4, 5, 6];

@@ -405,9 +405,8 @@ pub fn patches(case: u8, decisions: u8) -> Partition {
             union(&mut parent, a, b);
         }
     }
-    for face in 0..6 {
+    for (face, &c) in FACE_CORNERS.iter().enumerate() {
         if is_ambiguous(case, face) {
-            let c = FACE_CORNERS[face];
             let joined = decisions & (1 << face) != 0;
             // the diagonal (c0, c2) is joined when its sign is the one the decision joins
             if inside(case, c[0] as usize) == joined {
