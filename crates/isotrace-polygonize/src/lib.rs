@@ -25,6 +25,7 @@ mod marching_cubes;
 pub mod table;
 mod triangulate;
 pub mod decider;
+mod refine;
 
 pub use decider::{CellTriangulation, cell_triangles};
 pub use error::{PolygonizeError, human_bytes};
@@ -49,11 +50,64 @@ pub struct MeshOptions {
     /// inside or outside (default true). The mesh is the same either way when the bounds are
     /// sound; turning this off is for checking that they are.
     pub skip_by_bounds: bool,
+    /// Refine every edge vertex on the true field, from the linear interpolation toward the
+    /// root of φ along its edge (default `None`: linear interpolation only). Field-based meshing
+    /// only: a sampled volume has no field between its samples, and the volume functions ignore
+    /// this.
+    pub refine: Option<Refinement>,
 }
 
 impl Default for MeshOptions {
     fn default() -> Self {
-        Self { normals: true, max_bytes: DEFAULT_MAX_BYTES, skip_by_bounds: true }
+        Self { normals: true, max_bytes: DEFAULT_MAX_BYTES, skip_by_bounds: true, refine: None }
+    }
+}
+
+/// How edge vertices are refined on the true field ([`MeshOptions::refine`]): from the linear
+/// interpolation t = φ₀ / (φ₀ − φ₁), Newton steps on φ along the edge, kept inside the bracket of
+/// the sign change (a step that would leave it bisects it instead), until the root is known to
+/// within `tolerance`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Refinement {
+    /// A distance along the edge, in world units: stop when the bracket is shorter, or when a
+    /// Newton step moves the vertex by less (Newton's error is then far smaller still), or when
+    /// φ is exactly 0. Positive and finite.
+    pub tolerance: f64,
+    /// At most this many evaluations of φ and ∇φ per vertex (at least 1).
+    pub max_iterations: u32,
+}
+
+impl Default for Refinement {
+    /// A tolerance of 1e-7 (about an f32 step at unit scale, where the positions are stored) and
+    /// 32 iterations (bisection alone halves a unit bracket below 1e-9 in 30).
+    fn default() -> Self {
+        Self { tolerance: 1e-7, max_iterations: 32 }
+    }
+}
+
+impl Refinement {
+    /// A refinement to `tolerance` in at most `max_iterations` steps.
+    pub fn new(tolerance: f64, max_iterations: u32) -> Self {
+        Self { tolerance, max_iterations }
+    }
+
+    /// Refuses a tolerance that is not positive and finite, and zero iterations.
+    pub fn validate(&self) -> Result<(), PolygonizeError> {
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            return Err(PolygonizeError::BadParameter {
+                name: "refinement tolerance",
+                value: self.tolerance.to_string(),
+                expected: "a positive finite distance",
+            });
+        }
+        if self.max_iterations == 0 {
+            return Err(PolygonizeError::BadParameter {
+                name: "refinement max_iterations",
+                value: "0".into(),
+                expected: "at least 1",
+            });
+        }
+        Ok(())
     }
 }
 
@@ -67,6 +121,13 @@ impl MeshOptions {
     /// These options with skipping by bounds on or off.
     pub fn with_skip_by_bounds(mut self, skip: bool) -> Self {
         self.skip_by_bounds = skip;
+        self
+    }
+
+    /// These options with vertex refinement (`Some(Refinement)`, or a [`Refinement`]) or without
+    /// (`None`).
+    pub fn with_refinement(mut self, refine: impl Into<Option<Refinement>>) -> Self {
+        self.refine = refine.into();
         self
     }
 

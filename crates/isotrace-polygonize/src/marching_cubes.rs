@@ -11,14 +11,21 @@
 //!    mesh is exactly the same ([`MeshOptions::skip_by_bounds`]). Each row's x-edges are scanned
 //!    for crossings while the row is in cache.
 //! 2. **Count**, for every x-row `(j, k)` of points, the crossed x-, y- and z-edges that start on
-//!    it, and for every row of cells the triangles its cases produce (parallel over slabs).
+//!    it, and for every row of cells the triangles and interior vertices its cells produce
+//!    (parallel over slabs). Most cases need nothing but their corner mask; a case with an
+//!    ambiguous face or a possible tunnel reads the cell's 8 values and is decided by
+//!    [`crate::decider`] (the asymptotic decider on faces, the trilinear interior test), exactly
+//!    as [`crate::cell_triangles`] decides it.
 //! 3. **Prefix sums** over rows give each row's first vertex (its x-edge vertices first, then its
-//!    y-edge, then its z-edge vertices, each in order of x) and each cell row's first triangle.
+//!    y-edge, then its z-edge vertices, each in order of x), each cell row's first triangle and
+//!    first interior vertex (interior vertices, rare, come after all edge vertices).
 //! 4. **Emit vertices** (parallel over z-slabs): linear interpolation t = φ₀ / (φ₀ − φ₁) along the
-//!    edge; normals from the field's analytic gradient.
+//!    edge, refined on the field when [`MeshOptions::refine`] asks ([`crate::Refinement`]);
+//!    normals from the field's analytic gradient.
 //! 5. **Emit triangles** (parallel over z-slabs): a sweep along each cell row keeps, for the four
 //!    point rows around it, running counts of crossed edges, which turn every edge of the current
-//!    cell into its vertex index in O(1).
+//!    cell into its vertex index in O(1). Decided cells also place their interior vertices (fixed
+//!    weighted means of their edge vertices, normals likewise).
 //!
 //! A corner is inside when φ ≤ 0 (so an exact 0 counts as inside everywhere, consistently, and
 //! cannot open a hole). Triangles face outward, toward φ > 0; see [`crate::table`].
@@ -27,7 +34,8 @@
 
 use crate::grid::{SAMPLE_BYTES, TRIANGLE_BYTES, VERTEX_BYTES, bookkeeping_bytes, mesh_allowance};
 use crate::decider::{HOT, interior_point, triangulate_cell};
-use crate::{GridSpec, MeshOptions, PolygonizeError, estimate_memory};
+use crate::refine::refine_root;
+use crate::{GridSpec, MeshOptions, PolygonizeError, Refinement, estimate_memory};
 use glam::{DVec3, Vec3};
 use isotrace_field::Field;
 use isotrace_geom::Aabb;
@@ -499,6 +507,7 @@ struct FieldSource<'a> {
     grid: &'a GridSpec,
     h: DVec3,
     values: &'a [f32],
+    refine: Option<Refinement>,
 }
 
 impl Source for FieldSource<'_> {
@@ -508,7 +517,23 @@ impl Source for FieldSource<'_> {
     }
 
     fn vertex(&self, p: [usize; 3], axis: usize, t: f64, normal: bool) -> (Vec3, Vec3) {
-        let mut q = self.grid.point(p[0], p[1], p[2]);
+        let start = self.grid.point(p[0], p[1], p[2]);
+        let t = match &self.refine {
+            None => t,
+            Some(r) => {
+                let [nx1, ny1, _] = self.grid.samples();
+                let inside_at_0 = self.values[p[0] + nx1 * (p[1] + ny1 * p[2])] <= 0.0;
+                let length = self.h[axis];
+                let eval = |s: f64| {
+                    let mut q = start;
+                    q[axis] += s * length;
+                    let (v, g) = self.field.value_and_gradient(q);
+                    (v, g[axis] * length)
+                };
+                refine_root(eval, t, inside_at_0, length, r)
+            }
+        };
+        let mut q = start;
         q[axis] += t * self.h[axis];
         let n = if normal {
             let g = self.field.value_and_gradient(q).1;
@@ -532,8 +557,14 @@ impl Source for FieldSource<'_> {
 /// `progress(done, total)` is called from worker threads as work completes; the units are
 /// lattice rows: (ny+1)(nz+1) sampled, then as many emitted, then ny·nz rows of cells.
 ///
-/// Refuses an invalid grid, a grid whose memory ([`estimate_memory`], then the exact count)
-/// exceeds `options.max_bytes`, and a field that is NaN at a lattice point (naming the point).
+/// Ambiguous faces and cell interiors follow the trilinear interpolant of the samples
+/// ([`crate::decider`]). With `options.refine`, every edge vertex is moved onto the field's
+/// surface along its edge, to the refinement's tolerance ([`crate::Refinement`]); the triangles
+/// stay the same.
+///
+/// Refuses an invalid grid, an invalid refinement, a grid whose memory ([`estimate_memory`], then
+/// the exact count) exceeds `options.max_bytes`, and a field that is NaN at a lattice point
+/// (naming the point).
 ///
 /// ```
 /// use isotrace_field::{Field, Shape};
@@ -553,6 +584,9 @@ pub fn marching_cubes(
     progress: Progress<'_>,
 ) -> Result<Mesh, PolygonizeError> {
     grid.validate()?;
+    if let Some(r) = &options.refine {
+        r.validate()?;
+    }
     let estimate = estimate_memory(grid);
     if estimate > options.max_bytes {
         return Err(PolygonizeError::TooLarge { cells: grid.cells, bytes: estimate, limit: options.max_bytes });
@@ -614,7 +648,7 @@ pub fn marching_cubes(
         return Err(PolygonizeError::NonFinite { what: "the field", index, position: p.to_array() });
     }
 
-    let src = FieldSource { field, grid, h: grid.cell_size(), values: &values };
+    let src = FieldSource { field, grid, h: grid.cell_size(), values: &values, refine: options.refine };
     let held = (values.len() as u64) * SAMPLE_BYTES;
     extract(
         &src,
