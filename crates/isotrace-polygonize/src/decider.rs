@@ -45,7 +45,7 @@
 //! ```
 
 use crate::PolygonizeError;
-use crate::table::{CORNERS, Configuration, FACE_CORNERS, InteriorVertex, Partition, Variant, canonical, table};
+use crate::table::{CORNERS, Configuration, FACE_CORNERS, InteriorVertex, Partition, Variant, canonical, table, union};
 use std::sync::LazyLock;
 
 /// Whether the inside corners of an ambiguous face are joined across it (the asymptotic decider):
@@ -73,129 +73,113 @@ pub fn face_decisions(phi: &[f32; 8]) -> u8 {
     mask
 }
 
-/// A union-find over the (plane, column) items of the sweep.
-struct Sets([u8; 40]);
+/// A few numbers in a fixed array (the sweep allocates nothing).
+struct Few<const N: usize> {
+    items: [f64; N],
+    len: usize,
+}
 
-impl Sets {
+impl<const N: usize> Few<N> {
     fn new() -> Self {
-        let mut p = [0u8; 40];
-        for (i, x) in p.iter_mut().enumerate() {
-            *x = i as u8;
-        }
-        Sets(p)
+        Self { items: [0.0; N], len: 0 }
     }
 
-    fn find(&mut self, mut x: u8) -> u8 {
-        while self.0[x as usize] != x {
-            self.0[x as usize] = self.0[self.0[x as usize] as usize];
-            x = self.0[x as usize];
-        }
-        x
-    }
-
-    fn union(&mut self, a: u8, b: u8) {
-        let (ra, rb) = (self.find(a), self.find(b));
-        if ra != rb {
-            self.0[ra.max(rb) as usize] = ra.min(rb);
-        }
+    fn push(&mut self, x: f64) {
+        self.items[self.len] = x;
+        self.len += 1;
     }
 }
 
-/// The roots in (0, 1) of α t² + β t + γ.
-fn quadratic_roots(alpha: f64, beta: f64, gamma: f64, out: &mut Vec<f64>) {
+/// Pushes the roots in (0, 1) of α t² + β t + γ.
+fn quadratic_roots<const N: usize>(alpha: f64, beta: f64, gamma: f64, out: &mut Few<N>) {
     let scale = alpha.abs().max(beta.abs()).max(gamma.abs());
     if scale == 0.0 || !scale.is_finite() {
         return;
     }
     let (a, b, c) = (alpha / scale, beta / scale, gamma / scale);
+    let mut push = |t: f64| {
+        if t > 0.0 && t < 1.0 {
+            out.push(t);
+        }
+    };
     if a.abs() < 1e-12 {
         if b != 0.0 {
-            out.push(-c / b);
+            push(-c / b);
         }
     } else {
         let disc = b * b - 4.0 * a * c;
         if disc >= 0.0 {
             // the stable pair: no cancellation in either root
             let q = -0.5 * (b + b.signum() * disc.sqrt());
-            out.push(q / a);
+            push(q / a);
             if q != 0.0 {
-                out.push(c / q);
+                push(c / q);
             }
         }
     }
-    out.retain(|t| *t > 0.0 && *t < 1.0);
 }
 
 /// The partition of the corners into the connected regions of F ≤ 0 and F > 0 inside the cell,
-/// F the trilinear interpolant of `phi`, by sweeping planes z = t (see the module page); the
-/// classes of `patches` (the boundary's patches) are joined from the start.
+/// F the trilinear interpolant of `phi`, by sweeping planes z = t (see the module page), starting
+/// from the boundary's `patches`.
+///
+/// In a plane z = t, two columns that are neighbours on the square are joined along a side face,
+/// and a column's points of one sign are joined along its vertical edge to the edge's end of that
+/// sign: all of that is boundary connectivity, which `patches` already holds. What only the
+/// interior adds is the diagonal a plane joins where its corners alternate in sign; its two ends
+/// belong to the patches of those columns' ends of that sign. So the sweep samples one plane
+/// between consecutive events and joins, in each ambiguous plane, the joined diagonal's corners.
 pub fn interior_regions(phi: &[f32; 8], patches: &Partition) -> Partition {
     let v = phi.map(f64::from);
+    // a canonical partition is its own union-find forest: every label labels itself
+    let mut parent = *patches;
+    let ins0 = [0, 1, 2, 3].map(|c| v[c] <= 0.0);
+    let ins1 = [4, 5, 6, 7].map(|c| v[c] <= 0.0);
+    let alternating = |i: [bool; 4]| i[0] == i[3] && i[1] == i[2] && i[0] != i[1];
+    if ins0 == ins1 && !alternating(ins0) {
+        // no column changes sign, so no plane is ambiguous
+        return canonical(&mut parent);
+    }
     // column c of the sweep runs from corner c (z = 0) to corner c + 4 (z = 1)
     let d = [0, 1, 2, 3].map(|c| v[c + 4] - v[c]);
-    let mut events: Vec<f64> = Vec::with_capacity(8);
+    // at most 4 sign changes of the columns and 2 roots of q
+    let mut events = Few::<6>::new();
     for c in 0..4 {
-        if (v[c] <= 0.0) != (v[c + 4] <= 0.0) {
-            events.push(v[c] / (v[c] - v[c + 4]));
+        if ins0[c] != ins1[c] {
+            let t = v[c] / (v[c] - v[c + 4]);
+            if t > 0.0 && t < 1.0 {
+                events.push(t);
+            }
         }
     }
     // q(t) = a₀(t) a₃(t) − a₁(t) a₂(t), the diagonals (0, 3) and (1, 2) of the plane
-    let mut roots = Vec::with_capacity(2);
     quadratic_roots(
         d[0] * d[3] - d[1] * d[2],
         v[0] * d[3] + v[3] * d[0] - v[1] * d[2] - v[2] * d[1],
         v[0] * v[3] - v[1] * v[2],
-        &mut roots,
+        &mut events,
     );
-    events.extend(roots);
-    events.retain(|t| *t > 0.0 && *t < 1.0);
-    events.sort_by(f64::total_cmp);
-    events.dedup();
-    // one plane at each end and one between consecutive events
-    let mut planes: Vec<f64> = Vec::with_capacity(events.len() + 3);
-    planes.push(0.0);
+    let events = &mut events.items[..events.len];
+    events.sort_unstable_by(f64::total_cmp);
     let mut prev = 0.0;
     for &e in events.iter().chain(std::iter::once(&1.0)) {
-        planes.push(0.5 * (prev + e));
+        if e <= prev {
+            continue;
+        }
+        let t = 0.5 * (prev + e);
         prev = e;
-    }
-    planes.push(1.0);
-    let mut sets = Sets::new();
-    let item = |plane: usize, column: usize| (4 * plane + column) as u8;
-    let mut below = [false; 4];
-    for (p, &t) in planes.iter().enumerate() {
-        let a: [f64; 4] = if t == 1.0 { [4, 5, 6, 7].map(|c| v[c]) } else { [0, 1, 2, 3].map(|c| (1.0 - t) * v[c] + t * v[c + 4]) };
+        let a = [0, 1, 2, 3].map(|c| (1.0 - t) * v[c] + t * v[c + 4]);
         let ins = a.map(|x| x <= 0.0);
-        // the plane's square: columns 0 (0, 0), 1 (1, 0), 3 (1, 1), 2 (0, 1) in cyclic order
-        for (x, y) in [(0, 1), (1, 3), (3, 2), (2, 0)] {
-            if ins[x] == ins[y] {
-                sets.union(item(p, x), item(p, y));
-            }
+        if !alternating(ins) {
+            continue;
         }
-        if ins[0] == ins[3] && ins[1] == ins[2] && ins[0] != ins[1] {
-            let (i, o) = if ins[0] { ((0, 3), (1, 2)) } else { ((1, 2), (0, 3)) };
-            let joined = a[i.0] * a[i.1] >= a[o.0] * a[o.1];
-            let pair = if joined { i } else { o };
-            sets.union(item(p, pair.0), item(p, pair.1));
-        }
-        if p > 0 {
-            for c in 0..4 {
-                if ins[c] == below[c] {
-                    sets.union(item(p - 1, c), item(p, c));
-                }
-            }
-        }
-        below = ins;
-    }
-    let last = planes.len() - 1;
-    let corner_item = |k: usize| if k < 4 { item(0, k) } else { item(last, k - 4) };
-    for (k, &p) in patches.iter().enumerate() {
-        sets.union(corner_item(k), corner_item(p as usize));
-    }
-    let mut parent = [0u8; 8];
-    let roots: [u8; 8] = std::array::from_fn(|k| sets.find(corner_item(k)));
-    for k in 0..8 {
-        parent[k] = (0..8).find(|&j| roots[j] == roots[k]).expect("itself") as u8;
+        let (i, o) = if ins[0] { ((0, 3), (1, 2)) } else { ((1, 2), (0, 3)) };
+        let joined = a[i.0] * a[i.1] >= a[o.0] * a[o.1];
+        let (p, q) = if joined { i } else { o };
+        // the end of each column with the diagonal's sign
+        let sign = ins[p];
+        let end = |c: usize| if ins0[c] == sign { c } else { c + 4 } as u8;
+        union(&mut parent, end(p), end(q));
     }
     canonical(&mut parent)
 }
@@ -278,26 +262,55 @@ pub fn cell_triangles(values: &[f32; 8], level: f32) -> Result<CellTriangulation
 /// [`cell_triangles`] on φ values (inside φ ≤ 0), with no checks.
 pub(crate) fn triangulate_cell(phi: &[f32; 8]) -> CellTriangulation {
     let case = phi.iter().enumerate().fold(0u8, |m, (i, &v)| m | (((v <= 0.0) as u8) << i));
-    let (decisions, config, variant) = decide(case, phi);
-    let v: &Variant = &config.variants[variant];
+    triangulate_case(case, phi)
+}
+
+/// [`triangulate_cell`] of a cell whose case (corner mask of `phi`) is known.
+#[inline]
+pub(crate) fn triangulate_case(case: u8, phi: &[f32; 8]) -> CellTriangulation {
+    let faces = &AMBIGUOUS[case as usize];
+    // the configuration's index packs the decisions of the ambiguous faces in face order
+    let mut index = 0;
+    for (k, [a, b, c, d]) in faces.faces[..faces.count as usize].iter().enumerate() {
+        if joined_across([phi[*a as usize], phi[*b as usize]], [phi[*c as usize], phi[*d as usize]]) {
+            index |= 1 << k;
+        }
+    }
+    let c = &table().cases[case as usize];
+    let config = &c.configurations[index];
+    let v: &Variant = &config.variants[interior_variant(phi, config)];
     CellTriangulation {
         case,
-        decisions,
-        crossed: table().cases[case as usize].crossed,
+        decisions: config.decisions,
+        crossed: c.crossed,
         tube: v.tube,
         triangles: &v.triangles,
         interior: &v.interior,
     }
 }
 
-/// The decisions, configuration and variant of a cell of case `case` with values `phi`.
-#[inline]
-pub(crate) fn decide(case: u8, phi: &[f32; 8]) -> (u8, &'static Configuration, usize) {
-    let c = &table().cases[case as usize];
-    let decisions = if c.ambiguous == 0 { 0 } else { face_decisions(phi) & c.ambiguous };
-    let config = c.configuration(decisions);
-    (decisions, config, interior_variant(phi, config))
+/// A case's ambiguous faces in face order, each as its inside diagonal's two corners, then its
+/// outside diagonal's.
+struct AmbiguousFaces {
+    count: u8,
+    faces: [[u8; 4]; 6],
 }
+
+static AMBIGUOUS: LazyLock<Vec<AmbiguousFaces>> = LazyLock::new(|| {
+    (0..=255u8)
+        .map(|case| {
+            let mut out = AmbiguousFaces { count: 0, faces: [[0; 4]; 6] };
+            for (f, c) in FACE_CORNERS.iter().enumerate() {
+                if table().cases[case as usize].ambiguous & (1 << f) != 0 {
+                    let inside0 = (case >> c[0]) & 1 == 1;
+                    out.faces[out.count as usize] = if inside0 { [c[0], c[2], c[1], c[3]] } else { [c[1], c[3], c[0], c[2]] };
+                    out.count += 1;
+                }
+            }
+            out
+        })
+        .collect()
+});
 
 /// The table in the form the dense driver's inner loops want: for each case, its triangles when
 /// it needs no decision, or a flag that it does.

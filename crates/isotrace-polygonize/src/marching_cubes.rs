@@ -33,7 +33,7 @@
 //! boundary it is open there.
 
 use crate::grid::{SAMPLE_BYTES, TRIANGLE_BYTES, VERTEX_BYTES, bookkeeping_bytes, mesh_allowance};
-use crate::decider::{HOT, interior_point, triangulate_cell};
+use crate::decider::{HOT, interior_point, triangulate_case};
 use crate::refine::refine_root;
 use crate::{GridSpec, MeshOptions, PolygonizeError, Refinement, estimate_memory};
 use glam::{DVec3, Vec3};
@@ -241,11 +241,12 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
             let (mut count, mut interior) = (0u64, 0u64);
             for i in a..b {
                 let right = column(base, i + 1);
-                let case = &hot[left | (right << 1)];
+                let mask = left | (right << 1);
+                let case = &hot[mask];
                 count += case.count as u64;
                 if case.decide {
                     // ambiguous: the decisions read the cell's values (rare on smooth fields)
-                    let cell = triangulate_cell(&cell_phi(base, i));
+                    let cell = triangulate_case(mask as u8, &cell_phi(base, i));
                     count += cell.triangles.len() as u64;
                     interior += cell.interior.len() as u64;
                 }
@@ -415,7 +416,7 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
                     id[10] = zb1 + cz1;
                     id[11] = id[10] + bit(10);
                     let cell_triangles = if case.decide {
-                        let cell = triangulate_cell(&cell_phi(base, i));
+                        let cell = triangulate_case(mask as u8, &cell_phi(base, i));
                         for (n, w) in cell.interior.iter().enumerate() {
                             id[12 + n] = (first_interior + v as u64) as u32;
                             let p = interior_point(w, |e| edge_positions[id[e] as usize].to_array());
