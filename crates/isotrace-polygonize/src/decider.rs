@@ -15,18 +15,22 @@
 //! disk per loop or a tube joining two loops (MC33's cases 4.1.2, 6.1.2, 7.4.2, 10.1.2, 12.1.2,
 //! 13.5.2 and their complements), which merges two patches into one region of the cell. Which
 //! patches the trilinear interpolant F connects inside the cell is found by sweeping planes
-//! z = t: in each the interpolant is bilinear, with corner values linear in t, and its sign regions
-//! are read off by the face rule above (the "plane of the saddle" of Lewiner et al.). Their
-//! structure can change only where a corner value crosses zero or where
-//! q(t) = a(t)c(t) − b(t)d(t), the saddle's numerator, does (one root of a linear, two of a
-//! quadratic equation); sampling one plane between consecutive events and joining same-signed
-//! corners of neighbouring planes gives the connected regions of F ≤ 0 and F > 0 in the cell,
-//! as a partition of its corners. The variant of the table with that partition is taken; where
-//! none has it (ties and rounding at degenerate values), the disks. The interior decision is the
-//! cell's alone, so it cannot break watertightness.
+//! z = t ([`interior_regions`]): in each the interpolant is bilinear, with corner values
+//! a(t), b(t), c(t), d(t) linear in t, and its sign regions are read off by the face rule above
+//! (the "plane of the saddle" of Lewiner et al.). Their structure can change only where a corner
+//! value crosses zero or where q(t) = a(t)c(t) − b(t)d(t), the saddle's numerator, does (one root
+//! of a linear, two of a quadratic equation), so one plane between consecutive events tells it
+//! all. Connections along the cell's side faces and vertical edges are the patches' already;
+//! what the interior adds is the diagonal an ambiguous plane joins, which joins the patches of
+//! its two ends. That gives the connected regions of F ≤ 0 and F > 0 in the cell as a partition
+//! of its corners, and the variant of the table with that partition is taken; where none has it
+//! (never seen, but ties and rounding at degenerate values could), the disks. The interior
+//! decision is the cell's alone, so it cannot break watertightness.
 //!
 //! **Cost.** Only cells whose case has an ambiguous face or a possible tube read their values; the
-//! others (the great majority on smooth fields) take their triangles straight from a 256-entry table.
+//! others take their triangles straight from a 256-entry table. On smooth fields that is nearly
+//! every cell (none at all in the 32-blob scene of `blobs_timing`, 229k surface cells at 256³);
+//! on white noise, where half the cells must decide, meshing takes about twice as long.
 //!
 //! ```
 //! use isotrace_polygonize::cell_triangles;

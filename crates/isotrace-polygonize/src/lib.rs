@@ -6,6 +6,12 @@
 //! and consistently oriented (triangles and normals face φ > 0, outward) wherever the surface stays
 //! strictly inside the grid.
 //!
+//! Ambiguities are resolved by one rule, the topology of the trilinear interpolant of each cell
+//! ([`decider`]): faces by the asymptotic decider (Nielson and Hamann 1991), interiors by MC33's
+//! tunnels (Chernyaev 1995) under a plane-sweep interior test. [`cell_triangles`] gives any
+//! polygonizer exactly the triangles the dense driver makes for a cell. Edge vertices can be
+//! refined onto the true field ([`Refinement`], [`MeshOptions::with_refinement`]).
+//!
 //! ```
 //! use isotrace_field::{Blobby, Field, Kernel};
 //! use isotrace_geom::Point3;

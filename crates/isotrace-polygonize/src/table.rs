@@ -33,12 +33,19 @@
 //!    sides into one region of the cell (MC33's tunnels: cases 4.1.2, 6.1.2, 7.4.2, 10.1.2,
 //!    12.1.2, 13.5.2 and their complements). Each [`Variant`] records the partition of the
 //!    corners into the cell's regions it produces; the interior test picks the variant whose
-//!    partition the trilinear interpolant has ([`crate::decider`]).
+//!    partition the trilinear interpolant has ([`crate::decider`]). 656 configurations, 1080
+//!    variants in all; at most one tube per cell (the trilinear interpolant was never found to
+//!    need more in millions of random cells).
 //!
-//! Triangulations ([`crate::triangulate`]) use only the loops' edge vertices and follow the loop
-//! direction, so right-hand normals point outward (toward φ > 0); they maximize the smallest
-//! triangle quality, and no chord joins two edges of one face (the neighbour across it could draw
-//! the same chord). The table is built once, on first use ([`table`]).
+//! Triangulations follow the loop direction, so right-hand normals point outward (toward φ > 0);
+//! they maximize the smallest triangle quality in the geometry of edge midpoints, and no chord
+//! joins two edges of one face (the neighbour across it could draw the same chord; a chord
+//! between edges on no common face belongs to this cell alone). Where that rule leaves no
+//! triangulation with edge vertices alone, the cell adds *interior vertices* of its own, fixed
+//! weighted means of its edge vertices ([`InteriorVertex`], at most 3 a cell): a loop that cannot
+//! be cut into triangles (some loops of 8, 9 and 12 edges, where faces are joined) becomes a fan
+//! around the mean of its vertices, and a tube's rungs between edges of one face are split by a
+//! vertex off the faces. The table is built once, on first use ([`table`]).
 
 use crate::triangulate;
 use std::sync::LazyLock;
