@@ -201,6 +201,9 @@ impl Continuation {
         mesh: &mut Mesh,
     ) -> Result<ContinuationStats, PolygonizeError> {
         check_grid(grid)?;
+        if let Some(r) = &options.refine {
+            r.validate()?;
+        }
         let reporter = Reporter::new(progress, 3);
         field.prepare();
         self.stats = ContinuationStats::default();
@@ -239,7 +242,7 @@ impl Continuation {
         self.seed_cells = seeds;
         reporter.add(1);
 
-        let counts = self.mesher.mesh(field, grid, &self.cells, 1, options.normals, options.max_bytes, mesh)?;
+        let counts = self.mesher.mesh(field, grid, &self.cells, 1, options.normals, options.refine.as_ref(), options.max_bytes, mesh)?;
         debug_assert_eq!(counts.surface_cells, self.cells.len() as u64);
         reporter.finish();
         self.stats.cells_visited = self.cells.len() as u64;

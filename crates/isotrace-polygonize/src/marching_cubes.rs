@@ -11,14 +11,21 @@
 //!    mesh is exactly the same ([`MeshOptions::skip_by_bounds`]). Each row's x-edges are scanned
 //!    for crossings while the row is in cache.
 //! 2. **Count**, for every x-row `(j, k)` of points, the crossed x-, y- and z-edges that start on
-//!    it, and for every row of cells the triangles its cases produce (parallel over slabs).
+//!    it, and for every row of cells the triangles and interior vertices its cells produce
+//!    (parallel over slabs). Most cases need nothing but their corner mask; a case with an
+//!    ambiguous face or a possible tunnel reads the cell's 8 values and is decided by
+//!    [`crate::decider`] (the asymptotic decider on faces, the trilinear interior test), exactly
+//!    as [`crate::cell_triangles`] decides it.
 //! 3. **Prefix sums** over rows give each row's first vertex (its x-edge vertices first, then its
-//!    y-edge, then its z-edge vertices, each in order of x) and each cell row's first triangle.
+//!    y-edge, then its z-edge vertices, each in order of x), each cell row's first triangle and
+//!    first interior vertex (interior vertices, rare, come after all edge vertices).
 //! 4. **Emit vertices** (parallel over z-slabs): linear interpolation t = φ₀ / (φ₀ − φ₁) along the
-//!    edge; normals from the field's analytic gradient.
+//!    edge, refined on the field when [`MeshOptions::refine`] asks ([`crate::Refinement`]);
+//!    normals from the field's analytic gradient.
 //! 5. **Emit triangles** (parallel over z-slabs): a sweep along each cell row keeps, for the four
 //!    point rows around it, running counts of crossed edges, which turn every edge of the current
-//!    cell into its vertex index in O(1).
+//!    cell into its vertex index in O(1). Decided cells also place their interior vertices (fixed
+//!    weighted means of their edge vertices, normals likewise).
 //!
 //! A corner is inside when φ ≤ 0 (so an exact 0 counts as inside everywhere, consistently, and
 //! cannot open a hole). Triangles face outward, toward φ > 0; see [`crate::table`].
@@ -26,14 +33,15 @@
 //! boundary it is open there.
 
 use crate::grid::{SAMPLE_BYTES, TRIANGLE_BYTES, VERTEX_BYTES, bookkeeping_bytes, mesh_allowance};
-use crate::table::table;
-use crate::{GridSpec, MeshOptions, PolygonizeError, estimate_memory};
+use crate::decider::{HOT, interior_point, triangulate_case};
+use crate::table::InteriorVertex;
+use crate::refine::refine_root;
+use crate::{GridSpec, MeshOptions, PolygonizeError, Refinement, estimate_memory};
 use glam::{DVec3, Vec3};
 use isotrace_field::Field;
 use isotrace_geom::Aabb;
 use isotrace_mesh::Mesh;
 use rayon::prelude::*;
-use std::sync::LazyLock;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Lattice points per side of the square tiles of a z-slice that sampling tests against the
@@ -43,37 +51,60 @@ const TILE: usize = 16;
 /// A progress callback: `(done, total)` work units, called from worker threads.
 pub type Progress<'a> = Option<&'a (dyn Fn(u64, u64) + Sync)>;
 
-/// The case table in the form the inner loops want.
-pub(crate) struct HotCase {
+/// One cell's triangulation as the inner loops want it.
+#[derive(Clone, Copy)]
+pub(crate) struct CellCase {
     /// The 12-bit mask of the crossed edges.
     pub(crate) crossed: u16,
-    /// The number of triangles.
-    pub(crate) count: u8,
-    /// The triangles (the first `count`), as edge indices, facing outward.
-    pub(crate) triangles: [[u8; 3]; 12],
+    /// The triangles, as vertex indices facing outward: 0..12 the crossed edges' vertices, 12 and
+    /// up the cell's interior vertices.
+    pub(crate) triangles: &'static [[u8; 3]],
+    /// The interior vertices (triangle index `12 + k`), each a weighted mean of the cell's edge
+    /// vertices ([`place_interior`]).
+    pub(crate) interior: &'static [InteriorVertex],
 }
-
-static HOT: LazyLock<Vec<HotCase>> = LazyLock::new(|| {
-    table()
-        .cases
-        .iter()
-        .map(|c| {
-            let mut triangles = [[0u8; 3]; 12];
-            triangles[..c.triangles.len()].copy_from_slice(&c.triangles);
-            HotCase { crossed: c.crossed, count: c.triangles.len() as u8, triangles }
-        })
-        .collect()
-});
 
 /// The triangulation of one cell, given the mask of its inside corners (bit `c` set when corner
 /// `c` has φ ≤ 0) and, lazily, its eight φ values in corner order: the one place where every
-/// polygonizer on the marching cubes lattice (dense, octree, continuation) turns a cell into
-/// triangles, so that they all agree. Today a lookup of the generated table by the mask alone; a
-/// rule that reads values (an asymptotic decider) would call `values` for the ambiguous masks.
+/// polygonizer on the marching cubes lattice (dense fields and volumes, octree, continuation)
+/// turns a cell into triangles, so that they all agree. Cases without an ambiguous face or a
+/// possible tunnel are a table lookup by the mask alone; the others read `values` and are decided
+/// by [`crate::decider`] (asymptotic decider on faces, the trilinear interior test), exactly as
+/// [`crate::cell_triangles`] decides them.
 #[inline(always)]
-pub(crate) fn cell_case(mask: usize, values: impl FnOnce() -> [f32; 8]) -> &'static HotCase {
-    let _ = values;
-    &HOT[mask]
+pub(crate) fn cell_case(mask: usize, values: impl FnOnce() -> [f32; 8]) -> CellCase {
+    let hot = &HOT[mask];
+    if hot.decide {
+        cell_case_decided(mask, &values())
+    } else {
+        CellCase { crossed: hot.crossed, triangles: &hot.triangles[..hot.count as usize], interior: &[] }
+    }
+}
+
+#[inline(never)]
+fn cell_case_decided(mask: usize, phi: &[f32; 8]) -> CellCase {
+    let c = triangulate_case(mask as u8, phi);
+    CellCase { crossed: c.crossed, triangles: c.triangles, interior: c.interior }
+}
+
+/// The position (and, with `normals`, the unit normal, `None` where the weighted mean of the
+/// edge normals vanishes) of an interior vertex from its cell's edge vertices `id(e)`: the one
+/// rule of the dense and the sparse meshers.
+#[inline]
+pub(crate) fn place_interior(
+    w: &InteriorVertex,
+    positions: &[Vec3],
+    normals: &[Vec3],
+    id: impl Fn(usize) -> u32,
+    with_normal: bool,
+) -> (Vec3, Option<Vec3>) {
+    let p = Vec3::from_array(interior_point(w, |e| positions[id(e) as usize].to_array()));
+    let n = if with_normal {
+        Vec3::from_array(interior_point(w, |e| normals[id(e) as usize].to_array())).try_normalize()
+    } else {
+        Some(Vec3::ZERO)
+    };
+    (p, n)
 }
 
 /// Where the lattice values come from and how a crossed edge becomes a vertex.
@@ -221,8 +252,13 @@ pub(crate) fn extract<S: Source>(src: &S, rows: Vec<Row>, x: &Extract<'_>) -> Re
     extract_impl(src, rows, x, false).map(|(mesh, _)| mesh)
 }
 
+/// The code [`extract_with_edges`] gives an interior vertex: this bit, or the flat index of its
+/// cell's lowest lattice point.
+pub(crate) const INTERIOR_CODE: u64 = 1 << 63;
+
 /// [`extract`], also giving every vertex's lattice edge as `3 · (flat index of its lower lattice
-/// point) + axis` (x fastest, as the source's `phi`).
+/// point) + axis` (x fastest, as the source's `phi`); an interior vertex of an ambiguous cell
+/// gets [`INTERIOR_CODE`] `|` the flat index of its cell's lowest point.
 pub(crate) fn extract_with_edges<S: Source>(
     src: &S,
     rows: Vec<Row>,
@@ -277,7 +313,8 @@ fn extract_impl<S: Source>(
         let r0 = j + ny1 * k;
         [r0, r0 + 1, r0 + ny1, r0 + ny1 + 1]
     };
-    let mut cell_rows: Vec<u64> = try_zeroed(ny * nz, "row counts")?;
+    // per cell row: triangles, interior vertices
+    let mut cell_rows: Vec<(u64, u64)> = try_zeroed(ny * nz, "row counts")?;
     cell_rows.par_chunks_mut(ny).enumerate().for_each(|(k, slab)| {
         for (j, out) in slab.iter_mut().enumerate() {
             let r = around(j, k);
@@ -287,15 +324,17 @@ fn extract_impl<S: Source>(
             }
             let base = nx1 * r[0];
             let mut left = column(base, a);
-            let mut count = 0u64;
+            let (mut count, mut interior) = (0u64, 0u64);
             for i in a..b {
                 let right = column(base, i + 1);
                 if src.cell_enabled([i, j, k]) {
-                    count += cell_case(left | (right << 1), || corner_values(base, i)).count as u64;
+                    let case = cell_case(left | (right << 1), || corner_values(base, i));
+                    count += case.triangles.len() as u64;
+                    interior += case.interior.len() as u64;
                 }
                 left = right;
             }
-            *out = count;
+            *out = (count, interior);
         }
     });
 
@@ -304,12 +343,17 @@ fn extract_impl<S: Source>(
     for (r, c) in rows.iter().enumerate() {
         vertex_base[r + 1] = vertex_base[r] + c.counts.iter().map(|&v| v as u64).sum::<u64>();
     }
+    // the interior vertices of ambiguous cells come after every edge vertex
+    let edge_vertices = vertex_base[rows.len()];
     let mut triangle_base: Vec<u64> = try_zeroed(cell_rows.len() + 1, "row offsets")?;
-    for (r, &c) in cell_rows.iter().enumerate() {
-        triangle_base[r + 1] = triangle_base[r] + c;
+    let mut interior_base: Vec<u64> = try_zeroed(cell_rows.len() + 1, "row offsets")?;
+    for (r, &(t, v)) in cell_rows.iter().enumerate() {
+        triangle_base[r + 1] = triangle_base[r] + t;
+        interior_base[r + 1] = interior_base[r] + v;
     }
     drop(cell_rows);
-    let vertices = vertex_base[rows.len()];
+    let interior_vertices = interior_base[ny * nz];
+    let vertices = edge_vertices + interior_vertices;
     let triangles = triangle_base[ny * nz];
     if vertices > u32::MAX as u64 {
         return Err(PolygonizeError::TooManyVertices { vertices });
@@ -329,15 +373,19 @@ fn extract_impl<S: Source>(
     let mut normals: Vec<Vec3> = if x.normals { try_zeroed(vertices as usize, "vertex normals")? } else { Vec::new() };
     let slab_vertices = (0..nz1).map(|k| (vertex_base[(k + 1) * ny1] - vertex_base[k * ny1]) as usize);
     let mut edges: Vec<u64> = if record_edges { try_zeroed(vertices as usize, "vertex edges")? } else { Vec::new() };
-    let pos_slabs = split_lengths(&mut positions, slab_vertices.clone());
+    let ev = edge_vertices as usize;
+    let (edge_positions, interior_positions) = positions.split_at_mut(ev);
+    let (edge_normals, interior_normals) = normals.split_at_mut(if x.normals { ev } else { 0 });
+    let (edge_edges, interior_edges) = edges.split_at_mut(if record_edges { ev } else { 0 });
+    let pos_slabs = split_lengths(edge_positions, slab_vertices.clone());
     let nrm_slabs: Vec<&mut [Vec3]> = if x.normals {
-        split_lengths(&mut normals, slab_vertices.clone())
+        split_lengths(edge_normals, slab_vertices.clone())
     } else {
         (0..nz1).map(|_| &mut [][..]).collect()
     };
     let edge_slabs: Vec<&mut [u64]> =
-        if record_edges { split_lengths(&mut edges, slab_vertices) } else { (0..nz1).map(|_| &mut [][..]).collect() };
-    let fallback: Vec<u32> = pos_slabs
+        if record_edges { split_lengths(edge_edges, slab_vertices) } else { (0..nz1).map(|_| &mut [][..]).collect() };
+    let mut fallback: Vec<u32> = pos_slabs
         .into_par_iter()
         .zip(nrm_slabs)
         .zip(edge_slabs)
@@ -401,73 +449,113 @@ fn extract_impl<S: Source>(
         .flatten()
         .collect();
 
-    // 5. triangles, by z-slabs of cell rows
+    // 5. triangles, and the interior vertices of ambiguous cells, by z-slabs of cell rows
+    let (edge_positions, edge_normals) = (&*edge_positions, &*edge_normals);
     let mut tris: Vec<[u32; 3]> = try_zeroed(triangles as usize, "triangles")?;
     let slab_triangles = (0..nz).map(|k| (triangle_base[(k + 1) * ny] - triangle_base[k * ny]) as usize);
     let tri_slabs = split_lengths(&mut tris, slab_triangles);
-    tri_slabs.into_par_iter().enumerate().for_each(|(k, out)| {
-        let mut o = 0usize;
-        for j in 0..ny {
-            // the four point rows around the cell row: (j, k), (j + 1, k), (j, k + 1), (j + 1, k + 1)
-            let r = around(j, k);
-            let (a, b) = cell_span(r.map(|r| &rows[r]), nx);
-            if a >= b {
-                continue;
-            }
-            let base = nx1 * r[0];
-            let vb = |row: usize, axis: usize| -> u32 {
-                (vertex_base[row] + rows[row].counts[..axis].iter().map(|&c| c as u64).sum::<u64>()) as u32
-            };
-            let xb = [vb(r[0], 0), vb(r[1], 0), vb(r[2], 0), vb(r[3], 0)];
-            let (yb0, yb2) = (vb(r[0], 1), vb(r[2], 1));
-            let (zb0, zb1) = (vb(r[0], 2), vb(r[1], 2));
-            // running counts of crossed edges before x = i (none before the span's start)
-            let mut cx = [0u32; 4];
-            let (mut cy0, mut cy2, mut cz0, mut cz1) = (0u32, 0u32, 0u32, 0u32);
-            let mut left = column(base, a);
-            for i in a..b {
-                let right = column(base, i + 1);
-                let mask = left | (right << 1);
-                left = right;
-                if mask == 0 || mask == 255 {
+    let slab_interior = (0..nz).map(|k| (interior_base[(k + 1) * ny] - interior_base[k * ny]) as usize);
+    let int_pos_slabs = split_lengths(interior_positions, slab_interior.clone());
+    let int_nrm_slabs: Vec<&mut [Vec3]> = if x.normals {
+        split_lengths(interior_normals, slab_interior.clone())
+    } else {
+        (0..nz).map(|_| &mut [][..]).collect()
+    };
+    let int_edge_slabs: Vec<&mut [u64]> =
+        if record_edges { split_lengths(interior_edges, slab_interior) } else { (0..nz).map(|_| &mut [][..]).collect() };
+    let interior_fallback: Vec<u32> = tri_slabs
+        .into_par_iter()
+        .zip(int_pos_slabs)
+        .zip(int_nrm_slabs)
+        .zip(int_edge_slabs)
+        .enumerate()
+        .map(|(k, (((out, int_pos), int_nrm), int_edg))| {
+            let mut o = 0usize;
+            let mut v = 0usize;
+            let mut fallback = Vec::new();
+            let first_interior = edge_vertices + interior_base[k * ny];
+            for j in 0..ny {
+                // the four point rows around the cell row: (j, k), (j + 1, k), (j, k + 1), (j + 1, k + 1)
+                let r = around(j, k);
+                let (a, b) = cell_span(r.map(|r| &rows[r]), nx);
+                if a >= b {
                     continue;
                 }
-                let case = cell_case(mask, || corner_values(base, i));
-                let enabled = src.cell_enabled([i, j, k]);
-                let cr = case.crossed as u32;
-                let bit = |e: u32| (cr >> e) & 1;
-                let mut id = [0u32; 12];
-                for e in 0..4 {
-                    id[e] = xb[e] + cx[e];
-                }
-                id[4] = yb0 + cy0;
-                id[5] = id[4] + bit(4);
-                id[6] = yb2 + cy2;
-                id[7] = id[6] + bit(6);
-                id[8] = zb0 + cz0;
-                id[9] = id[8] + bit(8);
-                id[10] = zb1 + cz1;
-                id[11] = id[10] + bit(10);
-                if enabled {
-                    for t in &case.triangles[..case.count as usize] {
-                        let [a, b, c] = t.map(|e| id[e as usize]);
-                        out[o] = if x.flip { [a, c, b] } else { [a, b, c] };
-                        o += 1;
+                let base = nx1 * r[0];
+                let vb = |row: usize, axis: usize| -> u32 {
+                    (vertex_base[row] + rows[row].counts[..axis].iter().map(|&c| c as u64).sum::<u64>()) as u32
+                };
+                let xb = [vb(r[0], 0), vb(r[1], 0), vb(r[2], 0), vb(r[3], 0)];
+                let (yb0, yb2) = (vb(r[0], 1), vb(r[2], 1));
+                let (zb0, zb1) = (vb(r[0], 2), vb(r[1], 2));
+                // running counts of crossed edges before x = i (none before the span's start)
+                let mut cx = [0u32; 4];
+                let (mut cy0, mut cy2, mut cz0, mut cz1) = (0u32, 0u32, 0u32, 0u32);
+                let mut left = column(base, a);
+                for i in a..b {
+                    let right = column(base, i + 1);
+                    let mask = left | (right << 1);
+                    left = right;
+                    if mask == 0 || mask == 255 {
+                        continue;
                     }
+                    let case = cell_case(mask, || corner_values(base, i));
+                    let enabled = src.cell_enabled([i, j, k]);
+                    let cr = case.crossed as u32;
+                    let bit = |e: u32| (cr >> e) & 1;
+                    // edge vertex ids 0..12, then the cell's interior vertices
+                    let mut id = [0u32; 16];
+                    for e in 0..4 {
+                        id[e] = xb[e] + cx[e];
+                    }
+                    id[4] = yb0 + cy0;
+                    id[5] = id[4] + bit(4);
+                    id[6] = yb2 + cy2;
+                    id[7] = id[6] + bit(6);
+                    id[8] = zb0 + cz0;
+                    id[9] = id[8] + bit(8);
+                    id[10] = zb1 + cz1;
+                    id[11] = id[10] + bit(10);
+                    if enabled {
+                        for (n, w) in case.interior.iter().enumerate() {
+                            id[12 + n] = (first_interior + v as u64) as u32;
+                            let (p, nrm) = place_interior(w, edge_positions, edge_normals, |e| id[e], x.normals);
+                            int_pos[v] = p;
+                            if x.normals {
+                                int_nrm[v] = nrm.unwrap_or_else(|| {
+                                    fallback.push(id[12 + n]);
+                                    Vec3::X
+                                });
+                            }
+                            if record_edges {
+                                int_edg[v] = INTERIOR_CODE | (base + i) as u64;
+                            }
+                            v += 1;
+                        }
+                        for t in case.triangles {
+                            let [a, b, c] = t.map(|e| id[e as usize]);
+                            out[o] = if x.flip { [a, c, b] } else { [a, b, c] };
+                            o += 1;
+                        }
+                    }
+                    for (e, c) in cx.iter_mut().enumerate() {
+                        *c += bit(e as u32);
+                    }
+                    cy0 += bit(4);
+                    cy2 += bit(6);
+                    cz0 += bit(8);
+                    cz1 += bit(10);
                 }
-                for (e, c) in cx.iter_mut().enumerate() {
-                    *c += bit(e as u32);
-                }
-                cy0 += bit(4);
-                cy2 += bit(6);
-                cz0 += bit(8);
-                cz1 += bit(10);
+                debug_assert!(cx.iter().zip(r).all(|(&c, row)| c == rows[row].counts[0]));
             }
-            debug_assert!(cx.iter().zip(r).all(|(&c, row)| c == rows[row].counts[0]));
-        }
-        debug_assert_eq!(o, out.len());
-        x.progress.add(ny as u64);
-    });
+            debug_assert_eq!(o, out.len());
+            debug_assert_eq!(v, int_pos.len());
+            x.progress.add(ny as u64);
+            fallback
+        })
+        .flatten()
+        .collect();
+    fallback.extend(interior_fallback);
 
     let mut mesh = Mesh { positions, triangles: tris, normals };
     if !fallback.is_empty() {
@@ -515,8 +603,11 @@ pub(crate) fn to_f32(v: f64) -> f32 {
 /// the lattice with lowest point `min` and cell size `h` (a grid's `bounds.min` and
 /// `cell_size()`, so that the point is [`GridSpec::point`]'s), and, if `normal`, the field's unit
 /// gradient there (zero where the gradient vanishes): shared by every polygonizer of fields on
-/// the lattice, so that they agree to the bit.
+/// the lattice, so that they agree to the bit. With `refine`, `t` is first refined on the field
+/// toward the root along the edge ([`refine_root`]), the bracket's sign at t = 0 being
+/// `inside_at_0` (the sampled sign of `p`, so the refined vertex stays on its edge's sign change).
 #[inline]
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn field_vertex(
     field: &Field,
     min: DVec3,
@@ -525,8 +616,24 @@ pub(crate) fn field_vertex(
     axis: usize,
     t: f64,
     normal: bool,
+    refine: Option<&Refinement>,
+    inside_at_0: bool,
 ) -> (Vec3, Vec3) {
-    let mut q = min + h * DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+    let start = min + h * DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+    let t = match refine {
+        None => t,
+        Some(r) => {
+            let length = h[axis];
+            let eval = |s: f64| {
+                let mut q = start;
+                q[axis] += s * length;
+                let (v, g) = field.value_and_gradient(q);
+                (v, g[axis] * length)
+            };
+            refine_root(eval, t, inside_at_0, length, r)
+        }
+    };
+    let mut q = start;
     q[axis] += t * h[axis];
     let n = if normal {
         let g = field.value_and_gradient(q).1;
@@ -542,6 +649,7 @@ struct FieldSource<'a> {
     grid: &'a GridSpec,
     h: DVec3,
     values: &'a [f32],
+    refine: Option<Refinement>,
 }
 
 impl Source for FieldSource<'_> {
@@ -551,7 +659,14 @@ impl Source for FieldSource<'_> {
     }
 
     fn vertex(&self, p: [usize; 3], axis: usize, t: f64, normal: bool) -> (Vec3, Vec3) {
-        field_vertex(self.field, self.grid.bounds.min, self.h, p, axis, t, normal)
+        let inside_at_0 = match &self.refine {
+            None => false,
+            Some(_) => {
+                let [nx1, ny1, _] = self.grid.samples();
+                self.values[p[0] + nx1 * (p[1] + ny1 * p[2])] <= 0.0
+            }
+        };
+        field_vertex(self.field, self.grid.bounds.min, self.h, p, axis, t, normal, self.refine.as_ref(), inside_at_0)
     }
 
     fn axis_direction(&self, axis: usize) -> Vec3 {
@@ -631,8 +746,14 @@ pub(crate) fn sample_field(
 /// `progress(done, total)` is called from worker threads as work completes; the units are
 /// lattice rows: (ny+1)(nz+1) sampled, then as many emitted, then ny·nz rows of cells.
 ///
-/// Refuses an invalid grid, a grid whose memory ([`estimate_memory`], then the exact count)
-/// exceeds `options.max_bytes`, and a field that is NaN at a lattice point (naming the point).
+/// Ambiguous faces and cell interiors follow the trilinear interpolant of the samples
+/// ([`crate::decider`]). With `options.refine`, every edge vertex is moved onto the field's
+/// surface along its edge, to the refinement's tolerance ([`crate::Refinement`]); the triangles
+/// stay the same (interior vertices follow their cell's refined edge vertices).
+///
+/// Refuses an invalid grid, an invalid refinement, a grid whose memory ([`estimate_memory`], then
+/// the exact count) exceeds `options.max_bytes`, and a field that is NaN at a lattice point
+/// (naming the point).
 ///
 /// ```
 /// use isotrace_field::{Field, Shape};
@@ -652,6 +773,9 @@ pub fn marching_cubes(
     progress: Progress<'_>,
 ) -> Result<Mesh, PolygonizeError> {
     grid.validate()?;
+    if let Some(r) = &options.refine {
+        r.validate()?;
+    }
     let estimate = estimate_memory(grid);
     if estimate > options.max_bytes {
         return Err(PolygonizeError::TooLarge { cells: grid.cells, bytes: estimate, limit: options.max_bytes });
@@ -661,7 +785,7 @@ pub fn marching_cubes(
     let reporter = Reporter::new(progress, 2 * (ny1 * nz1) as u64 + (grid.cells[1] * grid.cells[2]) as u64);
     field.prepare();
     let (values, rows) = sample_field(field, grid, options, &reporter)?;
-    let src = FieldSource { field, grid, h: grid.cell_size(), values: &values };
+    let src = FieldSource { field, grid, h: grid.cell_size(), values: &values, refine: options.refine };
     let held = (values.len() as u64) * SAMPLE_BYTES;
     extract(
         &src,
@@ -873,6 +997,123 @@ mod tests {
                 assert!(r.is_watertight(), "axis {axis}, corners {bits:012b}: {r:?}");
                 assert!(mesh.is_manifold(), "axis {axis}, corners {bits:012b}");
             }
+        }
+    }
+
+    /// A small deterministic generator (xorshift), uniform in [0, 1).
+    struct Rng(u64);
+
+    impl Rng {
+        fn next(&mut self) -> f32 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            ((self.0 >> 11) as f64 / (1u64 << 53) as f64) as f32
+        }
+    }
+
+    /// A volume of `n`³ random values (density: inside where value ≥ 0) inside a layer of outside
+    /// values, in C order.
+    fn random_volume(rng: &mut Rng, n: usize) -> (Vec<f32>, [usize; 3]) {
+        let d = n + 2;
+        let mut v = vec![-1.0f32; d * d * d];
+        for i in 1..=n {
+            for j in 1..=n {
+                for k in 1..=n {
+                    v[(i * d + j) * d + k] = rng.next() * 2.0 - 1.0;
+                }
+            }
+        }
+        (v, [d; 3])
+    }
+
+    /// Random volumes are full of ambiguous faces and tunnels: their meshes are closed and
+    /// manifold, and every cell has exactly the triangles and interior vertices
+    /// [`crate::cell_triangles`] gives it.
+    #[test]
+    fn random_volumes_mesh_closed_with_the_cell_api_triangles() {
+        let mut rng = Rng(2024);
+        let (mut tubes, mut interior) = (0, 0);
+        for round in 0..24 {
+            let (v, dims) = random_volume(&mut rng, 5);
+            let mesh = marching_cubes_volume(&v, dims, 0.0, [1.0; 3], [0.0; 3]).unwrap();
+            let r = mesh.edge_report();
+            assert!(r.is_watertight() && r.inconsistent == 0, "round {round}: {r:?}");
+            assert!(mesh.is_manifold(), "round {round}");
+            assert!(mesh.volume() > 0.0, "round {round}");
+            // the same count cell by cell through the public API (φ = level − value)
+            let d = dims[0];
+            let (mut triangles, mut vertices) = (0, 0u64);
+            for i in 0..d - 1 {
+                for j in 0..d - 1 {
+                    for k in 0..d - 1 {
+                        // lattice corner (x, y, z) is array index (z, y, x) here
+                        let phi: [f32; 8] = std::array::from_fn(|c| {
+                            let (x, y, z) = (k + (c & 1), j + ((c >> 1) & 1), i + ((c >> 2) & 1));
+                            -v[(z * d + y) * d + x]
+                        });
+                        let cell = crate::cell_triangles(&phi, 0.0).unwrap();
+                        triangles += cell.triangles.len();
+                        vertices += cell.interior.len() as u64;
+                        tubes += cell.tube.is_some() as usize;
+                        interior += cell.interior.len();
+                    }
+                }
+            }
+            let crossed = (0..v.len())
+                .flat_map(|p| {
+                    let (i, j, k) = (p / (d * d), (p / d) % d, p % d);
+                    [(i + 1 < d).then(|| p + d * d), (j + 1 < d).then(|| p + d), (k + 1 < d).then(|| p + 1)]
+                        .into_iter()
+                        .flatten()
+                        .map(move |q| (p, q))
+                })
+                .filter(|&(p, q)| (v[p] >= 0.0) != (v[q] >= 0.0))
+                .count() as u64;
+            assert_eq!(mesh.triangle_count(), triangles, "round {round}");
+            assert_eq!(mesh.vertex_count() as u64, crossed + vertices, "round {round}");
+        }
+        assert!(tubes > 0 && interior > 0, "{tubes} tubes, {interior} interior vertices");
+    }
+
+    /// One cell whose tunnel needs interior vertices (MC33 10.1.2): the dense driver places them
+    /// where [`crate::CellTriangulation::interior_position`] says and emits the API's triangles.
+    #[test]
+    fn the_dense_driver_and_the_cell_api_agree_on_a_tunnel() {
+        // corners 2, 3 and 4, 5 inside; the faces x = 0 and x = 1 keep them apart (0.1 < 0.25), the
+        // plane x = ½ joins them (0.55² > 0.25): the tunnel of two opposite edges
+        let phi: [f32; 8] = [0.5, 0.5, -1.0, -0.1, -0.1, -1.0, 0.5, 0.5];
+        let cell = crate::cell_triangles(&phi, 0.0).unwrap();
+        assert!(cell.tube.is_some() && !cell.interior.is_empty());
+        // as a 2 × 2 × 2 volume: lattice corner (x, y, z) at array index (z, y, x), value −φ
+        let v: Vec<f32> = (0..8).map(|a| {
+            let (i, j, k) = (a >> 2, (a >> 1) & 1, a & 1);
+            -phi[k | (j << 1) | (i << 2)]
+        }).collect();
+        let mesh = marching_cubes_volume_with(&v, [2, 2, 2], 0.0, [1.0; 3], [0.0; 3], &MeshOptions::default().with_normals(false)).unwrap();
+        assert_eq!(mesh.triangle_count(), cell.triangles.len());
+        // the API's vertices in world coordinates (x and z swap)
+        let edge: [[f32; 3]; 12] = std::array::from_fn(|e| {
+            let [a, b] = crate::table::EDGES[e].map(usize::from);
+            let t = if (cell.crossed >> e) & 1 == 1 { phi[a] / (phi[a] - phi[b]) } else { 0.0 };
+            let p: [f32; 3] = std::array::from_fn(|d| {
+                let (ca, cb) = (crate::table::CORNERS[a][d] as f32, crate::table::CORNERS[b][d] as f32);
+                ca + t * (cb - ca)
+            });
+            p
+        });
+        let world = |p: [f32; 3]| Vec3::new(p[2], p[1], p[0]);
+        let vertex = |i: u8| {
+            if i < 12 { world(edge[i as usize]) } else { world(cell.interior_position(i as usize - 12, &edge)) }
+        };
+        for t in cell.triangles {
+            // the reflection reverses the order
+            let expected = [vertex(t[0]), vertex(t[2]), vertex(t[1])];
+            let found = mesh.triangles.iter().any(|m| {
+                let p = m.map(|i| mesh.positions[i as usize]);
+                (0..3).any(|r| (0..3).all(|k| p[(k + r) % 3].distance(expected[k]) < 1e-6))
+            });
+            assert!(found, "triangle {t:?} at {expected:?}");
         }
     }
 

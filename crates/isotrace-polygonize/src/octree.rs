@@ -277,6 +277,9 @@ impl Octree {
         mesh: &mut Mesh,
     ) -> Result<OctreeStats, PolygonizeError> {
         check_grid(grid)?;
+        if let Some(r) = &options.refine {
+            r.validate()?;
+        }
         if !matches!(self.leaf_size, 1 | 2 | 4) {
             return Err(PolygonizeError::BadParameter {
                 name: "octree leaf size",
@@ -320,7 +323,7 @@ impl Octree {
         let cells_visited = walk.descend([0; 3], root, root_list, &mut self.arena, &mut self.leaves);
         reporter.add(1);
         let counts =
-            self.mesher.mesh(field, grid, &self.leaves, walk.leaf_size, options.normals, options.max_bytes, mesh)?;
+            self.mesher.mesh(field, grid, &self.leaves, walk.leaf_size, options.normals, options.refine.as_ref(), options.max_bytes, mesh)?;
         reporter.finish();
         self.stats = OctreeStats {
             cells_visited,

@@ -317,3 +317,52 @@ fn progress_is_reported_to_the_end() {
         assert!(seen.windows(2).all(|w| w[0].0 <= w[1].0), "{method:?}: {seen:?}");
     }
 }
+
+/// Many small blobs of both signs at about the cell size: a field full of ambiguous faces and
+/// tunnels, so the decider and interior vertices are exercised. The octree and continuation give
+/// the dense mesh, with and without vertex refinement on the field.
+#[test]
+fn ambiguous_cells_interior_vertices_and_refinement_match_the_dense_mesh() {
+    let mut blobs = Blobby::new(0.5);
+    let mut s = 0x2545_f491_4f6c_dd1du64;
+    let mut rnd = || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for n in 0..600 {
+        let c = Point3::new(rnd() * 2.0 - 1.0, rnd() * 2.0 - 1.0, rnd() * 2.0 - 1.0);
+        let strength = if n % 2 == 0 { -1.0 } else { 1.0 };
+        blobs.add_ball(c, 0.1 + 0.1 * rnd(), strength, Kernel::SoftObject);
+    }
+    let field = Field::from(blobs);
+    let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 1.3), 24);
+    // the cells with ambiguous faces, and the interior vertices, by the public cell API
+    let (mut ambiguous, mut interior) = (0, 0);
+    let n = grid.samples();
+    for k in 0..n[2] - 1 {
+        for j in 0..n[1] - 1 {
+            for i in 0..n[0] - 1 {
+                let phi: [f32; 8] = std::array::from_fn(|c| {
+                    field.value(grid.point(i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2))) as f32
+                });
+                let cell = isotrace_polygonize::cell_triangles(&phi, 0.0).unwrap();
+                ambiguous += (isotrace_polygonize::table::table().cases[cell.case as usize].ambiguous != 0) as usize;
+                interior += cell.interior.len();
+            }
+        }
+    }
+    assert!(ambiguous > 0 && interior > 0, "the field should have ambiguous cells and tunnels");
+    for refine in [None, Some(isotrace_polygonize::Refinement::default())] {
+        let options = MeshOptions::default().with_refinement(refine);
+        let expected = marching_cubes(&field, &grid, &options, None).unwrap();
+        assert!(expected.is_watertight() && expected.is_manifold());
+        for leaf in [1, 2, 4] {
+            let mesh = Octree::new().with_leaf_size(leaf).polygonize(&field, &grid, &options).unwrap();
+            assert_same_mesh(&mesh, &expected, &format!("octree, leaves of {leaf}, {refine:?}"));
+        }
+        let mesh = continuation(&field, &grid, &options, None).unwrap();
+        assert_same_mesh(&mesh, &expected, &format!("continuation, {refine:?}"));
+    }
+}
