@@ -8,9 +8,10 @@
 //! Cline 1987 in the Flying Edges form of Schroeder, Maynard and Geveci 2015, with the case table
 //! of [`crate::table`]); scikit-image's default method follows Lewiner, Lopes, Vieira and Tavares
 //! 2003 ("Efficient implementation of Marching Cubes' cases with topological guarantees"), whose
-//! asymptotic decider and interior tests split ambiguous cells differently from our table's single
-//! rule. Where no cell is ambiguous the two give the same triangles; where some are, the counts
-//! differ by a few triangles per ambiguous cell (the Python tests measure how many).
+//! asymptotic decider and interior tests are close to ours ([`crate::decider`]) but split some
+//! ambiguous cells differently and place tunnel vertices elsewhere (cell centres, where ours are
+//! weighted means of the edge vertices). Where no cell is ambiguous the two give the same
+//! triangles; on white noise the counts differ by 0.5 to 1.6 % (the Python tests measure it).
 //!
 //! What scikit-image's documentation and behaviour define, and this module reproduces:
 //! - **Coordinates**: a vertex is at `origin + (i, j, k) · spacing` in the array's index order.
