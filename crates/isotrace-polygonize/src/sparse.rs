@@ -9,16 +9,18 @@
 //!    (`cell_case`), giving every crossed lattice edge one vertex, found through the sample at the
 //!    edge's lower end (three slots per sample, one per axis: no hashing of edges),
 //! 3. places each vertex by the same linear interpolation t = φ₀ / (φ₀ − φ₁) of the same f32
-//!    samples, with the same analytic normals, as the dense driver.
+//!    samples (refined on the field as the dense driver refines it when asked), with the same
+//!    analytic normals, as the dense driver; an ambiguous cell's interior vertices (MC33 tunnels)
+//!    are the same weighted means of its edge vertices as the dense driver's (`place_interior`).
 //!
 //! So on the same cells the mesh is the dense one, vertex for vertex (only the numbering of
 //! vertices and the order of triangles differ): every property of the dense mesh (closed where the
 //! cells cover the surface, manifold, outward) carries over. A corner is inside when its f32 φ ≤ 0.
 
 use crate::lattice_map::{MAX_COORD, PointIndex};
-use crate::marching_cubes::{cell_case, field_vertex, fix_normals, to_f32};
-use crate::table::{CORNERS, EDGES};
-use crate::{GridSpec, PolygonizeError};
+use crate::marching_cubes::{cell_case, field_vertex, fix_normals, place_interior, to_f32};
+use crate::table::{CORNERS, EDGES, InteriorVertex};
+use crate::{GridSpec, PolygonizeError, Refinement};
 use glam::{DVec3, Vec3};
 use isotrace_field::Field;
 use isotrace_mesh::Mesh;
@@ -139,10 +141,15 @@ impl PointCache {
 /// A crossed edge waiting for its vertex: the point indices of its ends, its lower end and axis.
 #[derive(Clone, Copy, Debug)]
 struct PendingVertex {
+    /// An edge vertex's end samples; an interior vertex's index in `SparseMesher::interior`.
     ends: [u32; 2],
     point: [u32; 3],
+    /// The edge's axis, or [`INTERIOR`].
     axis: u8,
 }
+
+/// The `axis` of a pending interior vertex.
+const INTERIOR: u8 = 3;
 
 /// What the mesher counted.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -163,6 +170,8 @@ pub(crate) struct SparseMesher {
     /// The vertex of the edge from sample `i` along `axis` at `3 i + axis` (`u32::MAX`: none yet).
     edge_vertex: Vec<u32>,
     vertices: Vec<PendingVertex>,
+    /// The interior vertices of ambiguous cells: vertex index, weights, the cell's edge vertex ids.
+    interior: Vec<(u32, &'static InteriorVertex, [u32; 12])>,
     /// Each vertex's position, normal and whether its normal needs the fallback.
     placed: Vec<(Vec3, Vec3, bool)>,
     fallback: Vec<u32>,
@@ -194,6 +203,7 @@ impl SparseMesher {
         blocks: &[[u32; 3]],
         block: u32,
         normals: bool,
+        refine: Option<&Refinement>,
         max_bytes: u64,
         out: &mut Mesh,
     ) -> Result<MeshCounts, PolygonizeError> {
@@ -229,6 +239,7 @@ impl SparseMesher {
         self.edge_vertex.clear();
         self.edge_vertex.resize(3 * self.points.len(), u32::MAX);
         self.vertices.clear();
+        self.interior.clear();
         let mut counts = MeshCounts::default();
         // corner k of a block's cell, as an offset in the block's points
         let corner_offset: [usize; 8] = std::array::from_fn(|k| {
@@ -269,7 +280,7 @@ impl SparseMesher {
                         let values = corners.map(|i| self.points.value(i));
                         counts.surface_cells += 1;
                         let case = cell_case(mask, || values);
-                        let mut id = [0u32; 12];
+                        let mut id = [0u32; 16];
                         let mut crossed = case.crossed;
                         while crossed != 0 {
                             let e = crossed.trailing_zeros() as usize;
@@ -291,7 +302,18 @@ impl SparseMesher {
                             let v = *slot;
                             id[e] = v;
                         }
-                        for t in &case.triangles[..case.count as usize] {
+                        for (n, w) in case.interior.iter().enumerate() {
+                            let v = self.vertices.len() as u32;
+                            id[12 + n] = v;
+                            let edges: [u32; 12] = std::array::from_fn(|e| id[e]);
+                            self.vertices.push(PendingVertex {
+                                ends: [self.interior.len() as u32, 0],
+                                point: cell,
+                                axis: INTERIOR,
+                            });
+                            self.interior.push((v, w, edges));
+                        }
+                        for t in case.triangles {
                             out.triangles.push(t.map(|e| id[e as usize]));
                         }
                     }
@@ -311,10 +333,14 @@ impl SparseMesher {
         let n = self.vertices.len();
         let points = &self.points;
         let place = |v: &PendingVertex| {
+            if v.axis == INTERIOR {
+                // placed below, from its cell's edge vertices
+                return (Vec3::ZERO, Vec3::ZERO, false);
+            }
             let (fa, fb) = (points.value(v.ends[0]) as f64, points.value(v.ends[1]) as f64);
             let t = fa / (fa - fb);
             let p = v.point.map(|c| c as usize);
-            let (position, normal) = field_vertex(field, grid.bounds.min, h, p, v.axis as usize, t, normals);
+            let (position, normal) = field_vertex(field, grid.bounds.min, h, p, v.axis as usize, t, normals, refine, fa <= 0.0);
             // where the gradient vanishes: provisionally along the edge, from its inside end out
             let fallback = (normals && normal == Vec3::ZERO).then(|| {
                 let d = Vec3::AXES[v.axis as usize];
@@ -344,6 +370,17 @@ impl SparseMesher {
             self.vertices.par_iter().with_min_len(CHUNK).map(place).collect_into_vec(&mut self.placed);
             for (i, &placed) in self.placed.iter().enumerate() {
                 keep(i, placed);
+            }
+        }
+        // interior vertices: the dense driver's weighted means of the (provisional) edge vertices
+        for &(v, w, edges) in &self.interior {
+            let (position, normal) = place_interior(w, &out.positions, &out.normals, |e| edges[e], normals);
+            out.positions[v as usize] = position;
+            if normals {
+                out.normals[v as usize] = normal.unwrap_or_else(|| {
+                    self.fallback.push(v);
+                    Vec3::X
+                });
             }
         }
         if !self.fallback.is_empty() {
@@ -381,7 +418,7 @@ mod tests {
             let mut mesher = SparseMesher::default();
             mesher.clear(&grid);
             let mut mesh = Mesh::default();
-            let counts = mesher.mesh(&field, &grid, &blocks, block, true, u64::MAX, &mut mesh).unwrap();
+            let counts = mesher.mesh(&field, &grid, &blocks, block, true, None, u64::MAX, &mut mesh).unwrap();
             assert_eq!(counts.cells, 7 * 5 * 6, "block {block}");
             assert_eq!(mesher.points.len(), 8 * 6 * 7, "block {block}");
             assert!(mesh.is_watertight() && mesh.volume() > 0.0, "block {block}");

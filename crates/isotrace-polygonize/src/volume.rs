@@ -8,9 +8,10 @@
 //! Cline 1987 in the Flying Edges form of Schroeder, Maynard and Geveci 2015, with the case table
 //! of [`crate::table`]); scikit-image's default method follows Lewiner, Lopes, Vieira and Tavares
 //! 2003 ("Efficient implementation of Marching Cubes' cases with topological guarantees"), whose
-//! asymptotic decider and interior tests split ambiguous cells differently from our table's single
-//! rule. Where no cell is ambiguous the two give the same triangles; where some are, the counts
-//! differ by a few triangles per ambiguous cell (the Python tests measure how many).
+//! asymptotic decider and interior tests are close to ours ([`crate::decider`]) but split some
+//! ambiguous cells differently and place tunnel vertices elsewhere (cell centres, where ours are
+//! weighted means of the edge vertices). Where no cell is ambiguous the two give the same
+//! triangles; on white noise the counts differ by 0.5 to 1.6 % (the Python tests measure it).
 //!
 //! What scikit-image's documentation and behaviour define, and this module reproduces:
 //! - **Coordinates**: a vertex is at `origin + (i, j, k) · spacing` in the array's index order.
@@ -35,15 +36,15 @@
 //!   collapse, which keeps the mesh closed.
 
 use crate::grid::{bookkeeping_bytes, mesh_allowance};
-use crate::marching_cubes::{Extract, Reporter, Row, Source, VolumeSource, extract_with_edges, try_zeroed};
-use crate::table::table;
+use crate::marching_cubes::{
+    Extract, INTERIOR_CODE, Reporter, Row, Source, VolumeSource, cell_case, extract_with_edges, try_zeroed,
+};
 use crate::{DEFAULT_MAX_BYTES, PolygonizeError};
 use glam::{DVec3, Vec3};
 use isotrace_mesh::Mesh;
 use rayon::prelude::*;
 use std::borrow::Cow;
 use std::collections::HashMap;
-use std::sync::LazyLock;
 
 /// Which way the triangles face: where their right-hand (counter-clockwise) normals point.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -295,32 +296,37 @@ impl Source for Sampled<'_> {
     }
 }
 
-/// For every case and edge of the table, how many of the case's triangles use the edge.
-static USES: LazyLock<Vec<[u8; 12]>> = LazyLock::new(|| {
-    table()
-        .cases
-        .iter()
-        .map(|c| {
-            let mut uses = [0u8; 12];
-            for t in &c.triangles {
-                for &e in t {
-                    uses[e as usize] += 1;
-                }
-            }
-            uses
-        })
-        .collect()
-});
-
 /// Per vertex, what the cells around its edge give: scikit-image's normal and value.
 fn cell_attributes(src: &Sampled<'_>, edges: &[u64], normals: bool, values: bool) -> (Vec<Vec3>, Vec<f32>) {
     let dims = src.vol.dims;
     let n = [dims[2], dims[1], dims[0]];
     // the flat stride of each lattice axis (lattice axis a is array axis 2 − a)
     let stride = [1isize, dims[2] as isize, (dims[1] * dims[2]) as isize];
-    let uses = &*USES;
     let samples = src.vol.values;
+    // φ at lattice point (x, y, z), as the mesh's triangulation read it
+    let phi_at = |x: usize, y: usize, z: usize| src.phi(x + n[0] * (y + n[1] * z));
     let per_vertex = |&code: &u64| -> (Vec3, f32) {
+        if code & INTERIOR_CODE != 0 {
+            // an interior vertex of an ambiguous cell: the cell's range, and the mean over its
+            // corners of scikit-image's corner gradients (differences of the cell's samples)
+            let flat = (code & !INTERIOR_CODE) as usize;
+            let p = [flat % n[0], (flat / n[0]) % n[1], flat / (n[0] * n[1])];
+            let at = |l: [usize; 3]| samples[p[0] + l[0] + n[0] * (p[1] + l[1] + n[1] * (p[2] + l[2]))];
+            let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+            let mut g = DVec3::ZERO;
+            for c in 0..8 {
+                let l = [c & 1, (c >> 1) & 1, c >> 2];
+                let v = at(l) as f64;
+                lo = lo.min(v as f32);
+                hi = hi.max(v as f32);
+                // lattice axis a is array axis 2 − a
+                for (a, &la) in l.iter().enumerate() {
+                    g[2 - a] += if la == 1 { v } else { -v };
+                }
+            }
+            let normal = if normals { (-g).try_normalize().map_or(Vec3::X, |n| n.as_vec3()) } else { Vec3::ZERO };
+            return (normal, if values { hi - lo } else { f32::NEG_INFINITY });
+        }
         // the lattice's flat index is the array's C-order index
         let (flat, axis) = ((code / 3) as usize, (code % 3) as usize);
         let p = [flat % n[0], (flat / n[0]) % n[1], flat / (n[0] * n[1])];
@@ -387,7 +393,12 @@ fn cell_attributes(src: &Sampled<'_>, edges: &[u64], normals: bool, values: bool
             if !normals {
                 continue;
             }
-            let count = uses[case][4 * axis + du + 2 * dv];
+            // how many of the cell's triangles (as the mesh decided them) use this edge
+            let edge = (4 * axis + du + 2 * dv) as u8;
+            let decided = cell_case(case, || {
+                std::array::from_fn(|c| phi_at(cell[0] + (c & 1), cell[1] + ((c >> 1) & 1), cell[2] + (c >> 2)))
+            });
+            let count = decided.triangles.iter().filter(|t| t.contains(&edge)).count();
             if count == 0 {
                 continue;
             }
@@ -444,6 +455,9 @@ fn compact(out: &mut VolumeMesh, edges: &[u64], src: &Sampled<'_>, merge: bool) 
         let strides = [1usize, dims[2], dims[1] * dims[2]]; // lattice axis → flat stride
         let mut at_sample: HashMap<usize, u32> = HashMap::new();
         for (v, &code) in edges.iter().enumerate() {
+            if code & INTERIOR_CODE != 0 {
+                continue;
+            }
             let (a, axis) = ((code / 3) as usize, (code % 3) as usize);
             let b = a + strides[axis];
             let sample = if src.vol.values[a] as f64 == level {
