@@ -267,9 +267,10 @@ def assert_edge_vertices_match(ours, ref):
 
 
 def test_white_noise_differs_only_where_cells_are_ambiguous():
-    """Noise makes ambiguous cells common. Lewiner's decider and interior tests split them
-    differently from our table's single rule (and add cell-centre vertices), so the triangle counts
-    part by a few percent there, while every vertex of ours is still one of scikit-image's."""
+    """Noise makes ambiguous cells common. Lewiner's tables and ours (the asymptotic decider and
+    the tunnel test) still split some of them differently and place tunnel vertices differently,
+    so the triangle counts part by about 1% there, while every edge vertex of ours is still one of
+    scikit-image's."""
     rng = np.random.default_rng(0)
     vol = np.zeros((14, 14, 14))
     vol[1:-1, 1:-1, 1:-1] = rng.random((12, 12, 12))
@@ -278,7 +279,7 @@ def test_white_noise_differs_only_where_cells_are_ambiguous():
         ref = measure.marching_cubes(vol, level)
         gap = abs(len(ours[1]) - len(ref[1])) / len(ref[1])
         print(f"white noise at {level}: {len(ours[1])} triangles, scikit-image {len(ref[1])} ({100 * gap:.1f}%)")
-        assert gap < 0.1
+        assert gap < 0.03  # 0.5–1.6% measured with the decider; 3–8% with the old fixed rule
         assert_edge_vertices_match(ours, ref)
         assert isotrace.Mesh(*ours[:2]).is_watertight()
 
@@ -293,7 +294,7 @@ def test_integer_volume_with_ties_and_degenerate_triangles():
         # samples exactly at the level and ambiguous cells everywhere: the gap is large, see above
         gap = abs(len(ours[1]) - len(ref[1])) / len(ref[1])
         print(f"integer noise, allow_degenerate={allow}: {len(ours[1])} triangles, scikit-image {len(ref[1])}")
-        assert gap < 0.25, (allow, len(ours[1]), len(ref[1]))
+        assert gap < 0.03, (allow, len(ours[1]), len(ref[1]))  # 1.5–1.6% measured
         assert_edge_vertices_match(ours, ref)
     v, f, _, _ = isotrace.marching_cubes(vol, 1.0, allow_degenerate=False)
     p = v[f]
