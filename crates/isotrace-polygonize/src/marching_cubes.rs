@@ -87,8 +87,9 @@ fn cell_case_decided(mask: usize, phi: &[f32; 8]) -> CellCase {
     CellCase { crossed: c.crossed, triangles: c.triangles, interior: c.interior }
 }
 
-/// The position (and, with `normals`, the unit normal, `None` where the weighted mean of the
-/// edge normals vanishes) of an interior vertex from its cell's edge vertices `id(e)`: the one
+/// The position of an interior vertex, the weighted mean of its cell's edge vertices `id(e)`, and
+/// with `normals` its unit normal: `gradient_normal` at that position when the source has a field
+/// (its gradient), else the weighted mean of the edge normals (`None` where that vanishes). The one
 /// rule of the dense and the sparse meshers.
 #[inline]
 pub(crate) fn place_interior(
@@ -97,10 +98,14 @@ pub(crate) fn place_interior(
     normals: &[Vec3],
     id: impl Fn(usize) -> u32,
     with_normal: bool,
+    gradient_normal: impl Fn(Vec3) -> Option<Vec3>,
 ) -> (Vec3, Option<Vec3>) {
     let p = Vec3::from_array(interior_point(w, |e| positions[id(e) as usize].to_array()));
     let n = if with_normal {
-        Vec3::from_array(interior_point(w, |e| normals[id(e) as usize].to_array())).try_normalize()
+        // the field's own gradient where there is one (the mean of the edge normals can point
+        // anywhere inside a tunnel); the mean of the edge normals for volumes
+        gradient_normal(p)
+            .or_else(|| Vec3::from_array(interior_point(w, |e| normals[id(e) as usize].to_array())).try_normalize())
     } else {
         Some(Vec3::ZERO)
     };
@@ -116,6 +121,12 @@ pub(crate) trait Source: Sync {
     fn vertex(&self, p: [usize; 3], axis: usize, t: f64, normal: bool) -> (Vec3, Vec3);
     /// The world direction of the lattice's +`axis`.
     fn axis_direction(&self, axis: usize) -> Vec3;
+    /// The outward unit normal at an interior vertex at `p`, when the source knows its field's
+    /// gradient there (`None`: use the mean of the cell's edge normals).
+    #[inline]
+    fn interior_normal(&self, _p: Vec3) -> Option<Vec3> {
+        None
+    }
     /// Whether the cell whose lowest lattice point is `cell` is meshed (a mask can switch cells
     /// off; a switched-off cell makes no triangles).
     #[inline]
@@ -519,7 +530,7 @@ fn extract_impl<S: Source>(
                     if enabled {
                         for (n, w) in case.interior.iter().enumerate() {
                             id[12 + n] = (first_interior + v as u64) as u32;
-                            let (p, nrm) = place_interior(w, edge_positions, edge_normals, |e| id[e], x.normals);
+                            let (p, nrm) = place_interior(w, edge_positions, edge_normals, |e| id[e], x.normals, |q| src.interior_normal(q));
                             int_pos[v] = p;
                             if x.normals {
                                 int_nrm[v] = nrm.unwrap_or_else(|| {
@@ -667,6 +678,10 @@ impl Source for FieldSource<'_> {
             }
         };
         field_vertex(self.field, self.grid.bounds.min, self.h, p, axis, t, normal, self.refine.as_ref(), inside_at_0)
+    }
+
+    fn interior_normal(&self, p: Vec3) -> Option<Vec3> {
+        self.field.gradient(p.as_dvec3()).try_normalize().map(|g| g.as_vec3())
     }
 
     fn axis_direction(&self, axis: usize) -> Vec3 {

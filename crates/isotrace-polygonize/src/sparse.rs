@@ -374,7 +374,9 @@ impl SparseMesher {
         }
         // interior vertices: the dense driver's weighted means of the (provisional) edge vertices
         for &(v, w, edges) in &self.interior {
-            let (position, normal) = place_interior(w, &out.positions, &out.normals, |e| edges[e], normals);
+            let (position, normal) = place_interior(w, &out.positions, &out.normals, |e| edges[e], normals, |q| {
+                field.gradient(q.as_dvec3()).try_normalize().map(|g| g.as_vec3())
+            });
             out.positions[v as usize] = position;
             if normals {
                 out.normals[v as usize] = normal.unwrap_or_else(|| {
