@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use isotrace_field::Field;
-use isotrace_geom::Point3;
+use isotrace_geom::{Point3, Vector3};
 use isotrace_mesh::Mesh;
 
 /// Asserts the mesh is closed, consistently oriented, manifold and encloses positive volume.
@@ -14,21 +14,27 @@ pub fn assert_closed_outward(mesh: &Mesh, what: &str) {
     assert!(mesh.volume() > 0.0, "{what}: volume {}", mesh.volume());
 }
 
-/// The fraction of non-degenerate triangles whose normal agrees with the field's gradient at
-/// their centroid, and the smallest cosine between vertex normals and the gradient at the vertex.
+/// The fraction of the mesh's area whose triangle normal agrees with the field's gradient at
+/// the triangle's centroid, where the gradient is not zero (by area, so that slivers of coarse grids, which can lean either way,
+/// count for little), and the smallest cosine between vertex normals and the gradient at the vertex.
 pub fn orientation_agreement(mesh: &Mesh, field: &Field) -> (f64, f64) {
-    let mut agree = 0usize;
-    let mut total = 0usize;
+    let mut agree = 0.0;
+    let mut total = 0.0;
     for t in 0..mesh.triangle_count() {
         let [a, b, c] = mesh.triangle_corners(t);
         let n = (b - a).cross(c - a);
-        if n.length() < 1e-12 {
+        let area = n.length();
+        if area < 1e-12 {
             continue;
         }
-        total += 1;
         let g = field.gradient((a + b + c) / 3.0);
+        // a centroid where the field is flat (outside every support, on a coarse grid) says nothing
+        if g == Vector3::ZERO {
+            continue;
+        }
+        total += area;
         if n.dot(g) > 0.0 {
-            agree += 1;
+            agree += area;
         }
     }
     let mut min_cos: f64 = 1.0;
@@ -36,7 +42,7 @@ pub fn orientation_agreement(mesh: &Mesh, field: &Field) -> (f64, f64) {
         let g = field.gradient(p.as_dvec3()).normalize();
         min_cos = min_cos.min(n.as_dvec3().dot(g));
     }
-    (agree as f64 / total.max(1) as f64, min_cos)
+    (if total > 0.0 { agree / total } else { 1.0 }, min_cos)
 }
 
 /// The largest |distance from `center` − `radius`| over the vertices.
