@@ -40,6 +40,7 @@ mod sparse;
 pub mod table;
 mod tetrahedra;
 mod volume;
+mod volume_core;
 mod triangulate;
 pub mod decider;
 mod refine;

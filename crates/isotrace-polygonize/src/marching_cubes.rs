@@ -32,11 +32,11 @@
 //! The mesh is closed wherever the surface stays inside the grid; where it meets the grid's
 //! boundary it is open there.
 
-use crate::grid::{SAMPLE_BYTES, TRIANGLE_BYTES, VERTEX_BYTES, bookkeeping_bytes, mesh_allowance};
+use crate::grid::{SAMPLE_BYTES, TRIANGLE_BYTES, VERTEX_BYTES, bookkeeping_bytes};
 use crate::decider::{HOT, interior_point, triangulate_case};
 use crate::table::InteriorVertex;
 use crate::refine::refine_root;
-use crate::{GridSpec, MeshOptions, PolygonizeError, Refinement, estimate_memory};
+use crate::{GridSpec, MeshOptions, PolygonizeError, Refinement, VolumeNormals, VolumeOptions, estimate_memory};
 use glam::{DVec3, Vec3};
 use isotrace_field::Field;
 use isotrace_geom::Aabb;
@@ -259,31 +259,7 @@ pub(crate) fn try_zeroed<T: Clone + Default>(len: usize, what: &'static str) -> 
 
 /// The marching cubes core over any [`Source`]; `rows` holds every point row's x-edge scan
 /// ([`Row::scan`]), in order (j fastest, then k).
-pub(crate) fn extract<S: Source>(src: &S, rows: Vec<Row>, x: &Extract<'_>) -> Result<Mesh, PolygonizeError> {
-    extract_impl(src, rows, x, false).map(|(mesh, _)| mesh)
-}
-
-/// The code [`extract_with_edges`] gives an interior vertex: this bit, or the flat index of its
-/// cell's lowest lattice point.
-pub(crate) const INTERIOR_CODE: u64 = 1 << 63;
-
-/// [`extract`], also giving every vertex's lattice edge as `3 · (flat index of its lower lattice
-/// point) + axis` (x fastest, as the source's `phi`); an interior vertex of an ambiguous cell
-/// gets [`INTERIOR_CODE`] `|` the flat index of its cell's lowest point.
-pub(crate) fn extract_with_edges<S: Source>(
-    src: &S,
-    rows: Vec<Row>,
-    x: &Extract<'_>,
-) -> Result<(Mesh, Vec<u64>), PolygonizeError> {
-    extract_impl(src, rows, x, true)
-}
-
-fn extract_impl<S: Source>(
-    src: &S,
-    mut rows: Vec<Row>,
-    x: &Extract<'_>,
-    record_edges: bool,
-) -> Result<(Mesh, Vec<u64>), PolygonizeError> {
+pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -> Result<Mesh, PolygonizeError> {
     let [nx1, ny1, nz1] = x.n;
     let (nx, ny, nz) = (nx1 - 1, ny1 - 1, nz1 - 1);
     let slice = nx1 * ny1;
@@ -383,25 +359,20 @@ fn extract_impl<S: Source>(
     let mut positions: Vec<Vec3> = try_zeroed(vertices as usize, "vertex positions")?;
     let mut normals: Vec<Vec3> = if x.normals { try_zeroed(vertices as usize, "vertex normals")? } else { Vec::new() };
     let slab_vertices = (0..nz1).map(|k| (vertex_base[(k + 1) * ny1] - vertex_base[k * ny1]) as usize);
-    let mut edges: Vec<u64> = if record_edges { try_zeroed(vertices as usize, "vertex edges")? } else { Vec::new() };
     let ev = edge_vertices as usize;
     let (edge_positions, interior_positions) = positions.split_at_mut(ev);
     let (edge_normals, interior_normals) = normals.split_at_mut(if x.normals { ev } else { 0 });
-    let (edge_edges, interior_edges) = edges.split_at_mut(if record_edges { ev } else { 0 });
     let pos_slabs = split_lengths(edge_positions, slab_vertices.clone());
     let nrm_slabs: Vec<&mut [Vec3]> = if x.normals {
         split_lengths(edge_normals, slab_vertices.clone())
     } else {
         (0..nz1).map(|_| &mut [][..]).collect()
     };
-    let edge_slabs: Vec<&mut [u64]> =
-        if record_edges { split_lengths(edge_edges, slab_vertices) } else { (0..nz1).map(|_| &mut [][..]).collect() };
     let mut fallback: Vec<u32> = pos_slabs
         .into_par_iter()
         .zip(nrm_slabs)
-        .zip(edge_slabs)
         .enumerate()
-        .map(|(k, ((pos, nrm), edg))| {
+        .map(|(k, (pos, nrm))| {
             let first = vertex_base[k * ny1];
             let mut fallback = Vec::new();
             let mut o = 0usize;
@@ -410,9 +381,6 @@ fn extract_impl<S: Source>(
                 let t = fa / (fa - fb);
                 let (position, normal) = src.vertex(p, axis, t, x.normals);
                 pos[o] = position;
-                if record_edges {
-                    edg[o] = 3 * a as u64 + axis as u64;
-                }
                 if x.normals {
                     if normal == Vec3::ZERO {
                         // provisional: along the edge, from its inside end to its outside end
@@ -472,15 +440,12 @@ fn extract_impl<S: Source>(
     } else {
         (0..nz).map(|_| &mut [][..]).collect()
     };
-    let int_edge_slabs: Vec<&mut [u64]> =
-        if record_edges { split_lengths(interior_edges, slab_interior) } else { (0..nz).map(|_| &mut [][..]).collect() };
     let interior_fallback: Vec<u32> = tri_slabs
         .into_par_iter()
         .zip(int_pos_slabs)
         .zip(int_nrm_slabs)
-        .zip(int_edge_slabs)
         .enumerate()
-        .map(|(k, (((out, int_pos), int_nrm), int_edg))| {
+        .map(|(k, ((out, int_pos), int_nrm))| {
             let mut o = 0usize;
             let mut v = 0usize;
             let mut fallback = Vec::new();
@@ -538,9 +503,6 @@ fn extract_impl<S: Source>(
                                     Vec3::X
                                 });
                             }
-                            if record_edges {
-                                int_edg[v] = INTERIOR_CODE | (base + i) as u64;
-                            }
                             v += 1;
                         }
                         for t in case.triangles {
@@ -573,7 +535,7 @@ fn extract_impl<S: Source>(
         fix_normals(&mut mesh, &fallback);
     }
     x.progress.finish();
-    Ok((mesh, edges))
+    Ok(mesh)
 }
 
 /// Gives the vertices whose source normal failed the area-weighted average of their triangles'
@@ -809,73 +771,11 @@ pub fn marching_cubes(
     )
 }
 
-/// A volume in C order (`values[(i · dims[1] + j) · dims[2] + k]`, k fastest), φ = level − value.
-pub(crate) struct VolumeSource<'a> {
-    pub(crate) values: &'a [f32],
-    pub(crate) dims: [usize; 3],
-    pub(crate) level: f32,
-    pub(crate) spacing: [f64; 3],
-    pub(crate) origin: [f64; 3],
-}
-
-impl VolumeSource<'_> {
-    /// φ at array index (i, j, k).
-    #[inline]
-    fn at(&self, i: usize, j: usize, k: usize) -> f64 {
-        self.phi((i * self.dims[1] + j) * self.dims[2] + k) as f64
-    }
-
-    /// ∇φ at array index (i, j, k), by central differences (one-sided at the faces), in world units.
-    pub(crate) fn gradient(&self, ijk: [usize; 3]) -> DVec3 {
-        let mut g = [0.0; 3];
-        for (d, gd) in g.iter_mut().enumerate() {
-            let (mut lo, mut hi) = (ijk, ijk);
-            if ijk[d] > 0 {
-                lo[d] -= 1;
-            }
-            if ijk[d] + 1 < self.dims[d] {
-                hi[d] += 1;
-            }
-            let span = (hi[d] - lo[d]) as f64 * self.spacing[d];
-            *gd = (self.at(hi[0], hi[1], hi[2]) - self.at(lo[0], lo[1], lo[2])) / span;
-        }
-        DVec3::from_array(g)
-    }
-}
-
-impl Source for VolumeSource<'_> {
-    #[inline]
-    fn phi(&self, idx: usize) -> f32 {
-        (self.level - self.values[idx]).clamp(-f32::MAX, f32::MAX)
-    }
-
-    fn vertex(&self, p: [usize; 3], axis: usize, t: f64, normal: bool) -> (Vec3, Vec3) {
-        // lattice (a, b, c), a fastest, is the array's (k, j, i): world axis = 2 − lattice axis
-        let ijk0 = [p[2], p[1], p[0]];
-        let d = 2 - axis;
-        let mut ijk1 = ijk0;
-        ijk1[d] += 1;
-        let mut q = [0.0; 3];
-        for w in 0..3 {
-            q[w] = self.origin[w] + ijk0[w] as f64 * self.spacing[w];
-        }
-        q[d] += t * self.spacing[d];
-        let n = if normal {
-            let g = self.gradient(ijk0).lerp(self.gradient(ijk1), t);
-            g.try_normalize().map_or(Vec3::ZERO, |g| g.as_vec3())
-        } else {
-            Vec3::ZERO
-        };
-        (DVec3::from_array(q).as_vec3(), n)
-    }
-
-    fn axis_direction(&self, axis: usize) -> Vec3 {
-        Vec3::AXES[2 - axis]
-    }
-}
-
 /// Meshes the isosurface `value = level` of a sampled volume, like scikit-image's
 /// `measure.marching_cubes(volume, level, spacing=spacing)` with `gradient_direction="descent"`.
+///
+/// The volume is meshed by the engine of [`marching_cubes_volume_ext`] (with its default options
+/// and this level; a level outside the data's range gives an empty mesh).
 ///
 /// `values` is the volume in C order (numpy C-contiguous): `values[(i · dims[1] + j) · dims[2] + k]`,
 /// k fastest; sample (i, j, k) sits at `origin + (i, j, k) · spacing`. The object is where
@@ -902,58 +802,19 @@ pub fn marching_cubes_volume_with(
     origin: [f32; 3],
     options: &MeshOptions,
 ) -> Result<Mesh, PolygonizeError> {
-    let len = values.len();
-    if dims.iter().any(|&d| d < 2) {
-        return Err(PolygonizeError::BadDims { dims, len, reason: "every axis needs at least 2 samples" });
-    }
-    let product = dims.iter().try_fold(1usize, |n, &d| n.checked_mul(d));
-    if product != Some(len) {
-        return Err(PolygonizeError::BadDims { dims, len, reason: "their product is not the number of values" });
-    }
     if !level.is_finite() {
         return Err(PolygonizeError::BadParameter { name: "level", value: level.to_string(), expected: "a finite number" });
     }
-    if !spacing.iter().all(|s| s.is_finite() && *s > 0.0) {
-        return Err(PolygonizeError::BadParameter {
-            name: "spacing",
-            value: format!("{spacing:?}"),
-            expected: "three positive finite numbers",
-        });
-    }
-    if !origin.iter().all(|o| o.is_finite()) {
-        return Err(PolygonizeError::BadParameter {
-            name: "origin",
-            value: format!("{origin:?}"),
-            expected: "three finite numbers",
-        });
-    }
-    let n = [dims[2], dims[1], dims[0]];
-    let cells = dims.map(|d| d - 1);
-    let estimate = bookkeeping_bytes(n).saturating_add(mesh_allowance(cells));
-    if estimate > options.max_bytes {
-        return Err(PolygonizeError::TooLarge { cells, bytes: estimate, limit: options.max_bytes });
-    }
-    if let Some(idx) = values.par_iter().position_first(|v| v.is_nan()) {
-        let index = [idx / (dims[1] * dims[2]), (idx / dims[2]) % dims[1], idx % dims[2]];
-        let position = [0, 1, 2].map(|d| origin[d] as f64 + index[d] as f64 * spacing[d] as f64);
-        return Err(PolygonizeError::NonFinite { what: "the volume", index, position });
-    }
-    let src = VolumeSource {
-        values,
-        dims,
-        level,
-        spacing: spacing.map(f64::from),
-        origin: origin.map(f64::from),
+    let opts = VolumeOptions {
+        level: Some(level as f64),
+        spacing,
+        origin,
+        normals: if options.normals { VolumeNormals::Gradient } else { VolumeNormals::None },
+        max_bytes: options.max_bytes,
+        ..VolumeOptions::default()
     };
-    let reporter = Reporter::new(None, 0);
-    let (nx1, rows_count) = (n[0], n[1] * n[2]);
-    let mut rows: Vec<Row> = try_zeroed(rows_count, "row counts")?;
-    rows.par_iter_mut().enumerate().for_each(|(r, row)| *row = Row::scan(nx1 - 1, |i| src.phi(nx1 * r + i) <= 0.0));
-    extract(
-        &src,
-        rows,
-        &Extract { n, normals: options.normals, flip: true, max_bytes: options.max_bytes, held_bytes: 0, progress: &reporter },
-    )
+    // a level outside the data's range is allowed here: it meshes to nothing
+    crate::volume::mesh_checked(values, dims, &opts, false).map(|out| out.mesh)
 }
 
 #[cfg(test)]

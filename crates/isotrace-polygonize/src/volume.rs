@@ -4,9 +4,10 @@
 //! step, a mask of the cells to mesh, removal of degenerate triangles, a choice of which way the
 //! triangles face, per-vertex values, and scikit-image's normals.
 //!
-//! The surface is the one of the marching cubes core ([`crate::marching_cubes()`]: Lorensen and
-//! Cline 1987 in the Flying Edges form of Schroeder, Maynard and Geveci 2015, with the case table
-//! of [`crate::table`]); scikit-image's default method follows Lewiner, Lopes, Vieira and Tavares
+//! The meshing itself is [`crate::volume_core`]'s (Lorensen and Cline 1987 in the Flying Edges
+//! form of Schroeder, Maynard and Geveci 2015, on bit masks of the inside samples, one read of the
+//! volume), with the per-cell triangulation every polygonizer of this crate shares (the case
+//! table of [`crate::table`], ambiguities by [`crate::decider`]); scikit-image's default method follows Lewiner, Lopes, Vieira and Tavares
 //! 2003 ("Efficient implementation of Marching Cubes' cases with topological guarantees"), whose
 //! asymptotic decider and interior tests are close to ours ([`crate::decider`]) but split some
 //! ambiguous cells differently and place tunnel vertices elsewhere (cell centres, where ours are
@@ -36,11 +37,9 @@
 //!   collapse, which keeps the mesh closed.
 
 use crate::grid::{bookkeeping_bytes, mesh_allowance};
-use crate::marching_cubes::{
-    Extract, INTERIOR_CODE, Reporter, Row, Source, VolumeSource, cell_case, extract_with_edges, try_zeroed,
-};
+use crate::volume_core::{INTERIOR_CODE, Level, Scan, Volume, Want, mesh_volume};
 use crate::{DEFAULT_MAX_BYTES, PolygonizeError};
-use glam::{DVec3, Vec3};
+use glam::Vec3;
 use isotrace_mesh::Mesh;
 use rayon::prelude::*;
 use std::borrow::Cow;
@@ -184,274 +183,13 @@ fn subsample<T: Copy + Send + Sync + Default>(values: &[T], dims: [usize; 3], st
     out
 }
 
-/// The volume as the marching cubes core sees it: φ = level − value (made positive where a sample
-/// at the level counts as outside), cells switched off by the mask.
-struct Sampled<'a> {
-    vol: VolumeSource<'a>,
-    level: f64,
-    /// The smallest f32 that is inside: φ = `inside_from` − value is ≤ 0 exactly for the samples
-    /// inside (f32 subtraction keeps the sign), so the hot loops compare in f32. `None` when that
-    /// f32 would be infinite (a level at the top of f32's range), where φ is taken in f64.
-    inside_from: Option<f32>,
-    mask: Option<&'a [bool]>,
-    strict: bool,
-}
-
-/// The smallest f32 above `level` (`strict`) or at least `level`, if finite.
-fn smallest_f32_inside(level: f64, strict: bool) -> Option<f32> {
-    let f = level as f32;
-    let from = if (f as f64) > level || (!strict && f as f64 == level) { f } else { f.next_up() };
-    from.is_finite().then_some(from)
-}
-
-impl Sampled<'_> {
-    /// The flat index of array sample (i, j, k).
-    #[inline]
-    fn flat(&self, ijk: [usize; 3]) -> usize {
-        (ijk[0] * self.vol.dims[1] + ijk[1]) * self.vol.dims[2] + ijk[2]
-    }
-
-    /// The fraction along the edge from flat sample `a` to flat sample `b` where the surface
-    /// crosses: exactly 0 or 1 where an end is at the level.
-    #[inline]
-    fn crossing(&self, a: usize, b: usize) -> f64 {
-        self.crossing_values(self.vol.values[a], self.vol.values[b])
-    }
-
-    /// [`Sampled::crossing`] of the edge between samples of these values.
-    #[inline]
-    fn crossing_values(&self, va: f32, vb: f32) -> f64 {
-        let (va, vb) = (va as f64, vb as f64);
-        if va == self.level {
-            return 0.0;
-        }
-        if vb == self.level {
-            return 1.0;
-        }
-        ((self.level - va) / (vb - va)).clamp(0.0, 1.0)
-    }
-}
-
-impl Sampled<'_> {
-    /// Whether a sample of this value is inside (φ ≤ 0).
-    #[inline]
-    fn inside_value(&self, v: f32) -> bool {
-        match self.inside_from {
-            Some(from) => v >= from,
-            None if self.strict => v as f64 > self.level,
-            None => v as f64 >= self.level,
-        }
-    }
-}
-
-impl Source for Sampled<'_> {
-    #[inline]
-    fn phi(&self, idx: usize) -> f32 {
-        if let Some(from) = self.inside_from {
-            return (from - self.vol.values[idx]).clamp(-f32::MAX, f32::MAX);
-        }
-        let d = self.level - self.vol.values[idx] as f64;
-        if d == 0.0 {
-            return if self.strict { f32::MIN_POSITIVE } else { 0.0 };
-        }
-        // keep the sign of tiny differences that f32 would round to zero
-        let p = (d as f32).clamp(-f32::MAX, f32::MAX);
-        if p == 0.0 { f32::MIN_POSITIVE.copysign(d as f32) } else { p }
-    }
-
-    fn vertex(&self, p: [usize; 3], axis: usize, _t: f64, normal: bool) -> (Vec3, Vec3) {
-        // lattice (a, b, c), a fastest, is the array's (k, j, i)
-        let ijk0 = [p[2], p[1], p[0]];
-        let d = 2 - axis;
-        let mut ijk1 = ijk0;
-        ijk1[d] += 1;
-        let t = self.crossing(self.flat(ijk0), self.flat(ijk1));
-        // (index + t) · spacing: the far end of one edge (t = 1) and the near end of the next
-        // (t = 0) land on exactly the same point
-        let mut q = [0.0; 3];
-        for w in 0..3 {
-            let x = ijk0[w] as f64 + if w == d { t } else { 0.0 };
-            q[w] = self.vol.origin[w] + x * self.vol.spacing[w];
-        }
-        let n = if normal {
-            let g = self.vol.gradient(ijk0).lerp(self.vol.gradient(ijk1), t);
-            g.try_normalize().map_or(Vec3::ZERO, |g| g.as_vec3())
-        } else {
-            Vec3::ZERO
-        };
-        (DVec3::from_array(q).as_vec3(), n)
-    }
-
-    fn axis_direction(&self, axis: usize) -> Vec3 {
-        Vec3::AXES[2 - axis]
-    }
-
-    #[inline]
-    fn cell_enabled(&self, cell: [usize; 3]) -> bool {
-        match self.mask {
-            None => true,
-            // the cell's highest sample, array (i + 1, j + 1, k + 1)
-            Some(m) => m[self.flat([cell[2] + 1, cell[1] + 1, cell[0] + 1])],
-        }
-    }
-}
-
-/// Per vertex, what the cells around its edge give: scikit-image's normal and value.
-fn cell_attributes(src: &Sampled<'_>, edges: &[u64], normals: bool, values: bool) -> (Vec<Vec3>, Vec<f32>) {
-    let dims = src.vol.dims;
-    let n = [dims[2], dims[1], dims[0]];
-    // the flat stride of each lattice axis (lattice axis a is array axis 2 − a)
-    let stride = [1isize, dims[2] as isize, (dims[1] * dims[2]) as isize];
-    let samples = src.vol.values;
-    // φ at lattice point (x, y, z), as the mesh's triangulation read it
-    let phi_at = |x: usize, y: usize, z: usize| src.phi(x + n[0] * (y + n[1] * z));
-    let per_vertex = |&code: &u64| -> (Vec3, f32) {
-        if code & INTERIOR_CODE != 0 {
-            // an interior vertex of an ambiguous cell: the cell's range, and the mean over its
-            // corners of scikit-image's corner gradients (differences of the cell's samples)
-            let flat = (code & !INTERIOR_CODE) as usize;
-            let p = [flat % n[0], (flat / n[0]) % n[1], flat / (n[0] * n[1])];
-            let at = |l: [usize; 3]| samples[p[0] + l[0] + n[0] * (p[1] + l[1] + n[1] * (p[2] + l[2]))];
-            let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-            let mut g = DVec3::ZERO;
-            for c in 0..8 {
-                let l = [c & 1, (c >> 1) & 1, c >> 2];
-                let v = at(l) as f64;
-                lo = lo.min(v as f32);
-                hi = hi.max(v as f32);
-                // lattice axis a is array axis 2 − a
-                for (a, &la) in l.iter().enumerate() {
-                    g[2 - a] += if la == 1 { v } else { -v };
-                }
-            }
-            let normal = if normals { (-g).try_normalize().map_or(Vec3::X, |n| n.as_vec3()) } else { Vec3::ZERO };
-            return (normal, if values { hi - lo } else { f32::NEG_INFINITY });
-        }
-        // the lattice's flat index is the array's C-order index
-        let (flat, axis) = ((code / 3) as usize, (code % 3) as usize);
-        let p = [flat % n[0], (flat / n[0]) % n[1], flat / (n[0] * n[1])];
-        let (u, v) = match axis {
-            0 => (1, 2),
-            1 => (0, 2),
-            _ => (0, 1),
-        };
-        // the samples around the edge, read once: nb[1 + du][1 + dv][de] at offsets du, dv ∈ {−1, 0, 1}
-        // along lattice axes u, v and de ∈ {0, 1} along the edge
-        let has = |w: usize, d: isize| if d < 0 { p[w] > 0 } else { d == 0 || p[w] + 1 < n[w] };
-        let mut nb = [[[0f32; 2]; 3]; 3];
-        for (a, plane) in nb.iter_mut().enumerate() {
-            let du = a as isize - 1;
-            if !has(u, du) {
-                continue;
-            }
-            for (b, pair) in plane.iter_mut().enumerate() {
-                let dv = b as isize - 1;
-                if !has(v, dv) {
-                    continue;
-                }
-                let at = flat as isize + du * stride[u] + dv * stride[v];
-                pair[0] = samples[at as usize];
-                pair[1] = samples[(at + stride[axis]) as usize];
-            }
-        }
-        let (va, vb) = (nb[1][1][0], nb[1][1][1]);
-        let t = src.crossing_values(va, vb);
-        let mut sum = DVec3::ZERO;
-        let mut range = f32::NEG_INFINITY;
-        for (du, dv) in [(0usize, 0usize), (1, 0), (0, 1), (1, 1)] {
-            if p[u] < du || p[v] < dv || p[u] - du + 1 >= n[u] || p[v] - dv + 1 >= n[v] {
-                continue;
-            }
-            let mut cell = p;
-            cell[u] -= du;
-            cell[v] -= dv;
-            if !src.cell_enabled(cell) {
-                continue;
-            }
-            // the cell's samples in array order: s[x][y][z] at array offsets (x, y, z) from its lowest
-            // sample; lattice coordinate l on axis w sits at nb offset l − du (w = u), l − dv (w = v)
-            let mut s = [[[0f32; 2]; 2]; 2];
-            let mut case = 0usize;
-            for (x, plane) in s.iter_mut().enumerate() {
-                for (y, pair) in plane.iter_mut().enumerate() {
-                    for (z, out) in pair.iter_mut().enumerate() {
-                        let l = [z, y, x]; // lattice coordinates in the cell
-                        let val = nb[l[u] + 1 - du][l[v] + 1 - dv][l[axis]];
-                        *out = val;
-                        if src.inside_value(val) {
-                            case |= 1 << (z | y << 1 | x << 2); // table corner: lattice bits
-                        }
-                    }
-                }
-            }
-            if values {
-                let flat_s = s.as_flattened().as_flattened();
-                let hi = flat_s.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-                let lo = flat_s.iter().copied().fold(f32::INFINITY, f32::min);
-                range = range.max(hi - lo);
-            }
-            if !normals {
-                continue;
-            }
-            // how many of the cell's triangles (as the mesh decided them) use this edge
-            let edge = (4 * axis + du + 2 * dv) as u8;
-            let decided = cell_case(case, || {
-                std::array::from_fn(|c| phi_at(cell[0] + (c & 1), cell[1] + ((c >> 1) & 1), cell[2] + (c >> 2)))
-            });
-            let count = decided.triangles.iter().filter(|t| t.contains(&edge)).count();
-            if count == 0 {
-                continue;
-            }
-            // the edge's ends in cell-local array order
-            let mut lo = [0usize; 3];
-            lo[2 - u] = du;
-            lo[2 - v] = dv;
-            let mut hi = lo;
-            hi[2 - axis] = 1;
-            let g = |c: [usize; 3]| {
-                // scikit-image reads corner (x, 1, z)'s gradient at (x, 1, 1 − z)
-                let [x, y, mut z] = c;
-                if y == 1 {
-                    z = 1 - z;
-                }
-                DVec3::new(
-                    (s[1][y][z] - s[0][y][z]) as f64,
-                    (s[x][1][z] - s[x][0][z]) as f64,
-                    (s[x][y][1] - s[x][y][0]) as f64,
-                )
-            };
-            sum += count as f64 * ((1.0 - t) * g(lo) + t * g(hi));
-        }
-        let normal = if normals {
-            (-sum).try_normalize().map_or_else(
-                || {
-                    // no gradient: along the edge, toward its lower value
-                    let mut e = Vec3::ZERO;
-                    e[2 - axis] = if va > vb { 1.0 } else { -1.0 };
-                    e
-                },
-                |n| n.as_vec3(),
-            )
-        } else {
-            Vec3::ZERO
-        };
-        (normal, range)
-    };
-    let both: Vec<(Vec3, f32)> = edges.par_iter().map(per_vertex).collect();
-    let normals = if normals { both.iter().map(|b| b.0).collect() } else { Vec::new() };
-    let values = if values { both.iter().map(|b| b.1).collect() } else { Vec::new() };
-    (normals, values)
-}
-
 /// Merges the vertices that sit on one sample (their edge's end is at the level), removes the
 /// triangles that repeat a vertex, then drops the vertices no triangle uses. Merged vertices keep
 /// the largest value and the average normal.
-fn compact(out: &mut VolumeMesh, edges: &[u64], src: &Sampled<'_>, merge: bool) {
+fn compact(out: &mut VolumeMesh, edges: &[u64], samples: &[f32], dims: [usize; 3], level: f64, merge: bool) {
     let n_vertices = out.mesh.positions.len();
     let mut target: Vec<u32> = (0..n_vertices as u32).collect();
     if merge {
-        let level = src.level;
-        let dims = src.vol.dims;
         let strides = [1usize, dims[2], dims[1] * dims[2]]; // lattice axis → flat stride
         let mut at_sample: HashMap<usize, u32> = HashMap::new();
         for (v, &code) in edges.iter().enumerate() {
@@ -460,9 +198,9 @@ fn compact(out: &mut VolumeMesh, edges: &[u64], src: &Sampled<'_>, merge: bool) 
             }
             let (a, axis) = ((code / 3) as usize, (code % 3) as usize);
             let b = a + strides[axis];
-            let sample = if src.vol.values[a] as f64 == level {
+            let sample = if samples[a] as f64 == level {
                 a
-            } else if src.vol.values[b] as f64 == level {
+            } else if samples[b] as f64 == level {
                 b
             } else {
                 continue;
@@ -559,6 +297,17 @@ pub fn marching_cubes_volume_ext(
     dims: [usize; 3],
     options: &VolumeOptions<'_>,
 ) -> Result<VolumeMesh, PolygonizeError> {
+    mesh_checked(values, dims, options, true)
+}
+
+/// [`marching_cubes_volume_ext`]; with `level_in_range` false a level outside the data's range
+/// is allowed (and gives an empty mesh).
+pub(crate) fn mesh_checked(
+    values: &[f32],
+    dims: [usize; 3],
+    options: &VolumeOptions<'_>,
+    level_in_range: bool,
+) -> Result<VolumeMesh, PolygonizeError> {
     let len = values.len();
     if dims.iter().any(|&d| d < 2) {
         return Err(PolygonizeError::BadDims { dims, len, reason: "every axis needs at least 2 samples" });
@@ -601,7 +350,7 @@ pub fn marching_cubes_volume_ext(
         PolygonizeError::NonFinite { what: "the volume", index, position }
     };
     let within = |level: f64, (min, max): (f32, f32)| {
-        if level < min as f64 || level > max as f64 {
+        if level_in_range && (level < min as f64 || level > max as f64) {
             return Err(PolygonizeError::LevelOutsideRange { level, min: min as f64, max: max as f64 });
         }
         Ok(())
@@ -641,69 +390,36 @@ pub fn marching_cubes_volume_ext(
     } else {
         (Cow::Owned(subsample(values, dims, step)), options.mask.map(|m| Cow::Owned(subsample(m, dims, step))))
     };
-    let src = Sampled {
-        vol: VolumeSource {
-            values: &samples,
-            dims: sub,
-            level: level as f32,
-            spacing: spacing.map(|s| s as f64 * step as f64),
-            origin: origin.map(f64::from),
-        },
-        level,
-        inside_from: smallest_f32_inside(level, !options.at_level_inside),
+    let held = if step == 1 { 0 } else { (samples.len() * 4) as u64 };
+    let vol = Volume {
+        values: &samples,
+        dims: sub,
+        spacing: spacing.map(|s| s as f64 * step as f64),
+        origin: origin.map(f64::from),
         mask: mask.as_deref(),
-        strict: !options.at_level_inside,
     };
-    let reporter = Reporter::new(None, 0);
-    let mut rows: Vec<Row> = try_zeroed(n[1] * n[2], "row counts")?;
-    let scan = |(r, row): (usize, &mut Row)| *row = Row::scan(n[0] - 1, |i| src.phi(n[0] * r + i) <= 0.0);
-    if fused {
-        let (lo, hi, nan) = rows
-            .par_iter_mut()
-            .enumerate()
-            .map(|(r, row)| {
-                let (mut lo, mut hi, mut nan) = (f32::INFINITY, f32::NEG_INFINITY, false);
-                for &v in &values[n[0] * r..n[0] * (r + 1)] {
-                    lo = lo.min(v);
-                    hi = hi.max(v);
-                    nan |= v.is_nan();
-                }
-                scan((r, row));
-                (lo, hi, nan)
-            })
-            .reduce(|| (f32::INFINITY, f32::NEG_INFINITY, false), |a, b| (a.0.min(b.0), a.1.max(b.1), a.2 | b.2));
-        if nan {
+    let want = Want {
+        gradient_normals: options.normals == VolumeNormals::Gradient,
+        skimage_normals: options.normals == VolumeNormals::Skimage,
+        values: options.values,
+        edges: options.drop_degenerate,
+        flip: options.facing == Facing::Decreasing,
+    };
+    // with a level and every sample meshed, the range (and NaN) is found in the classification
+    // pass, in the same pass over memory
+    let check = |scan: Scan| {
+        if scan.nan {
             return Err(nan_at(values.par_iter().position_first(|v| v.is_nan()).expect("a NaN was seen")));
         }
-        within(level, (lo, hi))?;
-    } else {
-        rows.par_iter_mut().enumerate().for_each(scan);
-    }
-    let held = if step == 1 { 0 } else { (samples.len() * 4) as u64 };
-    let (mut mesh, edges) = extract_with_edges(
-        &src,
-        rows,
-        &Extract {
-            n,
-            normals: options.normals == VolumeNormals::Gradient,
-            flip: options.facing == Facing::Decreasing,
-            max_bytes: options.max_bytes,
-            held_bytes: held,
-            progress: &reporter,
-        },
-    )?;
-    let skimage_normals = options.normals == VolumeNormals::Skimage;
-    let mut vertex_values = Vec::new();
-    if skimage_normals || options.values {
-        let (normals, vals) = cell_attributes(&src, &edges, skimage_normals, options.values);
-        if skimage_normals {
-            mesh.normals = normals;
+        if fused {
+            within(level, (scan.lo, scan.hi))?;
         }
-        vertex_values = vals;
-    }
-    let mut out = VolumeMesh { mesh, values: vertex_values, level };
+        Ok(())
+    };
+    let core = mesh_volume(&vol, Level::new(level, !options.at_level_inside), want, options.max_bytes, held, check)?;
+    let mut out = VolumeMesh { mesh: core.mesh, values: core.values, level };
     if options.drop_degenerate || options.mask.is_some() {
-        compact(&mut out, &edges, &src, options.drop_degenerate);
+        compact(&mut out, &core.edges, &samples, sub, level, options.drop_degenerate);
     }
     Ok(out)
 }
@@ -753,25 +469,20 @@ mod tests {
     fn the_f32_threshold_agrees_with_the_f64_level() {
         for level in [0.45f64, 0.5, -3.25, 1e-40, 0.0, 1e30, f32::MAX as f64 * 0.999] {
             for strict in [false, true] {
-                let from = smallest_f32_inside(level, strict).unwrap();
+                let l = Level::new(level, strict);
+                let from = l.from;
                 let near = [from.next_down().next_down(), from.next_down(), from, from.next_up(), level as f32];
                 for v in near {
                     let inside = if strict { v as f64 > level } else { v as f64 >= level };
-                    assert_eq!(from - v <= 0.0, inside, "level {level}, strict {strict}, v {v}");
+                    assert_eq!(l.inside(v), inside, "level {level}, strict {strict}, v {v}");
+                    assert_eq!(l.phi(v) <= 0.0, inside, "level {level}, strict {strict}, v {v}");
                 }
             }
         }
-        assert_eq!(smallest_f32_inside(f32::MAX as f64, true), None);
-        let v = [0.0f32, f32::INFINITY, 1.0, f32::MAX];
-        let src = Sampled {
-            vol: VolumeSource { values: &v, dims: [1, 1, 4], level: 0.0, spacing: [1.0; 3], origin: [0.0; 3] },
-            level: f32::MAX as f64,
-            inside_from: None,
-            mask: None,
-            strict: true,
-        };
-        let inside: Vec<bool> = (0..4).map(|i| src.phi(i) <= 0.0).collect();
-        assert_eq!(inside, [false, true, false, false]);
+        // no finite f32 is above f32::MAX: only +inf is inside
+        let l = Level::new(f32::MAX as f64, true);
+        let inside: Vec<(bool, bool)> = [0.0f32, f32::INFINITY, 1.0, f32::MAX].iter().map(|&v| (l.inside(v), l.phi(v) <= 0.0)).collect();
+        assert_eq!(inside, [(false, false), (true, true), (false, false), (false, false)]);
     }
 
     #[test]

@@ -50,3 +50,62 @@ proptest! {
         prop_assert_eq!(mesh.triangle_count(), triangles);
     }
 }
+
+/// The triangles the cell API gives every cell of a C-order volume `v` of these dimensions.
+fn cell_api_triangles(v: &[f32], dims: [usize; 3], level: f32) -> usize {
+    let mut triangles = 0;
+    for i in 0..dims[0] - 1 {
+        for j in 0..dims[1] - 1 {
+            for k in 0..dims[2] - 1 {
+                let cell: [f32; 8] = std::array::from_fn(|c| {
+                    let (x, y, z) = (k + (c & 1), j + ((c >> 1) & 1), i + ((c >> 2) & 1));
+                    (level - v[(z * dims[1] + y) * dims[2] + x]).clamp(-f32::MAX, f32::MAX)
+                });
+                triangles += cell_triangles(&cell, 0.0).unwrap().triangles.len();
+            }
+        }
+    }
+    triangles
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// Rows longer than one 64-sample word of the engine's bit masks (crossings on and across
+    /// the word boundaries): still closed, manifold, and the cell API's triangles.
+    #[test]
+    fn long_rows_across_mask_words_mesh_like_the_cell_api(
+        nx in prop::sample::select(vec![62usize, 63, 64, 65, 66, 127, 128, 129, 130]),
+        seed in any::<u64>(),
+        level in -0.5f32..0.5,
+        density in 0.0f64..1.0,
+    ) {
+        // 3 × 3 random rows padded with outside, so that the mesh closes
+        let dims = [5usize, 5, nx + 2];
+        let mut state = seed;
+        let mut next = || {
+            state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut v = vec![level - 1.0; dims.iter().product()];
+        for i in 1..4 {
+            for j in 1..4 {
+                for k in 1..=nx {
+                    // runs of inside samples of random lengths: crossings near and on the word ends
+                    let inside = next() < density;
+                    let magnitude = next() as f32;
+                    v[(i * dims[1] + j) * dims[2] + k] = if inside { level + magnitude } else { level - magnitude };
+                }
+            }
+        }
+        let mesh = marching_cubes_volume(&v, dims, level, [1.0; 3], [0.0; 3]).unwrap();
+        let report = mesh.edge_report();
+        prop_assert!(report.is_watertight(), "{:?}", report);
+        prop_assert_eq!(report.inconsistent, 0);
+        prop_assert!(mesh.is_manifold());
+        prop_assert_eq!(mesh.triangle_count(), cell_api_triangles(&v, dims, level));
+    }
+}

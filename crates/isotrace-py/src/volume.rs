@@ -1,6 +1,7 @@
 //! `marching_cubes`: a drop-in for scikit-image's `measure.marching_cubes` (its default method,
 //! "lewiner"), meshing a numpy volume in Rust on all cores without the GIL.
 
+use glam::Vec3;
 use isotrace_polygonize::{Facing, PolygonizeError, VolumeOptions, marching_cubes_volume_ext};
 use numpy::ndarray::{Array1, Array2};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
@@ -154,13 +155,15 @@ pub fn marching_cubes<'py>(
         return Err(PyValueError::new_err("the mesh has more vertices than int32 faces can index"));
     }
     let mesh = out.mesh;
-    let verts = rows(py, mesh.positions.iter().flat_map(|p| p.to_array()).collect());
+    // the buffers become numpy's as they are: Vec3 and [u32; 3] are three 4-byte numbers each
+    let verts = rows(py, bytemuck::allocation::cast_vec::<Vec3, f32>(mesh.positions));
     let verts = match scale {
         Some(s) => np.call_method1("multiply", (verts, s))?,
         None => verts.into_any(),
     };
-    let faces = rows(py, mesh.triangles.iter().flatten().map(|&v| v as i32).collect());
-    let normals = rows(py, mesh.normals.iter().flat_map(|p| p.to_array()).collect());
+    // vertex indices fit i32 (checked above)
+    let faces = rows(py, bytemuck::allocation::cast_vec::<[u32; 3], i32>(mesh.triangles));
+    let normals = rows(py, bytemuck::allocation::cast_vec::<Vec3, f32>(mesh.normals));
     let values = PyArray1::from_owned_array(py, Array1::from_vec(out.values));
     Ok((verts, faces, normals, values))
 }
