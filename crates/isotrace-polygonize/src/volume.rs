@@ -675,6 +675,59 @@ mod tests {
         }
     }
 
+    /// The engine cuts the volume into slabs of planes along the first axis, each meshed on its own
+    /// and joined (vertices on the planes between slabs are shared, their normals and values are
+    /// sums and maxima over both sides). Padding the volume below moves every slab boundary
+    /// relative to the surface; the mesh, normals and values must stay the same.
+    #[test]
+    fn slab_boundaries_change_nothing() {
+        let dims = [53, 30, 70];
+        let bumpy = |i: f32, j: f32, k: f32| {
+            let r = ((i - 26.3).powi(2) + (j - 14.6).powi(2) + (k - 34.2).powi(2)).sqrt();
+            // a ball with ripples, so that ambiguous cells and tunnels appear along the way
+            9.0 - r + 1.3 * (0.9 * i).sin() * (0.7 * j).cos() + 0.8 * (1.1 * k).sin()
+        };
+        let v = volume(dims, bumpy);
+        let opts = VolumeOptions { level: Some(0.2), ..VolumeOptions::skimage() };
+        let base = marching_cubes_volume_ext(&v, dims, &opts).unwrap();
+        assert!(base.mesh.is_watertight() && base.mesh.is_manifold());
+        for pad in [1usize, 5, 8, 13] {
+            let padded_dims = [dims[0] + pad, dims[1], dims[2]];
+            let plane = dims[1] * dims[2];
+            let mut padded = vec![-100.0f32; pad * plane];
+            padded.extend_from_slice(&v);
+            let shifted = VolumeOptions { origin: [-(pad as f32), 0.0, 0.0], ..opts.clone() };
+            let out = marching_cubes_volume_ext(&padded, padded_dims, &shifted).unwrap();
+            assert_eq!(out.mesh.triangle_count(), base.mesh.triangle_count(), "pad {pad}");
+            // per vertex position (exact: the same arithmetic), its normal and value
+            let key = |p: Vec3| p.to_array().map(f32::to_bits);
+            let mut at: HashMap<[u32; 3], (Vec3, f32)> = HashMap::new();
+            for ((p, n), x) in base.mesh.positions.iter().zip(&base.mesh.normals).zip(&base.values) {
+                at.insert(key(*p), (*n, *x));
+            }
+            for ((p, n), x) in out.mesh.positions.iter().zip(&out.mesh.normals).zip(&out.values) {
+                let (n0, x0) = at.get(&key(*p)).unwrap_or_else(|| panic!("pad {pad}: vertex {p} is new"));
+                assert!((*n - *n0).length() < 1e-5, "pad {pad}: normal at {p}: {n} vs {n0}");
+                assert_eq!(x, x0, "pad {pad}: value at {p}");
+            }
+            // the same triangles, as position triples
+            let triangles = |m: &Mesh| {
+                let mut t: Vec<[[u32; 3]; 3]> = m
+                    .triangles
+                    .iter()
+                    .map(|t| {
+                        let c = t.map(|v| key(m.positions[v as usize]));
+                        let r = (0..3).min_by_key(|&i| c[i]).expect("three");
+                        [c[r], c[(r + 1) % 3], c[(r + 2) % 3]]
+                    })
+                    .collect();
+                t.sort();
+                t
+            };
+            assert!(triangles(&out.mesh) == triangles(&base.mesh), "pad {pad}: the triangles differ");
+        }
+    }
+
     #[test]
     fn skimage_conventions_keep_a_ball_closed_and_outward() {
         let dims = [20, 21, 22];

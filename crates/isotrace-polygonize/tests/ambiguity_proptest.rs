@@ -72,16 +72,19 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
 
     /// Rows longer than one 64-sample word of the engine's bit masks (crossings on and across
-    /// the word boundaries): still closed, manifold, and the cell API's triangles.
+    /// the word boundaries), in volumes of one or several slabs: still closed, manifold, and the
+    /// cell API's triangles.
     #[test]
     fn long_rows_across_mask_words_mesh_like_the_cell_api(
         nx in prop::sample::select(vec![62usize, 63, 64, 65, 66, 127, 128, 129, 130]),
         seed in any::<u64>(),
         level in -0.5f32..0.5,
         density in 0.0f64..1.0,
+        nz in 1usize..40,
     ) {
-        // 3 × 3 random rows padded with outside, so that the mesh closes
-        let dims = [5usize, 5, nx + 2];
+        // nz × 3 random rows padded with outside, so that the mesh closes (more than 16 planes
+        // cross the engine's slabs)
+        let dims = [nz + 2, 5, nx + 2];
         let mut state = seed;
         let mut next = || {
             state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
@@ -91,7 +94,7 @@ proptest! {
             ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
         };
         let mut v = vec![level - 1.0; dims.iter().product()];
-        for i in 1..4 {
+        for i in 1..=nz {
             for j in 1..4 {
                 for k in 1..=nx {
                     // runs of inside samples of random lengths: crossings near and on the word ends
