@@ -675,6 +675,31 @@ mod tests {
         }
     }
 
+    /// A limit that the up-front estimate passes (it assumes a surface about as large as the box)
+    /// but the real mesh exceeds (white noise crosses almost every cell) is refused while meshing,
+    /// with the bytes it would need.
+    #[test]
+    fn a_mesh_over_the_memory_limit_is_refused_while_it_is_made() {
+        let dims = [40, 40, 40];
+        let mut state = 1u32;
+        let v = volume(dims, |_, _, _| {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            (state % 1000) as f32 / 1000.0
+        });
+        let n = [40, 40, 40];
+        let allowed = bookkeeping_bytes(n) + mesh_allowance([39, 39, 39]) + 1;
+        let opts = VolumeOptions { level: Some(0.5), max_bytes: allowed, ..VolumeOptions::skimage() };
+        match marching_cubes_volume_ext(&v, dims, &opts) {
+            Err(PolygonizeError::TooLarge { bytes, limit, .. }) => assert!(bytes > limit && limit == allowed),
+            other => panic!("expected TooLarge, got {:?}", other.map(|m| m.mesh.triangle_count())),
+        }
+        // with room, the same volume meshes
+        let roomy = VolumeOptions { max_bytes: 1 << 30, ..opts };
+        assert!(marching_cubes_volume_ext(&v, dims, &roomy).unwrap().mesh.triangle_count() > 50_000);
+    }
+
     /// The engine cuts the volume into slabs of planes along the first axis, each meshed on its own
     /// and joined (vertices on the planes between slabs are shared, their normals and values are
     /// sums and maxima over both sides). Padding the volume below moves every slab boundary

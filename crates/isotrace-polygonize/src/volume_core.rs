@@ -460,7 +460,13 @@ const SLAB_PLANES: usize = 16;
 /// `nz`): classifies planes `k0..=k1` (and `k1 + 1`, to count plane `k1`'s z-edges), then plane by
 /// plane counts its rows, emits its vertices and meshes the cell layer below it, row by row, while
 /// the samples are in cache.
-fn mesh_slab(eng: &Engine<'_>, k0: usize, k1: usize, limit: &std::sync::atomic::AtomicU64) -> Result<Slab, PolygonizeError> {
+fn mesh_slab(
+    eng: &Engine<'_>,
+    k0: usize,
+    k1: usize,
+    used: &std::sync::atomic::AtomicU64,
+    max_bytes: u64,
+) -> Result<Slab, PolygonizeError> {
     let [_, ny1, nz1] = eng.n;
     let (ny, nz) = (ny1 - 1, nz1 - 1);
     let want = eng.want;
@@ -513,9 +519,16 @@ fn mesh_slab(eng: &Engine<'_>, k0: usize, k1: usize, limit: &std::sync::atomic::
             out.foreign_normals = if want.skimage_normals { vec![Vec3::ZERO; added as usize] } else { Vec::new() };
             out.foreign_values = if want.values { vec![0.0; added as usize] } else { Vec::new() };
         } else {
-            let total = limit.fetch_add(added as u64 * bytes_per_vertex, std::sync::atomic::Ordering::Relaxed);
-            if next_id as u64 >= FOREIGN as u64 || total > u64::MAX / 2 {
-                return Err(PolygonizeError::TooManyVertices { vertices: total / bytes_per_vertex });
+            // every slab's vertices (and about two triangles each) count against the limit as they
+            // come, twice: the slabs' buffers and the joined mesh are held together at the end
+            let bytes = 2 * added as u64 * (bytes_per_vertex + 2 * TRIANGLE_BYTES);
+            let total = used.fetch_add(bytes, std::sync::atomic::Ordering::Relaxed) + bytes;
+            if total > max_bytes {
+                let [nx1, ny1, nz1] = eng.n;
+                return Err(PolygonizeError::TooLarge { cells: [nz1 - 1, ny1 - 1, nx1 - 1], bytes: total, limit: max_bytes });
+            }
+            if next_id as u64 >= FOREIGN as u64 {
+                return Err(PolygonizeError::TooManyVertices { vertices: next_id as u64 });
             }
         }
         // the vertices of point row (j, k), emitted before the cells that use them
@@ -768,7 +781,7 @@ pub(crate) fn mesh_volume(
     let spans: Vec<(usize, usize)> =
         starts.iter().enumerate().map(|(s, &k0)| (k0, starts.get(s + 1).copied().unwrap_or(nz1 - 1))).collect();
     let used = std::sync::atomic::AtomicU64::new(held_bytes);
-    let slabs: Vec<Slab> = spans.par_iter().map(|&(k0, k1)| mesh_slab(&eng, k0, k1, &used)).collect::<Result<_, _>>()?;
+    let slabs: Vec<Slab> = spans.par_iter().map(|&(k0, k1)| mesh_slab(&eng, k0, k1, &used, max_bytes)).collect::<Result<_, _>>()?;
     let scan = slabs.iter().fold(Scan::EMPTY, |s, slab| s.join(slab.scan));
     check(scan)?;
     assemble(&eng, slabs, max_bytes)
