@@ -530,6 +530,22 @@ fn mesh_slab(
             if next_id as u64 >= FOREIGN as u64 {
                 return Err(PolygonizeError::TooManyVertices { vertices: next_id as u64 });
             }
+            // the plane's vertices: room for them, and the sums the cells add into, in place
+            let (len, added) = (out.positions.len(), added as usize);
+            out.positions.reserve(added);
+            out.triangles.reserve(2 * added);
+            if want.gradient_normals {
+                out.normals.reserve(added);
+            } else if want.skimage_normals {
+                out.normals.resize(len + added, Vec3::ZERO);
+                out.fallback.reserve(added);
+            }
+            if want.values {
+                out.values.resize(len + added, 0.0);
+            }
+            if want.edges {
+                out.codes.reserve(added);
+            }
         }
         // the vertices of point row (j, k), emitted before the cells that use them
         let emit = |out: &mut Slab, j: usize| {
@@ -545,11 +561,7 @@ fn mesh_slab(
                     });
                     out.normals.push(n);
                 } else if want.skimage_normals {
-                    out.normals.push(Vec3::ZERO);
                     out.fallback.push(axis as u8 | if va > vb { 4 } else { 0 });
-                }
-                if want.values {
-                    out.values.push(0.0);
                 }
                 if want.edges {
                     out.codes.push(3 * a as u64 + axis as u64);
