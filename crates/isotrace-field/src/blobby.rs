@@ -117,6 +117,43 @@ impl Blobby {
         (f, g)
     }
 
+    /// The sum F at each of `points`, over the primitives `ids` only (each below
+    /// `primitives().len()`), into `out` (as long as `points`).
+    ///
+    /// With `ids` in increasing order and holding every primitive whose support contains the
+    /// points (a superset is fine: a primitive that does not reach a point adds an exact 0), each
+    /// result is [`Blobby::sum`] to the bit: the same terms, added in the same order. This is how a
+    /// polygonizer that already knows the primitives reaching a box (from its bounds) evaluates the
+    /// box's lattice points without searching the index per point. One thread; primitives in the
+    /// outer loop, points in the inner one.
+    pub fn sums_over(&self, ids: &[u32], points: &[Point3], out: &mut [f64]) {
+        assert_eq!(points.len(), out.len(), "one output per point");
+        out.fill(0.0);
+        let index = self.index();
+        for &id in ids {
+            let q = index.packed(id);
+            for (o, &p) in out.iter_mut().zip(points) {
+                *o += q.value(p);
+            }
+        }
+    }
+
+    /// F and ∇F at `p` over the primitives `ids` only: [`Blobby::sum_and_gradient`] to the bit when
+    /// `ids` is increasing and holds every primitive whose support contains `p` (see
+    /// [`Blobby::sums_over`]).
+    #[inline]
+    pub fn sum_and_gradient_over(&self, ids: &[u32], p: Point3) -> (f64, Vector3) {
+        let index = self.index();
+        let mut f = 0.0;
+        let mut g = Vector3::ZERO;
+        for &id in ids {
+            let (v, dv) = index.packed(id).value_and_gradient(p);
+            f += v;
+            g += dv;
+        }
+        (f, g)
+    }
+
     /// The sum by visiting every primitive, without the index: the brute-force reference.
     pub fn sum_brute_force(&self, p: Point3) -> f64 {
         self.primitives.iter().map(|q| q.value(p)).sum()

@@ -95,6 +95,8 @@ pub(crate) struct SupportGrid {
     starts: Vec<u32>,
     items: Vec<u32>,
     packed: Vec<Packed>,
+    /// Every primitive packed once, by id (for sums over a caller's list of primitives).
+    by_id: Vec<Packed>,
 }
 
 impl SupportGrid {
@@ -124,6 +126,7 @@ impl SupportGrid {
             starts: vec![0; dims[0] * dims[1] * dims[2] + 1],
             items: Vec::new(),
             packed: Vec::new(),
+            by_id: primitives.iter().map(Packed::new).collect(),
         };
         // Two passes: count, prefix-sum, fill.
         for pass in 0..2 {
@@ -177,6 +180,12 @@ impl SupportGrid {
         // floor wherever the clamp leaves the value, without a call to libm's floor
         let clamp = |v: f64, a: usize| (v as usize).min(self.dims[a] - 1);
         ([clamp(lo.x, 0), clamp(lo.y, 1), clamp(lo.z, 2)], [clamp(hi.x, 0), clamp(hi.y, 1), clamp(hi.z, 2)])
+    }
+
+    /// Primitive `id`, packed for evaluation.
+    #[inline(always)]
+    pub(crate) fn packed(&self, id: u32) -> &Packed {
+        &self.by_id[id as usize]
     }
 
     /// The primitives whose support may contain `p`.

@@ -127,6 +127,23 @@ impl Primitive {
         }
     }
 
+    /// [`Primitive::value_range`] over the box `b` (the same numbers to the bit), or `None` when
+    /// the support provably misses the box (the squared distance from the skeleton to the box is
+    /// at least R²), so that the field is exactly 0 there. A primitive whose range is (0, 0) but
+    /// whose support may still touch the box gives `Some`: the lists of primitives that
+    /// polygonizers hand down an octree with this test hold every primitive that can be nonzero
+    /// anywhere in the box.
+    #[inline]
+    pub fn range_if_reaching(&self, b: &Aabb) -> Option<(f64, f64)> {
+        let (s0, s1) = self.skeleton.distance_squared_range(b);
+        let r = self.kernel.support_radius(self.radius);
+        if s0 >= r * r {
+            return None;
+        }
+        let (lo, hi) = self.kernel.value_range_squared(s0, s1, self.radius);
+        Some(if self.strength >= 0.0 { (self.strength * lo, self.strength * hi) } else { (self.strength * hi, self.strength * lo) })
+    }
+
     /// A bound on |∇F| over the box `b` (local Lipschitz constant).
     pub fn slope_bound(&self, b: &Aabb) -> f64 {
         let (s0, s1) = self.skeleton.distance_squared_range(b);

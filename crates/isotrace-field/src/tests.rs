@@ -108,6 +108,41 @@ proptest! {
         }
     }
 
+    /// Sums over the primitives reaching a box (as `range_if_reaching` finds them, in increasing
+    /// order) are the index's sums to the bit at every point of the box, and the ranges are
+    /// `value_range`'s.
+    #[test]
+    fn sums_over_reaching_lists_are_the_sums_to_the_bit(
+        b in blobby(),
+        center in vec3(1.5),
+        half in 0.001f64..0.8,
+        points in prop::collection::vec(vec3(1.0), 32),
+    ) {
+        let bx = Aabb::around(center, half);
+        let mut ids = Vec::new();
+        for (id, q) in b.primitives().iter().enumerate() {
+            match q.range_if_reaching(&bx) {
+                Some(range) => {
+                    prop_assert_eq!(range, q.value_range(&bx));
+                    ids.push(id as u32);
+                }
+                None => prop_assert_eq!(q.value_range(&bx), (0.0, 0.0)),
+            }
+        }
+        // points in the box, its corners among them
+        let mut inside: Vec<Point3> = points.iter().map(|&u| center + u * half).collect();
+        inside.extend(bx.corners());
+        let mut out = vec![0.0; inside.len()];
+        b.sums_over(&ids, &inside, &mut out);
+        for (p, v) in inside.iter().zip(&out) {
+            prop_assert_eq!(v.to_bits(), b.sum(*p).to_bits(), "at {}", p);
+            let (f, g) = b.sum_and_gradient_over(&ids, *p);
+            let (f0, g0) = b.sum_and_gradient(*p);
+            prop_assert_eq!(f.to_bits(), f0.to_bits());
+            prop_assert_eq!(g.to_array().map(f64::to_bits), g0.to_array().map(f64::to_bits));
+        }
+    }
+
     #[test]
     fn gradients_agree_with_finite_differences(f in field(), points in prop::collection::vec(vec3(1.8), 48)) {
         let mut checked = 0;

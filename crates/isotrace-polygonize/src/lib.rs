@@ -37,6 +37,7 @@ mod lattice_map;
 mod marching_cubes;
 pub mod octree;
 mod sparse;
+mod brick;
 pub mod table;
 mod tetrahedra;
 mod volume;
@@ -50,7 +51,7 @@ pub use grid::{GridSpec, estimate_memory};
 pub use continuation::{Continuation, ContinuationStats, continuation, seed_points};
 pub use marching_cubes::{Progress, marching_cubes, marching_cubes_volume, marching_cubes_volume_with};
 pub use tetrahedra::{Decomposition, estimate_tetrahedra_memory, marching_tetrahedra};
-pub use octree::{DEFAULT_LEAF_SIZE, Octree, OctreeStats, octree};
+pub use octree::{DEFAULT_BRICK_SIZE, DEFAULT_LEAF_SIZE, Octree, OctreeStats, octree};
 pub use volume::{Facing, VolumeMesh, VolumeNormals, VolumeOptions, marching_cubes_volume_ext};
 
 use isotrace_field::Field;

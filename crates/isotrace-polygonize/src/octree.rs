@@ -11,9 +11,17 @@
 //! blobby field the bound is the same sum of each primitive's exact range, over a list of the
 //! primitives reaching the parent octant that is handed down the tree (so no index is searched per
 //! octant). Subdivision stops at leaves of 2 × 2 × 2 lattice cells by default (1 or 4 with
-//! [`Octree::with_leaf_size`]); the cells of the surviving leaves go to the sparse marching cubes
-//! mesher, with the dense driver's per-cell triangulation and interpolation, which classifies each
-//! cell by its corners exactly as the dense driver does.
+//! [`Octree::with_leaf_size`]); each surviving leaf is meshed as soon as the walk reaches it, with
+//! the dense driver's per-cell triangulation and interpolation, classifying each cell by its corners
+//! exactly as the dense driver does. A leaf of a blobby field is sampled over the primitives of its
+//! list (which keeps every primitive whose support meets the octant, so the values are the dense
+//! driver's to the bit), again with no index searched per point.
+//!
+//! **Bricks.** The tree is cut at octants of 64 cells a side ([`Octree::with_brick_size`]); each
+//! brick is walked down and meshed by one rayon task with dense per-point tables of its own (no
+//! hash map anywhere), and the bricks' meshes are then joined: an edge on a face between two bricks
+//! is given its vertex by the brick above, which the brick below refers to (see `brick.rs`), and
+//! the bricks' vertices and triangles are copied into the output in parallel.
 //!
 //! **Meshes at one level; skips empty space adaptively.** Every cell meshed is one lattice cell of
 //! the grid, so there are no cells of different sizes to crack apart: the mesh is watertight and
@@ -23,9 +31,9 @@
 //! What adapts is the work: the field is sampled only at the lattice points of surviving leaves.
 //!
 //! Depth D means 2^D cells along the grid's longest axis ([`GridSpec::for_depth`]); any grid
-//! works (the root block is clipped to it). Subtrees are processed in parallel with rayon above
-//! a minimum size; the output does not depend on the number of threads. An [`Octree`] keeps its
-//! buffers from mesh to mesh, for animation.
+//! works (the root block is clipped to it). The output does not depend on the number of threads
+//! (bricks are numbered in the walk's order). An [`Octree`] keeps its buffers from mesh to mesh,
+//! for animation (up to 64 MiB of them: a larger mesh's are freed).
 //!
 //! ```
 //! use isotrace_field::{Blobby, Field, Kernel};
@@ -43,17 +51,17 @@
 //! # Ok::<(), isotrace_polygonize::PolygonizeError>(())
 //! ```
 
-use crate::marching_cubes::{Progress, Reporter, to_f32};
-use crate::sparse::{SparseMesher, check_grid};
+use crate::brick::{BrickOut, Ctx, FOREIGN, Scratch, mesh_brick};
+use crate::lattice_map::{LatticeMap, point_key};
+use crate::marching_cubes::{Progress, Reporter, field_vertex, fix_normals, split_lengths, to_f32};
+use crate::sparse::check_grid;
 use crate::{GridSpec, MeshOptions, PolygonizeError};
-use glam::DVec3;
+use glam::{DVec3, Vec3};
 use isotrace_field::{Field, Interval, Primitive};
 use isotrace_geom::Aabb;
 use isotrace_mesh::Mesh;
-
-/// Octants of at least this many lattice cells a side are split among rayon tasks (when there
-/// is more than one thread); smaller ones are walked on the calling thread.
-const PARALLEL_MIN_SIZE: u32 = 32;
+use rayon::prelude::*;
+use std::sync::Mutex;
 
 /// What one octree polygonization did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -67,34 +75,11 @@ pub struct OctreeStats {
     /// Cells whose corners are not all of one sign (those that hold triangles).
     pub surface_cells: u64,
     /// Field evaluations at lattice points (dense marching cubes makes `grid.sample_count()`).
+    /// A lattice point on a face between two bricks ([`Octree::with_brick_size`]) that both
+    /// need is evaluated, and counted, twice.
     pub evaluations: u64,
     /// Vertices, each with one gradient evaluation when normals are on.
     pub vertices: u64,
-}
-
-/// An octree polygonizer that keeps its buffers from one mesh to the next (for animation: once
-/// the buffers have grown, meshing a frame allocates nothing but the output, and
-/// [`Octree::polygonize_into`] reuses that too).
-#[derive(Debug)]
-pub struct Octree {
-    leaf_size: u32,
-    leaves: Vec<[u32; 3]>,
-    /// The lists of primitives reaching the octants on the path being walked.
-    arena: Vec<u32>,
-    mesher: SparseMesher,
-    stats: OctreeStats,
-}
-
-impl Default for Octree {
-    fn default() -> Self {
-        Self {
-            leaf_size: DEFAULT_LEAF_SIZE,
-            leaves: Vec::new(),
-            arena: Vec::new(),
-            mesher: SparseMesher::default(),
-            stats: OctreeStats::default(),
-        }
-    }
 }
 
 /// The default [`Octree::with_leaf_size`]: 2, which measured fastest on the `animate` workload
@@ -103,18 +88,61 @@ impl Default for Octree {
 /// (3,614 against 5,611), and a test costs about two samples.
 pub const DEFAULT_LEAF_SIZE: u32 = 2;
 
+/// The default [`Octree::with_brick_size`]: 64 cells a side.
+pub const DEFAULT_BRICK_SIZE: u32 = 64;
+
+/// Meshes whose brick buffers exceed this many bytes do not keep them for the next mesh.
+const KEEP_BYTES: usize = 64 << 20;
+
+/// An octree polygonizer that keeps its buffers from one mesh to the next (for animation: once
+/// the buffers have grown, meshing a frame allocates nothing but the output, and
+/// [`Octree::polygonize_into`] reuses that too).
+#[derive(Debug)]
+pub struct Octree {
+    leaf_size: u32,
+    brick_size: u32,
+    /// The lists of primitives reaching the octants on the path being walked above the bricks.
+    arena: Vec<u32>,
+    /// The bricks found (origin, their primitives in `brick_lists`).
+    brick_nodes: Vec<([u32; 3], List)>,
+    brick_lists: Vec<u32>,
+    bricks: Vec<BrickOut>,
+    /// One working memory per thread.
+    scratch: Vec<Mutex<Scratch>>,
+    brick_index: LatticeMap,
+    stats: OctreeStats,
+}
+
+impl Default for Octree {
+    fn default() -> Self {
+        Self {
+            leaf_size: DEFAULT_LEAF_SIZE,
+            brick_size: DEFAULT_BRICK_SIZE,
+            arena: Vec::new(),
+            brick_nodes: Vec::new(),
+            brick_lists: Vec::new(),
+            bricks: Vec::new(),
+            scratch: Vec::new(),
+            brick_index: LatticeMap::default(),
+            stats: OctreeStats::default(),
+        }
+    }
+}
+
 /// How octants are bounded.
 enum Bounder<'a> {
     /// By [`Field::value_bounds`].
     Field(&'a Field),
-    /// A blobby field at the root: [`isotrace_field::Blobby::sum_bounds`]'s sum of each reaching primitive's exact
-    /// range, over the primitives that reach the parent octant (a list handed down the tree, as
-    /// in Bloomenthal and Wyvill's polygonizers), so that no index is searched per octant.
+    /// A blobby field at the root: [`isotrace_field::Blobby::sum_bounds`]'s sum of each reaching
+    /// primitive's exact range, over the primitives that reach the parent octant (a list handed
+    /// down the tree, as in Bloomenthal and Wyvill's polygonizers), so that no index is searched
+    /// per octant. The lists keep every primitive whose support meets the octant
+    /// ([`Primitive::range_if_reaching`]), so a leaf's list also serves to evaluate the field there.
     Blobby { threshold: f64, primitives: &'a [Primitive] },
 }
 
 /// The subdivision's fixed inputs.
-struct Walk<'a> {
+pub(crate) struct Walk<'a> {
     bounder: Bounder<'a>,
     /// The lattice's lowest point and cell size (as [`GridSpec::point`] computes them).
     min: DVec3,
@@ -124,23 +152,26 @@ struct Walk<'a> {
     /// How much to grow a box before bounding it.
     margin: f64,
     skip_by_bounds: bool,
-    parallel: bool,
-    /// Octants of this size are leaves.
-    leaf_size: u32,
 }
 
 /// The primitives reaching an octant: `arena[start..end]`.
-#[derive(Clone, Copy)]
-struct List {
-    start: usize,
-    end: usize,
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct List {
+    pub(crate) start: usize,
+    pub(crate) end: usize,
 }
 
 impl Walk<'_> {
+    /// Whether octants are tested at all (1) or not (0), for the count of tests.
+    #[inline]
+    pub(crate) fn tests(&self) -> bool {
+        self.skip_by_bounds
+    }
+
     /// Whether the octant of `size` cells at `origin` may hold the surface (or is not tested);
     /// for a blobby field, appends the primitives of `parent` that reach it to `arena`.
     #[inline]
-    fn may_cross(&self, origin: [u32; 3], size: u32, parent: List, arena: &mut Vec<u32>) -> bool {
+    pub(crate) fn may_cross(&self, origin: [u32; 3], size: u32, parent: List, arena: &mut Vec<u32>) -> bool {
         if !self.skip_by_bounds {
             return true;
         }
@@ -153,8 +184,7 @@ impl Walk<'_> {
                 let (mut lo, mut hi) = (0.0, 0.0);
                 for i in parent.start..parent.end {
                     let id = arena[i];
-                    let (l, h) = primitives[id as usize].value_range(&b);
-                    if l != 0.0 || h != 0.0 {
+                    if let Some((l, h)) = primitives[id as usize].range_if_reaching(&b) {
                         lo += l;
                         hi += h;
                         arena.push(id);
@@ -167,68 +197,58 @@ impl Walk<'_> {
         // prove nothing, and the samples will report the NaN
         !(to_f32(bounds.lo) > 0.0 || to_f32(bounds.hi) <= 0.0)
     }
+}
 
-    /// Appends the surviving leaves of an octant to `leaves`, in Morton order; returns the
-    /// number of octants tested. `parent` lists the primitives reaching the parent octant.
-    fn descend(
-        &self,
-        origin: [u32; 3],
-        size: u32,
-        parent: List,
-        arena: &mut Vec<u32>,
-        leaves: &mut Vec<[u32; 3]>,
-    ) -> u64 {
-        if origin.iter().zip(&self.cells).any(|(o, n)| o >= n) {
+/// The walk above the bricks: collects the bricks (octants of `brick` cells) that may hold the
+/// surface, in Morton order, with the primitives reaching each; returns the octants tested.
+struct TopWalk<'a, 'w> {
+    walk: &'a Walk<'w>,
+    brick: u32,
+    nodes: &'a mut Vec<([u32; 3], List)>,
+    lists: &'a mut Vec<u32>,
+}
+
+impl TopWalk<'_, '_> {
+    fn descend(&mut self, origin: [u32; 3], size: u32, parent: List, arena: &mut Vec<u32>) -> u64 {
+        if origin.iter().zip(&self.walk.cells).any(|(o, n)| o >= n) {
             return 0;
         }
-        let tested = self.skip_by_bounds as u64;
+        let tested = self.walk.tests() as u64;
         let start = arena.len();
-        if !self.may_cross(origin, size, parent, arena) {
+        if !self.walk.may_cross(origin, size, parent, arena) {
             arena.truncate(start);
             return tested;
         }
         let list = List { start, end: arena.len() };
-        if size <= self.leaf_size {
-            leaves.push(origin);
+        if size <= self.brick {
+            let first = self.lists.len();
+            self.lists.extend_from_slice(&arena[list.start..list.end]);
+            self.nodes.push((origin, List { start: first, end: self.lists.len() }));
             arena.truncate(start);
             return tested;
         }
         let half = size / 2;
-        let child = |c: usize| {
-            [
+        let mut below = 0;
+        for c in 0..8 {
+            let child = [
                 origin[0] + half * (c & 1) as u32,
                 origin[1] + half * ((c >> 1) & 1) as u32,
                 origin[2] + half * (c >> 2) as u32,
-            ]
-        };
-        let below = if self.parallel && size >= PARALLEL_MIN_SIZE {
-            let ids = &arena[list.start..list.end];
-            let (a, b) = rayon::join(
-                || self.descend_children(child, half, ids, 0..4),
-                || self.descend_children(child, half, ids, 4..8),
-            );
-            leaves.extend(a.1.into_iter().chain(b.1));
-            a.0 + b.0
-        } else {
-            (0..8).map(|c| self.descend(child(c), half, list, arena, leaves)).sum::<u64>()
-        };
+            ];
+            below += self.descend(child, half, list, arena);
+        }
         arena.truncate(start);
         tested + below
     }
+}
 
-    /// Children `range` of an octant, on a task of their own.
-    fn descend_children(
-        &self,
-        child: impl Fn(usize) -> [u32; 3] + Sync,
-        half: u32,
-        ids: &[u32],
-        range: std::ops::Range<usize>,
-    ) -> (u64, Vec<[u32; 3]>) {
-        let mut arena = ids.to_vec();
-        let list = List { start: 0, end: ids.len() };
-        let mut leaves = Vec::new();
-        let tested = range.map(|c| self.descend(child(c), half, list, &mut arena, &mut leaves)).sum();
-        (tested, leaves)
+/// Runs `f` on each (item, output) pair, in parallel when there is more than one thread and
+/// more than one item.
+fn for_each_pair<A: Sync, B: Send>(items: &[A], outs: &mut [B], f: impl Fn(&A, &mut B) + Sync) {
+    if items.len() <= 1 || rayon::current_num_threads() == 1 {
+        items.iter().zip(outs.iter_mut()).for_each(|(a, b)| f(a, b));
+    } else {
+        items.par_iter().zip(outs.par_iter_mut()).with_max_len(1).for_each(|(a, b)| f(a, b));
     }
 }
 
@@ -245,6 +265,17 @@ impl Octree {
     /// refused when meshing.
     pub fn with_leaf_size(mut self, cells: u32) -> Self {
         self.leaf_size = cells;
+        self
+    }
+
+    /// This octree with bricks of `cells` lattice cells a side (a power of two from 4 to 256;
+    /// default [`DEFAULT_BRICK_SIZE`]; at least the leaf size): the subtrees that one task walks
+    /// and meshes on its own, with dense per-point tables of (`cells` + 1)³ entries. The mesh is
+    /// the same for every brick size; only the work differs (smaller bricks sample the points on
+    /// their shared faces twice, larger ones need larger tables). Other sizes are refused when
+    /// meshing.
+    pub fn with_brick_size(mut self, cells: u32) -> Self {
+        self.brick_size = cells;
         self
     }
 
@@ -287,6 +318,13 @@ impl Octree {
                 expected: "1, 2 or 4 cells a side",
             });
         }
+        if !(self.brick_size.is_power_of_two() && (4..=256).contains(&self.brick_size)) {
+            return Err(PolygonizeError::BadParameter {
+                name: "octree brick size",
+                value: self.brick_size.to_string(),
+                expected: "a power of two from 4 to 256 cells a side",
+            });
+        }
         if !options.skip_by_bounds {
             // every cell is a leaf: its index, its corners and about a sample each
             let bytes = grid.cell_count().saturating_mul(12 + 32 + 24);
@@ -294,21 +332,29 @@ impl Octree {
                 return Err(PolygonizeError::TooLarge { cells: grid.cells, bytes, limit: options.max_bytes });
             }
         }
+        mesh.positions.clear();
+        mesh.normals.clear();
+        mesh.triangles.clear();
         self.stats = OctreeStats::default();
-        self.mesher.clear(grid);
-        let reporter = Reporter::new(progress, 2);
-        field.prepare();
         let cells = grid.cells.map(|c| c as u32);
         let root = cells.iter().copied().max().unwrap_or(1).next_power_of_two();
+        let leaf = self.leaf_size.min(root);
+        let brick = self.brick_size.max(leaf).min(root);
+        let threads = rayon::current_num_threads().max(1);
+        let scratch_bytes = Scratch::bytes_for(brick).saturating_mul(threads as u64);
+        if scratch_bytes > options.max_bytes {
+            return Err(PolygonizeError::TooLarge { cells: grid.cells, bytes: scratch_bytes, limit: options.max_bytes });
+        }
+        let reporter = Reporter::new(progress, 2);
+        field.prepare();
         self.arena.clear();
-        let bounder = match field {
+        let (bounder, blobby) = match field {
             Field::Blobby(b) => {
                 self.arena.extend(0..b.primitives().len() as u32);
-                Bounder::Blobby { threshold: b.threshold(), primitives: b.primitives() }
+                (Bounder::Blobby { threshold: b.threshold(), primitives: b.primitives() }, options.skip_by_bounds.then_some(b))
             }
-            other => Bounder::Field(other),
+            other => (Bounder::Field(other), None),
         };
-        let root_list = List { start: 0, end: self.arena.len() };
         let walk = Walk {
             bounder,
             min: grid.bounds.min,
@@ -316,24 +362,188 @@ impl Octree {
             cells,
             margin: 1e-3 * grid.cell_size().min_element(),
             skip_by_bounds: options.skip_by_bounds,
-            parallel: rayon::current_num_threads() > 1,
-            leaf_size: self.leaf_size.min(root),
         };
-        self.leaves.clear();
-        let cells_visited = walk.descend([0; 3], root, root_list, &mut self.arena, &mut self.leaves);
+        let ctx = Ctx {
+            field,
+            blobby,
+            min: grid.bounds.min,
+            h: grid.cell_size(),
+            cells,
+            brick,
+            leaf,
+            normals: options.normals,
+            refine: options.refine.as_ref(),
+        };
+
+        // 1. the walk down to the bricks
+        self.brick_nodes.clear();
+        self.brick_lists.clear();
+        let root_list = List { start: 0, end: self.arena.len() };
+        let top_tested = TopWalk { walk: &walk, brick, nodes: &mut self.brick_nodes, lists: &mut self.brick_lists }
+            .descend([0; 3], root, root_list, &mut self.arena);
+
+        // 2. each brick walked down to its leaves and meshed, in parallel
+        let nb = self.brick_nodes.len();
+        if self.bricks.len() < nb {
+            self.bricks.resize_with(nb, BrickOut::default);
+        }
+        if self.scratch.len() < threads {
+            self.scratch.resize_with(threads, Mutex::default);
+        }
+        {
+            let (lists, scratch) = (&self.brick_lists, &self.scratch);
+            for_each_pair(&self.brick_nodes, &mut self.bricks[..nb], |&(origin, list), out| {
+                let ids = &lists[list.start..list.end];
+                let slot = rayon::current_thread_index().unwrap_or(0) % scratch.len();
+                match scratch[slot].try_lock() {
+                    Ok(mut s) => mesh_brick(&walk, &ctx, origin, ids, &mut s, out),
+                    Err(_) => mesh_brick(&walk, &ctx, origin, ids, &mut Scratch::default(), out),
+                }
+            });
+        }
         reporter.add(1);
-        let counts =
-            self.mesher.mesh(field, grid, &self.leaves, walk.leaf_size, options.normals, options.refine.as_ref(), options.max_bytes, mesh)?;
-        reporter.finish();
-        self.stats = OctreeStats {
-            cells_visited,
-            leaves: self.leaves.len() as u64,
-            cells_meshed: counts.cells,
-            surface_cells: counts.surface_cells,
-            evaluations: self.mesher.points.len() as u64,
-            vertices: mesh.positions.len() as u64,
+        let bricks = &mut self.bricks[..nb];
+        if let Some(e) = bricks.iter_mut().find_map(|b| b.error.take()) {
+            return Err(e);
+        }
+
+        // 3. the assembly: every brick's vertices numbered after those of the bricks before it,
+        // references to the vertices of the bricks above resolved
+        self.brick_index.clear();
+        for (i, b) in bricks.iter().enumerate() {
+            self.brick_index.get_or_insert(point_key(b.origin.map(|c| c / brick)), i as u32);
+        }
+        let mut vertex_base = Vec::with_capacity(nb + 1);
+        let mut triangle_base = Vec::with_capacity(nb + 1);
+        let (mut v, mut t) = (0u64, 0u64);
+        for b in bricks.iter() {
+            vertex_base.push(v);
+            triangle_base.push(t);
+            v += b.positions.len() as u64;
+            t += b.triangles.len() as u64;
+        }
+        vertex_base.push(v);
+        triangle_base.push(t);
+        let (edge_vertices, triangles) = (v, t);
+        if edge_vertices > u32::MAX as u64 / 2 {
+            return Err(PolygonizeError::TooManyVertices { vertices: edge_vertices });
+        }
+        let index = &self.brick_index;
+        let resolve = |b: &BrickOut| -> Vec<u32> {
+            b.foreign
+                .iter()
+                .map(|f| {
+                    index
+                        .get(point_key(f.owner.map(|c| c / brick)))
+                        .and_then(|o| {
+                            let face = &bricks[o as usize].face;
+                            let i = face.binary_search_by_key(&f.key, |&(k, _)| k).ok()?;
+                            Some((vertex_base[o as usize] + face[i].1 as u64) as u32)
+                        })
+                        .unwrap_or(u32::MAX)
+                })
+                .collect()
         };
-        Ok(self.stats)
+        let mut resolved: Vec<Vec<u32>> =
+            if nb > 1 && threads > 1 { bricks.par_iter().map(resolve).collect() } else { bricks.iter().map(resolve).collect() };
+        // edges whose owner did not mesh them (never with sound bounds: the cells on both sides of
+        // a crossed edge are mixed, so no bound discards them): a vertex of their own, once each
+        let mut extra_positions = Vec::new();
+        let mut extra_normals = Vec::new();
+        let mut extra_fallback = Vec::new();
+        {
+            let mut extra = LatticeMap::default();
+            for (b, r) in bricks.iter().zip(resolved.iter_mut()) {
+                for (f, g) in b.foreign.iter().zip(r.iter_mut()) {
+                    if *g != u32::MAX {
+                        continue;
+                    }
+                    let next = (edge_vertices + extra_positions.len() as u64) as u32;
+                    let (id, new) = extra.get_or_insert(f.key, next);
+                    if new {
+                        let (fa, fb) = (f.ends[0] as f64, f.ends[1] as f64);
+                        let p = f.point.map(|c| c as usize);
+                        let axis = f.axis as usize;
+                        let (position, normal) =
+                            field_vertex(field, ctx.min, ctx.h, p, axis, fa / (fa - fb), ctx.normals, ctx.refine, fa <= 0.0);
+                        extra_positions.push(position);
+                        if ctx.normals {
+                            if normal == Vec3::ZERO {
+                                let d = Vec3::AXES[axis];
+                                extra_normals.push(if fa <= 0.0 { d } else { -d });
+                                extra_fallback.push(id);
+                            } else {
+                                extra_normals.push(normal);
+                            }
+                        }
+                    }
+                    *g = id;
+                }
+            }
+        }
+        let vertices = edge_vertices + extra_positions.len() as u64;
+        let held: u64 = bricks.iter().map(|b| b.bytes() as u64).sum::<u64>() + scratch_bytes;
+        let mesh_bytes = vertices * if ctx.normals { 24 } else { 12 } + triangles * 12;
+        if held + mesh_bytes > options.max_bytes {
+            return Err(PolygonizeError::TooLarge { cells: grid.cells, bytes: held + mesh_bytes, limit: options.max_bytes });
+        }
+
+        // 4. the output, each brick's part copied (and its triangles renumbered) in parallel
+        mesh.positions.resize(edge_vertices as usize, Vec3::ZERO);
+        if ctx.normals {
+            mesh.normals.resize(edge_vertices as usize, Vec3::ZERO);
+        }
+        mesh.triangles.resize(triangles as usize, [0; 3]);
+        {
+            let lengths = |f: fn(&BrickOut) -> usize| bricks.iter().map(f).collect::<Vec<_>>();
+            let positions = split_lengths(&mut mesh.positions, lengths(|b| b.positions.len()).into_iter());
+            let normals = if ctx.normals {
+                split_lengths(&mut mesh.normals, lengths(|b| b.normals.len()).into_iter())
+            } else {
+                (0..nb).map(|_| &mut [][..]).collect()
+            };
+            let tris = split_lengths(&mut mesh.triangles, lengths(|b| b.triangles.len()).into_iter());
+            let parts: Vec<_> = positions.into_iter().zip(normals).zip(tris).collect();
+            let jobs: Vec<(usize, &BrickOut)> = bricks.iter().enumerate().collect();
+            let mut parts = parts;
+            for_each_pair(&jobs, &mut parts, |&(i, b), ((p, n), t)| {
+                p.copy_from_slice(&b.positions);
+                n.copy_from_slice(&b.normals);
+                let base = vertex_base[i] as u32;
+                let r = &resolved[i];
+                for (out, tri) in t.iter_mut().zip(&b.triangles) {
+                    *out = tri.map(|c| if c & FOREIGN == 0 { c + base } else { r[(c & !FOREIGN) as usize] });
+                }
+            });
+        }
+        mesh.positions.extend_from_slice(&extra_positions);
+        mesh.normals.extend_from_slice(&extra_normals);
+        let mut fallback: Vec<u32> = bricks
+            .iter()
+            .zip(&vertex_base)
+            .flat_map(|(b, &base)| b.fallback.iter().map(move |&v| v + base as u32))
+            .collect();
+        fallback.extend(extra_fallback);
+        if !fallback.is_empty() {
+            fix_normals(mesh, &fallback);
+        }
+        reporter.finish();
+
+        let mut stats = OctreeStats { cells_visited: top_tested, vertices, ..OctreeStats::default() };
+        for b in bricks.iter() {
+            let c = &b.counts;
+            stats.cells_visited += c.octants;
+            stats.leaves += c.leaves;
+            stats.cells_meshed += c.cells;
+            stats.surface_cells += c.surface_cells;
+            stats.evaluations += c.evaluations;
+        }
+        if held as usize > KEEP_BYTES {
+            self.bricks.iter_mut().for_each(BrickOut::release);
+            self.bricks.clear();
+        }
+        self.stats = stats;
+        Ok(stats)
     }
 }
 

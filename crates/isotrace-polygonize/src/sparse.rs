@@ -1,5 +1,6 @@
-//! Marching cubes (Lorensen and Cline 1987) over a sparse set of lattice cells: the shared back end
-//! of the adaptive octree ([`crate::octree`]) and continuation ([`crate::continuation`]).
+//! Marching cubes (Lorensen and Cline 1987) over a sparse set of lattice cells: the back end of
+//! continuation ([`crate::continuation`]). (The adaptive octree, [`crate::octree`], meshes its
+//! leaves brick by brick with dense per-brick tables instead, but by the same per-cell rules.)
 //!
 //! Given the lattice of a [`GridSpec`] and a list of cells, the mesher
 //! 1. evaluates the field once per distinct corner ([`PointCache`], keyed by lattice point: a

@@ -31,13 +31,15 @@ fn one_thread<T: Send>(f: impl FnOnce() -> T + Send) -> T {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
-    /// Any blobs, negative ones too, any leaf size, any grid shape: the dense mesh.
+    /// Any blobs, negative ones too, any leaf size, any brick size (small bricks: many faces
+    /// between bricks, whose vertices must be shared), any grid shape: the dense mesh.
     #[test]
     fn the_octree_gives_the_dense_mesh(
         specs in primitive_specs(1..7, 0.3..1.2, 0.5..2.0, 0.25),
         threshold in 0.2..0.8f64,
         resolution in 6usize..40,
         leaf in prop::sample::select(vec![1u32, 2, 4]),
+        brick in prop::sample::select(vec![4u32, 8, 64]),
     ) {
         let blobs = blobs_of(&specs, threshold);
         let support = blobs.support_bounds();
@@ -45,12 +47,19 @@ proptest! {
         let grid = GridSpec::cubic(support.expanded(0.05), resolution);
         let field = Field::from(blobs);
         let expected = dense(&field, &grid);
-        let mut octree = Octree::new().with_leaf_size(leaf);
+        let mut octree = Octree::new().with_leaf_size(leaf).with_brick_size(brick);
         let mesh = octree.polygonize(&field, &grid, &MeshOptions::default()).unwrap();
         assert_same_mesh(&mesh, &expected, "octree");
         let stats = octree.stats();
         prop_assert_eq!(stats.vertices as usize, mesh.vertex_count());
-        prop_assert!(stats.surface_cells <= stats.cells_meshed && stats.evaluations <= grid.sample_count());
+        prop_assert!(stats.surface_cells <= stats.cells_meshed);
+        // each lattice point is sampled at most once per brick that holds it: the points on a face
+        // between two bricks count twice
+        let most: u64 = grid.cells.iter().map(|&n| (n + n.div_ceil(brick as usize)) as u64).product();
+        prop_assert!(stats.evaluations <= most, "{} evaluations, {} at most", stats.evaluations, most);
+        if brick >= 64 {
+            prop_assert!(stats.evaluations <= grid.sample_count());
+        }
         // the same buffers, reused, give the same mesh
         let again = octree.polygonize(&field, &grid, &MeshOptions::default()).unwrap();
         prop_assert!(again == mesh);
@@ -103,9 +112,10 @@ fn the_octree_gives_the_dense_mesh_of_shapes_and_csg() {
     let grid = GridSpec::cubic(part.bounding_box().expanded(0.2), 44);
     let expected = dense(&part, &grid);
     assert_closed_outward(&expected, "dense");
-    for leaf in [1, 2, 4] {
-        let mesh = Octree::new().with_leaf_size(leaf).polygonize(&part, &grid, &MeshOptions::default()).unwrap();
-        assert_same_mesh(&mesh, &expected, &format!("octree, leaves of {leaf}"));
+    for (leaf, brick) in [(1, 64), (2, 64), (4, 64), (2, 8), (4, 4)] {
+        let mesh =
+            Octree::new().with_leaf_size(leaf).with_brick_size(brick).polygonize(&part, &grid, &MeshOptions::default()).unwrap();
+        assert_same_mesh(&mesh, &expected, &format!("octree, leaves of {leaf}, bricks of {brick}"));
     }
     let mesh = continuation(&part, &grid, &MeshOptions::default(), None).unwrap();
     assert_same_mesh(&mesh, &expected, "continuation");
@@ -205,7 +215,7 @@ fn octree_and_continuation_do_not_depend_on_the_number_of_threads() {
         blobs.add_ball(Point3::new(t.cos() * 1.5, t.sin() * 1.2, (t * 0.5).sin()), 0.7, 1.0, Kernel::Murakami);
     }
     let field = Field::from(blobs);
-    // large enough for the parallel paths (subtrees of 32 cells, batches of 2048 samples)
+    // large enough for the parallel paths (8 bricks of 64 cells, batches of 2048 samples)
     let grid = GridSpec::cubic(field.bounding_box().expanded(0.05), 96);
     let options = MeshOptions::default();
     let many = (octree(&field, &grid, &options, None).unwrap(), continuation(&field, &grid, &options, None).unwrap());
@@ -294,6 +304,10 @@ fn sparse_methods_refuse_bad_input() {
     assert!(matches!(octree(&sphere, &big, &unskipped, None), Err(PolygonizeError::TooLarge { .. })));
     let e = Octree::new().with_leaf_size(3).polygonize(&sphere, &grid, &options).unwrap_err();
     assert!(matches!(e, PolygonizeError::BadParameter { name: "octree leaf size", .. }), "{e:?}");
+    for brick in [2, 48, 512] {
+        let e = Octree::new().with_brick_size(brick).polygonize(&sphere, &grid, &options).unwrap_err();
+        assert!(matches!(e, PolygonizeError::BadParameter { name: "octree brick size", .. }), "{e:?}");
+    }
     let e = GridSpec::for_depth(Aabb::around(Point3::ZERO, 1.0), 20).unwrap_err();
     assert!(e.to_string().contains("depth must be at most 19"), "{e}");
     // an empty field is no error: an empty mesh
@@ -358,9 +372,9 @@ fn ambiguous_cells_interior_vertices_and_refinement_match_the_dense_mesh() {
         let options = MeshOptions::default().with_refinement(refine);
         let expected = marching_cubes(&field, &grid, &options, None).unwrap();
         assert!(expected.is_watertight() && expected.is_manifold());
-        for leaf in [1, 2, 4] {
-            let mesh = Octree::new().with_leaf_size(leaf).polygonize(&field, &grid, &options).unwrap();
-            assert_same_mesh(&mesh, &expected, &format!("octree, leaves of {leaf}, {refine:?}"));
+        for (leaf, brick) in [(1, 64), (2, 64), (4, 64), (1, 4), (2, 8)] {
+            let mesh = Octree::new().with_leaf_size(leaf).with_brick_size(brick).polygonize(&field, &grid, &options).unwrap();
+            assert_same_mesh(&mesh, &expected, &format!("octree, leaves of {leaf}, bricks of {brick}, {refine:?}"));
         }
         let mesh = continuation(&field, &grid, &options, None).unwrap();
         assert_same_mesh(&mesh, &expected, &format!("continuation, {refine:?}"));
