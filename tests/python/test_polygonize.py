@@ -115,3 +115,20 @@ def test_to_trimesh_without_trimesh_says_how_to_install_it(monkeypatch):
     mesh = isotrace.polygonize(ball(), resolution=16)
     with pytest.raises(ImportError, match="pip install trimesh"):
         mesh.to_trimesh()
+
+
+def test_arrays_are_views_that_outlive_the_mesh_and_stay_read_only():
+    mesh = isotrace.polygonize(ball(), resolution=24, method="octree")
+    v, f, n = mesh.vertices, mesh.faces, mesh.normals
+    # no copy: the arrays share the mesh's memory (their base is not an array of their own)
+    assert not v.flags.owndata and not f.flags.owndata and not n.flags.owndata
+    with pytest.raises(ValueError):
+        v.setflags(write=True)
+    expected = v.copy()
+    del mesh
+    import gc
+
+    gc.collect()
+    # the memory is still alive, through the arrays
+    np.testing.assert_array_equal(v, expected)
+    assert f.max() < len(v) and n.shape == v.shape

@@ -3,19 +3,25 @@
 use crate::fields::field_of;
 use crate::scene::Scene;
 use isotrace_geom::Aabb;
-use isotrace_polygonize::{GridSpec, MeshOptions, Method};
-use numpy::ndarray::Array2;
+use isotrace_field::Field;
+use isotrace_polygonize::{GridSpec, MeshOptions, Method, Octree, PolygonizeError};
+use numpy::ndarray::ArrayView2;
 use numpy::{PyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyImportError, PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::PyDict;
+use std::sync::{Arc, Mutex};
 
 /// An indexed triangle mesh. `vertices` (V, 3) float32, `faces` (F, 3) uint32 and `normals`
-/// (V, 3) float32 are read-only numpy arrays, made on first access and the same object after.
+/// (V, 3) float32 are read-only numpy arrays over the mesh's own memory (no copy), made on first
+/// access and the same object after.
 #[pyclass(module = "isotrace._isotrace", frozen)]
 pub struct Mesh {
-    pub(crate) inner: isotrace_mesh::Mesh,
+    /// Shared with the [`MeshMemory`] bases of the arrays, which keep it alive (the arrays cannot
+    /// refer to this object itself: it holds them, and numpy arrays take no part in the cycle
+    /// collector, so the cycle would never be freed).
+    pub(crate) inner: Arc<isotrace_mesh::Mesh>,
     vertices: PyOnceLock<Py<PyArray2<f32>>>,
     faces: PyOnceLock<Py<PyArray2<u32>>>,
     normals: PyOnceLock<Py<PyArray2<f32>>>,
@@ -24,14 +30,42 @@ pub struct Mesh {
 impl Mesh {
     /// Wraps a mesh; its arrays are made on first access.
     pub(crate) fn new(inner: isotrace_mesh::Mesh) -> Self {
-        Self { inner, vertices: PyOnceLock::new(), faces: PyOnceLock::new(), normals: PyOnceLock::new() }
+        Self { inner: Arc::new(inner), vertices: PyOnceLock::new(), faces: PyOnceLock::new(), normals: PyOnceLock::new() }
     }
 }
 
-/// An (n, 3) read-only array of `flat`.
-fn frozen_rows<T: Copy + numpy::Element>(py: Python<'_>, flat: Vec<T>) -> PyResult<Py<PyArray2<T>>> {
-    let n = flat.len() / 3;
-    let a = PyArray2::from_owned_array(py, Array2::from_shape_vec((n, 3), flat).expect("n × 3"));
+/// The base object of a [`Mesh`]'s numpy arrays: it keeps the mesh's memory alive for as long as
+/// any of its arrays lives.
+#[pyclass(module = "isotrace._isotrace", frozen)]
+struct MeshMemory {
+    _mesh: Arc<isotrace_mesh::Mesh>,
+}
+
+/// The rows of `rows` as an (n, 3) view of their components: `T` is three `E` laid out one after
+/// another with no padding (checked below), as glam's `Vec3` (`#[repr(C)]` x, y, z) and `[u32; 3]` are.
+fn rows_view<T, E>(rows: &[T]) -> ArrayView2<'_, E> {
+    assert!(std::mem::size_of::<T>() == 3 * std::mem::size_of::<E>() && std::mem::align_of::<T>() == std::mem::align_of::<E>());
+    // SAFETY: `T` is three `E` with nothing between them (the sizes and alignments agree, and
+    // the types used here are `#[repr(C)]` structs or arrays of `E`), so `rows` is `3 · len`
+    // contiguous, initialized `E`, borrowed for as long as `rows` is.
+    let flat = unsafe { std::slice::from_raw_parts(rows.as_ptr().cast::<E>(), 3 * rows.len()) };
+    ArrayView2::from_shape((rows.len(), 3), flat).expect("n × 3")
+}
+
+/// A read-only (n, 3) numpy array over the rows that `rows` picks out of `mesh`, without copying
+/// them: the memory stays the mesh's, kept alive by the array's base (a [`MeshMemory`]).
+fn borrowed_rows<'py, T, E: numpy::Element>(
+    py: Python<'py>,
+    mesh: &Arc<isotrace_mesh::Mesh>,
+    rows: impl Fn(&isotrace_mesh::Mesh) -> &[T],
+) -> PyResult<Py<PyArray2<E>>> {
+    let view = rows_view::<T, E>(rows(mesh));
+    let owner = Bound::new(py, MeshMemory { _mesh: Arc::clone(mesh) })?;
+    // SAFETY: the rows belong to the mesh behind the `Arc`, which nothing changes or moves once it
+    // is shared (`Mesh` is frozen and hands out no mutable access), and the array holds `owner`,
+    // which holds the `Arc`, so the memory outlives the array. The array is made read-only at
+    // once, and numpy refuses to make it writeable again (its base exposes no writeable buffer).
+    let a = unsafe { PyArray2::borrow_from_array(&view, owner.into_any()) };
     let kwargs = PyDict::new(py);
     kwargs.set_item("write", false)?;
     a.call_method("setflags", (), Some(&kwargs))?;
@@ -94,30 +128,31 @@ impl Mesh {
         Ok(Mesh::new(isotrace_mesh::Mesh { positions, triangles, normals }))
     }
 
-    /// Vertex positions, (V, 3) float32, read-only (the same array on every access; copy it to
-    /// change it).
+    /// Vertex positions, (V, 3) float32, read-only (the same array on every access, a view of
+    /// the mesh's own memory: no copy; copy it to change it).
     #[getter]
-    fn vertices<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        let a = self
-            .vertices
-            .get_or_try_init(py, || frozen_rows(py, self.inner.positions.iter().flat_map(|p| p.to_array()).collect()))?;
-        Ok(a.bind(py).clone())
+    fn vertices<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let this = slf.get();
+        let a = this.vertices.get_or_try_init(slf.py(), || borrowed_rows(slf.py(), &this.inner, |m| &m.positions))?;
+        Ok(a.bind(slf.py()).clone())
     }
 
-    /// Triangles as vertex indices, (F, 3) uint32, counter-clockwise seen from outside; read-only.
+    /// Triangles as vertex indices, (F, 3) uint32, counter-clockwise seen from outside; read-only,
+    /// a view of the mesh's memory.
     #[getter]
-    fn faces<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<u32>>> {
-        let a = self.faces.get_or_try_init(py, || frozen_rows(py, self.inner.triangles.iter().flatten().copied().collect()))?;
-        Ok(a.bind(py).clone())
+    fn faces<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<u32>>> {
+        let this = slf.get();
+        let a = this.faces.get_or_try_init(slf.py(), || borrowed_rows(slf.py(), &this.inner, |m| &m.triangles))?;
+        Ok(a.bind(slf.py()).clone())
     }
 
-    /// Unit vertex normals pointing outward, (V, 3) float32 (empty when not computed); read-only.
+    /// Unit vertex normals pointing outward, (V, 3) float32 (empty when not computed); read-only,
+    /// a view of the mesh's memory.
     #[getter]
-    fn normals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        let a = self
-            .normals
-            .get_or_try_init(py, || frozen_rows(py, self.inner.normals.iter().flat_map(|p| p.to_array()).collect()))?;
-        Ok(a.bind(py).clone())
+    fn normals<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let this = slf.get();
+        let a = this.normals.get_or_try_init(slf.py(), || borrowed_rows(slf.py(), &this.inner, |m| &m.normals))?;
+        Ok(a.bind(slf.py()).clone())
     }
 
     /// Writes the mesh; the format follows the extension (.ply, .obj, .stl). Atomic.
@@ -170,15 +205,16 @@ impl Mesh {
 
     /// This mesh as a `trimesh.Trimesh` (vertices, faces and vertex normals, `process=False` so
     /// nothing is merged or reordered). Raises ImportError when trimesh is not installed.
-    fn to_trimesh<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+    fn to_trimesh<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
+        let py = slf.py();
         let trimesh = py.import("trimesh").map_err(|_| {
             PyImportError::new_err("Mesh.to_trimesh() needs the trimesh package: pip install trimesh")
         })?;
         let kwargs = PyDict::new(py);
-        kwargs.set_item("vertices", self.vertices(py)?)?;
-        kwargs.set_item("faces", self.faces(py)?)?;
-        if !self.inner.normals.is_empty() {
-            kwargs.set_item("vertex_normals", self.normals(py)?)?;
+        kwargs.set_item("vertices", Self::vertices(slf)?)?;
+        kwargs.set_item("faces", Self::faces(slf)?)?;
+        if !slf.get().inner.normals.is_empty() {
+            kwargs.set_item("vertex_normals", Self::normals(slf)?)?;
         }
         kwargs.set_item("process", false)?;
         trimesh.getattr("Trimesh")?.call((), Some(&kwargs))
@@ -205,6 +241,27 @@ fn parse_bounds(obj: &Bound<'_, PyAny>) -> PyResult<Aabb> {
         )));
     }
     Ok(Aabb::new(lo, hi))
+}
+
+/// An octree kept from one `polygonize(method="octree")` to the next on small grids, so that an
+/// animation meshed frame by frame from Python reuses its buffers as the Rust API's callers do.
+static OCTREE: Mutex<Option<Octree>> = Mutex::new(None);
+
+/// Grids of at most this many cells a side mesh with the kept [`OCTREE`] (its tables then stay
+/// small: under 1 MiB a thread); larger ones, whose meshing dwarfs setting up, with a fresh one.
+const KEPT_OCTREE_MAX_CELLS: usize = 64;
+
+/// The octree's mesh of `field` over `grid`: with the kept octree when the grid is small and no
+/// other thread is using it, else with a fresh one. The mesh is the same either way.
+fn octree_mesh(field: &Field, grid: &GridSpec, options: &MeshOptions) -> Result<isotrace_mesh::Mesh, PolygonizeError> {
+    if grid.cells.iter().all(|&c| c <= KEPT_OCTREE_MAX_CELLS)
+        && let Ok(mut kept) = OCTREE.try_lock()
+    {
+        let mut mesh = isotrace_mesh::Mesh::default();
+        kept.get_or_insert_with(Octree::new).polygonize_into(field, grid, options, None, &mut mesh)?;
+        return Ok(mesh);
+    }
+    isotrace_polygonize::octree(field, grid, options, None)
 }
 
 /// The method of a name, or a ValueError listing the names.
@@ -273,7 +330,10 @@ pub fn polygonize(
     let options = MeshOptions { normals, ..MeshOptions::default() };
     let mesh = py.detach(|| {
         f.prepare();
-        isotrace_polygonize::polygonize(&f, &grid, method, &options, None)
+        match method {
+            Method::Octree => octree_mesh(&f, &grid, &options),
+            _ => isotrace_polygonize::polygonize(&f, &grid, method, &options, None),
+        }
     });
     mesh.map(Mesh::new).map_err(|e| PyValueError::new_err(e.to_string()))
 }
