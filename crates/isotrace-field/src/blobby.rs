@@ -154,6 +154,18 @@ impl Blobby {
         (f, g)
     }
 
+    /// ∇F at `p` over the primitives `ids` only: [`Blobby::sum_and_gradient`]'s gradient to the bit,
+    /// under the conditions of [`Blobby::sum_and_gradient_over`], without computing F.
+    #[inline]
+    pub fn gradient_over(&self, ids: &[u32], p: Point3) -> Vector3 {
+        let index = self.index();
+        let mut g = Vector3::ZERO;
+        for &id in ids {
+            g += index.packed(id).gradient(p);
+        }
+        g
+    }
+
     /// The sum by visiting every primitive, without the index: the brute-force reference.
     pub fn sum_brute_force(&self, p: Point3) -> f64 {
         self.primitives.iter().map(|q| q.value(p)).sum()

@@ -67,6 +67,18 @@ impl Packed {
         self.strength * self.kernel.value_normalized(s * self.inverse_radius2)
     }
 
+    /// The primitive's gradient at p: [`Packed::value_and_gradient`]'s, without the value.
+    #[inline(always)]
+    pub(crate) fn gradient(&self, p: Point3) -> Vector3 {
+        let d = self.offset(p);
+        let s = d.length_squared();
+        if s >= self.radius2 {
+            return Vector3::ZERO;
+        }
+        let slope = self.strength * self.kernel.derivative_normalized(s * self.inverse_radius2) * self.inverse_radius2;
+        d * (2.0 * slope)
+    }
+
     /// The primitive's field and gradient at p.
     #[inline(always)]
     pub(crate) fn value_and_gradient(&self, p: Point3) -> (f64, Vector3) {

@@ -140,6 +140,7 @@ proptest! {
             let (f0, g0) = b.sum_and_gradient(*p);
             prop_assert_eq!(f.to_bits(), f0.to_bits());
             prop_assert_eq!(g.to_array().map(f64::to_bits), g0.to_array().map(f64::to_bits));
+            prop_assert_eq!(b.gradient_over(&ids, *p).to_array().map(f64::to_bits), g0.to_array().map(f64::to_bits));
         }
     }
 

@@ -83,7 +83,7 @@ impl Ctx<'_> {
                 let mut q = self.point(p);
                 q[axis] += t * self.h[axis];
                 let n = if self.normals {
-                    let g = -b.sum_and_gradient_over(ids, q).1;
+                    let g = -b.gradient_over(ids, q);
                     g.try_normalize().map_or(Vec3::ZERO, |g| g.as_vec3())
                 } else {
                     Vec3::ZERO
@@ -184,16 +184,24 @@ impl BrickOut {
     }
 }
 
-/// A brick task's working memory: dense per-lattice-point tables for one brick, reused.
+/// What a brick's table holds for one lattice point (one cache access for all of it).
+#[derive(Clone, Copy, Debug, Default)]
+struct Slot {
+    /// The brick that sampled the point (the slot is stale unless it is the current one).
+    stamp: u32,
+    /// The f32 sample.
+    value: f32,
+    /// The vertex (or foreign code) of the edge from the point along each axis, or `NONE`.
+    edges: [u32; 3],
+}
+
+/// A brick task's working memory: a dense table of lattice points for one brick, reused.
 #[derive(Debug, Default)]
 pub(crate) struct Scratch {
-    /// Lattice points a side of the tables.
+    /// Lattice points a side of the table.
     side: usize,
-    stamp: Vec<u32>,
+    slots: Vec<Slot>,
     current: u32,
-    values: Vec<f32>,
-    /// The vertex (or foreign code) of the edge from each point along each axis.
-    edges: Vec<[u32; 3]>,
     /// The lists of primitives reaching the octants on the path being walked.
     arena: Vec<u32>,
     /// The points of a leaf being evaluated: slots, positions, values.
@@ -206,7 +214,7 @@ impl Scratch {
     /// The bytes of the tables for bricks of `brick` cells a side.
     pub(crate) fn bytes_for(brick: u32) -> u64 {
         let side = brick as u64 + 1;
-        side * side * side * (4 + 4 + 12)
+        side * side * side * std::mem::size_of::<Slot>() as u64
     }
 
     /// Readies the tables for a new brick of `side` points a side.
@@ -214,14 +222,12 @@ impl Scratch {
         if self.side != side {
             let n = side * side * side;
             self.side = side;
-            self.stamp = vec![0; n];
-            self.values = vec![0.0; n];
-            self.edges = vec![[NONE; 3]; n];
+            self.slots = vec![Slot::default(); n];
             self.current = 0;
         }
         self.current = self.current.wrapping_add(1);
         if self.current == 0 {
-            self.stamp.fill(0);
+            self.slots.fill(Slot::default());
             self.current = 1;
         }
     }
@@ -232,7 +238,7 @@ impl Scratch {
 pub(crate) fn mesh_brick(walk: &Walk<'_>, ctx: &Ctx<'_>, origin: [u32; 3], list: &[u32], s: &mut Scratch, out: &mut BrickOut) {
     out.clear(origin);
     s.begin(ctx.brick as usize + 1);
-    let Scratch { side, stamp, current, values, edges, arena, batch_slots, batch_points, batch_values } = s;
+    let Scratch { side, slots, current, arena, batch_slots, batch_points, batch_values } = s;
     arena.clear();
     arena.extend_from_slice(list);
     let mut m = BrickMesher {
@@ -240,10 +246,8 @@ pub(crate) fn mesh_brick(walk: &Walk<'_>, ctx: &Ctx<'_>, origin: [u32; 3], list:
         ctx,
         origin,
         side: *side,
-        stamp,
+        slots,
         current: *current,
-        values,
-        edges,
         batch_slots,
         batch_points,
         batch_values,
@@ -258,10 +262,8 @@ struct BrickMesher<'a, 'w> {
     ctx: &'a Ctx<'w>,
     origin: [u32; 3],
     side: usize,
-    stamp: &'a mut Vec<u32>,
+    slots: &'a mut Vec<Slot>,
     current: u32,
-    values: &'a mut Vec<f32>,
-    edges: &'a mut Vec<[u32; 3]>,
     batch_slots: &'a mut Vec<u32>,
     batch_points: &'a mut Vec<DVec3>,
     batch_values: &'a mut Vec<f64>,
@@ -318,9 +320,8 @@ impl BrickMesher<'_, '_> {
                 for x in 0..=n[0] {
                     let p = [o[0] + x, o[1] + y, o[2] + z];
                     let i = self.slot(p);
-                    if self.stamp[i] != self.current {
-                        self.stamp[i] = self.current;
-                        self.edges[i] = [NONE; 3];
+                    if self.slots[i].stamp != self.current {
+                        self.slots[i] = Slot { stamp: self.current, value: 0.0, edges: [NONE; 3] };
                         self.batch_slots.push(i as u32);
                         self.batch_points.push(ctx.point(p));
                     }
@@ -335,16 +336,16 @@ impl BrickMesher<'_, '_> {
                     b.sums_over(ids, self.batch_points, self.batch_values);
                     let tau = b.threshold();
                     for (&i, &f) in self.batch_slots.iter().zip(self.batch_values.iter()) {
-                        self.values[i as usize] = to_f32(tau - f);
+                        self.slots[i as usize].value = to_f32(tau - f);
                     }
                 }
                 None => {
                     for (&i, &p) in self.batch_slots.iter().zip(self.batch_points.iter()) {
-                        self.values[i as usize] = to_f32(ctx.field.value(p));
+                        self.slots[i as usize].value = to_f32(ctx.field.value(p));
                     }
                 }
             }
-            if let Some(k) = self.batch_slots.iter().position(|&i| self.values[i as usize].is_nan()) {
+            if let Some(k) = self.batch_slots.iter().position(|&i| self.slots[i as usize].value.is_nan()) {
                 let (s, side) = (self.batch_slots[k] as usize, self.side);
                 let local = [s % side, (s / side) % side, s / (side * side)];
                 self.out.error = Some(PolygonizeError::NonFinite {
@@ -365,13 +366,13 @@ impl BrickMesher<'_, '_> {
         let cells = (n[0] * n[1] * n[2]) as u64;
         {
             // one sign at every point: no cell of the leaf holds the surface
-            let first = self.values[base] <= 0.0;
+            let first = self.slots[base].value <= 0.0;
             let mut uniform = true;
             'scan: for z in 0..=n[2] as usize {
                 for y in 0..=n[1] as usize {
                     let row = base + side * (y + side * z);
                     for x in 0..=n[0] as usize {
-                        if (self.values[row + x] <= 0.0) != first {
+                        if (self.slots[row + x].value <= 0.0) != first {
                             uniform = false;
                             break 'scan;
                         }
@@ -388,7 +389,7 @@ impl BrickMesher<'_, '_> {
                 for x in 0..n[0] {
                     let at = base + x as usize + side * (y as usize + side * z as usize);
                     let corners = corner_offset.map(|k| at + k);
-                    let values = corners.map(|i| self.values[i]);
+                    let values = corners.map(|i| self.slots[i].value);
                     let mask = (0..8).fold(0usize, |m, k| m | ((values[k] <= 0.0) as usize) << k);
                     if mask == 0 || mask == 255 {
                         continue;
@@ -413,14 +414,14 @@ impl BrickMesher<'_, '_> {
             crossed &= crossed - 1;
             let [a, b] = EDGES[e].map(usize::from);
             let axis = e / 4;
-            let slot = self.edges[corners[a]][axis];
+            let slot = self.slots[corners[a]].edges[axis];
             id[e] = if slot != NONE {
                 slot
             } else {
                 let d = CORNERS[a];
                 let p = [cell[0] + d[0] as u32, cell[1] + d[1] as u32, cell[2] + d[2] as u32];
                 let v = self.new_edge_vertex(p, axis, values[a], values[b], ids);
-                self.edges[corners[a]][axis] = v;
+                self.slots[corners[a]].edges[axis] = v;
                 v
             };
         }

@@ -57,7 +57,7 @@ use crate::marching_cubes::{Progress, Reporter, field_vertex, fix_normals, split
 use crate::sparse::check_grid;
 use crate::{GridSpec, MeshOptions, PolygonizeError};
 use glam::{DVec3, Vec3};
-use isotrace_field::{Field, Interval, Primitive};
+use isotrace_field::{Field, Interval, Kernel, Primitive, Skeleton};
 use isotrace_geom::Aabb;
 use isotrace_mesh::Mesh;
 use rayon::prelude::*;
@@ -110,6 +110,8 @@ pub struct Octree {
     /// One working memory per thread.
     scratch: Vec<Mutex<Scratch>>,
     brick_index: LatticeMap,
+    /// The primitives as the walk bounds them.
+    reach: Vec<Reach>,
     stats: OctreeStats,
 }
 
@@ -124,6 +126,7 @@ impl Default for Octree {
             bricks: Vec::new(),
             scratch: Vec::new(),
             brick_index: LatticeMap::default(),
+            reach: Vec::new(),
             stats: OctreeStats::default(),
         }
     }
@@ -138,7 +141,60 @@ enum Bounder<'a> {
     /// down the tree, as in Bloomenthal and Wyvill's polygonizers), so that no index is searched
     /// per octant. The lists keep every primitive whose support meets the octant
     /// ([`Primitive::range_if_reaching`]), so a leaf's list also serves to evaluate the field there.
-    Blobby { threshold: f64, primitives: &'a [Primitive] },
+    Blobby { threshold: f64, primitives: &'a [Primitive], reach: &'a [Reach] },
+}
+
+/// A primitive as the walk bounds it: a ball's numbers at hand (no skeleton to match, no
+/// division), or a segment, bounded by [`Primitive::range_if_reaching`].
+#[derive(Clone, Copy, Debug)]
+struct Reach {
+    /// A ball's center (unused for a segment).
+    center: DVec3,
+    /// The squared support radius: beyond it the primitive is exactly 0.
+    support2: f64,
+    /// 1 / R², as the field's evaluation computes it (so that the bound's q = s / R² is rounded
+    /// as the samples' is).
+    inverse_radius2: f64,
+    strength: f64,
+    kernel: Kernel,
+    ball: bool,
+}
+
+impl Reach {
+    fn new(p: &Primitive) -> Self {
+        let (center, ball) = match p.skeleton {
+            Skeleton::Point(c) => (c, true),
+            Skeleton::Segment(a, _) => (a, false),
+        };
+        let support = p.kernel.support_radius(p.radius);
+        Self {
+            center,
+            support2: support * support,
+            inverse_radius2: 1.0 / (p.radius * p.radius),
+            strength: p.strength,
+            kernel: p.kernel,
+            ball,
+        }
+    }
+
+    /// The primitive's (min, max) over `b`, or `None` when its support misses `b` (as
+    /// [`Primitive::range_if_reaching`]; for a ball, each kernel value is taken at q = s · (1/R²),
+    /// the rounding of the samples, and the kernels decrease with q).
+    #[inline(always)]
+    fn range(&self, b: &Aabb, primitive: &Primitive) -> Option<(f64, f64)> {
+        if !self.ball {
+            return primitive.range_if_reaching(b);
+        }
+        let s0 = b.distance_squared_to(self.center);
+        if s0 >= self.support2 {
+            return None;
+        }
+        let s1 = b.max_distance_squared_to(self.center);
+        let hi = self.kernel.value_normalized(s0 * self.inverse_radius2);
+        let lo = self.kernel.value_normalized(s1 * self.inverse_radius2);
+        let a = self.strength;
+        Some(if a >= 0.0 { (a * lo, a * hi) } else { (a * hi, a * lo) })
+    }
 }
 
 /// The subdivision's fixed inputs.
@@ -180,11 +236,11 @@ impl Walk<'_> {
         let b = Aabb::new(point(origin), point(hi)).expanded(self.margin);
         let bounds = match self.bounder {
             Bounder::Field(field) => field.value_bounds(&b),
-            Bounder::Blobby { threshold, primitives } => {
+            Bounder::Blobby { threshold, primitives, reach } => {
                 let (mut lo, mut hi) = (0.0, 0.0);
                 for i in parent.start..parent.end {
                     let id = arena[i];
-                    if let Some((l, h)) = primitives[id as usize].range_if_reaching(&b) {
+                    if let Some((l, h)) = reach[id as usize].range(&b, &primitives[id as usize]) {
                         lo += l;
                         hi += h;
                         arena.push(id);
@@ -351,7 +407,10 @@ impl Octree {
         let (bounder, blobby) = match field {
             Field::Blobby(b) => {
                 self.arena.extend(0..b.primitives().len() as u32);
-                (Bounder::Blobby { threshold: b.threshold(), primitives: b.primitives() }, options.skip_by_bounds.then_some(b))
+                self.reach.clear();
+                self.reach.extend(b.primitives().iter().map(Reach::new));
+                let bounder = Bounder::Blobby { threshold: b.threshold(), primitives: b.primitives(), reach: &self.reach };
+                (bounder, options.skip_by_bounds.then_some(b))
             }
             other => (Bounder::Field(other), None),
         };
