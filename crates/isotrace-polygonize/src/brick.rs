@@ -298,6 +298,12 @@ impl BrickMesher<'_, '_> {
                 continue;
             }
             self.out.counts.octants += self.walk.tests() as u64;
+            if half <= self.ctx.leaf && self.walk.tests_leaves_by_taylor() {
+                if self.walk.leaf_may_cross(child, half, list, arena) {
+                    self.leaf(child, &arena[list.start..list.end]);
+                }
+                continue;
+            }
             let start = arena.len();
             if self.walk.may_cross(child, half, list, arena) {
                 self.descend(child, half, List { start, end: arena.len() }, arena);

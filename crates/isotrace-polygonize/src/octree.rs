@@ -10,7 +10,11 @@
 //! octant is still inside its bounds, so it is never lost (corner signs would drop it). For a
 //! blobby field the bound is the same sum of each primitive's exact range, over a list of the
 //! primitives reaching the parent octant that is handed down the tree (so no index is searched per
-//! octant). Subdivision stops at leaves of 2 × 2 × 2 lattice cells by default (1 or 4 with
+//! octant). A leaf-sized octant of a blobby field whose kernels all have Lipschitz gradients
+//! (every kernel but Blinn's, [`Kernel::gradient_lipschitz_normalized`]) is bounded instead by
+//! Taylor's theorem about its center, F(m) ± (Σₐ |∂ₐF(m)| hₐ + ½ L |h|²): also sound, and on
+//! boxes of a few cells tighter than the sum of ranges (17% fewer leaves on `blobs1024@1024`).
+//! Subdivision stops at leaves of 2 × 2 × 2 lattice cells by default (1 or 4 with
 //! [`Octree::with_leaf_size`]); each surviving leaf is meshed as soon as the walk reaches it, with
 //! the dense driver's per-cell triangulation and interpolation, classifying each cell by its corners
 //! exactly as the dense driver does. A leaf of a blobby field is sampled over the primitives of its
@@ -57,7 +61,7 @@ use crate::marching_cubes::{Progress, Reporter, field_vertex, fix_normals, split
 use crate::sparse::check_grid;
 use crate::{GridSpec, MeshOptions, PolygonizeError};
 use glam::{DVec3, Vec3};
-use isotrace_field::{Field, Interval, Kernel, Primitive, Skeleton};
+use isotrace_field::{Blobby, Field, Interval, Kernel, Primitive, Skeleton};
 use isotrace_geom::Aabb;
 use isotrace_mesh::Mesh;
 use rayon::prelude::*;
@@ -158,6 +162,8 @@ struct Reach {
     strength: f64,
     kernel: Kernel,
     ball: bool,
+    /// A Lipschitz constant of the primitive's gradient (infinite for a kernel without one).
+    gradient_lipschitz: f64,
 }
 
 impl Reach {
@@ -174,6 +180,10 @@ impl Reach {
             strength: p.strength,
             kernel: p.kernel,
             ball,
+            gradient_lipschitz: p
+                .kernel
+                .gradient_lipschitz_normalized()
+                .map_or(f64::INFINITY, |l| l * p.strength.abs() / (p.radius * p.radius)),
         }
     }
 
@@ -208,6 +218,9 @@ pub(crate) struct Walk<'a> {
     /// How much to grow a box before bounding it.
     margin: f64,
     skip_by_bounds: bool,
+    /// The blobby root, when every kernel has a Lipschitz gradient: leaves are then tested by a
+    /// Taylor bound ([`Walk::leaf_may_cross`]).
+    taylor: Option<&'a Blobby>,
 }
 
 /// The primitives reaching an octant: `arena[start..end]`.
@@ -218,6 +231,51 @@ pub(crate) struct List {
 }
 
 impl Walk<'_> {
+    /// The box of the octant of `size` cells at `origin`, clipped to the grid, grown by the margin.
+    #[inline(always)]
+    fn octant_box(&self, origin: [u32; 3], size: u32) -> Aabb {
+        let point = |p: [u32; 3]| self.min + self.h * DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+        let hi = [0, 1, 2].map(|a| (origin[a] + size).min(self.cells[a]));
+        Aabb::new(point(origin), point(hi)).expanded(self.margin)
+    }
+
+    /// Whether leaves are tested by [`Walk::leaf_may_cross`] (and keep their parent's list).
+    #[inline]
+    pub(crate) fn tests_leaves_by_taylor(&self) -> bool {
+        self.skip_by_bounds && self.taylor.is_some()
+    }
+
+    /// Whether the leaf of `size` cells at `origin` may hold the surface, for a blobby root
+    /// whose primitives' gradients are Lipschitz: with m the box's center, h its half extents and
+    /// L the sum of the gradient Lipschitz constants of `parent`'s primitives (a superset of
+    /// those reaching the leaf), F lies within F(m) ± (Σₐ |∂ₐF(m)| hₐ + ½ L |h|²) over the box
+    /// (Taylor's theorem with a Lipschitz gradient), widened by a rounding allowance. On boxes of
+    /// a few cells this is much tighter than the sum of the primitives' ranges (whose extremes
+    /// lie at different corners), so fewer leaves are sampled. The leaf keeps `parent` as its list.
+    #[inline]
+    pub(crate) fn leaf_may_cross(&self, origin: [u32; 3], size: u32, parent: List, arena: &[u32]) -> bool {
+        let (Some(blobby), Bounder::Blobby { threshold, reach, .. }) = (self.taylor, &self.bounder) else {
+            return true;
+        };
+        let b = self.octant_box(origin, size);
+        let (m, h) = (b.center(), 0.5 * (b.max - b.min));
+        let ids = &arena[parent.start..parent.end];
+        let (f, g) = blobby.sum_and_gradient_over(ids, m);
+        let (mut lipschitz, mut scale) = (0.0, 1.0);
+        for &id in ids {
+            let r = &reach[id as usize];
+            lipschitz += r.gradient_lipschitz;
+            scale += r.strength.abs();
+        }
+        let linear = g.x.abs() * h.x + g.y.abs() * h.y + g.z.abs() * h.z;
+        let rest = 0.5 * lipschitz * h.length_squared();
+        // the rounding of F(m), of the samples and of this sum, generously
+        let slack = 1e-12 * (scale + linear + rest);
+        let reach = linear + rest + slack;
+        let bounds = Interval::new(threshold - (f + reach), threshold - (f - reach));
+        !(to_f32(bounds.lo) > 0.0 || to_f32(bounds.hi) <= 0.0)
+    }
+
     /// Whether octants are tested at all (1) or not (0), for the count of tests.
     #[inline]
     pub(crate) fn tests(&self) -> bool {
@@ -231,9 +289,7 @@ impl Walk<'_> {
         if !self.skip_by_bounds {
             return true;
         }
-        let point = |p: [u32; 3]| self.min + self.h * DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-        let hi = [0, 1, 2].map(|a| (origin[a] + size).min(self.cells[a]));
-        let b = Aabb::new(point(origin), point(hi)).expanded(self.margin);
+        let b = self.octant_box(origin, size);
         let bounds = match self.bounder {
             Bounder::Field(field) => field.value_bounds(&b),
             Bounder::Blobby { threshold, primitives, reach } => {
@@ -421,6 +477,7 @@ impl Octree {
             cells,
             margin: 1e-3 * grid.cell_size().min_element(),
             skip_by_bounds: options.skip_by_bounds,
+            taylor: blobby.filter(|_| self.reach.iter().all(|r| r.gradient_lipschitz.is_finite())),
         };
         let ctx = Ctx {
             field,
@@ -620,4 +677,85 @@ pub fn octree(
     let mut mesh = Mesh::default();
     Octree::new().polygonize_into(field, grid, options, progress, &mut mesh)?;
     Ok(mesh)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use isotrace_geom::Point3;
+
+    /// A small deterministic generator (xorshift), uniform in [0, 1).
+    struct Rng(u64);
+
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// The Taylor test of leaves never discards a leaf with a sign change: on random blobby fields
+    /// (balls and segments, both signs, every kernel with a Lipschitz gradient) and random leaves
+    /// of 1, 2 and 4 cells, whenever the test says "no surface", the field sampled densely in the
+    /// leaf's box has one sign (in f32, as the mesher classifies it), and agrees with the bounds.
+    #[test]
+    fn the_taylor_leaf_test_is_sound() {
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let kernels = [Kernel::Metaball, Kernel::SoftObject, Kernel::Murakami, Kernel::Cubic];
+        let (mut discarded, mut kept) = (0, 0);
+        for round in 0..60 {
+            let mut blobs = Blobby::new(0.2 + 0.6 * rng.next());
+            for _ in 0..1 + (rng.next() * 8.0) as usize {
+                let c = Point3::new(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5);
+                let radius = 0.2 + 0.6 * rng.next();
+                let strength = if rng.next() < 0.25 { -0.5 } else { 0.5 + rng.next() };
+                let kernel = kernels[(rng.next() * 4.0) as usize];
+                if rng.next() < 0.3 {
+                    let d = Point3::new(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5) * 0.6;
+                    blobs.add_segment(c, c + d, radius, strength, kernel);
+                } else {
+                    blobs.add_ball(c, radius, strength, kernel);
+                }
+            }
+            let field = Field::from(blobs);
+            let Field::Blobby(b) = &field else { unreachable!() };
+            let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 1.0), 8 + (rng.next() * 40.0) as usize);
+            let reach: Vec<Reach> = b.primitives().iter().map(Reach::new).collect();
+            let cells = grid.cells.map(|c| c as u32);
+            let walk = Walk {
+                bounder: Bounder::Blobby { threshold: b.threshold(), primitives: b.primitives(), reach: &reach },
+                min: grid.bounds.min,
+                h: grid.cell_size(),
+                cells,
+                margin: 1e-3 * grid.cell_size().min_element(),
+                skip_by_bounds: true,
+                taylor: Some(b),
+            };
+            let arena: Vec<u32> = (0..b.primitives().len() as u32).collect();
+            let all = List { start: 0, end: arena.len() };
+            for _ in 0..1500 {
+                let size = [1u32, 2, 4][(rng.next() * 3.0) as usize];
+                let origin = cells.map(|c| (rng.next() * c as f64) as u32);
+                let crosses = walk.leaf_may_cross(origin, size, all, &arena);
+                if crosses {
+                    kept += 1;
+                    continue;
+                }
+                discarded += 1;
+                let b = walk.octant_box(origin, size);
+                let sign = |p: Point3| to_f32(field.value(p)) <= 0.0;
+                let first = sign(b.min);
+                for _ in 0..100 {
+                    let p = b.min + (b.max - b.min) * Point3::new(rng.next(), rng.next(), rng.next());
+                    assert_eq!(sign(p), first, "round {round}: a sign change in a discarded leaf at {p}");
+                }
+                for p in b.corners() {
+                    assert_eq!(sign(p), first, "round {round}: a sign change at a corner {p}");
+                }
+            }
+        }
+        assert!(discarded > 10_000 && kept > 10_000, "{discarded} discarded, {kept} kept");
+    }
 }

@@ -182,6 +182,26 @@ impl Kernel {
         self.slope(peak.clamp(r0, r1.min(radius)), radius)
     }
 
+    /// A Lipschitz constant of the gradient of x ↦ k(|x − c|², R) (unit strength) over all of
+    /// space, divided by 1/R²: a bound on 2|K'(q)| + 4q|K''(q)| over q ∈ [0, 1], K the kernel as a
+    /// function of q = r²/R² (the Hessian is 2k'(s) I + 4k''(s) d dᵀ, d = x − c, s = |d|², and
+    /// the same bound holds with the squared distance to a segment, whose own Hessian has norm at
+    /// most 2). So ∇F is `lipschitz · strength / R²`-Lipschitz and a first-order Taylor bound over
+    /// a box holds. `None` for Blinn's kernel: truncated at R, its gradient jumps there.
+    ///
+    /// Bounds (sums of the two suprema, rounded up): soft object 44/9 + 4 · 289/216 < 10.25;
+    /// Murakami 4 + 8 = 12; cubic 6 + 6 = 12; Nishimura's metaball 6 + 9 = 15 (K'' = ¾ q^(−3/2)
+    /// past q = 1/9, where q K'' ≤ 9/4).
+    pub fn gradient_lipschitz_normalized(&self) -> Option<f64> {
+        match *self {
+            Kernel::Blinn { .. } => None,
+            Kernel::Metaball => Some(15.0),
+            Kernel::SoftObject => Some(10.25),
+            Kernel::Murakami => Some(12.0),
+            Kernel::Cubic => Some(12.0),
+        }
+    }
+
     /// The (min, max) of the kernel (unit strength) for r in [r0, r1]: (k(r1), k(r0)), since every
     /// kernel decreases monotonically.
     pub fn value_range(&self, r0: f64, r1: f64, radius: f64) -> (f64, f64) {

@@ -160,3 +160,39 @@ fn iso_distance_inverts_the_kernel() {
         assert!(k.iso_distance(-1.0, 0.5, 1.0).is_none());
     }
 }
+
+/// The gradient's Lipschitz bound holds: |∇k(x) − ∇k(y)| ≤ L |x − y| for pairs of points along
+/// rays and across the support's edge, k(|x|², R) of a ball at the origin, by sampling.
+#[test]
+fn gradient_lipschitz_bound_holds() {
+    for k in kernels() {
+        let Some(l) = k.gradient_lipschitz_normalized() else {
+            assert!(matches!(k, Kernel::Blinn { .. }));
+            continue;
+        };
+        for big_r in RADII {
+            let bound = l / (big_r * big_r);
+            let grad = |x: [f64; 3]| {
+                let s = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
+                let d = if s < big_r * big_r { k.derivative(s, big_r) } else { 0.0 };
+                x.map(|c| 2.0 * d * c)
+            };
+            let mut worst: f64 = 0.0;
+            for i in 0..4000 {
+                let t = i as f64 / 4000.0 * 1.2 * big_r;
+                let a = [t, 0.3 * t, -0.2 * t];
+                for step in [1e-4, 1e-3, 1e-2] {
+                    let h = step * big_r;
+                    for b in [[a[0] + h, a[1], a[2]], [a[0], a[1] + h, a[2]], [a[0] - 0.6 * h, a[1] + 0.8 * h, a[2]]] {
+                        let (ga, gb) = (grad(a), grad(b));
+                        let dg = ((ga[0] - gb[0]).powi(2) + (ga[1] - gb[1]).powi(2) + (ga[2] - gb[2]).powi(2)).sqrt();
+                        let dx = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+                        worst = worst.max(dg / dx);
+                    }
+                }
+            }
+            assert!(worst <= bound * (1.0 + 1e-9), "{k:?} R={big_r}: {worst} > {bound}");
+            assert!(worst >= 0.3 * bound, "{k:?} R={big_r}: bound {bound} loose vs {worst}");
+        }
+    }
+}
