@@ -298,7 +298,7 @@ impl BrickMesher<'_, '_> {
                 continue;
             }
             self.out.counts.octants += self.walk.tests() as u64;
-            if half <= self.ctx.leaf && self.walk.tests_leaves_by_taylor() {
+            if half <= self.ctx.leaf && self.walk.tests_leaves_by_taylor(list) {
                 if self.walk.leaf_may_cross(child, half, list, arena) {
                     self.leaf(child, &arena[list.start..list.end]);
                 }

@@ -95,6 +95,14 @@ pub const DEFAULT_LEAF_SIZE: u32 = 2;
 /// The default [`Octree::with_brick_size`]: 64 cells a side.
 pub const DEFAULT_BRICK_SIZE: u32 = 64;
 
+/// Leaves whose parent's list holds at least this many primitives are bounded by Taylor's theorem
+/// ([`Walk::leaf_may_cross`]), others by the sum of ranges: where several primitives overlap,
+/// their ranges' extremes lie at different corners and the sum is loose, while their gradients
+/// partly cancel; one or two are bounded nearly exactly by the sum. (On the `animate` workload,
+/// two metaballs, the sum of ranges keeps 488 leaves a frame against Taylor's 728; on
+/// `blobs1024@1024`, about 8 primitives a leaf, Taylor keeps 17% fewer.)
+const TAYLOR_MIN_PRIMITIVES: usize = 4;
+
 /// Meshes whose brick buffers exceed this many bytes do not keep them for the next mesh.
 const KEEP_BYTES: usize = 64 << 20;
 
@@ -239,10 +247,11 @@ impl Walk<'_> {
         Aabb::new(point(origin), point(hi)).expanded(self.margin)
     }
 
-    /// Whether leaves are tested by [`Walk::leaf_may_cross`] (and keep their parent's list).
+    /// Whether the leaves below an octant whose list is `parent` are tested by
+    /// [`Walk::leaf_may_cross`] (and keep the parent's list).
     #[inline]
-    pub(crate) fn tests_leaves_by_taylor(&self) -> bool {
-        self.skip_by_bounds && self.taylor.is_some()
+    pub(crate) fn tests_leaves_by_taylor(&self, parent: List) -> bool {
+        self.skip_by_bounds && self.taylor.is_some() && parent.end - parent.start >= TAYLOR_MIN_PRIMITIVES
     }
 
     /// Whether the leaf of `size` cells at `origin` may hold the surface, for a blobby root
