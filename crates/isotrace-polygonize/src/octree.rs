@@ -57,7 +57,7 @@
 
 use crate::brick::{BrickOut, Ctx, FOREIGN, Scratch, mesh_brick};
 use crate::lattice_map::{LatticeMap, point_key};
-use crate::marching_cubes::{Progress, Reporter, field_vertex, fix_normals, split_lengths, to_f32};
+use crate::marching_cubes::{Progress, Reporter, field_vertex, fix_normals, to_f32};
 use crate::sparse::check_grid;
 use crate::{GridSpec, MeshOptions, PolygonizeError};
 use glam::{DVec3, Vec3};
@@ -373,6 +373,44 @@ fn for_each_pair<A: Sync, B: Send>(items: &[A], outs: &mut [B], f: impl Fn(&A, &
     }
 }
 
+/// Fills `out` with the concatenation of the parts `part(0)`, `part(1)`, ... (`starts[b]` the
+/// first index of part `b`, `starts` ending with the total), each item `x` of part `b` written as
+/// `map(b, x)`. In parallel over the output (each thread finding the parts its range covers) when
+/// there are several threads and enough items, written once into the output's memory either way
+/// (no zero fill first: a fresh output is touched once, by the thread that writes it).
+fn gather<'a, S: Sync + 'a, T: Send>(
+    out: &mut Vec<T>,
+    starts: &[u64],
+    part: impl Fn(usize) -> &'a [S] + Sync,
+    map: impl Fn(usize, &S) -> T + Sync,
+) {
+    let total = starts.last().map_or(0, |&n| n as usize);
+    let parts = starts.len().saturating_sub(1);
+    if rayon::current_num_threads() == 1 || total < 1 << 16 {
+        out.clear();
+        out.reserve(total);
+        for b in 0..parts {
+            out.extend(part(b).iter().map(|x| map(b, x)));
+        }
+        return;
+    }
+    (0..total)
+        .into_par_iter()
+        .with_min_len(1 << 14)
+        .map_init(
+            || 0usize,
+            |b, g| {
+                let g64 = g as u64;
+                if !(starts[*b] <= g64 && g64 < starts[*b + 1]) {
+                    // the part holding g: the last whose start is at most g (empty parts skipped)
+                    *b = starts.partition_point(|&s| s <= g64) - 1;
+                }
+                map(*b, &part(*b)[g - starts[*b] as usize])
+            },
+        )
+        .collect_into_vec(out);
+}
+
 impl Octree {
     /// A polygonizer with empty buffers.
     pub fn new() -> Self {
@@ -613,34 +651,16 @@ impl Octree {
             return Err(PolygonizeError::TooLarge { cells: grid.cells, bytes: held + mesh_bytes, limit: options.max_bytes });
         }
 
-        // 4. the output, each brick's part copied (and its triangles renumbered) in parallel
-        mesh.positions.resize(edge_vertices as usize, Vec3::ZERO);
+        // 4. the output, each brick's part copied (and its triangles renumbered) in parallel,
+        // straight into the output's memory (no zero fill first: a fresh output is touched once)
+        gather(&mut mesh.positions, &vertex_base, |b| &bricks[b].positions, |_, &p| p);
         if ctx.normals {
-            mesh.normals.resize(edge_vertices as usize, Vec3::ZERO);
+            gather(&mut mesh.normals, &vertex_base, |b| &bricks[b].normals, |_, &n| n);
         }
-        mesh.triangles.resize(triangles as usize, [0; 3]);
-        {
-            let lengths = |f: fn(&BrickOut) -> usize| bricks.iter().map(f).collect::<Vec<_>>();
-            let positions = split_lengths(&mut mesh.positions, lengths(|b| b.positions.len()).into_iter());
-            let normals = if ctx.normals {
-                split_lengths(&mut mesh.normals, lengths(|b| b.normals.len()).into_iter())
-            } else {
-                (0..nb).map(|_| &mut [][..]).collect()
-            };
-            let tris = split_lengths(&mut mesh.triangles, lengths(|b| b.triangles.len()).into_iter());
-            let parts: Vec<_> = positions.into_iter().zip(normals).zip(tris).collect();
-            let jobs: Vec<(usize, &BrickOut)> = bricks.iter().enumerate().collect();
-            let mut parts = parts;
-            for_each_pair(&jobs, &mut parts, |&(i, b), ((p, n), t)| {
-                p.copy_from_slice(&b.positions);
-                n.copy_from_slice(&b.normals);
-                let base = vertex_base[i] as u32;
-                let r = &resolved[i];
-                for (out, tri) in t.iter_mut().zip(&b.triangles) {
-                    *out = tri.map(|c| if c & FOREIGN == 0 { c + base } else { r[(c & !FOREIGN) as usize] });
-                }
-            });
-        }
+        gather(&mut mesh.triangles, &triangle_base, |b| &bricks[b].triangles, |b, t| {
+            let base = vertex_base[b] as u32;
+            t.map(|c| if c & FOREIGN == 0 { c + base } else { resolved[b][(c & !FOREIGN) as usize] })
+        });
         mesh.positions.extend_from_slice(&extra_positions);
         mesh.normals.extend_from_slice(&extra_normals);
         let mut fallback: Vec<u32> = bricks
