@@ -314,6 +314,10 @@ impl BrickMesher<'_, '_> {
 
     /// Samples and meshes the leaf at `o`; `ids` are the primitives reaching it.
     fn leaf(&mut self, o: [u32; 3], ids: &[u32]) {
+        if self.out.error.is_some() {
+            // the first NaN is the one reported
+            return;
+        }
         let ctx = self.ctx;
         self.out.counts.leaves += 1;
         // cells of the leaf per axis, clipped to the grid
