@@ -86,10 +86,11 @@ pub struct OctreeStats {
     pub vertices: u64,
 }
 
-/// The default [`Octree::with_leaf_size`]: 2, which measured fastest on the `animate` workload
-/// (0.50 ms a frame, against 0.70 ms with leaves of 1 and 0.59 ms with leaves of 4): leaves of 1
-/// test four times as many octants (5,196 against 1,286 a frame) to save a third of the samples
-/// (3,614 against 5,611), and a test costs about two samples.
+/// The default [`Octree::with_leaf_size`]: 2. On `blobs1024@1024` (about 8 primitives reaching
+/// each leaf) it measured 1.23 s against 1.38 s with leaves of 4 and 2.15 s with leaves of 1 (which
+/// sample 13.6M points, not 23.3M, but test 25.9M octants, not 6.5M). With only two primitives
+/// (`animate`) an octant test costs more than the samples it saves, and leaves of 4 are faster
+/// (0.333 ms a frame against 0.367 ms; leaves of 1: 0.63 ms).
 pub const DEFAULT_LEAF_SIZE: u32 = 2;
 
 /// The default [`Octree::with_brick_size`]: 64 cells a side.
