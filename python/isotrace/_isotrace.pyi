@@ -119,8 +119,9 @@ class Scene:
         """The box to mesh: the scene's own, or a tight box around the surface."""
 
 class Mesh:
-    """An indexed triangle mesh. Its arrays are read-only numpy arrays, made on first access and
-    the same objects after (no copy per access): copy one (`mesh.vertices.copy()`) to change it."""
+    """An indexed triangle mesh. Its arrays are read-only numpy views of the mesh's own memory
+    (no copy at all), made on first access and the same objects after; they keep that memory
+    alive after the mesh is gone. Copy one (`mesh.vertices.copy()`) to change it."""
 
     def __init__(self, vertices: npt.ArrayLike, faces: npt.ArrayLike, normals: Optional[npt.ArrayLike] = None) -> None:
         """A mesh of your own arrays (for instance another library's, to check it with is_watertight()).
