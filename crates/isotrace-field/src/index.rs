@@ -67,6 +67,18 @@ impl Packed {
         self.strength * self.kernel.value_normalized(s * self.inverse_radius2)
     }
 
+    /// The primitive's gradient at p: [`Packed::value_and_gradient`]'s, without the value.
+    #[inline(always)]
+    pub(crate) fn gradient(&self, p: Point3) -> Vector3 {
+        let d = self.offset(p);
+        let s = d.length_squared();
+        if s >= self.radius2 {
+            return Vector3::ZERO;
+        }
+        let slope = self.strength * self.kernel.derivative_normalized(s * self.inverse_radius2) * self.inverse_radius2;
+        d * (2.0 * slope)
+    }
+
     /// The primitive's field and gradient at p.
     #[inline(always)]
     pub(crate) fn value_and_gradient(&self, p: Point3) -> (f64, Vector3) {
@@ -95,6 +107,8 @@ pub(crate) struct SupportGrid {
     starts: Vec<u32>,
     items: Vec<u32>,
     packed: Vec<Packed>,
+    /// Every primitive packed once, by id (for sums over a caller's list of primitives).
+    by_id: Vec<Packed>,
 }
 
 impl SupportGrid {
@@ -124,6 +138,7 @@ impl SupportGrid {
             starts: vec![0; dims[0] * dims[1] * dims[2] + 1],
             items: Vec::new(),
             packed: Vec::new(),
+            by_id: primitives.iter().map(Packed::new).collect(),
         };
         // Two passes: count, prefix-sum, fill.
         for pass in 0..2 {
@@ -177,6 +192,12 @@ impl SupportGrid {
         // floor wherever the clamp leaves the value, without a call to libm's floor
         let clamp = |v: f64, a: usize| (v as usize).min(self.dims[a] - 1);
         ([clamp(lo.x, 0), clamp(lo.y, 1), clamp(lo.z, 2)], [clamp(hi.x, 0), clamp(hi.y, 1), clamp(hi.z, 2)])
+    }
+
+    /// Primitive `id`, packed for evaluation.
+    #[inline(always)]
+    pub(crate) fn packed(&self, id: u32) -> &Packed {
+        &self.by_id[id as usize]
     }
 
     /// The primitives whose support may contain `p`.
