@@ -4,7 +4,9 @@
 //! 512, 10): 32 Wyvill soft-object balls of radius 0.45 with deterministic pseudo-random centers
 //! in [−0.6, 0.6]³, summed on an n³ grid over [−1, 1]³ (float32, C order), meshed at level 0.5
 //! with scikit-image's options ([`VolumeOptions::skimage`]: its normals and per-vertex values).
-//! Prints the best run's wall and CPU seconds and the mesh's size.
+//! Prints the best run's wall and CPU seconds and the mesh's size. With `RAW=path` the volume is
+//! read from that file instead (n³ little-endian float32 in C order, as numpy's
+//! `metaball_volume(n).tofile(path)` of bench/workloads.py writes it).
 
 use isotrace_polygonize::{VolumeOptions, marching_cubes_volume_ext};
 use rayon::prelude::*;
@@ -41,7 +43,13 @@ fn main() {
     let radius = 0.45f32;
     let axis: Vec<f32> = (0..n).map(|i| -1.0 + 2.0 * i as f32 / (n - 1) as f32).collect();
     let mut volume = vec![0f32; n * n * n];
-    volume.par_chunks_mut(n * n).enumerate().for_each(|(i, plane)| {
+    if let Some(path) = std::env::var_os("RAW") {
+        let bytes = std::fs::read(&path).expect("a readable RAW file");
+        assert_eq!(bytes.len(), 4 * n * n * n, "RAW must hold n³ float32");
+        volume = bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+    }
+    let generate = std::env::var_os("RAW").is_none();
+    volume.par_chunks_mut(n * n).enumerate().filter(|_| generate).for_each(|(i, plane)| {
         for (j, row) in plane.chunks_mut(n).enumerate() {
             for (k, v) in row.iter_mut().enumerate() {
                 let p = [axis[i], axis[j], axis[k]];

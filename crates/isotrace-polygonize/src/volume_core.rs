@@ -648,8 +648,9 @@ fn mesh_cell_row(
         // the cell's samples, in corner order
         let s: [f32; 8] = std::array::from_fn(|c| values[flat + offsets[c]]);
         let range = if want.values {
-            let hi = s.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-            let lo = s.iter().copied().fold(f32::INFINITY, f32::min);
+            // plain comparisons (one instruction each): the volume holds no NaN, or its mesh is refused
+            let hi = s.iter().copied().fold(f32::NEG_INFINITY, |m, x| if x > m { x } else { m });
+            let lo = s.iter().copied().fold(f32::INFINITY, |m, x| if x < m { x } else { m });
             hi - lo
         } else {
             0.0
