@@ -56,7 +56,8 @@ def volume(n):
         print(f"  {name}: isotrace.marching_cubes is not available in this build")
         return
     t, (v, f, _, _) = best(lambda: isotrace.marching_cubes(vol, W.ISO))
-    row(name, "isotrace.marching_cubes", t, len(f))
+    closed = isotrace.Mesh(v, f).is_watertight() if hasattr(isotrace, "Mesh") else None
+    row(name, "isotrace.marching_cubes", t, len(f), {True: "watertight", False: "NOT watertight", None: ""}[closed])
     measure = optional("skimage.measure")
     if measure is not None:
         from skimage import measure
