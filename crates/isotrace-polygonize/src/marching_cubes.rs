@@ -167,8 +167,6 @@ pub(crate) struct Extract<'a> {
     pub n: [usize; 3],
     /// Compute normals.
     pub normals: bool,
-    /// Reverse every triangle (the lattice-to-world map is a reflection).
-    pub flip: bool,
     /// The memory limit, and the bytes already held (the samples).
     pub max_bytes: u64,
     pub held_bytes: u64,
@@ -506,8 +504,7 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
                             v += 1;
                         }
                         for t in case.triangles {
-                            let [a, b, c] = t.map(|e| id[e as usize]);
-                            out[o] = if x.flip { [a, c, b] } else { [a, b, c] };
+                            out[o] = t.map(|e| id[e as usize]);
                             o += 1;
                         }
                     }
@@ -767,7 +764,7 @@ pub fn marching_cubes(
     extract(
         &src,
         rows,
-        &Extract { n, normals: options.normals, flip: false, max_bytes: options.max_bytes, held_bytes: held, progress: &reporter },
+        &Extract { n, normals: options.normals, max_bytes: options.max_bytes, held_bytes: held, progress: &reporter },
     )
 }
 
