@@ -12,8 +12,14 @@
 //! ```
 
 mod aabb;
+mod ray;
+#[cfg(test)]
+mod test_random;
+mod triangle;
 
 pub use aabb::Aabb;
+pub use ray::{PrecomputedRay, Ray};
+pub use triangle::{ShearedRay, Triangle, TriangleHit, intersect_reference};
 pub use glam;
 
 /// A point in space, in `f64` (field evaluation precision).

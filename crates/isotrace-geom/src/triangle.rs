@@ -1,0 +1,214 @@
+//! Triangles and the watertight ray-triangle test.
+//!
+//! The test follows Woop, Benthin and Wald, "Watertight Ray/Triangle Intersection" (JCGT 2(1), 2013).
+//! Per ray, [`ShearedRay`] picks `kz`, the axis of the largest `|direction|` component, and the two others
+//! `kx = kz + 1`, `ky = kx + 1` (mod 3), swapped when `direction[kz] < 0` so that the winding stays the
+//! same; it stores the shear `Sx = d[kx]/d[kz]`, `Sy = d[ky]/d[kz]`, `Sz = 1/d[kz]` that maps the ray onto
+//! the `+z` axis from the origin. Per triangle, the vertices are translated by the ray origin and sheared
+//! into that space, and the 2D edge functions `U, V, W` say on which side of each edge the ray passes.
+//! When an edge function is exactly zero it is recomputed in `f64`, where the products of `f32` values are
+//! exact, so its sign is the true sign of the `f32` inputs.
+//!
+//! Invariants (why it is watertight):
+//! - A vertex shared by two triangles is transformed by the same operations, so it lands on the same
+//!   sheared point in both; the edge function of a shared edge is then the same number with opposite sign
+//!   in the two triangles (it is an antisymmetric product of the same values), so a ray can never be
+//!   "outside" both.
+//! - Hits on an edge or vertex (an edge function of zero) count, for both facings; a ray through a shared
+//!   edge may therefore report both triangles, at the same `t`.
+//! - A degenerate (zero-area) triangle, an invalid ray ([`Ray::is_valid`]) or a ray in the triangle's
+//!   plane never hits, and nothing panics.
+//!
+//! Barycentrics: a hit's point is `(1 - u - v) * a + u * b + v * c`.
+//!
+//! ```
+//! use isotrace_geom::{Ray, ShearedRay, Triangle, Vec3f};
+//! let triangle = Triangle::new(Vec3f::new(-1.0, -1.0, 2.0), Vec3f::new(1.0, -1.0, 2.0), Vec3f::new(0.0, 1.0, 2.0));
+//! let ray = ShearedRay::new(&Ray::new(Vec3f::ZERO, Vec3f::Z));
+//! let hit = triangle.intersect(&ray).unwrap();
+//! assert_eq!(hit.t, 2.0);
+//! assert!((hit.u - 0.25).abs() < 1e-6 && (hit.v - 0.5).abs() < 1e-6);
+//! // The same ray from behind the triangle's other face also hits (no back-face culling).
+//! let back = ShearedRay::new(&Ray::new(Vec3f::new(0.0, 0.0, 4.0), -Vec3f::Z));
+//! assert_eq!(triangle.intersect(&back).unwrap().t, 2.0);
+//! ```
+
+use crate::{Aabb, Ray};
+use glam::Vec3;
+
+/// A triangle of `f32` vertices (mesh storage precision).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Triangle {
+    /// The first vertex (barycentric weight `1 - u - v`).
+    pub a: Vec3,
+    /// The second vertex (weight `u`).
+    pub b: Vec3,
+    /// The third vertex (weight `v`).
+    pub c: Vec3,
+}
+
+/// Where a ray meets a triangle: the ray parameter and the barycentrics of `b` and `c`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TriangleHit {
+    /// The ray parameter of the hit.
+    pub t: f32,
+    /// The barycentric weight of vertex `b`.
+    pub u: f32,
+    /// The barycentric weight of vertex `c`.
+    pub v: f32,
+}
+
+/// A ray with the per-ray part of the watertight test precomputed: axis permutation and shear.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShearedRay {
+    /// The ray's origin (vertices are translated by it before shearing).
+    pub origin: Vec3,
+    /// The axis of the largest `|direction|` component (the ray runs along it after shearing).
+    pub kz: usize,
+    /// The first of the two other axes (after the winding swap).
+    pub kx: usize,
+    /// The second of the two other axes (after the winding swap).
+    pub ky: usize,
+    /// The shear `(d[kx]/d[kz], d[ky]/d[kz], 1/d[kz])`.
+    pub shear: Vec3,
+    /// The smallest parameter that counts.
+    pub tmin: f32,
+    /// The largest parameter that counts.
+    pub tmax: f32,
+    /// False for an invalid ray, which hits nothing.
+    pub valid: bool,
+}
+
+impl ShearedRay {
+    /// Computes the permutation and shear of `ray`.
+    pub fn new(ray: &Ray) -> Self {
+        let d = ray.direction;
+        let a = d.abs();
+        let kz = if a.x >= a.y && a.x >= a.z {
+            0
+        } else if a.y >= a.z {
+            1
+        } else {
+            2
+        };
+        let mut kx = (kz + 1) % 3;
+        let mut ky = (kx + 1) % 3;
+        // Swapping kx and ky when the ray runs towards -kz keeps the triangles' winding.
+        if d[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        let valid = ray.is_valid();
+        let shear = if valid { Vec3::new(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]) } else { Vec3::ZERO };
+        Self { origin: ray.origin, kz, kx, ky, shear, tmin: ray.tmin, tmax: ray.tmax, valid }
+    }
+}
+
+impl Triangle {
+    /// The triangle with these vertices.
+    pub const fn new(a: Vec3, b: Vec3, c: Vec3) -> Self {
+        Self { a, b, c }
+    }
+
+    /// The (unnormalized) normal `(b - a) × (c - a)`, whose length is twice the area.
+    pub fn normal(&self) -> Vec3 {
+        (self.b - self.a).cross(self.c - self.a)
+    }
+
+    /// The area, computed in `f64`.
+    pub fn area(&self) -> f64 {
+        let (a, b, c) = (self.a.as_dvec3(), self.b.as_dvec3(), self.c.as_dvec3());
+        0.5 * (b - a).cross(c - a).length()
+    }
+
+    /// The bounding box of the vertices (exact: `f32` values are `f64` values).
+    pub fn bounds(&self) -> Aabb {
+        Aabb::from_points([self.a.as_dvec3(), self.b.as_dvec3(), self.c.as_dvec3()])
+    }
+
+    /// The point with barycentrics `(1 - u - v, u, v)`.
+    pub fn point_at(&self, u: f32, v: f32) -> Vec3 {
+        self.a * (1.0 - u - v) + self.b * u + self.c * v
+    }
+
+    /// The watertight intersection of `ray` with this triangle, either facing; `None` on a miss.
+    pub fn intersect(&self, ray: &ShearedRay) -> Option<TriangleHit> {
+        if !ray.valid {
+            return None;
+        }
+        let (kx, ky, kz) = (ray.kx, ray.ky, ray.kz);
+        let s = ray.shear;
+        // Vertices relative to the origin, then sheared so the ray is the +z axis from 0.
+        let a = self.a - ray.origin;
+        let b = self.b - ray.origin;
+        let c = self.c - ray.origin;
+        let ax = a[kx] - s.x * a[kz];
+        let ay = a[ky] - s.y * a[kz];
+        let bx = b[kx] - s.x * b[kz];
+        let by = b[ky] - s.y * b[kz];
+        let cx = c[kx] - s.x * c[kz];
+        let cy = c[ky] - s.y * c[kz];
+        // Edge functions: u for edge bc (weight of a), v for ca (weight of b), w for ab (weight of c).
+        let mut u = cx * by - cy * bx;
+        let mut v = ax * cy - ay * cx;
+        let mut w = bx * ay - by * ax;
+        if u == 0.0 || v == 0.0 || w == 0.0 {
+            // The products of two f32 are exact in f64, so the sign of each difference is exact.
+            let (ax, ay, bx, by, cx, cy) = (ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64);
+            u = (cx * by - cy * bx) as f32;
+            v = (ax * cy - ay * cx) as f32;
+            w = (bx * ay - by * ax) as f32;
+        }
+        // No back-face culling: a miss when the signs are mixed (zeros count as either sign).
+        if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+            return None;
+        }
+        let det = u + v + w;
+        if det == 0.0 || det.is_nan() {
+            return None;
+        }
+        let az = s.z * a[kz];
+        let bz = s.z * b[kz];
+        let cz = s.z * c[kz];
+        let t_scaled = u * az + v * bz + w * cz;
+        // Compare t_scaled / det with the range without dividing, with det's sign folded in.
+        let (t_signed, det_abs) = if det < 0.0 { (-t_scaled, -det) } else { (t_scaled, det) };
+        // Written so that a NaN anywhere is a miss.
+        if !(t_signed >= ray.tmin * det_abs && t_signed <= ray.tmax * det_abs) {
+            return None;
+        }
+        let reciprocal = 1.0 / det;
+        Some(TriangleHit { t: t_scaled * reciprocal, u: v * reciprocal, v: w * reciprocal })
+    }
+}
+
+/// The intersection of `ray` with the triangle `(a, b, c)` computed in `f64` by the Möller–Trumbore
+/// method: a reference for tests, not watertight. Returns `(t, u, v)` with the same conventions as
+/// [`TriangleHit`].
+pub fn intersect_reference(ray: &Ray, triangle: &Triangle) -> Option<(f64, f64, f64)> {
+    if !ray.is_valid() {
+        return None;
+    }
+    let o = ray.origin.as_dvec3();
+    let d = ray.direction.as_dvec3();
+    let (a, b, c) = (triangle.a.as_dvec3(), triangle.b.as_dvec3(), triangle.c.as_dvec3());
+    let e1 = b - a;
+    let e2 = c - a;
+    let p = d.cross(e2);
+    let det = e1.dot(p);
+    if det == 0.0 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = o - a;
+    let u = s.dot(p) * inv;
+    let q = s.cross(e1);
+    let v = d.dot(q) * inv;
+    let t = e2.dot(q) * inv;
+    let inside = u >= 0.0 && v >= 0.0 && u + v <= 1.0;
+    let in_range = t >= f64::from(ray.tmin) && t <= f64::from(ray.tmax);
+    (inside && in_range).then_some((t, u, v))
+}
+
+#[cfg(test)]
+#[path = "triangle_tests.rs"]
+mod tests;

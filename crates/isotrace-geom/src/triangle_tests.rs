@@ -1,0 +1,169 @@
+use super::*;
+use crate::test_random::SplitMix;
+
+/// The octahedron with vertices on the axes at distance `scale`, outward-wound, closed.
+fn octahedron(scale: f32, center: Vec3) -> (Vec<Vec3>, Vec<Triangle>) {
+    let v = [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z].map(|p| p * scale + center);
+    let faces = [[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
+    (v.to_vec(), faces.iter().map(|f| Triangle::new(v[f[0]], v[f[1]], v[f[2]])).collect())
+}
+
+/// A cube of `n × n` squares per face, each split into two triangles, with vertices shared exactly.
+fn subdivided_cube(n: usize, scale: f32, center: Vec3) -> (Vec<Vec3>, Vec<Triangle>) {
+    let mut vertices = Vec::new();
+    let mut triangles = Vec::new();
+    let coordinate = |i: usize| (i as f32 / n as f32 * 2.0 - 1.0) * scale;
+    for axis in 0..3 {
+        for side in [-1.0f32, 1.0] {
+            let (ua, va) = ((axis + 1) % 3, (axis + 2) % 3);
+            let point = |i: usize, j: usize| {
+                let mut p = Vec3::ZERO;
+                p[axis] = side * scale;
+                p[ua] = coordinate(i);
+                p[va] = coordinate(j);
+                p + center
+            };
+            for i in 0..n {
+                for j in 0..n {
+                    let (p00, p10, p01, p11) = (point(i, j), point(i + 1, j), point(i, j + 1), point(i + 1, j + 1));
+                    vertices.extend([p00, p10, p01, p11]);
+                    triangles.push(Triangle::new(p00, p10, p11));
+                    triangles.push(Triangle::new(p00, p11, p01));
+                }
+            }
+        }
+    }
+    (vertices, triangles)
+}
+
+fn hits(triangles: &[Triangle], ray: &Ray) -> Vec<TriangleHit> {
+    let sheared = ShearedRay::new(ray);
+    triangles.iter().filter_map(|t| t.intersect(&sheared)).collect()
+}
+
+/// Points on every edge of every triangle (vertices, midpoints, random points).
+fn edge_targets(triangles: &[Triangle], random: &mut SplitMix) -> Vec<Vec3> {
+    let mut targets = Vec::new();
+    for t in triangles {
+        for (p, q) in [(t.a, t.b), (t.b, t.c), (t.c, t.a)] {
+            targets.push(p);
+            targets.push((p + q) * 0.5);
+            let s = random.unit() as f32;
+            targets.push(p + (q - p) * s);
+        }
+    }
+    targets
+}
+
+#[test]
+fn closed_meshes_are_watertight_through_edges_and_vertices() {
+    let mut random = SplitMix(7);
+    let meshes = [
+        octahedron(1.0, Vec3::ZERO),
+        octahedron(3.7, Vec3::new(0.3, -1.1, 2.9)),
+        subdivided_cube(3, 1.0, Vec3::ZERO),
+        subdivided_cube(4, 2.3, Vec3::new(-5.0, 0.7, 0.1)),
+    ];
+    let mut rays = 0;
+    for (_, triangles) in &meshes {
+        let targets = edge_targets(triangles, &mut random);
+        let center = triangles.iter().fold(Vec3::ZERO, |s, t| s + t.a) / triangles.len() as f32;
+        for target in &targets {
+            // From the center and from random points near it, through the edge point.
+            for k in 0..4 {
+                let origin = if k == 0 { center } else { center + random.point_f32(-0.3, 0.3) };
+                let ray = Ray::new(origin, *target - origin);
+                assert!(!hits(triangles, &ray).is_empty(), "ray from inside slipped through: {ray:?}");
+                rays += 1;
+                // The line from outside through the same points must enter and leave.
+                let outside = Ray::new(origin - (*target - origin) * 20.0, *target - origin);
+                assert!(hits(triangles, &outside).len() >= 2, "ray from outside slipped through: {outside:?}");
+            }
+        }
+        // Random rays from inside.
+        for _ in 0..2000 {
+            let origin = center + random.point_f32(-0.3, 0.3);
+            let ray = Ray::new(origin, random.direction().as_vec3());
+            assert!(!hits(triangles, &ray).is_empty());
+        }
+    }
+    assert!(rays > 1000);
+}
+
+#[test]
+fn agrees_with_f64_reference_away_from_edges() {
+    let mut random = SplitMix(11);
+    let mut compared = 0;
+    for _ in 0..20000 {
+        let triangle = Triangle::new(random.point_f32(-2.0, 2.0), random.point_f32(-2.0, 2.0), random.point_f32(-2.0, 2.0));
+        let origin = random.point_f32(-4.0, 4.0);
+        // Half the rays aim at a random point of the plane near the triangle, so that many hit.
+        let direction = if random.unit() < 0.5 {
+            let (u, v) = (random.range(-0.2, 1.2) as f32, random.range(-0.2, 1.2) as f32);
+            (triangle.point_at(u, v) - origin) * random.range(0.1, 3.0) as f32
+        } else {
+            random.direction().as_vec3() * random.range(0.1, 3.0) as f32
+        };
+        let ray = Ray::new(origin, direction);
+        let reference = intersect_reference(&ray, &triangle);
+        let hit = triangle.intersect(&ShearedRay::new(&ray));
+        // Skip rays within a small margin of an edge (or nearly in the plane), where rounding decides.
+        if let Some((_, u, v)) = reference {
+            if u.min(v).min(1.0 - u - v) < 1e-4 {
+                continue;
+            }
+        }
+        let normal = triangle.normal().as_dvec3().normalize();
+        if normal.dot(ray.direction.as_dvec3().normalize()).abs() < 1e-3 || triangle.area() < 1e-3 {
+            continue;
+        }
+        if reference.is_none() {
+            // A reference miss near an edge: check the closest barycentric margin of the plane point.
+            if let Some(h) = hit {
+                let margin = h.u.min(h.v).min(1.0 - h.u - h.v);
+                assert!(margin < 1e-4, "hit {h:?} where the reference misses");
+            }
+            continue;
+        }
+        let (t, u, v) = reference.unwrap();
+        let h = hit.expect("reference hits away from edges");
+        assert!((f64::from(h.t) - t).abs() <= 1e-5 * t.abs().max(1.0), "t {} vs {t}", h.t);
+        assert!((f64::from(h.u) - u).abs() < 1e-4 && (f64::from(h.v) - v).abs() < 1e-4);
+        compared += 1;
+    }
+    assert!(compared > 2000, "{compared}");
+}
+
+#[test]
+fn degenerate_inputs_do_not_panic_and_miss() {
+    let triangle = Triangle::new(Vec3::new(-1.0, -1.0, 1.0), Vec3::new(1.0, -1.0, 1.0), Vec3::new(0.0, 1.0, 1.0));
+    for direction in [Vec3::ZERO, Vec3::splat(f32::NAN), Vec3::new(0.0, 0.0, f32::INFINITY)] {
+        assert_eq!(triangle.intersect(&ShearedRay::new(&Ray::new(Vec3::ZERO, direction))), None);
+    }
+    assert_eq!(triangle.intersect(&ShearedRay::new(&Ray::new(Vec3::splat(f32::NAN), Vec3::Z))), None);
+    // Zero-area triangles: a point and a segment.
+    let point = Triangle::new(Vec3::Z, Vec3::Z, Vec3::Z);
+    let segment = Triangle::new(Vec3::new(-1.0, 0.0, 1.0), Vec3::Z, Vec3::new(1.0, 0.0, 1.0));
+    for t in [point, segment] {
+        assert_eq!(t.intersect(&ShearedRay::new(&Ray::new(Vec3::ZERO, Vec3::Z))), None);
+        assert_eq!(t.area(), 0.0);
+    }
+    // A ray in the triangle's plane misses.
+    let in_plane = Ray::new(Vec3::new(-5.0, 0.0, 1.0), Vec3::X);
+    assert_eq!(triangle.intersect(&ShearedRay::new(&in_plane)), None);
+    // Range limits: behind the origin or beyond tmax is a miss; exactly at tmax is a hit.
+    assert_eq!(triangle.intersect(&ShearedRay::new(&Ray::new(Vec3::splat(0.0).with_z(2.0), Vec3::Z))), None);
+    assert_eq!(triangle.intersect(&ShearedRay::new(&Ray::with_range(Vec3::ZERO, Vec3::Z, 0.0, 0.5))), None);
+    assert!(triangle.intersect(&ShearedRay::new(&Ray::with_range(Vec3::ZERO, Vec3::Z, 0.0, 1.0))).is_some());
+}
+
+#[test]
+fn axis_parallel_rays_in_every_direction() {
+    let (_, triangles) = octahedron(1.0, Vec3::ZERO);
+    for axis in [Vec3::X, Vec3::Y, Vec3::Z, -Vec3::X, -Vec3::Y, -Vec3::Z] {
+        // Straight through a vertex from the center.
+        let h = hits(&triangles, &Ray::new(Vec3::ZERO, axis));
+        assert_eq!(h.len(), 4, "{axis}");
+        assert!(h.iter().all(|h| h.t == 1.0));
+    }
+}
