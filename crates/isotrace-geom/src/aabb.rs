@@ -2,8 +2,13 @@
 //!
 //! An [`Aabb`] is the closed box `[min, max]`. The empty box has `min = +inf`, `max = -inf`, so that
 //! [`Aabb::union`] with it is the identity and [`Aabb::is_empty`] is true.
+//!
+//! Ray tests: [`Aabb::ray_interval`] is the slab test (Kay and Kajiya 1986) computed in `f64` from an
+//! `f32` [`Ray`], with axis-parallel rays handled by an explicit branch (no `0 * inf`); the fast `f32`
+//! path for BVH nodes is [`CompactAabb::ray_interval`](crate::CompactAabb::ray_interval), on a box
+//! rounded outward by [`Aabb::to_compact`].
 
-use crate::{Point3, Vector3};
+use crate::{CompactAabb, Point3, Ray, Vector3};
 use glam::DVec3;
 
 /// The closed axis-aligned box `[min, max]` (empty when any `min > max`).
@@ -149,11 +154,70 @@ impl Aabb {
     pub fn diagonal(&self) -> f64 {
         self.size().length()
     }
+
+    /// The range `[t_enter, t_exit]` of ray parameters inside the closed box, clipped to the ray's
+    /// `[tmin, tmax]`; `None` when the ray misses, is invalid or the box is empty. A ray starting inside
+    /// gets `t_enter = tmin`. Computed in `f64` from the `f32` ray.
+    pub fn ray_interval(&self, ray: &Ray) -> Option<(f64, f64)> {
+        if !ray.is_valid() || self.is_empty() {
+            return None;
+        }
+        let origin = ray.origin.as_dvec3();
+        let direction = ray.direction.as_dvec3();
+        let (mut enter, mut exit) = (f64::from(ray.tmin), f64::from(ray.tmax));
+        for axis in 0..3 {
+            let (o, d) = (origin[axis], direction[axis]);
+            if d == 0.0 {
+                // Parallel to this slab: inside it for every t, or for none.
+                if o < self.min[axis] || o > self.max[axis] {
+                    return None;
+                }
+                continue;
+            }
+            let inverse = 1.0 / d;
+            let (mut near, mut far) = ((self.min[axis] - o) * inverse, (self.max[axis] - o) * inverse);
+            if near > far {
+                std::mem::swap(&mut near, &mut far);
+            }
+            enter = enter.max(near);
+            exit = exit.min(far);
+            if enter > exit {
+                return None;
+            }
+        }
+        Some((enter, exit))
+    }
+
+    /// This box in `f32`, rounded outward so that it holds the `f64` box (for compact BVH nodes).
+    pub fn to_compact(&self) -> CompactAabb {
+        CompactAabb::from_aabb(self)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::Vec3;
+
+    #[test]
+    fn ray_interval_axis_parallel_inside_and_invalid() {
+        let b = Aabb::around(DVec3::ZERO, 1.0);
+        // From inside: enters at tmin.
+        assert_eq!(b.ray_interval(&Ray::new(Vec3::ZERO, Vec3::X)), Some((0.0, 1.0)));
+        // Axis-parallel along a face (origin on the slab plane) counts as inside the closed box.
+        assert_eq!(b.ray_interval(&Ray::new(Vec3::new(-5.0, 1.0, 1.0), Vec3::X)), Some((4.0, 6.0)));
+        assert_eq!(b.ray_interval(&Ray::new(Vec3::new(-5.0, 1.5, 0.0), Vec3::X)), None);
+        // Negative zero direction components behave as zero.
+        assert_eq!(b.ray_interval(&Ray::new(Vec3::new(0.5, 0.0, 3.0), Vec3::new(-0.0, 0.0, -1.0))), Some((2.0, 4.0)));
+        // Behind the ray, and limited ranges.
+        assert_eq!(b.ray_interval(&Ray::new(Vec3::new(3.0, 0.0, 0.0), Vec3::X)), None);
+        assert_eq!(b.ray_interval(&Ray::with_range(Vec3::new(-3.0, 0.0, 0.0), Vec3::X, 0.0, 1.0)), None);
+        for bad in [Vec3::ZERO, Vec3::splat(f32::NAN)] {
+            assert_eq!(b.ray_interval(&Ray::new(Vec3::ZERO, bad)), None);
+        }
+        assert_eq!(Aabb::EMPTY.ray_interval(&Ray::new(Vec3::ZERO, Vec3::X)), None);
+        assert_eq!(Aabb::EVERYTHING.ray_interval(&Ray::new(Vec3::ZERO, Vec3::X)), Some((0.0, f64::INFINITY)));
+    }
 
     #[test]
     fn empty_is_union_identity() {

@@ -12,12 +12,14 @@
 //! ```
 
 mod aabb;
+mod compact_aabb;
 mod ray;
 #[cfg(test)]
 mod test_random;
 mod triangle;
 
 pub use aabb::Aabb;
+pub use compact_aabb::CompactAabb;
 pub use ray::{PrecomputedRay, Ray};
 pub use triangle::{ShearedRay, Triangle, TriangleHit, intersect_reference};
 pub use glam;
