@@ -14,6 +14,7 @@
 mod aabb;
 mod compact_aabb;
 mod ray;
+mod sphere;
 #[cfg(test)]
 mod test_random;
 mod triangle;
@@ -21,6 +22,7 @@ mod triangle;
 pub use aabb::Aabb;
 pub use compact_aabb::CompactAabb;
 pub use ray::{PrecomputedRay, Ray};
+pub use sphere::BoundingSphere;
 pub use triangle::{ShearedRay, Triangle, TriangleHit, intersect_reference};
 pub use glam;
 
