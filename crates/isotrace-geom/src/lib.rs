@@ -13,6 +13,8 @@
 
 mod aabb;
 mod compact_aabb;
+mod cylinder;
+mod eigen;
 mod ray;
 mod sphere;
 #[cfg(test)]
@@ -21,6 +23,7 @@ mod triangle;
 
 pub use aabb::Aabb;
 pub use compact_aabb::CompactAabb;
+pub use cylinder::BoundingCylinder;
 pub use ray::{PrecomputedRay, Ray};
 pub use sphere::BoundingSphere;
 pub use triangle::{ShearedRay, Triangle, TriangleHit, intersect_reference};
