@@ -130,7 +130,11 @@ impl BoundingCylinder {
         let axis = self.axis();
         let along = direction.dot(axis);
         let cap = if along >= 0.0 { self.end } else { self.start };
-        cap + (direction - axis * along).normalize_or_zero() * self.radius
+        // For a direction nearly along the axis the first projection is mostly cancellation noise,
+        // which need not be perpendicular; projecting again makes it so (any rim point is then a support).
+        let perpendicular = direction - axis * along;
+        let perpendicular = perpendicular - axis * perpendicular.dot(axis);
+        cap + perpendicular.normalize_or_zero() * self.radius
     }
 
     /// The exact bounding box (each cap disk reaches `r·√(1 − a_k²)` along axis `k`).

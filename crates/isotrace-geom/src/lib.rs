@@ -15,6 +15,7 @@ mod aabb;
 mod compact_aabb;
 mod cylinder;
 mod eigen;
+mod overlap;
 mod ray;
 mod sphere;
 #[cfg(test)]
@@ -24,6 +25,7 @@ mod triangle;
 pub use aabb::Aabb;
 pub use compact_aabb::CompactAabb;
 pub use cylinder::BoundingCylinder;
+pub use overlap::{BoundingVolume, gjk_distance_bounds};
 pub use ray::{PrecomputedRay, Ray};
 pub use sphere::BoundingSphere;
 pub use triangle::{ShearedRay, Triangle, TriangleHit, intersect_reference};
