@@ -187,7 +187,11 @@ impl BoundingCylinder {
                 return None;
             }
             let q = -(b + discriminant.sqrt().copysign(b));
-            let (mut t0, mut t1) = if q == 0.0 { (0.0, 0.0) } else { (q / a, (o_perp.length_squared() - r2) / q) };
+            let (mut t0, mut t1) = if q == 0.0 {
+                (0.0, 0.0)
+            } else {
+                (q / a, (o_perp.length_squared() - r2) / q)
+            };
             if t0 > t1 {
                 std::mem::swap(&mut t0, &mut t1);
             }
@@ -226,7 +230,11 @@ impl BoundingCylinder {
     /// This cylinder grown by `margin` in radius and at both ends.
     fn grown(&self, margin: f64) -> Self {
         let axis = self.axis();
-        BoundingCylinder::new(self.start - axis * margin, self.end + axis * margin, self.radius + margin)
+        BoundingCylinder::new(
+            self.start - axis * margin,
+            self.end + axis * margin,
+            self.radius + margin,
+        )
     }
 
     /// The two cap centers and `per_cap` points on each cap's rim.

@@ -47,7 +47,10 @@ impl Plane {
         if !(length > 0.0 && length.is_finite() && offset.is_finite()) {
             return None;
         }
-        Some(Self { normal: normal / length, offset: offset / length })
+        Some(Self {
+            normal: normal / length,
+            offset: offset / length,
+        })
     }
 
     /// The half-space through `point` whose inward normal is `normal` (normalized); `None` as for
@@ -96,7 +99,12 @@ impl Frustum {
         near: f64,
         far: f64,
     ) -> Option<Self> {
-        if !(eye.is_finite() && vertical_fov > 0.0 && vertical_fov < std::f64::consts::PI && aspect > 0.0 && aspect.is_finite()) {
+        if !(eye.is_finite()
+            && vertical_fov > 0.0
+            && vertical_fov < std::f64::consts::PI
+            && aspect > 0.0
+            && aspect.is_finite())
+        {
             return None;
         }
         if !(near >= 0.0 && near < far) {
@@ -117,7 +125,10 @@ impl Frustum {
             Plane::through(eye + forward * far, -forward)?
         } else {
             // No far clipping: a half-space holding everything (0 · p + 1 >= 0).
-            Plane { normal: -forward, offset: f64::INFINITY }
+            Plane {
+                normal: -forward,
+                offset: f64::INFINITY,
+            }
         };
         Some(Self {
             planes: [
@@ -156,11 +167,16 @@ impl Frustum {
                 return Visibility::Outside;
             }
             // Written so that a NaN (an infinite box, 0 · inf) is never called inside, nor culled.
-            if !(plane.signed_distance(nearest) >= 0.0) {
+            let nearest_distance = plane.signed_distance(nearest);
+            if nearest_distance.is_nan() || nearest_distance < 0.0 {
                 inside = false;
             }
         }
-        if inside { Visibility::Inside } else { Visibility::Intersecting }
+        if inside {
+            Visibility::Inside
+        } else {
+            Visibility::Intersecting
+        }
     }
 
     /// How much of `sphere` lies in the frustum (conservative; see the module page).
@@ -171,11 +187,15 @@ impl Frustum {
             if distance < -sphere.radius {
                 return Visibility::Outside;
             }
-            if !(distance >= sphere.radius) {
+            if distance.is_nan() || distance < sphere.radius {
                 inside = false;
             }
         }
-        if inside { Visibility::Inside } else { Visibility::Intersecting }
+        if inside {
+            Visibility::Inside
+        } else {
+            Visibility::Intersecting
+        }
     }
 
     /// True unless `aabb` is certainly outside: the culling test.

@@ -22,7 +22,16 @@ fn random_camera(random: &mut SplitMix) -> (Camera, Frustum) {
     let far = near + random.range(0.5, 20.0);
     let frustum = Frustum::perspective(eye, forward * 3.0, up_hint, fov, aspect, near, far).unwrap();
     let right = forward.cross(up_hint).normalize();
-    let camera = Camera { eye, forward, right, up: right.cross(forward), half_height: (0.5 * fov).tan(), aspect, near, far };
+    let camera = Camera {
+        eye,
+        forward,
+        right,
+        up: right.cross(forward),
+        half_height: (0.5 * fov).tan(),
+        aspect,
+        near,
+        far,
+    };
     (camera, frustum)
 }
 
@@ -141,8 +150,14 @@ fn degenerate_descriptions_and_inputs() {
         Plane::new(-DVec3::Z * 2.0, 2.0).unwrap(),
     ]);
     assert!(cube.contains(Point3::splat(0.5)) && !cube.contains(Point3::splat(1.5)));
-    assert_eq!(cube.classify_sphere(&BoundingSphere::new(Point3::splat(0.5), 0.5)), Visibility::Inside);
-    assert_eq!(cube.classify_sphere(&BoundingSphere::new(Point3::splat(0.5), 0.6)), Visibility::Intersecting);
+    assert_eq!(
+        cube.classify_sphere(&BoundingSphere::new(Point3::splat(0.5), 0.5)),
+        Visibility::Inside
+    );
+    assert_eq!(
+        cube.classify_sphere(&BoundingSphere::new(Point3::splat(0.5), 0.6)),
+        Visibility::Intersecting
+    );
     assert!(!cube.may_see_sphere(&BoundingSphere::new(Point3::splat(3.0), 0.5)));
     assert!(cube.may_see_aabb(&Aabb::around(Point3::ZERO, 0.1)));
 }

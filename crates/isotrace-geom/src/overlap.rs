@@ -92,7 +92,9 @@ impl BoundingVolume {
                 let r = a.radius + b.radius;
                 a.center.distance_squared(b.center) <= r * r
             }
-            (Sphere(s), Cylinder(c)) | (Cylinder(c), Sphere(s)) => c.distance_squared_to(s.center) <= s.radius * s.radius,
+            (Sphere(s), Cylinder(c)) | (Cylinder(c), Sphere(s)) => {
+                c.distance_squared_to(s.center) <= s.radius * s.radius
+            }
             (Box(b), Cylinder(_)) | (Cylinder(_), Box(b)) if b.is_empty() => false,
             _ => {
                 let both = self.bounds().union(&other.bounds());
@@ -179,7 +181,7 @@ pub fn gjk_distance_bounds(
         if lower > stop_above || distance - lower <= tolerance * 1e-3 {
             return (lower, distance);
         }
-        if simplex.iter().any(|p| *p == w) {
+        if simplex.contains(&w) {
             return (lower, distance);
         }
         simplex.push(w);
@@ -210,7 +212,12 @@ fn closest_on_simplex(points: &[DVec3]) -> (DVec3, Vec<DVec3>) {
 
 /// The points whose barycentric weight is not zero.
 fn keep(points: &[DVec3], weights: &[f64]) -> Vec<DVec3> {
-    points.iter().zip(weights).filter(|(_, w)| **w > 0.0).map(|(p, _)| *p).collect()
+    points
+        .iter()
+        .zip(weights)
+        .filter(|(_, w)| **w > 0.0)
+        .map(|(p, _)| *p)
+        .collect()
 }
 
 fn closest_on_segment(a: DVec3, b: DVec3) -> (DVec3, [f64; 2]) {
@@ -286,7 +293,10 @@ fn closest_on_tetrahedron(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> (DVec3, Vec
         let outside = normal.dot(-p) * normal.dot(opposite - p) < 0.0;
         if flat || outside {
             let (x, w) = closest_on_triangle(p, q, r);
-            if best.as_ref().is_none_or(|(y, _)| x.length_squared() < y.length_squared()) {
+            if best
+                .as_ref()
+                .is_none_or(|(y, _)| x.length_squared() < y.length_squared())
+            {
                 best = Some((x, keep(&[p, q, r], &w)));
             }
         }

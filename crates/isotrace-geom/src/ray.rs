@@ -43,12 +43,22 @@ pub struct Ray {
 impl Ray {
     /// The ray from `origin` along `direction` with the range `[0, +inf]`.
     pub const fn new(origin: Vec3, direction: Vec3) -> Self {
-        Self { origin, direction, tmin: 0.0, tmax: f32::INFINITY }
+        Self {
+            origin,
+            direction,
+            tmin: 0.0,
+            tmax: f32::INFINITY,
+        }
     }
 
     /// The ray from `origin` along `direction` restricted to `[tmin, tmax]`.
     pub const fn with_range(origin: Vec3, direction: Vec3, tmin: f32, tmax: f32) -> Self {
-        Self { origin, direction, tmin, tmax }
+        Self {
+            origin,
+            direction,
+            tmin,
+            tmax,
+        }
     }
 
     /// The point at parameter `t`.
@@ -59,10 +69,7 @@ impl Ray {
     /// True when the ray can hit anything: finite origin, finite non-zero direction, a range with no
     /// NaN and `tmin <= tmax`.
     pub fn is_valid(&self) -> bool {
-        self.origin.is_finite()
-            && self.direction.is_finite()
-            && self.direction != Vec3::ZERO
-            && self.tmin <= self.tmax
+        self.origin.is_finite() && self.direction.is_finite() && self.direction != Vec3::ZERO && self.tmin <= self.tmax
     }
 
     /// The form used by box tests: reciprocal direction and sign bits.

@@ -98,8 +98,21 @@ impl ShearedRay {
             std::mem::swap(&mut kx, &mut ky);
         }
         let valid = ray.is_valid();
-        let shear = if valid { Vec3::new(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]) } else { Vec3::ZERO };
-        Self { origin: ray.origin, kz, kx, ky, shear, tmin: ray.tmin, tmax: ray.tmax, valid }
+        let shear = if valid {
+            Vec3::new(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz])
+        } else {
+            Vec3::ZERO
+        };
+        Self {
+            origin: ray.origin,
+            kz,
+            kx,
+            ky,
+            shear,
+            tmin: ray.tmin,
+            tmax: ray.tmax,
+            valid,
+        }
     }
 }
 
@@ -177,7 +190,11 @@ impl Triangle {
             return None;
         }
         let reciprocal = 1.0 / det;
-        Some(TriangleHit { t: t_scaled * reciprocal, u: v * reciprocal, v: w * reciprocal })
+        Some(TriangleHit {
+            t: t_scaled * reciprocal,
+            u: v * reciprocal,
+            v: w * reciprocal,
+        })
     }
 }
 

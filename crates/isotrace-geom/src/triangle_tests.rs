@@ -4,8 +4,20 @@ use crate::test_random::SplitMix;
 /// The octahedron with vertices on the axes at distance `scale`, outward-wound, closed.
 fn octahedron(scale: f32, center: Vec3) -> (Vec<Vec3>, Vec<Triangle>) {
     let v = [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z].map(|p| p * scale + center);
-    let faces = [[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
-    (v.to_vec(), faces.iter().map(|f| Triangle::new(v[f[0]], v[f[1]], v[f[2]])).collect())
+    let faces = [
+        [0, 2, 4],
+        [2, 1, 4],
+        [1, 3, 4],
+        [3, 0, 4],
+        [2, 0, 5],
+        [1, 2, 5],
+        [3, 1, 5],
+        [0, 3, 5],
+    ];
+    (
+        v.to_vec(),
+        faces.iter().map(|f| Triangle::new(v[f[0]], v[f[1]], v[f[2]])).collect(),
+    )
 }
 
 /// A cube of `n × n` squares per face, each split into two triangles, with vertices shared exactly.
@@ -71,13 +83,23 @@ fn closed_meshes_are_watertight_through_edges_and_vertices() {
         for target in &targets {
             // From the center and from random points near it, through the edge point.
             for k in 0..4 {
-                let origin = if k == 0 { center } else { center + random.point_f32(-0.3, 0.3) };
+                let origin = if k == 0 {
+                    center
+                } else {
+                    center + random.point_f32(-0.3, 0.3)
+                };
                 let ray = Ray::new(origin, *target - origin);
-                assert!(!hits(triangles, &ray).is_empty(), "ray from inside slipped through: {ray:?}");
+                assert!(
+                    !hits(triangles, &ray).is_empty(),
+                    "ray from inside slipped through: {ray:?}"
+                );
                 rays += 1;
                 // The line from outside through the same points must enter and leave.
                 let outside = Ray::new(origin - (*target - origin) * 20.0, *target - origin);
-                assert!(hits(triangles, &outside).len() >= 2, "ray from outside slipped through: {outside:?}");
+                assert!(
+                    hits(triangles, &outside).len() >= 2,
+                    "ray from outside slipped through: {outside:?}"
+                );
             }
         }
         // Random rays from inside.
@@ -95,7 +117,11 @@ fn agrees_with_f64_reference_away_from_edges() {
     let mut random = SplitMix(11);
     let mut compared = 0;
     for _ in 0..20000 {
-        let triangle = Triangle::new(random.point_f32(-2.0, 2.0), random.point_f32(-2.0, 2.0), random.point_f32(-2.0, 2.0));
+        let triangle = Triangle::new(
+            random.point_f32(-2.0, 2.0),
+            random.point_f32(-2.0, 2.0),
+            random.point_f32(-2.0, 2.0),
+        );
         let origin = random.point_f32(-4.0, 4.0);
         // Half the rays aim at a random point of the plane near the triangle, so that many hit.
         let direction = if random.unit() < 0.5 {
@@ -108,10 +134,10 @@ fn agrees_with_f64_reference_away_from_edges() {
         let reference = intersect_reference(&ray, &triangle);
         let hit = triangle.intersect(&ShearedRay::new(&ray));
         // Skip rays within a small margin of an edge (or nearly in the plane), where rounding decides.
-        if let Some((_, u, v)) = reference {
-            if u.min(v).min(1.0 - u - v) < 1e-4 {
-                continue;
-            }
+        if let Some((_, u, v)) = reference
+            && u.min(v).min(1.0 - u - v) < 1e-4
+        {
+            continue;
         }
         let normal = triangle.normal().as_dvec3().normalize();
         if normal.dot(ray.direction.as_dvec3().normalize()).abs() < 1e-3 || triangle.area() < 1e-3 {
@@ -127,7 +153,11 @@ fn agrees_with_f64_reference_away_from_edges() {
         }
         let (t, u, v) = reference.unwrap();
         let h = hit.expect("reference hits away from edges");
-        assert!((f64::from(h.t) - t).abs() <= 1e-5 * t.abs().max(1.0), "t {} vs {t}", h.t);
+        assert!(
+            (f64::from(h.t) - t).abs() <= 1e-5 * t.abs().max(1.0),
+            "t {} vs {t}",
+            h.t
+        );
         assert!((f64::from(h.u) - u).abs() < 1e-4 && (f64::from(h.v) - v).abs() < 1e-4);
         compared += 1;
     }
@@ -136,11 +166,21 @@ fn agrees_with_f64_reference_away_from_edges() {
 
 #[test]
 fn degenerate_inputs_do_not_panic_and_miss() {
-    let triangle = Triangle::new(Vec3::new(-1.0, -1.0, 1.0), Vec3::new(1.0, -1.0, 1.0), Vec3::new(0.0, 1.0, 1.0));
+    let triangle = Triangle::new(
+        Vec3::new(-1.0, -1.0, 1.0),
+        Vec3::new(1.0, -1.0, 1.0),
+        Vec3::new(0.0, 1.0, 1.0),
+    );
     for direction in [Vec3::ZERO, Vec3::splat(f32::NAN), Vec3::new(0.0, 0.0, f32::INFINITY)] {
-        assert_eq!(triangle.intersect(&ShearedRay::new(&Ray::new(Vec3::ZERO, direction))), None);
+        assert_eq!(
+            triangle.intersect(&ShearedRay::new(&Ray::new(Vec3::ZERO, direction))),
+            None
+        );
     }
-    assert_eq!(triangle.intersect(&ShearedRay::new(&Ray::new(Vec3::splat(f32::NAN), Vec3::Z))), None);
+    assert_eq!(
+        triangle.intersect(&ShearedRay::new(&Ray::new(Vec3::splat(f32::NAN), Vec3::Z))),
+        None
+    );
     // Zero-area triangles: a point and a segment.
     let point = Triangle::new(Vec3::Z, Vec3::Z, Vec3::Z);
     let segment = Triangle::new(Vec3::new(-1.0, 0.0, 1.0), Vec3::Z, Vec3::new(1.0, 0.0, 1.0));
@@ -152,9 +192,19 @@ fn degenerate_inputs_do_not_panic_and_miss() {
     let in_plane = Ray::new(Vec3::new(-5.0, 0.0, 1.0), Vec3::X);
     assert_eq!(triangle.intersect(&ShearedRay::new(&in_plane)), None);
     // Range limits: behind the origin or beyond tmax is a miss; exactly at tmax is a hit.
-    assert_eq!(triangle.intersect(&ShearedRay::new(&Ray::new(Vec3::splat(0.0).with_z(2.0), Vec3::Z))), None);
-    assert_eq!(triangle.intersect(&ShearedRay::new(&Ray::with_range(Vec3::ZERO, Vec3::Z, 0.0, 0.5))), None);
-    assert!(triangle.intersect(&ShearedRay::new(&Ray::with_range(Vec3::ZERO, Vec3::Z, 0.0, 1.0))).is_some());
+    assert_eq!(
+        triangle.intersect(&ShearedRay::new(&Ray::new(Vec3::splat(0.0).with_z(2.0), Vec3::Z))),
+        None
+    );
+    assert_eq!(
+        triangle.intersect(&ShearedRay::new(&Ray::with_range(Vec3::ZERO, Vec3::Z, 0.0, 0.5))),
+        None
+    );
+    assert!(
+        triangle
+            .intersect(&ShearedRay::new(&Ray::with_range(Vec3::ZERO, Vec3::Z, 0.0, 1.0)))
+            .is_some()
+    );
 }
 
 #[test]
