@@ -20,7 +20,8 @@
 //!
 //! ```
 //! use isotrace_geom::{Aabb, BoundingSphere, Frustum, Point3, Visibility};
-//! let frustum = Frustum::perspective(Point3::ZERO, -Point3::Z, Point3::Y, 60f64.to_radians(), 1.5, 0.1, 100.0).unwrap();
+//! let fov = 60f64.to_radians();
+//! let frustum = Frustum::perspective(Point3::ZERO, -Point3::Z, Point3::Y, fov, 1.5, 0.1, 100.0).unwrap();
 //! assert!(frustum.contains(Point3::new(0.0, 0.0, -10.0)));
 //! assert_eq!(frustum.classify_aabb(&Aabb::around(Point3::new(0.0, 0.0, -10.0), 1.0)), Visibility::Inside);
 //! assert_eq!(frustum.classify_aabb(&Aabb::around(Point3::new(0.0, 0.0, 10.0), 1.0)), Visibility::Outside);

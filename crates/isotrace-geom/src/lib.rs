@@ -1,5 +1,14 @@
-//! Geometry shared by every isotrace layer: the math types (re-exported from [glam]) and the
-//! axis-aligned bounding box [`Aabb`] that fields, polygonizers and (later) acceleration structures use.
+//! Geometry shared by every isotrace layer: the math types (re-exported from [glam]), the
+//! axis-aligned bounding box [`Aabb`] that fields, polygonizers and acceleration structures use, and
+//! the geometry of ray casting, collision and culling:
+//!
+//! - [`Ray`] (`f32`) and its slab-test form [`PrecomputedRay`]; [`CompactAabb`], an `f32` box rounded
+//!   outward for compact BVH nodes, with a conservative `f32` ray test;
+//! - [`Triangle`] and the watertight ray-triangle test of Woop, Benthin and Wald ([`ShearedRay`]);
+//! - bounding volumes [`BoundingSphere`] (Welzl and Ritter fits) and [`BoundingCylinder`] (principal
+//!   axis fit), each with fits to points and triangles, union and a ray interval test;
+//! - overlap tests between any two of box, sphere and cylinder ([`BoundingVolume`], GJK);
+//! - [`Frustum`] culling of boxes and spheres.
 //!
 //! Fields are evaluated in `f64` (so that value bounds and gradients can be tested tightly);
 //! meshes store `f32` positions. The aliases below say which is which.

@@ -217,3 +217,29 @@ fn axis_parallel_rays_in_every_direction() {
         assert!(h.iter().all(|h| h.t == 1.0));
     }
 }
+
+proptest::proptest! {
+    /// Octahedra with perturbed vertices (still closed and star-shaped around the center): rays from the
+    /// center through every vertex, edge midpoint and random edge point hit at least one triangle.
+    #[test]
+    fn perturbed_octahedra_are_watertight(
+        seed in 0u64..u64::MAX,
+        scale in 0.01f32..1000.0,
+        offset in proptest::array::uniform3(-1000.0f32..1000.0),
+    ) {
+        let mut random = SplitMix(seed);
+        let center = Vec3::from_array(offset);
+        let (_, mut triangles) = octahedron(scale, center);
+        // Move each of the six vertices by up to 30% of the scale, consistently in every triangle.
+        let vertices = [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z].map(|p| p * scale + center);
+        let moved = vertices.map(|p| p + random.point_f32(-0.3, 0.3) * scale);
+        let replace = |p: Vec3| moved[vertices.iter().position(|v| *v == p).unwrap()];
+        for t in &mut triangles {
+            *t = Triangle::new(replace(t.a), replace(t.b), replace(t.c));
+        }
+        for target in edge_targets(&triangles, &mut random) {
+            let ray = Ray::new(center, target - center);
+            proptest::prop_assert!(!hits(&triangles, &ray).is_empty(), "{:?}", ray);
+        }
+    }
+}
