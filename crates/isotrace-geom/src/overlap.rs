@@ -167,8 +167,8 @@ pub fn gjk_distance_bounds(
 ) -> (f64, f64) {
     // The support of A − B along d is support_a(d) − support_b(−d).
     let support = |d: DVec3| support_a(d) - support_b(-d);
-    let mut simplex: Vec<DVec3> = vec![support(DVec3::X)];
-    let mut v = simplex[0];
+    let mut simplex = Simplex::of(&[support(DVec3::X)]);
+    let mut v = simplex.points[0];
     let mut lower = 0.0f64;
     for _ in 0..GJK_MAX_STEPS {
         let distance = v.length();
@@ -181,22 +181,48 @@ pub fn gjk_distance_bounds(
         if lower > stop_above || distance - lower <= tolerance * 1e-3 {
             return (lower, distance);
         }
-        if simplex.contains(&w) {
+        if simplex.as_slice().contains(&w) {
             return (lower, distance);
         }
         simplex.push(w);
-        let (closest, kept) = closest_on_simplex(&simplex);
+        let (closest, kept) = closest_on_simplex(simplex.as_slice());
         simplex = kept;
         v = closest;
     }
     (lower, v.length())
 }
 
+/// At most four points of the Minkowski difference, without a heap allocation per GJK step.
+#[derive(Clone, Copy)]
+struct Simplex {
+    points: [DVec3; 4],
+    len: usize,
+}
+
+impl Simplex {
+    fn of(points: &[DVec3]) -> Self {
+        let mut simplex = Simplex { points: [DVec3::ZERO; 4], len: 0 };
+        for &p in points {
+            simplex.push(p);
+        }
+        simplex
+    }
+
+    fn push(&mut self, p: DVec3) {
+        self.points[self.len] = p;
+        self.len += 1;
+    }
+
+    fn as_slice(&self) -> &[DVec3] {
+        &self.points[..self.len]
+    }
+}
+
 /// The point of the simplex (1 to 4 points) closest to the origin, and the smallest sub-simplex
 /// holding it.
-fn closest_on_simplex(points: &[DVec3]) -> (DVec3, Vec<DVec3>) {
+fn closest_on_simplex(points: &[DVec3]) -> (DVec3, Simplex) {
     match *points {
-        [a] => (a, vec![a]),
+        [a] => (a, Simplex::of(&[a])),
         [a, b] => {
             let (p, w) = closest_on_segment(a, b);
             (p, keep(&[a, b], &w))
@@ -211,13 +237,14 @@ fn closest_on_simplex(points: &[DVec3]) -> (DVec3, Vec<DVec3>) {
 }
 
 /// The points whose barycentric weight is not zero.
-fn keep(points: &[DVec3], weights: &[f64]) -> Vec<DVec3> {
-    points
-        .iter()
-        .zip(weights)
-        .filter(|(_, w)| **w > 0.0)
-        .map(|(p, _)| *p)
-        .collect()
+fn keep(points: &[DVec3], weights: &[f64]) -> Simplex {
+    let mut kept = Simplex::of(&[]);
+    for (p, w) in points.iter().zip(weights) {
+        if *w > 0.0 {
+            kept.push(*p);
+        }
+    }
+    kept
 }
 
 fn closest_on_segment(a: DVec3, b: DVec3) -> (DVec3, [f64; 2]) {
@@ -282,11 +309,11 @@ fn closest_on_triangle(a: DVec3, b: DVec3, c: DVec3) -> (DVec3, [f64; 3]) {
 
 /// The closest point of a tetrahedron to the origin: the origin itself when inside, else the best of
 /// the faces the origin lies outside of (all faces for a flat tetrahedron).
-fn closest_on_tetrahedron(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> (DVec3, Vec<DVec3>) {
+fn closest_on_tetrahedron(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> (DVec3, Simplex) {
     let faces = [(a, b, c, d), (a, c, d, b), (a, d, b, c), (b, d, c, a)];
     let volume = (b - a).dot((c - a).cross(d - a));
     let flat = volume.abs() <= 1e-14 * (b - a).length() * (c - a).length() * (d - a).length();
-    let mut best: Option<(DVec3, Vec<DVec3>)> = None;
+    let mut best: Option<(DVec3, Simplex)> = None;
     for (p, q, r, opposite) in faces {
         let normal = (q - p).cross(r - p);
         // The origin is outside this face when it is on the other side from the opposite vertex.
@@ -301,7 +328,7 @@ fn closest_on_tetrahedron(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> (DVec3, Vec
             }
         }
     }
-    best.unwrap_or((DVec3::ZERO, vec![a, b, c, d]))
+    best.unwrap_or((DVec3::ZERO, Simplex::of(&[a, b, c, d])))
 }
 
 #[cfg(test)]

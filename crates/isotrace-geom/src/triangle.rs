@@ -17,7 +17,8 @@
 //! - Hits on an edge or vertex (an edge function of zero) count, for both facings; a ray through a shared
 //!   edge may therefore report both triangles, at the same `t`.
 //! - A degenerate (zero-area) triangle, an invalid ray ([`Ray::is_valid`]) or a ray in the triangle's
-//!   plane never hits, and nothing panics.
+//!   plane never hits, and nothing panics. A direction so small that `1 / d[kz]` overflows `f32` gives
+//!   `t` overflowing to `+inf` (a hit only when `tmax` is infinite).
 //!
 //! Barycentrics: a hit's point is `(1 - u - v) * a + u * b + v * c`.
 //!

@@ -188,6 +188,11 @@ fn degenerate_inputs_do_not_panic_and_miss() {
         assert_eq!(t.intersect(&ShearedRay::new(&Ray::new(Vec3::ZERO, Vec3::Z))), None);
         assert_eq!(t.area(), 0.0);
     }
+    // A direction so small that its reciprocal overflows: no panic, and any hit is (nearly) at infinity.
+    let tiny = Ray::new(Vec3::ZERO, Vec3::new(0.0, 0.0, 1e-40));
+    if let Some(hit) = triangle.intersect(&ShearedRay::new(&tiny)) {
+        assert!(hit.t >= 1e30, "{hit:?}");
+    }
     // A ray in the triangle's plane misses.
     let in_plane = Ray::new(Vec3::new(-5.0, 0.0, 1.0), Vec3::X);
     assert_eq!(triangle.intersect(&ShearedRay::new(&in_plane)), None);
