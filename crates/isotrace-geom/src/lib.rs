@@ -39,7 +39,7 @@ pub use frustum::{Frustum, Plane, Visibility};
 pub use overlap::{BoundingVolume, gjk_distance_bounds};
 pub use ray::{PrecomputedRay, Ray};
 pub use sphere::BoundingSphere;
-pub use triangle::{ShearedRay, Triangle, TriangleHit, intersect_reference};
+pub use triangle::{ShearedRay, Triangle, TriangleHit, ray_triangle_reference};
 pub use glam;
 
 /// A point in space, in `f64` (field evaluation precision).

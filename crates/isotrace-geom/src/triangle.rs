@@ -202,7 +202,7 @@ impl Triangle {
 /// The intersection of `ray` with the triangle `(a, b, c)` computed in `f64` by the Möller–Trumbore
 /// method: a reference for tests, not watertight. Returns `(t, u, v)` with the same conventions as
 /// [`TriangleHit`].
-pub fn intersect_reference(ray: &Ray, triangle: &Triangle) -> Option<(f64, f64, f64)> {
+pub fn ray_triangle_reference(ray: &Ray, triangle: &Triangle) -> Option<(f64, f64, f64)> {
     if !ray.is_valid() {
         return None;
     }

@@ -131,7 +131,7 @@ fn agrees_with_f64_reference_away_from_edges() {
             random.direction().as_vec3() * random.range(0.1, 3.0) as f32
         };
         let ray = Ray::new(origin, direction);
-        let reference = intersect_reference(&ray, &triangle);
+        let reference = ray_triangle_reference(&ray, &triangle);
         let hit = triangle.intersect(&ShearedRay::new(&ray));
         // Skip rays within a small margin of an edge (or nearly in the plane), where rounding decides.
         if let Some((_, u, v)) = reference
