@@ -1,0 +1,339 @@
+//! Binned SAH construction (Wald 2007, "On fast construction of SAH-based bounding volume
+//! hierarchies"), from primitive bounds and centroids only.
+//!
+//! Each node's primitives are sorted into `bins` equal slices of their centroids' extent along an
+//! axis; a sweep over the bin boundaries evaluates the surface area heuristic
+//! `cost = traversal_cost + (area_left · n_left + area_right · n_right) / area_node`
+//! and the cheapest boundary wins, unless making a leaf (`cost = n`) is cheaper and the node is small
+//! enough (`n <= max_leaf_size`). When every centroid of a node coincides (no binning possible), or
+//! the best split would leave one side empty, the node is split at the object median by index, so
+//! degenerate input still gives a tree of depth about log₂(n / max_leaf_size).
+//!
+//! Empty input gives the empty BVH; non-finite or inverted bounds, non-finite centroids and
+//! mismatched lengths are a [`BuildError`], never a panic.
+//!
+//! ```
+//! use isotrace_accel::bvh::{Bvh, BuildOptions, Quality};
+//! use isotrace_geom::{Aabb, Point3};
+//! let bounds: Vec<Aabb> = (0..100).map(|i| Aabb::around(Point3::new(i as f64, 0.0, 0.0), 0.4)).collect();
+//! let centroids: Vec<Point3> = bounds.iter().map(|b| b.center()).collect();
+//! for quality in [Quality::Fast, Quality::Medium, Quality::High] {
+//!     let options = BuildOptions::from(quality);
+//!     let bvh = Bvh::build(&bounds, &centroids, options).unwrap();
+//!     bvh.validate(&bounds).unwrap();
+//!     assert!(bvh.nodes.iter().all(|n| n.primitive_count() as usize <= options.max_leaf_size));
+//! }
+//! // NaN bounds are an error, not a panic.
+//! let bad = [Aabb::new(Point3::splat(f64::NAN), Point3::ONE)];
+//! assert!(Bvh::build(&bad, &[Point3::ZERO], Quality::Fast.into()).is_err());
+//! ```
+
+use super::node::{BvhNode, MAX_PRIMITIVES, round_outward};
+use super::Bvh;
+use isotrace_geom::{Aabb, Point3};
+
+/// Named build quality presets, from fastest build to fastest traversal.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Quality {
+    /// 8 bins along the widest centroid axis only, leaves up to 8 primitives.
+    Fast,
+    /// 32 bins on every axis (the usual binned SAH), leaves up to 4 primitives.
+    Medium,
+    /// 64 bins on every axis, leaves up to 2 primitives.
+    High,
+}
+
+/// Build parameters; start from a [`Quality`] preset (`BuildOptions::from(Quality::Medium)`) and
+/// adjust fields.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub struct BuildOptions {
+    /// SAH bins per axis (at least 2).
+    pub bins: usize,
+    /// Bin on all three axes (true) or only the widest centroid axis (false).
+    pub all_axes: bool,
+    /// The largest leaf: a node with more primitives is always split (at least 1).
+    pub max_leaf_size: usize,
+    /// The cost of visiting one node relative to testing one primitive, in the SAH.
+    pub traversal_cost: f64,
+}
+
+impl From<Quality> for BuildOptions {
+    fn from(quality: Quality) -> Self {
+        match quality {
+            Quality::Fast => Self { bins: 8, all_axes: false, max_leaf_size: 8, traversal_cost: 1.0 },
+            Quality::Medium => Self { bins: 32, all_axes: true, max_leaf_size: 4, traversal_cost: 1.0 },
+            Quality::High => Self { bins: 64, all_axes: true, max_leaf_size: 2, traversal_cost: 1.0 },
+        }
+    }
+}
+
+impl Default for BuildOptions {
+    fn default() -> Self {
+        Quality::Medium.into()
+    }
+}
+
+/// Why a BVH could not be built (or refitted).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum BuildError {
+    /// `bounds` and `centroids` have different lengths.
+    #[error("{bounds} bounds but {centroids} centroids")]
+    LengthMismatch {
+        /// The number of bounds.
+        bounds: usize,
+        /// The number of centroids.
+        centroids: usize,
+    },
+    /// A box has a NaN or infinite coordinate, or `min > max` on some axis.
+    #[error("primitive {index} has bounds that are not finite or are inverted: {bounds:?}")]
+    InvalidBounds {
+        /// The primitive.
+        index: usize,
+        /// Its bounds.
+        bounds: Aabb,
+    },
+    /// A centroid has a NaN or infinite coordinate.
+    #[error("primitive {index} has a centroid that is not finite: {centroid:?}")]
+    InvalidCentroid {
+        /// The primitive.
+        index: usize,
+        /// Its centroid.
+        centroid: Point3,
+    },
+    /// More primitives than a node can count ([`MAX_PRIMITIVES`]).
+    #[error("{count} primitives is more than the {MAX_PRIMITIVES} a BVH can hold")]
+    TooManyPrimitives {
+        /// The number of primitives given.
+        count: usize,
+    },
+    /// The options are unusable (fewer than 2 bins, a zero leaf size, a negative or NaN cost).
+    #[error("invalid build options: {0}")]
+    InvalidOptions(&'static str),
+}
+
+/// Checks one primitive's box: finite and not inverted.
+pub(super) fn check_bounds(index: usize, b: &Aabb) -> Result<(), BuildError> {
+    if b.is_finite() && !b.is_empty() { Ok(()) } else { Err(BuildError::InvalidBounds { index, bounds: *b }) }
+}
+
+/// One SAH bin: the box of its primitives and how many there are.
+#[derive(Clone, Copy)]
+struct Bin {
+    bounds: Aabb,
+    count: usize,
+}
+
+/// Half the surface area of a box (the SAH only compares ratios); 0 for an empty box.
+fn half_area(b: &Aabb) -> f64 {
+    if b.is_empty() {
+        return 0.0;
+    }
+    let d = b.size();
+    d.x * d.y + d.y * d.z + d.z * d.x
+}
+
+/// The chosen split of a node: primitives with centroid bin `< bin` go left, on `axis`.
+struct Split {
+    axis: usize,
+    bin: usize,
+    cost: f64,
+}
+
+impl Bvh {
+    /// Builds a BVH over primitives `0..bounds.len()` from their boxes and centroids.
+    ///
+    /// The builder never sees the primitives: only `bounds[i]` (must be finite and not inverted)
+    /// and `centroids[i]` (any finite point; usually the box center, sometimes a better one such as
+    /// a triangle's vertex mean). Empty input gives the empty BVH.
+    pub fn build(bounds: &[Aabb], centroids: &[Point3], options: BuildOptions) -> Result<Bvh, BuildError> {
+        if bounds.len() != centroids.len() {
+            return Err(BuildError::LengthMismatch { bounds: bounds.len(), centroids: centroids.len() });
+        }
+        if options.bins < 2 {
+            return Err(BuildError::InvalidOptions("bins must be at least 2"));
+        }
+        if options.max_leaf_size == 0 {
+            return Err(BuildError::InvalidOptions("max_leaf_size must be at least 1"));
+        }
+        if !(options.traversal_cost >= 0.0 && options.traversal_cost.is_finite()) {
+            return Err(BuildError::InvalidOptions("traversal_cost must be finite and non-negative"));
+        }
+        if bounds.len() > MAX_PRIMITIVES {
+            return Err(BuildError::TooManyPrimitives { count: bounds.len() });
+        }
+        for (index, b) in bounds.iter().enumerate() {
+            check_bounds(index, b)?;
+        }
+        for (index, c) in centroids.iter().enumerate() {
+            if !c.is_finite() {
+                return Err(BuildError::InvalidCentroid { index, centroid: *c });
+            }
+        }
+        if bounds.is_empty() {
+            return Ok(Bvh::default());
+        }
+
+        let mut indices: Vec<u32> = (0..bounds.len() as u32).collect();
+        // A binary tree with n leaves has 2n - 1 nodes; leaves hold at least one primitive.
+        let mut nodes: Vec<BvhNode> = Vec::with_capacity(2 * bounds.len() - 1);
+        nodes.push(BvhNode::zeroed_placeholder());
+        // (node, start, end) ranges of `indices` still to be made into subtrees.
+        let mut work = vec![(0usize, 0usize, bounds.len())];
+        let mut bins = vec![Bin { bounds: Aabb::EMPTY, count: 0 }; options.bins];
+        let mut right_areas = vec![0.0f64; options.bins];
+
+        while let Some((node, start, end)) = work.pop() {
+            let range = &mut indices[start..end];
+            let node_bounds = range.iter().fold(Aabb::EMPTY, |acc, &i| acc.union(&bounds[i as usize]));
+            let (min, max) = round_outward(&node_bounds);
+            let count = end - start;
+            let centroid_bounds = Aabb::from_points(range.iter().map(|&i| centroids[i as usize]));
+
+            let split = if count == 1 {
+                None
+            } else {
+                best_split(range, bounds, centroids, &centroid_bounds, &options, &mut bins, &mut right_areas)
+            };
+            let leaf_cost = count as f64;
+            let make_leaf = count == 1
+                || (count <= options.max_leaf_size
+                    && split.as_ref().is_none_or(|s| {
+                        options.traversal_cost + s.cost / half_area(&node_bounds).max(f64::MIN_POSITIVE) >= leaf_cost
+                    }));
+            if make_leaf {
+                nodes[node] = BvhNode::leaf(min, max, start as u32, count as u32);
+                continue;
+            }
+
+            let (axis, mid) = match split.and_then(|s| partition(range, centroids, &centroid_bounds, &options, &s)) {
+                Some(found) => found,
+                None => median_split(range, centroids, &centroid_bounds),
+            };
+            let left = nodes.len();
+            nodes.push(BvhNode::zeroed_placeholder());
+            nodes.push(BvhNode::zeroed_placeholder());
+            nodes[node] = BvhNode::interior(min, max, left as u32, axis as u32);
+            // Right pushed first so the left subtree is built (and laid out) first.
+            work.push((left + 1, start + mid, end));
+            work.push((left, start, start + mid));
+        }
+        Ok(Bvh { nodes, primitive_indices: indices })
+    }
+}
+
+impl BvhNode {
+    /// A node to be overwritten once its subtree is decided.
+    fn zeroed_placeholder() -> Self {
+        bytemuck::Zeroable::zeroed()
+    }
+}
+
+/// The bin of centroid coordinate `c` on an axis whose centroid extent starts at `lo` with
+/// `scale = bins / extent`.
+#[inline]
+fn bin_of(c: f64, lo: f64, scale: f64, bins: usize) -> usize {
+    (((c - lo) * scale) as usize).min(bins - 1)
+}
+
+/// The cheapest SAH split of `range` over the configured axes, or `None` when the centroids
+/// coincide on every axis considered.
+fn best_split(
+    range: &[u32],
+    bounds: &[Aabb],
+    centroids: &[Point3],
+    centroid_bounds: &Aabb,
+    options: &BuildOptions,
+    bins: &mut [Bin],
+    right_areas: &mut [f64],
+) -> Option<Split> {
+    let extent = centroid_bounds.size();
+    let widest = if extent.x >= extent.y && extent.x >= extent.z {
+        0
+    } else if extent.y >= extent.z {
+        1
+    } else {
+        2
+    };
+    let axes: &[usize] = if options.all_axes { &[0, 1, 2] } else { std::slice::from_ref(&[0, 1, 2][widest]) };
+    let nbins = options.bins;
+    let mut best: Option<Split> = None;
+    for &axis in axes {
+        if !(extent[axis] > 0.0) {
+            continue;
+        }
+        let lo = centroid_bounds.min[axis];
+        let scale = nbins as f64 / extent[axis];
+        bins.fill(Bin { bounds: Aabb::EMPTY, count: 0 });
+        for &i in range {
+            let b = &mut bins[bin_of(centroids[i as usize][axis], lo, scale, nbins)];
+            b.bounds = b.bounds.union(&bounds[i as usize]);
+            b.count += 1;
+        }
+        // right_areas[k] = area of bins k.. (for the boundary before bin k), swept from the right.
+        let mut acc = Aabb::EMPTY;
+        let mut right_counts = 0usize;
+        let mut right_count_at = vec![0usize; nbins];
+        for k in (1..nbins).rev() {
+            acc = acc.union(&bins[k].bounds);
+            right_counts += bins[k].count;
+            right_areas[k] = half_area(&acc);
+            right_count_at[k] = right_counts;
+        }
+        let mut left = Aabb::EMPTY;
+        let mut left_count = 0usize;
+        for k in 1..nbins {
+            left = left.union(&bins[k - 1].bounds);
+            left_count += bins[k - 1].count;
+            let right_count = right_count_at[k];
+            if left_count == 0 || right_count == 0 {
+                continue;
+            }
+            let cost = half_area(&left) * left_count as f64 + right_areas[k] * right_count as f64;
+            if best.as_ref().is_none_or(|b| cost < b.cost) {
+                best = Some(Split { axis, bin: k, cost });
+            }
+        }
+    }
+    best
+}
+
+/// Reorders `range` so the primitives left of `split` come first; returns the axis and the count
+/// on the left, or `None` when one side came out empty (rounding at a bin boundary).
+fn partition(
+    range: &mut [u32],
+    centroids: &[Point3],
+    centroid_bounds: &Aabb,
+    options: &BuildOptions,
+    split: &Split,
+) -> Option<(usize, usize)> {
+    let axis = split.axis;
+    let lo = centroid_bounds.min[axis];
+    let scale = options.bins as f64 / centroid_bounds.size()[axis];
+    let mut mid = 0;
+    for k in 0..range.len() {
+        if bin_of(centroids[range[k] as usize][axis], lo, scale, options.bins) < split.bin {
+            range.swap(k, mid);
+            mid += 1;
+        }
+    }
+    (mid > 0 && mid < range.len()).then_some((axis, mid))
+}
+
+/// Splits `range` in half by centroid along the widest centroid axis (by index order when all
+/// centroids coincide, which `select_nth_unstable_by` leaves as a valid arbitrary split).
+fn median_split(range: &mut [u32], centroids: &[Point3], centroid_bounds: &Aabb) -> (usize, usize) {
+    let extent = centroid_bounds.size();
+    let axis = if extent.x >= extent.y && extent.x >= extent.z {
+        0
+    } else if extent.y >= extent.z {
+        1
+    } else {
+        2
+    };
+    let mid = range.len() / 2;
+    range.select_nth_unstable_by(mid, |&a, &b| {
+        centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis]).then(a.cmp(&b))
+    });
+    (axis, mid)
+}

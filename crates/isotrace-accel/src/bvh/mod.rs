@@ -1,0 +1,71 @@
+//! Bounding volume hierarchy over primitives known only by their bounds and centroids.
+//!
+//! - [`build`](Bvh::build): binned SAH (Wald 2007, "On fast construction of SAH-based bounding volume
+//!   hierarchies"), quality chosen by a named [`Quality`] preset or a [`BuildOptions`].
+//! - [`node`](BvhNode): 32-byte `#[repr(C)]` Pod nodes, boxes rounded outward to `f32`.
+//! - traversal: [`Bvh::closest_hit`], [`Bvh::any_hit`], their `_with_stats` variants and the
+//!   parallel batch forms [`Bvh::closest_hits`], [`Bvh::any_hits`]; the caller intersects primitives
+//!   in a closure.
+//! - [`Bvh::refit`]: new bounds, same topology.
+//! - [`Bvh::validate`]: checks every structural invariant and reports the first one broken.
+//!
+//! Invariants (checked by `validate`): node 0 is the root; children come after their parent and
+//! every node but the root is the child of exactly one node; every child box lies inside its
+//! parent's; every primitive appears exactly once in the primitive index array; every leaf box holds
+//! its primitives' boxes.
+
+mod build;
+mod node;
+mod refit;
+mod traverse;
+mod validate;
+
+pub use build::{BuildError, BuildOptions, Quality};
+pub use node::{BvhNode, INTERIOR_FLAG, MAX_PRIMITIVES, round_down, round_outward, round_up};
+pub use traverse::{Hit, TraversalStats};
+pub use validate::ValidationError;
+
+/// A built BVH: the node array (root at 0) and the primitive index array its leaves point into.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Bvh {
+    /// The nodes, root first; empty for a BVH over no primitives.
+    pub nodes: Vec<BvhNode>,
+    /// Primitive indices, reordered by the build so each leaf's primitives are contiguous.
+    pub primitive_indices: Vec<u32>,
+}
+
+impl Bvh {
+    /// The number of primitives the BVH was built over.
+    pub fn primitive_count(&self) -> usize {
+        self.primitive_indices.len()
+    }
+
+    /// True for a BVH over no primitives (every query misses).
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// The depth of the tree: 0 when empty, 1 for a lone leaf.
+    pub fn depth(&self) -> usize {
+        if self.nodes.is_empty() {
+            return 0;
+        }
+        let mut depth = vec![0usize; self.nodes.len()];
+        depth[0] = 1;
+        let mut deepest = 1;
+        // Children come after their parent, so one forward pass sees every parent first.
+        for (i, node) in self.nodes.iter().enumerate() {
+            if !node.is_leaf() {
+                let left = node.left_child() as usize;
+                let child_depth = depth[i] + 1;
+                for child in [left, left + 1] {
+                    if let Some(d) = depth.get_mut(child) {
+                        *d = child_depth;
+                        deepest = deepest.max(*d);
+                    }
+                }
+            }
+        }
+        deepest
+    }
+}

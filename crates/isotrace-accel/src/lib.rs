@@ -1,0 +1,33 @@
+//! Acceleration structures for isotrace: builders that see only primitive bounds and centroids,
+//! and traversals that call back into the caller for the primitives themselves.
+//!
+//! The only structure so far is the bounding volume hierarchy in [`bvh`] (binned SAH build,
+//! 32-byte `#[repr(C)]` nodes, ordered closest-hit / any-hit traversal, refit, [`bvh::Bvh::validate`]).
+//! Rays are the local f32 [`Ray`] until `isotrace-geom` grows its own.
+//!
+//! ```
+//! use isotrace_accel::{Ray, bvh::{Bvh, Quality}};
+//! use isotrace_geom::{Aabb, Point3};
+//! use glam::Vec3;
+//!
+//! // Two unit boxes on the x axis; the primitives are the boxes themselves.
+//! let bounds = [Aabb::around(Point3::new(0.0, 0.0, 0.0), 0.5), Aabb::around(Point3::new(3.0, 0.0, 0.0), 0.5)];
+//! let centroids: Vec<Point3> = bounds.iter().map(|b| b.center()).collect();
+//! let bvh = Bvh::build(&bounds, &centroids, Quality::Medium.into()).unwrap();
+//! bvh.validate(&bounds).unwrap();
+//!
+//! let ray = Ray::new(Vec3::new(10.0, 0.0, 0.0), Vec3::new(-1.0, 0.0, 0.0), 0.0, f32::INFINITY);
+//! // Entry distance into primitive `prim`'s box (x faces only, enough for this ray).
+//! let hit = bvh.closest_hit(&ray, |prim, ray| {
+//!     let face = bounds[prim as usize].max.x as f32;
+//!     let t = ray.origin.x - face;
+//!     (t >= ray.tmin && t <= ray.tmax).then_some(t)
+//! });
+//! assert_eq!(hit.unwrap().primitive, 1);
+//! assert_eq!(hit.unwrap().t, 6.5);
+//! ```
+
+pub mod bvh;
+mod ray;
+
+pub use ray::Ray;
