@@ -1,0 +1,388 @@
+//! The generic test base every acceleration structure runs against: random and adversarial scenes
+//! of analytic spheres and boxes, adversarial rays, and brute force as ground truth.
+//!
+//! To add a structure, add its presets to [`all_structures`]; every test in `tests/` picks it up.
+
+// Each test binary uses a different part of the base.
+#![allow(dead_code)]
+
+use glam::{DVec3, Vec3};
+use isotrace_accel::bvh::{Bvh, BuildOptions, Hit, Quality};
+use isotrace_accel::Ray;
+use isotrace_geom::{Aabb, Point3};
+
+/// A primitive whose ray intersection the tests compute exactly (in `f64`).
+#[derive(Clone, Copy, Debug)]
+pub enum Shape {
+    /// A sphere.
+    Sphere { center: DVec3, radius: f64 },
+    /// A solid axis-aligned box (possibly flat on some axis).
+    Cuboid(Aabb),
+}
+
+impl Shape {
+    pub fn bounds(&self) -> Aabb {
+        match *self {
+            Shape::Sphere { center, radius } => Aabb::around(center, radius),
+            Shape::Cuboid(b) => b,
+        }
+    }
+
+    /// The first parameter in `[ray.tmin, ray.tmax]` where the ray is on or in the shape.
+    pub fn intersect(&self, ray: &Ray) -> Option<f32> {
+        let o = ray.origin.as_dvec3();
+        let d = ray.direction.as_dvec3();
+        let t = match *self {
+            Shape::Sphere { center, radius } => {
+                let oc = o - center;
+                let a = d.length_squared();
+                if !(a > 0.0) {
+                    return None;
+                }
+                let b = oc.dot(d);
+                let c = oc.length_squared() - radius * radius;
+                let disc = b * b - a * c;
+                if !(disc >= 0.0) {
+                    return None;
+                }
+                let s = disc.sqrt();
+                let (t0, t1) = ((-b - s) / a, (-b + s) / a);
+                // The first root inside the interval (entering or, from inside, leaving).
+                [t0, t1].into_iter().map(|t| t as f32).find(|&t| t >= ray.tmin && t <= ray.tmax)?
+            }
+            Shape::Cuboid(b) => {
+                let mut near = f64::from(ray.tmin);
+                let mut far = f64::from(ray.tmax);
+                for axis in 0..3 {
+                    if d[axis] == 0.0 {
+                        if o[axis] < b.min[axis] || o[axis] > b.max[axis] {
+                            return None;
+                        }
+                        continue;
+                    }
+                    let t1 = (b.min[axis] - o[axis]) / d[axis];
+                    let t2 = (b.max[axis] - o[axis]) / d[axis];
+                    near = near.max(t1.min(t2));
+                    far = far.min(t1.max(t2));
+                }
+                if !(near <= far) {
+                    return None;
+                }
+                let t = near as f32;
+                if t >= ray.tmin && t <= ray.tmax { t } else { return None }
+            }
+        };
+        Some(t)
+    }
+}
+
+/// A small deterministic generator (SplitMix64), so scenes are reproducible from a seed.
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in `[0, 1)`.
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+    pub fn point(&mut self, half: f64) -> DVec3 {
+        DVec3::new(self.range(-half, half), self.range(-half, half), self.range(-half, half))
+    }
+    pub fn direction(&mut self) -> DVec3 {
+        loop {
+            let p = self.point(1.0);
+            let l = p.length();
+            if l > 1e-3 && l <= 1.0 {
+                return p / l;
+            }
+        }
+    }
+}
+
+/// A scene: its shapes, their bounds and centroids.
+pub struct Scene {
+    pub name: String,
+    pub shapes: Vec<Shape>,
+    pub bounds: Vec<Aabb>,
+    pub centroids: Vec<Point3>,
+}
+
+impl Scene {
+    pub fn new(name: impl Into<String>, shapes: Vec<Shape>) -> Self {
+        let bounds: Vec<Aabb> = shapes.iter().map(Shape::bounds).collect();
+        let centroids = bounds.iter().map(Aabb::center).collect();
+        Self { name: name.into(), shapes, bounds, centroids }
+    }
+
+    /// `n` random spheres and boxes (some flat) in `[-10, 10]³`.
+    pub fn random(seed: u64, n: usize) -> Self {
+        let mut rng = Rng(seed);
+        let shapes = (0..n)
+            .map(|_| {
+                let center = rng.point(10.0);
+                if rng.below(2) == 0 {
+                    Shape::Sphere { center, radius: rng.range(0.05, 1.5) }
+                } else {
+                    let mut half = DVec3::new(rng.range(0.0, 1.5), rng.range(0.0, 1.5), rng.range(0.0, 1.5));
+                    if rng.below(8) == 0 {
+                        half[rng.below(3)] = 0.0;
+                    }
+                    Shape::Cuboid(Aabb::new(center - half, center + half))
+                }
+            })
+            .collect();
+        Self::new(format!("random(seed {seed}, n {n})"), shapes)
+    }
+
+    /// Shapes of different sizes all centered on one point: no SAH split exists.
+    pub fn equal_centroids(n: usize) -> Self {
+        let c = DVec3::new(1.0, -2.0, 0.5);
+        let shapes = (0..n)
+            .map(|i| {
+                let s = 0.1 + i as f64 * 0.07;
+                if i % 2 == 0 {
+                    Shape::Sphere { center: c, radius: s }
+                } else {
+                    Shape::Cuboid(Aabb::new(c - DVec3::new(s, 0.5 * s, 2.0 * s), c + DVec3::new(s, 0.5 * s, 2.0 * s)))
+                }
+            })
+            .collect();
+        Self::new(format!("equal centroids (n {n})"), shapes)
+    }
+
+    /// A grid of unit boxes touching face to face (shared faces, exact coordinates).
+    pub fn touching_boxes(side: usize) -> Self {
+        let mut shapes = Vec::new();
+        for x in 0..side {
+            for y in 0..side {
+                for z in 0..side {
+                    let min = DVec3::new(x as f64, y as f64, z as f64);
+                    if (x + y + z) % 3 != 0 {
+                        shapes.push(Shape::Cuboid(Aabb::new(min, min + DVec3::ONE)));
+                    }
+                }
+            }
+        }
+        Self::new(format!("touching boxes ({side}³ grid)"), shapes)
+    }
+
+    /// The scenes every structure is tested on.
+    pub fn standard_set() -> Vec<Scene> {
+        vec![
+            Scene::new("empty", vec![]),
+            Scene::random(1, 1),
+            Scene::random(2, 2),
+            Scene::random(3, 17),
+            Scene::random(4, 300),
+            Scene::random(5, 2000),
+            Scene::equal_centroids(1),
+            Scene::equal_centroids(40),
+            Scene::touching_boxes(5),
+        ]
+    }
+
+    /// The ground truth closest hit: the smallest `t` over all shapes.
+    pub fn brute_closest(&self, ray: &Ray) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        for (i, s) in self.shapes.iter().enumerate() {
+            if let Some(t) = s.intersect(ray)
+                && best.is_none_or(|b| t < b.t)
+            {
+                best = Some(Hit { primitive: i as u32, t });
+            }
+        }
+        best
+    }
+
+    /// The ground truth of occlusion.
+    pub fn brute_any(&self, ray: &Ray) -> bool {
+        self.shapes.iter().any(|s| s.intersect(ray).is_some())
+    }
+
+    /// Random, axis-parallel, inside-box, grazing and finite-interval rays for this scene.
+    pub fn rays(&self, seed: u64, count: usize) -> Vec<Ray> {
+        let mut rng = Rng(seed);
+        let mut rays = Vec::with_capacity(count);
+        let axes = [DVec3::X, DVec3::Y, DVec3::Z];
+        while rays.len() < count {
+            let kind = rng.below(6);
+            let b = if self.bounds.is_empty() { Aabb::around(DVec3::ZERO, 1.0) } else { self.bounds[rng.below(self.bounds.len())] };
+            let (o, d, tmin, tmax) = match kind {
+                // Random rays from around the scene.
+                0 => (rng.point(15.0), rng.direction(), 0.0, f64::INFINITY),
+                // Axis-parallel, sometimes from exactly a box's face plane.
+                1 => {
+                    let axis = rng.below(3);
+                    let mut o = rng.point(12.0);
+                    let other = (axis + 1 + rng.below(2)) % 3;
+                    if rng.below(2) == 0 {
+                        o[other] = if rng.below(2) == 0 { b.min[other] } else { b.max[other] };
+                    }
+                    let sign = if rng.below(2) == 0 { 1.0 } else { -1.0 };
+                    (o, axes[axis] * sign, 0.0, f64::INFINITY)
+                }
+                // From inside a primitive's box.
+                2 => {
+                    let o = b.min + (b.max - b.min) * DVec3::new(rng.unit(), rng.unit(), rng.unit());
+                    (o, rng.direction(), 0.0, f64::INFINITY)
+                }
+                // Grazing: in the plane of one of a box's faces, through the face.
+                3 => {
+                    let axis = rng.below(3);
+                    let mut target = b.center();
+                    target[axis] = if rng.below(2) == 0 { b.min[axis] } else { b.max[axis] };
+                    let mut d = rng.direction();
+                    d[axis] = 0.0;
+                    if d.length_squared() < 1e-6 {
+                        d = axes[(axis + 1) % 3];
+                    }
+                    let d = d.normalize();
+                    (target - d * 20.0, d, 0.0, f64::INFINITY)
+                }
+                // Along a box edge.
+                4 => {
+                    let axis = rng.below(3);
+                    let mut o = if rng.below(2) == 0 { b.min } else { b.max };
+                    o[axis] -= 25.0;
+                    (o, axes[axis], 0.0, f64::INFINITY)
+                }
+                // Finite intervals, including zero-length ones.
+                _ => {
+                    let tmin = rng.range(0.0, 10.0);
+                    let tmax = if rng.below(3) == 0 { tmin } else { tmin + rng.range(0.0, 10.0) };
+                    (rng.point(12.0), rng.direction(), tmin, tmax)
+                }
+            };
+            rays.push(Ray::new(o.as_vec3(), d.as_vec3(), tmin as f32, tmax as f32));
+        }
+        rays
+    }
+}
+
+/// Rays that are invalid (NaN, zero, infinite parts): every structure must miss them without panicking.
+pub fn invalid_rays() -> Vec<Ray> {
+    let nan = f32::NAN;
+    vec![
+        Ray::new(Vec3::ZERO, Vec3::ZERO, 0.0, f32::INFINITY),
+        Ray::new(Vec3::ZERO, Vec3::new(nan, 0.0, 1.0), 0.0, f32::INFINITY),
+        Ray::new(Vec3::splat(nan), Vec3::X, 0.0, f32::INFINITY),
+        Ray::new(Vec3::ZERO, Vec3::X, nan, f32::INFINITY),
+        Ray::new(Vec3::ZERO, Vec3::X, 0.0, nan),
+        Ray::new(Vec3::ZERO, Vec3::X, 2.0, 1.0),
+        Ray::new(Vec3::ZERO, Vec3::new(f32::INFINITY, 0.0, 0.0), 0.0, 1.0),
+        Ray::new(Vec3::new(f32::INFINITY, 0.0, 0.0), Vec3::X, 0.0, 1.0),
+    ]
+}
+
+/// What the test base needs from a structure (object safe, so presets of all structures sit in one list).
+pub trait UnderTest {
+    fn closest(&self, ray: &Ray, intersect: &dyn Fn(u32, &Ray) -> Option<f32>) -> Option<Hit>;
+    fn any(&self, ray: &Ray, intersect: &dyn Fn(u32, &Ray) -> Option<f32>) -> Option<Hit>;
+    fn closest_batch(&self, rays: &[Ray], out: &mut [Option<Hit>], intersect: &(dyn Fn(u32, &Ray) -> Option<f32> + Sync));
+    fn any_batch(&self, rays: &[Ray], out: &mut [bool], intersect: &(dyn Fn(u32, &Ray) -> Option<f32> + Sync));
+    fn refit(&mut self, bounds: &[Aabb]) -> Result<(), String>;
+    fn validate(&self, bounds: &[Aabb]) -> Result<(), String>;
+}
+
+impl UnderTest for Bvh {
+    fn closest(&self, ray: &Ray, intersect: &dyn Fn(u32, &Ray) -> Option<f32>) -> Option<Hit> {
+        self.closest_hit(ray, intersect)
+    }
+    fn any(&self, ray: &Ray, intersect: &dyn Fn(u32, &Ray) -> Option<f32>) -> Option<Hit> {
+        self.any_hit(ray, intersect)
+    }
+    fn closest_batch(&self, rays: &[Ray], out: &mut [Option<Hit>], intersect: &(dyn Fn(u32, &Ray) -> Option<f32> + Sync)) {
+        self.closest_hits(rays, out, intersect)
+    }
+    fn any_batch(&self, rays: &[Ray], out: &mut [bool], intersect: &(dyn Fn(u32, &Ray) -> Option<f32> + Sync)) {
+        self.any_hits(rays, out, intersect)
+    }
+    fn refit(&mut self, bounds: &[Aabb]) -> Result<(), String> {
+        Bvh::refit(self, bounds).map_err(|e| e.to_string())
+    }
+    fn validate(&self, bounds: &[Aabb]) -> Result<(), String> {
+        Bvh::validate(self, bounds).map_err(|e| e.to_string())
+    }
+}
+
+/// A named way to build a structure from bounds and centroids.
+pub type Builder = fn(&[Aabb], &[Point3]) -> Result<Box<dyn UnderTest>, String>;
+
+fn bvh_with(quality: Quality, bounds: &[Aabb], centroids: &[Point3]) -> Result<Box<dyn UnderTest>, String> {
+    Bvh::build(bounds, centroids, BuildOptions::from(quality)).map(|b| Box::new(b) as Box<dyn UnderTest>).map_err(|e| e.to_string())
+}
+
+/// Every structure and preset under test.
+pub fn all_structures() -> Vec<(&'static str, Builder)> {
+    vec![
+        ("bvh fast", |b, c| bvh_with(Quality::Fast, b, c)),
+        ("bvh medium", |b, c| bvh_with(Quality::Medium, b, c)),
+        ("bvh high", |b, c| bvh_with(Quality::High, b, c)),
+    ]
+}
+
+/// Checks one structure against brute force on `rays`: same hit (or an equally close one), `t`
+/// within 1e-5 relative, the same occlusion answer; invalid rays miss.
+pub fn check_agreement(structure: &dyn UnderTest, scene: &Scene, rays: &[Ray]) -> Result<(), String> {
+    let intersect = |prim: u32, ray: &Ray| scene.shapes[prim as usize].intersect(ray);
+    for (k, ray) in rays.iter().enumerate() {
+        let got = structure.closest(ray, &intersect);
+        let occluded = structure.any(ray, &intersect);
+        if !ray.is_valid() {
+            if got.is_some() || occluded.is_some() {
+                return Err(format!("invalid ray {k} {ray:?} hit {got:?} / {occluded:?}"));
+            }
+            continue;
+        }
+        let want = scene.brute_closest(ray);
+        match (want, got) {
+            (None, None) => {}
+            (Some(w), Some(g)) => {
+                let tolerance = 1e-5 * w.t.abs().max(1.0);
+                if (w.t - g.t).abs() > tolerance {
+                    return Err(format!("ray {k} {ray:?}: brute force {w:?}, structure {g:?}"));
+                }
+                // A different primitive is fine only when it is hit equally close (a tie).
+                if w.primitive != g.primitive {
+                    let t = scene.shapes[g.primitive as usize].intersect(ray);
+                    if t.is_none_or(|t| (t - w.t).abs() > tolerance) {
+                        return Err(format!("ray {k} {ray:?}: brute force {w:?}, structure {g:?} (t {t:?})"));
+                    }
+                }
+            }
+            (w, g) => return Err(format!("ray {k} {ray:?}: brute force {w:?}, structure {g:?}")),
+        }
+        if occluded.is_some() != want.is_some() {
+            return Err(format!("ray {k} {ray:?}: any hit {occluded:?}, brute force {want:?}"));
+        }
+        if let Some(h) = occluded
+            && scene.shapes[h.primitive as usize].intersect(ray).is_none()
+        {
+            return Err(format!("ray {k} {ray:?}: any hit reports {h:?}, which the ray misses"));
+        }
+    }
+    // Batches agree with single queries.
+    let mut batch = vec![None; rays.len()];
+    structure.closest_batch(rays, &mut batch, &intersect);
+    let mut batch_any = vec![false; rays.len()];
+    structure.any_batch(rays, &mut batch_any, &intersect);
+    for (k, ray) in rays.iter().enumerate() {
+        let single = structure.closest(ray, &intersect);
+        if batch[k] != single || batch_any[k] != structure.any(ray, &intersect).is_some() {
+            return Err(format!("ray {k} {ray:?}: batch {:?} / {} differs from single {single:?}", batch[k], batch_any[k]));
+        }
+    }
+    Ok(())
+}
