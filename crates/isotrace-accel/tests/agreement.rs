@@ -11,6 +11,9 @@ fn every_structure_agrees_with_brute_force_on_the_standard_scenes() {
     for scene in Scene::standard_set() {
         let mut rays = scene.rays(7, 1500);
         rays.extend(invalid_rays());
+        // The test means something only if many rays hit.
+        let hits = rays.iter().filter(|r| r.is_valid() && scene.brute_closest(r).is_some()).count();
+        assert!(scene.shapes.len() < 17 || hits * 5 > rays.len(), "{}: only {hits} of {} rays hit", scene.name, rays.len());
         for (name, build) in all_structures() {
             let structure = build(&scene.bounds, &scene.centroids).unwrap_or_else(|e| panic!("{name} on {}: {e}", scene.name));
             structure.validate(&scene.bounds).unwrap_or_else(|e| panic!("{name} on {}: {e}", scene.name));

@@ -68,6 +68,28 @@ impl From<Quality> for BuildOptions {
     }
 }
 
+impl BuildOptions {
+    /// These options with `bins` SAH bins per axis.
+    pub fn with_bins(self, bins: usize) -> Self {
+        Self { bins, ..self }
+    }
+
+    /// These options binning on all axes (`true`) or the widest only (`false`).
+    pub fn with_all_axes(self, all_axes: bool) -> Self {
+        Self { all_axes, ..self }
+    }
+
+    /// These options with leaves of at most `max_leaf_size` primitives.
+    pub fn with_max_leaf_size(self, max_leaf_size: usize) -> Self {
+        Self { max_leaf_size, ..self }
+    }
+
+    /// These options with SAH node traversal cost `traversal_cost` (relative to one primitive test).
+    pub fn with_traversal_cost(self, traversal_cost: f64) -> Self {
+        Self { traversal_cost, ..self }
+    }
+}
+
 impl Default for BuildOptions {
     fn default() -> Self {
         Quality::Medium.into()
@@ -259,7 +281,8 @@ fn best_split(
     let nbins = options.bins;
     let mut best: Option<Split> = None;
     for &axis in axes {
-        if !(extent[axis] > 0.0) {
+        // Centroids are finite, so the extent is too.
+        if extent[axis] <= 0.0 {
             continue;
         }
         let lo = centroid_bounds.min[axis];

@@ -36,13 +36,13 @@ impl Shape {
             Shape::Sphere { center, radius } => {
                 let oc = o - center;
                 let a = d.length_squared();
-                if !(a > 0.0) {
+                if a.is_nan() || a <= 0.0 {
                     return None;
                 }
                 let b = oc.dot(d);
                 let c = oc.length_squared() - radius * radius;
                 let disc = b * b - a * c;
-                if !(disc >= 0.0) {
+                if disc.is_nan() || disc < 0.0 {
                     return None;
                 }
                 let s = disc.sqrt();
@@ -65,7 +65,7 @@ impl Shape {
                     near = near.max(t1.min(t2));
                     far = far.min(t1.max(t2));
                 }
-                if !(near <= far) {
+                if near.is_nan() || far.is_nan() || near > far {
                     return None;
                 }
                 let t = near as f32;

@@ -1,0 +1,112 @@
+//! BVH-specific build properties: errors on bad input, degenerate input, leaf sizes, culling.
+
+mod testbase;
+
+use glam::Vec3;
+use isotrace_accel::Ray;
+use isotrace_accel::bvh::{BuildError, BuildOptions, Bvh, Quality, TraversalStats};
+use isotrace_geom::{Aabb, Point3};
+use testbase::Scene;
+
+const PRESETS: [Quality; 3] = [Quality::Fast, Quality::Medium, Quality::High];
+
+#[test]
+fn bad_input_is_an_error_not_a_panic() {
+    let good = Aabb::around(Point3::ZERO, 1.0);
+    let nan = Aabb::new(Point3::new(0.0, f64::NAN, 0.0), Point3::ONE);
+    let infinite = Aabb::new(Point3::ZERO, Point3::new(f64::INFINITY, 1.0, 1.0));
+    let inverted = Aabb::new(Point3::ONE, Point3::ZERO);
+    let options = BuildOptions::default();
+    for (bad, index) in [(nan, 1), (infinite, 1), (inverted, 1), (Aabb::EMPTY, 1)] {
+        let result = Bvh::build(&[good, bad], &[Point3::ZERO; 2], options);
+        assert!(matches!(result, Err(BuildError::InvalidBounds { index: i, .. }) if i == index), "{bad:?}: {result:?}");
+    }
+    let result = Bvh::build(&[good, good], &[Point3::ZERO, Point3::splat(f64::NAN)], options);
+    assert!(matches!(result, Err(BuildError::InvalidCentroid { index: 1, .. })), "{result:?}");
+    let result = Bvh::build(&[good, good], &[Point3::ZERO], options);
+    assert!(matches!(result, Err(BuildError::LengthMismatch { bounds: 2, centroids: 1 })), "{result:?}");
+    for broken in [
+        options.with_bins(1),
+        options.with_max_leaf_size(0),
+        options.with_traversal_cost(f64::NAN),
+    ] {
+        assert!(matches!(Bvh::build(&[good], &[Point3::ZERO], broken), Err(BuildError::InvalidOptions(_))));
+    }
+    // Refit checks its input the same way, and leaves the BVH as it was.
+    let mut bvh = Bvh::build(&[good, good], &[Point3::ZERO; 2], options).unwrap();
+    let before = bvh.clone();
+    assert!(bvh.refit(&[good, nan]).is_err());
+    assert!(bvh.refit(&[good]).is_err());
+    assert_eq!(bvh, before);
+}
+
+#[test]
+fn empty_input_gives_an_empty_bvh_that_misses() {
+    let bvh = Bvh::build(&[], &[], Quality::Medium.into()).unwrap();
+    assert!(bvh.is_empty());
+    assert_eq!(bvh.depth(), 0);
+    bvh.validate(&[]).unwrap();
+    let ray = Ray::new(Vec3::ZERO, Vec3::X, 0.0, f32::INFINITY);
+    let mut stats = TraversalStats::default();
+    assert_eq!(bvh.closest_hit_with_stats(&ray, &mut stats, |_, _| Some(1.0)), None);
+    assert_eq!(stats, TraversalStats::default());
+    let mut clone = bvh.clone();
+    clone.refit(&[]).unwrap();
+}
+
+#[test]
+fn leaves_respect_the_preset_and_degenerate_input_stays_shallow() {
+    for scene in [Scene::random(21, 3000), Scene::equal_centroids(1000)] {
+        for quality in PRESETS {
+            let options = BuildOptions::from(quality);
+            let bvh = Bvh::build(&scene.bounds, &scene.centroids, options).unwrap();
+            bvh.validate(&scene.bounds).unwrap();
+            assert!(bvh.nodes.iter().all(|n| (n.primitive_count() as usize) <= options.max_leaf_size), "{quality:?}");
+            // A median split at every level bounds the depth; SAH trees on random scenes are not much deeper.
+            let bound = 3 * (scene.shapes.len() as f64).log2().ceil() as usize;
+            assert!(bvh.depth() <= bound, "{quality:?} on {}: depth {} > {bound}", scene.name, bvh.depth());
+        }
+    }
+}
+
+#[test]
+fn node_boxes_are_conservative_for_coordinates_f32_cannot_hold() {
+    // 0.1 and 1/3 are not f32 numbers: the f32 box must still contain the f64 one.
+    let bounds = [Aabb::new(Point3::splat(0.1), Point3::splat(1.0 / 3.0)), Aabb::new(Point3::splat(-1e-30), Point3::splat(1e30))];
+    let centroids: Vec<Point3> = bounds.iter().map(Aabb::center).collect();
+    let bvh = Bvh::build(&bounds, &centroids, Quality::Medium.into()).unwrap();
+    bvh.validate(&bounds).unwrap();
+    for node in &bvh.nodes {
+        assert!(node.min.iter().chain(&node.max).all(|c| c.is_finite()));
+    }
+}
+
+#[test]
+fn the_bvh_culls_primitives_on_random_scenes() {
+    let scene = Scene::random(31, 5000);
+    let bvh = Bvh::build(&scene.bounds, &scene.centroids, Quality::High.into()).unwrap();
+    let rays = scene.rays(5, 2000);
+    let mut hits = vec![None; rays.len()];
+    let stats = bvh.closest_hits_with_stats(&rays, &mut hits, |p, r| scene.shapes[p as usize].intersect(r));
+    let per_ray = stats.primitives_tested as f64 / rays.len() as f64;
+    assert!(per_ray < 100.0, "{per_ray} primitives tested per ray of 5000: {stats:?}");
+    assert!(stats.nodes_visited > 0);
+    // Any hit stops early: never more work than closest hit.
+    for ray in rays.iter().take(200) {
+        let (mut closest, mut any) = (TraversalStats::default(), TraversalStats::default());
+        let intersect = |p: u32, r: &Ray| scene.shapes[p as usize].intersect(r);
+        bvh.closest_hit_with_stats(ray, &mut closest, intersect);
+        bvh.any_hit_with_stats(ray, &mut any, intersect);
+        assert!(any.primitives_tested <= closest.primitives_tested.max(1) || closest.primitives_tested == 0);
+    }
+}
+
+#[test]
+fn the_node_array_is_a_flat_pod_buffer() {
+    let scene = Scene::random(41, 100);
+    let bvh = Bvh::build(&scene.bounds, &scene.centroids, Quality::Medium.into()).unwrap();
+    let bytes: &[u8] = bytemuck::cast_slice(&bvh.nodes);
+    assert_eq!(bytes.len(), bvh.nodes.len() * 32);
+    let back: &[isotrace_accel::bvh::BvhNode] = bytemuck::cast_slice(bytes);
+    assert_eq!(back, &bvh.nodes[..]);
+}
