@@ -4,7 +4,7 @@ mod testbase;
 
 use glam::DVec3;
 use isotrace_geom::Aabb;
-use testbase::{Rng, Scene, Shape, all_structures, check_agreement, invalid_rays};
+use testbase::{Rng, Scene, Shape, all_structures, check_agreement, check_spatial_queries, invalid_rays};
 
 #[test]
 fn every_structure_agrees_with_brute_force_on_the_standard_scenes() {
@@ -44,6 +44,17 @@ fn refit_after_motion_validates_and_agrees_with_brute_force() {
             structure.validate(&scene.bounds).unwrap_or_else(|e| panic!("{name} step {step}: {e}"));
             let rays = scene.rays(100 + step, 1000);
             check_agreement(structure.as_ref(), &scene, &rays).unwrap_or_else(|e| panic!("{name} step {step}: {e}"));
+            check_spatial_queries(structure.as_ref(), &scene, step, 100).unwrap_or_else(|e| panic!("{name} step {step}: {e}"));
+        }
+    }
+}
+
+#[test]
+fn every_structure_agrees_with_brute_force_on_pairs_and_nearest() {
+    for scene in Scene::standard_set() {
+        for (name, build) in all_structures() {
+            let structure = build(&scene.bounds, &scene.centroids).unwrap();
+            check_spatial_queries(structure.as_ref(), &scene, 3, 300).unwrap_or_else(|e| panic!("{name} on {}: {e}", scene.name));
         }
     }
 }

@@ -6,7 +6,7 @@ use glam::{DVec3, Vec3};
 use isotrace_accel::Ray;
 use isotrace_geom::Aabb;
 use proptest::prelude::*;
-use testbase::{Scene, Shape, all_structures, check_agreement};
+use testbase::{Scene, Shape, all_structures, check_agreement, check_spatial_queries};
 
 fn coordinate() -> impl Strategy<Value = f64> {
     // Integers and halves often, so faces coincide and rays graze; any value otherwise.
@@ -46,6 +46,7 @@ proptest! {
             let structure = build(&scene.bounds, &scene.centroids).map_err(|e| TestCaseError::fail(format!("{name}: {e}")))?;
             structure.validate(&scene.bounds).map_err(|e| TestCaseError::fail(format!("{name}: {e}")))?;
             check_agreement(structure.as_ref(), &scene, &rays).map_err(|e| TestCaseError::fail(format!("{name}: {e}")))?;
+            check_spatial_queries(structure.as_ref(), &scene, 1, 10).map_err(|e| TestCaseError::fail(format!("{name}: {e}")))?;
         }
     }
 }

@@ -6,6 +6,8 @@
 //! - traversal: [`Bvh::closest_hit`], [`Bvh::any_hit`], their `_with_stats` variants and the
 //!   parallel batch forms [`Bvh::closest_hits`], [`Bvh::any_hits`]; the caller intersects primitives
 //!   in a closure.
+//! - [`Bvh::overlapping_pairs`]: broad-phase collision by self-traversal; [`Bvh::nearest`]: the
+//!   primitive nearest a point by the caller's distance, pruned by box distances.
 //! - [`Bvh::refit`]: new bounds, same topology.
 //! - [`Bvh::validate`]: checks every structural invariant and reports the first one broken.
 //!
@@ -15,12 +17,15 @@
 //! its primitives' boxes.
 
 mod build;
+mod nearest;
 mod node;
+mod overlap;
 mod refit;
 mod traverse;
 mod validate;
 
 pub use build::{BuildError, BuildOptions, Quality};
+pub use nearest::Nearest;
 pub use node::{BvhNode, INTERIOR_FLAG, MAX_PRIMITIVES, round_down, round_outward, round_up};
 pub use traverse::{Hit, TraversalStats};
 pub use validate::ValidationError;
@@ -43,6 +48,12 @@ impl Bvh {
     /// True for a BVH over no primitives (every query misses).
     pub fn is_empty(&self) -> bool {
         self.nodes.is_empty()
+    }
+
+    /// The primitives of leaf `node` (empty for an interior node).
+    pub fn leaf_primitives(&self, node: &BvhNode) -> &[u32] {
+        let first = node.first_primitive() as usize;
+        &self.primitive_indices[first..first + node.primitive_count() as usize]
     }
 
     /// The depth of the tree: 0 when empty, 1 for a lone leaf.

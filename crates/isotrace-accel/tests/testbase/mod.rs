@@ -76,6 +76,16 @@ impl Shape {
     }
 }
 
+impl Shape {
+    /// The distance from `p` to the solid shape (0 inside).
+    pub fn distance(&self, p: DVec3) -> f64 {
+        match *self {
+            Shape::Sphere { center, radius } => ((p - center).length() - radius).max(0.0),
+            Shape::Cuboid(b) => b.distance_squared_to(p).sqrt(),
+        }
+    }
+}
+
 /// A small deterministic generator (SplitMix64), so scenes are reproducible from a seed.
 pub struct Rng(pub u64);
 
@@ -211,6 +221,24 @@ impl Scene {
         self.shapes.iter().any(|s| s.intersect(ray).is_some())
     }
 
+    /// Ground truth of broad-phase collision: every pair `a < b` with overlapping boxes, sorted.
+    pub fn brute_pairs(&self) -> Vec<(u32, u32)> {
+        let mut pairs = Vec::new();
+        for a in 0..self.bounds.len() {
+            for b in a + 1..self.bounds.len() {
+                if self.bounds[a].overlaps(&self.bounds[b]) {
+                    pairs.push((a as u32, b as u32));
+                }
+            }
+        }
+        pairs
+    }
+
+    /// Ground truth of the nearest shape to `p`: its distance.
+    pub fn brute_nearest_distance(&self, p: DVec3) -> Option<f64> {
+        self.shapes.iter().map(|s| s.distance(p)).min_by(f64::total_cmp)
+    }
+
     /// Random, axis-parallel, inside-box, grazing and finite-interval rays for this scene.
     pub fn rays(&self, seed: u64, count: usize) -> Vec<Ray> {
         let mut rng = Rng(seed);
@@ -293,6 +321,8 @@ pub trait UnderTest {
     fn closest_batch(&self, rays: &[Ray], out: &mut [Option<Hit>], intersect: &(dyn Fn(u32, &Ray) -> Option<f32> + Sync));
     fn any_batch(&self, rays: &[Ray], out: &mut [bool], intersect: &(dyn Fn(u32, &Ray) -> Option<f32> + Sync));
     fn refit(&mut self, bounds: &[Aabb]) -> Result<(), String>;
+    fn overlapping_pairs(&self, bounds: &[Aabb]) -> Vec<(u32, u32)>;
+    fn nearest(&self, point: DVec3, distance: &dyn Fn(u32) -> f64) -> Option<(u32, f64)>;
     fn validate(&self, bounds: &[Aabb]) -> Result<(), String>;
 }
 
@@ -311,6 +341,14 @@ impl UnderTest for Bvh {
     }
     fn refit(&mut self, bounds: &[Aabb]) -> Result<(), String> {
         Bvh::refit(self, bounds).map_err(|e| e.to_string())
+    }
+    fn overlapping_pairs(&self, bounds: &[Aabb]) -> Vec<(u32, u32)> {
+        let mut pairs = Vec::new();
+        Bvh::overlapping_pairs(self, bounds, &mut pairs);
+        pairs
+    }
+    fn nearest(&self, point: DVec3, distance: &dyn Fn(u32) -> f64) -> Option<(u32, f64)> {
+        Bvh::nearest(self, point, f64::INFINITY, distance).map(|n| (n.primitive, n.distance))
     }
     fn validate(&self, bounds: &[Aabb]) -> Result<(), String> {
         Bvh::validate(self, bounds).map_err(|e| e.to_string())
@@ -382,6 +420,29 @@ pub fn check_agreement(structure: &dyn UnderTest, scene: &Scene, rays: &[Ray]) -
         let single = structure.closest(ray, &intersect);
         if batch[k] != single || batch_any[k] != structure.any(ray, &intersect).is_some() {
             return Err(format!("ray {k} {ray:?}: batch {:?} / {} differs from single {single:?}", batch[k], batch_any[k]));
+        }
+    }
+    Ok(())
+}
+
+/// Checks broad-phase pairs and nearest queries against brute force.
+pub fn check_spatial_queries(structure: &dyn UnderTest, scene: &Scene, seed: u64, points: usize) -> Result<(), String> {
+    let pairs = structure.overlapping_pairs(&scene.bounds);
+    let want = scene.brute_pairs();
+    if pairs != want {
+        let missing: Vec<_> = want.iter().filter(|p| !pairs.contains(p)).take(5).collect();
+        let extra: Vec<_> = pairs.iter().filter(|p| !want.contains(p)).take(5).collect();
+        return Err(format!("{} pairs, brute force {}; missing {missing:?}, extra {extra:?}", pairs.len(), want.len()));
+    }
+    let mut rng = Rng(seed);
+    for k in 0..points {
+        let p = if k % 3 == 0 && !scene.bounds.is_empty() { scene.bounds[rng.below(scene.bounds.len())].center() } else { rng.point(14.0) };
+        let got = structure.nearest(p, &|prim| scene.shapes[prim as usize].distance(p));
+        let want = scene.brute_nearest_distance(p);
+        match (got, want) {
+            (None, None) => {}
+            (Some((prim, d)), Some(w)) if d == w && scene.shapes[prim as usize].distance(p) == d => {}
+            _ => return Err(format!("nearest to {p:?}: structure {got:?}, brute force distance {want:?}")),
         }
     }
     Ok(())
