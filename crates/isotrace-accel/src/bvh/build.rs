@@ -203,7 +203,7 @@ impl Bvh {
         // (node, start, end) ranges of `indices` still to be made into subtrees.
         let mut work = vec![(0usize, 0usize, bounds.len())];
         let mut bins = vec![Bin { bounds: Aabb::EMPTY, count: 0 }; options.bins];
-        let mut right_areas = vec![0.0f64; options.bins];
+        let mut right_sweep = vec![(0.0f64, 0usize); options.bins];
 
         while let Some((node, start, end)) = work.pop() {
             let range = &mut indices[start..end];
@@ -215,7 +215,7 @@ impl Bvh {
             let split = if count == 1 {
                 None
             } else {
-                best_split(range, bounds, centroids, &centroid_bounds, &options, &mut bins, &mut right_areas)
+                best_split(range, bounds, centroids, &centroid_bounds, &options, &mut bins, &mut right_sweep)
             };
             let leaf_cost = count as f64;
             let make_leaf = count == 1
@@ -267,7 +267,7 @@ fn best_split(
     centroid_bounds: &Aabb,
     options: &BuildOptions,
     bins: &mut [Bin],
-    right_areas: &mut [f64],
+    right_sweep: &mut [(f64, usize)],
 ) -> Option<Split> {
     let extent = centroid_bounds.size();
     let widest = if extent.x >= extent.y && extent.x >= extent.z {
@@ -293,26 +293,24 @@ fn best_split(
             b.bounds = b.bounds.union(&bounds[i as usize]);
             b.count += 1;
         }
-        // right_areas[k] = area of bins k.. (for the boundary before bin k), swept from the right.
+        // right_sweep[k] = (area, count) of bins k.. (right of the boundary before bin k).
         let mut acc = Aabb::EMPTY;
         let mut right_counts = 0usize;
-        let mut right_count_at = vec![0usize; nbins];
         for k in (1..nbins).rev() {
             acc = acc.union(&bins[k].bounds);
             right_counts += bins[k].count;
-            right_areas[k] = half_area(&acc);
-            right_count_at[k] = right_counts;
+            right_sweep[k] = (half_area(&acc), right_counts);
         }
         let mut left = Aabb::EMPTY;
         let mut left_count = 0usize;
         for k in 1..nbins {
             left = left.union(&bins[k - 1].bounds);
             left_count += bins[k - 1].count;
-            let right_count = right_count_at[k];
+            let (right_area, right_count) = right_sweep[k];
             if left_count == 0 || right_count == 0 {
                 continue;
             }
-            let cost = half_area(&left) * left_count as f64 + right_areas[k] * right_count as f64;
+            let cost = half_area(&left) * left_count as f64 + right_area * right_count as f64;
             if best.as_ref().is_none_or(|b| cost < b.cost) {
                 best = Some(Split { axis, bin: k, cost });
             }

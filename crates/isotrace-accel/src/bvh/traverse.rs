@@ -88,7 +88,9 @@ fn ray_box(node: &BvhNode, ray: &Ray, tmax: f32) -> Option<f32> {
         }
         let (lo, hi) = if t1 <= t2 { (t1, t2) } else { (t2, t1) };
         near = near.max(lo);
-        far = far.min(hi * (1.0 + 2.0 * GAMMA3));
+        // Enlarged away from zero whatever its sign (tmin may be negative); a product, not
+        // `hi + |hi|·2γ₃`, so that `hi = -inf` stays `-inf` instead of becoming NaN.
+        far = far.min(hi * if hi >= 0.0 { 1.0 + 2.0 * GAMMA3 } else { 1.0 - 2.0 * GAMMA3 });
     }
     // `near = +inf` happens for an axis-parallel ray outside a slab when `tmax` is infinite.
     (near <= far && near != f32::INFINITY).then_some(near)
