@@ -261,3 +261,37 @@ impl Bvh {
             })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    fn node(min: [f32; 3], max: [f32; 3]) -> BvhNode {
+        BvhNode::leaf(min, max, 0, 1)
+    }
+
+    #[test]
+    fn slab_test_edge_cases() {
+        let unit = node([0.0; 3], [1.0; 3]);
+        let ray = |o: [f32; 3], d: [f32; 3]| Ray::new(Vec3::from_array(o), Vec3::from_array(d), 0.0, f32::INFINITY);
+        // Axis-parallel, origin exactly on a face plane, in the face: hits (closed box).
+        assert_eq!(ray_box(&unit, &ray([0.0, 0.5, -3.0], [0.0, 0.0, 1.0]), f32::INFINITY), Some(3.0));
+        // The same with a negative zero component.
+        assert_eq!(ray_box(&unit, &ray([1.0, 0.5, -3.0], [-0.0, 0.0, 1.0]), f32::INFINITY), Some(3.0));
+        // Axis-parallel outside the slab with an infinite interval: misses (no `inf <= inf` hit).
+        assert_eq!(ray_box(&unit, &ray([2.0, 0.5, -3.0], [0.0, 0.0, 1.0]), f32::INFINITY), None);
+        // Along an edge of the box.
+        assert_eq!(ray_box(&unit, &ray([1.0, 1.0, -3.0], [0.0, 0.0, 1.0]), f32::INFINITY), Some(3.0));
+        // From inside: enters at tmin.
+        assert_eq!(ray_box(&unit, &ray([0.5; 3], [1.0, -2.0, 0.3]), f32::INFINITY), Some(0.0));
+        // Behind the origin: misses.
+        assert_eq!(ray_box(&unit, &ray([0.5, 0.5, 3.0], [0.0, 0.0, 1.0]), f32::INFINITY), None);
+        // A flat box (zero thickness in z), hit head on and in its plane.
+        let flat = node([0.0, 0.0, 2.0], [1.0, 1.0, 2.0]);
+        assert_eq!(ray_box(&flat, &ray([0.5, 0.5, 0.0], [0.0, 0.0, 1.0]), f32::INFINITY), Some(2.0));
+        assert_eq!(ray_box(&flat, &ray([-1.0, 0.5, 2.0], [1.0, 0.0, 0.0]), f32::INFINITY), Some(1.0));
+        // Beyond the interval.
+        assert_eq!(ray_box(&unit, &ray([0.5, 0.5, -3.0], [0.0, 0.0, 1.0]), 2.5), None);
+    }
+}
