@@ -16,7 +16,7 @@
 //! let bvh = Bvh::build(&bounds, &centroids, Quality::Medium.into()).unwrap();
 //! bvh.validate(&bounds).unwrap();
 //!
-//! let ray = Ray::new(Vec3::new(10.0, 0.0, 0.0), Vec3::new(-1.0, 0.0, 0.0), 0.0, f32::INFINITY);
+//! let ray = Ray::with_range(Vec3::new(10.0, 0.0, 0.0), Vec3::new(-1.0, 0.0, 0.0), 0.0, f32::INFINITY);
 //! // Entry distance into primitive `prim`'s box (x faces only, enough for this ray).
 //! let hit = bvh.closest_hit(&ray, |prim, ray| {
 //!     let face = bounds[prim as usize].max.x as f32;
@@ -28,6 +28,6 @@
 //! ```
 
 pub mod bvh;
-mod ray;
 
-pub use ray::Ray;
+/// The ray every query takes (isotrace-geom's, in `f32`).
+pub use isotrace_geom::Ray;

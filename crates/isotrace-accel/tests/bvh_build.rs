@@ -46,7 +46,7 @@ fn empty_input_gives_an_empty_bvh_that_misses() {
     assert!(bvh.is_empty());
     assert_eq!(bvh.depth(), 0);
     bvh.validate(&[]).unwrap();
-    let ray = Ray::new(Vec3::ZERO, Vec3::X, 0.0, f32::INFINITY);
+    let ray = Ray::with_range(Vec3::ZERO, Vec3::X, 0.0, f32::INFINITY);
     let mut stats = TraversalStats::default();
     assert_eq!(bvh.closest_hit_with_stats(&ray, &mut stats, |_, _| Some(1.0)), None);
     assert_eq!(stats, TraversalStats::default());

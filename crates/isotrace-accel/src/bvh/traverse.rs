@@ -25,7 +25,7 @@
 //! let centroids: Vec<Point3> = bounds.iter().map(|b| b.center()).collect();
 //! let bvh = Bvh::build(&bounds, &centroids, Quality::High.into()).unwrap();
 //! // A ray up the y axis through box 10 only; "intersection" = any primitive whose box it meets.
-//! let ray = Ray::new(Vec3::new(20.0, -5.0, 0.0), Vec3::Y, 0.0, f32::INFINITY);
+//! let ray = Ray::with_range(Vec3::new(20.0, -5.0, 0.0), Vec3::Y, 0.0, f32::INFINITY);
 //! let mut stats = TraversalStats::default();
 //! let hit = bvh.closest_hit_with_stats(&ray, &mut stats, |prim, ray| {
 //!     let b = &bounds[prim as usize];
@@ -40,6 +40,7 @@
 use super::Bvh;
 use super::node::BvhNode;
 use crate::Ray;
+use glam::Vec3;
 use rayon::prelude::*;
 
 /// A hit found by traversal: which primitive, and at which ray parameter.
@@ -74,12 +75,12 @@ const GAMMA3: f32 = 3.0 * (f32::EPSILON * 0.5) / (1.0 - 3.0 * (f32::EPSILON * 0.
 
 /// The parameter where `ray` enters `node`'s box within `[ray.tmin, tmax]`, or `None` on a miss.
 #[inline]
-fn ray_box(node: &BvhNode, ray: &Ray, tmax: f32) -> Option<f32> {
+fn ray_box(node: &BvhNode, ray: &Ray, inverse_direction: Vec3, tmax: f32) -> Option<f32> {
     let mut near = ray.tmin;
     let mut far = tmax;
     for axis in 0..3 {
         let o = ray.origin[axis];
-        let inv = ray.inv_direction[axis];
+        let inv = inverse_direction[axis];
         let t1 = (node.min[axis] - o) * inv;
         let t2 = (node.max[axis] - o) * inv;
         if t1.is_nan() || t2.is_nan() {
@@ -144,6 +145,7 @@ impl Bvh {
         if self.nodes.is_empty() || !ray.is_valid() {
             return None;
         }
+        let inverse_direction = ray.direction.recip();
         let mut best: Option<Hit> = None;
         let mut tmax = ray.tmax;
         let mut stack = Stack::new();
@@ -151,7 +153,7 @@ impl Bvh {
         while let Some(index) = stack.pop() {
             let node = &self.nodes[index as usize];
             stats.nodes_visited += 1;
-            if ray_box(node, ray, tmax).is_none() {
+            if ray_box(node, ray, inverse_direction, tmax).is_none() {
                 continue;
             }
             if node.is_leaf() {
@@ -159,7 +161,7 @@ impl Bvh {
                 let count = node.primitive_count() as usize;
                 for &primitive in &self.primitive_indices[first..first + count] {
                     stats.primitives_tested += 1;
-                    let shrunk = ray.with_interval(ray.tmin, tmax);
+                    let shrunk = Ray { tmax, ..*ray };
                     if let Some(t) = intersect(primitive, &shrunk)
                         && t >= ray.tmin
                         && t <= tmax
@@ -274,24 +276,25 @@ mod tests {
     #[test]
     fn slab_test_edge_cases() {
         let unit = node([0.0; 3], [1.0; 3]);
-        let ray = |o: [f32; 3], d: [f32; 3]| Ray::new(Vec3::from_array(o), Vec3::from_array(d), 0.0, f32::INFINITY);
+        let ray = |o: [f32; 3], d: [f32; 3]| Ray::with_range(Vec3::from_array(o), Vec3::from_array(d), 0.0, f32::INFINITY);
+        let boxed = |node: &BvhNode, r: Ray, tmax: f32| ray_box(node, &r, r.direction.recip(), tmax);
         // Axis-parallel, origin exactly on a face plane, in the face: hits (closed box).
-        assert_eq!(ray_box(&unit, &ray([0.0, 0.5, -3.0], [0.0, 0.0, 1.0]), f32::INFINITY), Some(3.0));
+        assert_eq!(boxed(&unit, ray([0.0, 0.5, -3.0], [0.0, 0.0, 1.0]), f32::INFINITY), Some(3.0));
         // The same with a negative zero component.
-        assert_eq!(ray_box(&unit, &ray([1.0, 0.5, -3.0], [-0.0, 0.0, 1.0]), f32::INFINITY), Some(3.0));
+        assert_eq!(boxed(&unit, ray([1.0, 0.5, -3.0], [-0.0, 0.0, 1.0]), f32::INFINITY), Some(3.0));
         // Axis-parallel outside the slab with an infinite interval: misses (no `inf <= inf` hit).
-        assert_eq!(ray_box(&unit, &ray([2.0, 0.5, -3.0], [0.0, 0.0, 1.0]), f32::INFINITY), None);
+        assert_eq!(boxed(&unit, ray([2.0, 0.5, -3.0], [0.0, 0.0, 1.0]), f32::INFINITY), None);
         // Along an edge of the box.
-        assert_eq!(ray_box(&unit, &ray([1.0, 1.0, -3.0], [0.0, 0.0, 1.0]), f32::INFINITY), Some(3.0));
+        assert_eq!(boxed(&unit, ray([1.0, 1.0, -3.0], [0.0, 0.0, 1.0]), f32::INFINITY), Some(3.0));
         // From inside: enters at tmin.
-        assert_eq!(ray_box(&unit, &ray([0.5; 3], [1.0, -2.0, 0.3]), f32::INFINITY), Some(0.0));
+        assert_eq!(boxed(&unit, ray([0.5; 3], [1.0, -2.0, 0.3]), f32::INFINITY), Some(0.0));
         // Behind the origin: misses.
-        assert_eq!(ray_box(&unit, &ray([0.5, 0.5, 3.0], [0.0, 0.0, 1.0]), f32::INFINITY), None);
+        assert_eq!(boxed(&unit, ray([0.5, 0.5, 3.0], [0.0, 0.0, 1.0]), f32::INFINITY), None);
         // A flat box (zero thickness in z), hit head on and in its plane.
         let flat = node([0.0, 0.0, 2.0], [1.0, 1.0, 2.0]);
-        assert_eq!(ray_box(&flat, &ray([0.5, 0.5, 0.0], [0.0, 0.0, 1.0]), f32::INFINITY), Some(2.0));
-        assert_eq!(ray_box(&flat, &ray([-1.0, 0.5, 2.0], [1.0, 0.0, 0.0]), f32::INFINITY), Some(1.0));
+        assert_eq!(boxed(&flat, ray([0.5, 0.5, 0.0], [0.0, 0.0, 1.0]), f32::INFINITY), Some(2.0));
+        assert_eq!(boxed(&flat, ray([-1.0, 0.5, 2.0], [1.0, 0.0, 0.0]), f32::INFINITY), Some(1.0));
         // Beyond the interval.
-        assert_eq!(ray_box(&unit, &ray([0.5, 0.5, -3.0], [0.0, 0.0, 1.0]), 2.5), None);
+        assert_eq!(boxed(&unit, ray([0.5, 0.5, -3.0], [0.0, 0.0, 1.0]), 2.5), None);
     }
 }

@@ -293,7 +293,7 @@ impl Scene {
                     (rng.point(12.0), rng.direction(), tmin, tmax)
                 }
             };
-            rays.push(Ray::new(o.as_vec3(), d.as_vec3(), tmin as f32, tmax as f32));
+            rays.push(Ray::with_range(o.as_vec3(), d.as_vec3(), tmin as f32, tmax as f32));
         }
         rays
     }
@@ -303,14 +303,14 @@ impl Scene {
 pub fn invalid_rays() -> Vec<Ray> {
     let nan = f32::NAN;
     vec![
-        Ray::new(Vec3::ZERO, Vec3::ZERO, 0.0, f32::INFINITY),
-        Ray::new(Vec3::ZERO, Vec3::new(nan, 0.0, 1.0), 0.0, f32::INFINITY),
-        Ray::new(Vec3::splat(nan), Vec3::X, 0.0, f32::INFINITY),
-        Ray::new(Vec3::ZERO, Vec3::X, nan, f32::INFINITY),
-        Ray::new(Vec3::ZERO, Vec3::X, 0.0, nan),
-        Ray::new(Vec3::ZERO, Vec3::X, 2.0, 1.0),
-        Ray::new(Vec3::ZERO, Vec3::new(f32::INFINITY, 0.0, 0.0), 0.0, 1.0),
-        Ray::new(Vec3::new(f32::INFINITY, 0.0, 0.0), Vec3::X, 0.0, 1.0),
+        Ray::with_range(Vec3::ZERO, Vec3::ZERO, 0.0, f32::INFINITY),
+        Ray::with_range(Vec3::ZERO, Vec3::new(nan, 0.0, 1.0), 0.0, f32::INFINITY),
+        Ray::with_range(Vec3::splat(nan), Vec3::X, 0.0, f32::INFINITY),
+        Ray::with_range(Vec3::ZERO, Vec3::X, nan, f32::INFINITY),
+        Ray::with_range(Vec3::ZERO, Vec3::X, 0.0, nan),
+        Ray::with_range(Vec3::ZERO, Vec3::X, 2.0, 1.0),
+        Ray::with_range(Vec3::ZERO, Vec3::new(f32::INFINITY, 0.0, 0.0), 0.0, 1.0),
+        Ray::with_range(Vec3::new(f32::INFINITY, 0.0, 0.0), Vec3::X, 0.0, 1.0),
     ]
 }
 
