@@ -3,7 +3,8 @@
 //!
 //! The only structure so far is the bounding volume hierarchy in [`bvh`] (binned SAH build,
 //! 32-byte `#[repr(C)]` nodes, ordered closest-hit / any-hit traversal, refit, [`bvh::Bvh::validate`]).
-//! Rays are the local f32 [`Ray`] until `isotrace-geom` grows its own.
+//! Rays are isotrace-geom's f32 [`Ray`]. [`MeshAccel`] puts a BVH over a triangle mesh, with the
+//! watertight ray-triangle test.
 //!
 //! ```
 //! use isotrace_accel::{Ray, bvh::{Bvh, Quality}};
@@ -28,6 +29,9 @@
 //! ```
 
 pub mod bvh;
+mod mesh;
+
+pub use mesh::{MeshAccel, MeshAccelError, MeshHit};
 
 /// The ray every query takes (isotrace-geom's, in `f32`).
 pub use isotrace_geom::Ray;

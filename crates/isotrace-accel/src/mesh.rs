@@ -1,0 +1,152 @@
+//! Ray queries against a triangle mesh: a [`Bvh`] over the triangles' bounds, each triangle tested
+//! with the watertight ray-triangle test of Woop, Benthin and Wald 2013 ([`isotrace_geom::Triangle`]),
+//! so that no ray slips through an edge or a vertex two triangles share.
+//!
+//! The ray's shear and permutation are computed once a query ([`ShearedRay`]), not once a triangle.
+//! A closest-hit query finds the nearest triangle's distance by traversal, then tests that one
+//! triangle again for its barycentric coordinates.
+//!
+//! ```
+//! use isotrace_accel::{MeshAccel, Ray, bvh::Quality};
+//! use glam::Vec3;
+//! // one triangle in the plane z = 0
+//! let vertices = [Vec3::ZERO, Vec3::X, Vec3::Y];
+//! let accel = MeshAccel::new(&vertices, &[[0, 1, 2]], Quality::Medium).unwrap();
+//! let hit = accel.intersect(&Ray::new(Vec3::new(0.25, 0.25, 2.0), -Vec3::Z)).unwrap();
+//! assert_eq!((hit.primitive, hit.t), (0, 2.0));
+//! assert!((hit.u - 0.25).abs() < 1e-6 && (hit.v - 0.25).abs() < 1e-6);
+//! assert!(accel.occluded(&Ray::new(Vec3::new(0.25, 0.25, 2.0), -Vec3::Z)));
+//! assert!(accel.intersect(&Ray::new(Vec3::new(2.0, 2.0, 2.0), -Vec3::Z)).is_none());
+//! ```
+
+use crate::Ray;
+use crate::bvh::{Bvh, BuildError, Quality, TraversalStats};
+use glam::Vec3;
+use isotrace_geom::{Point3, ShearedRay, Triangle};
+use rayon::prelude::*;
+
+/// A ray's hit on a mesh: the distance along the ray, the triangle, and the barycentric
+/// coordinates of the hit point, `(1 − u − v)·a + u·b + v·c`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshHit {
+    /// The ray parameter of the hit.
+    pub t: f32,
+    /// The index of the triangle in the faces given to [`MeshAccel::new`].
+    pub primitive: u32,
+    /// The barycentric coordinate toward the triangle's second vertex.
+    pub u: f32,
+    /// The barycentric coordinate toward the triangle's third vertex.
+    pub v: f32,
+}
+
+/// What [`MeshAccel::new`] refuses.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum MeshAccelError {
+    /// A face refers to a vertex that does not exist.
+    #[error("face {face} refers to vertex {vertex}, but there are only {vertices} vertices")]
+    VertexOutOfRange {
+        /// The face.
+        face: usize,
+        /// The vertex index it holds.
+        vertex: u32,
+        /// The number of vertices.
+        vertices: usize,
+    },
+    /// A vertex has a NaN or infinite coordinate.
+    #[error("vertex {vertex} is not finite: {position:?}")]
+    NonFiniteVertex {
+        /// The vertex.
+        vertex: usize,
+        /// Its position.
+        position: [f32; 3],
+    },
+    /// The BVH could not be built.
+    #[error(transparent)]
+    Build(#[from] BuildError),
+}
+
+/// A triangle mesh ready for ray queries.
+#[derive(Clone, Debug)]
+pub struct MeshAccel {
+    triangles: Vec<Triangle>,
+    bvh: Bvh,
+}
+
+impl MeshAccel {
+    /// Builds the BVH over the triangles `faces` (indices into `vertices`) at this quality.
+    /// Degenerate (zero-area) triangles are kept; they are never hit. Refuses indices out of range
+    /// and vertices that are not finite.
+    pub fn new(vertices: &[Vec3], faces: &[[u32; 3]], quality: Quality) -> Result<Self, MeshAccelError> {
+        if let Some((vertex, p)) = vertices.iter().enumerate().find(|(_, p)| !p.is_finite()) {
+            return Err(MeshAccelError::NonFiniteVertex { vertex, position: p.to_array() });
+        }
+        let mut triangles = Vec::with_capacity(faces.len());
+        for (face, f) in faces.iter().enumerate() {
+            if let Some(&vertex) = f.iter().find(|&&v| v as usize >= vertices.len()) {
+                return Err(MeshAccelError::VertexOutOfRange { face, vertex, vertices: vertices.len() });
+            }
+            triangles.push(Triangle::new(vertices[f[0] as usize], vertices[f[1] as usize], vertices[f[2] as usize]));
+        }
+        let bounds: Vec<_> = triangles.par_iter().map(Triangle::bounds).collect();
+        let centroids: Vec<Point3> = bounds.par_iter().map(|b| b.center()).collect();
+        let bvh = Bvh::build(&bounds, &centroids, quality.into())?;
+        Ok(Self { triangles, bvh })
+    }
+
+    /// The number of triangles.
+    pub fn len(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// Whether there are no triangles (every ray misses).
+    pub fn is_empty(&self) -> bool {
+        self.triangles.is_empty()
+    }
+
+    /// The hierarchy (for its statistics, `validate` or its nodes).
+    pub fn bvh(&self) -> &Bvh {
+        &self.bvh
+    }
+
+    /// The nearest hit of `ray` within its `[tmin, tmax]`, if any.
+    pub fn intersect(&self, ray: &Ray) -> Option<MeshHit> {
+        self.intersect_with_stats(ray, &mut TraversalStats::default())
+    }
+
+    /// [`MeshAccel::intersect`], counting the nodes visited and triangles tested into `stats`.
+    pub fn intersect_with_stats(&self, ray: &Ray, stats: &mut TraversalStats) -> Option<MeshHit> {
+        let mut sheared = ShearedRay::new(ray);
+        let hit = self.bvh.closest_hit_with_stats(ray, stats, |prim, shrunk| {
+            sheared.tmax = shrunk.tmax;
+            self.triangles[prim as usize].intersect(&sheared).map(|h| h.t)
+        })?;
+        // the winning triangle once more, over the full range, for its barycentrics
+        let full = ShearedRay::new(ray);
+        let h = self.triangles[hit.primitive as usize].intersect(&full)?;
+        Some(MeshHit { t: hit.t, primitive: hit.primitive, u: h.u, v: h.v })
+    }
+
+    /// Whether anything is hit within the ray's `[tmin, tmax]` (a shadow ray).
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        let sheared = ShearedRay::new(ray);
+        self.bvh.any_hit(ray, |prim, _| self.triangles[prim as usize].intersect(&sheared).map(|h| h.t)).is_some()
+    }
+
+    /// [`MeshAccel::intersect`] for every ray, on all cores, into `out` (the same length).
+    ///
+    /// # Panics
+    /// When `out` and `rays` differ in length.
+    pub fn intersect_many(&self, rays: &[Ray], out: &mut [Option<MeshHit>]) {
+        assert_eq!(rays.len(), out.len(), "one output slot per ray");
+        out.par_iter_mut().zip(rays).with_min_len(64).for_each(|(o, r)| *o = self.intersect(r));
+    }
+
+    /// [`MeshAccel::occluded`] for every ray, on all cores, into `out` (the same length).
+    ///
+    /// # Panics
+    /// When `out` and `rays` differ in length.
+    pub fn occluded_many(&self, rays: &[Ray], out: &mut [bool]) {
+        assert_eq!(rays.len(), out.len(), "one output slot per ray");
+        out.par_iter_mut().zip(rays).with_min_len(64).for_each(|(o, r)| *o = self.occluded(r));
+    }
+}

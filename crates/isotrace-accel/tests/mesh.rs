@@ -1,0 +1,203 @@
+//! `MeshAccel` against brute force (every triangle tested with the same watertight test), and the
+//! watertightness promise: rays aimed at the shared edges and vertices of a closed mesh never pass
+//! through.
+
+use glam::Vec3;
+use isotrace_accel::bvh::{Quality, TraversalStats};
+use isotrace_accel::{MeshAccel, MeshAccelError, MeshHit, Ray};
+use isotrace_geom::{ShearedRay, Triangle};
+use std::collections::HashMap;
+
+const QUALITIES: [Quality; 3] = [Quality::Fast, Quality::Medium, Quality::High];
+
+/// SplitMix64 in [0, 1).
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f32 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    fn vec(&mut self, lo: f32, hi: f32) -> Vec3 {
+        Vec3::new(lo + (hi - lo) * self.next(), lo + (hi - lo) * self.next(), lo + (hi - lo) * self.next())
+    }
+}
+
+/// A closed, consistently oriented sphere: an octahedron subdivided `levels` times, its vertices
+/// pushed onto the sphere of `radius` about `center`; shared vertices are shared indices.
+fn sphere_mesh(levels: u32, center: Vec3, radius: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let mut vertices = vec![Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z];
+    let mut faces: Vec<[u32; 3]> =
+        vec![[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
+    for _ in 0..levels {
+        let mut middle: HashMap<(u32, u32), u32> = HashMap::new();
+        let mut mid = |a: u32, b: u32, vertices: &mut Vec<Vec3>| {
+            *middle.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                vertices.push(((vertices[a as usize] + vertices[b as usize]) / 2.0).normalize());
+                vertices.len() as u32 - 1
+            })
+        };
+        let mut next = Vec::with_capacity(faces.len() * 4);
+        for [a, b, c] in faces {
+            let (ab, bc, ca) = (mid(a, b, &mut vertices), mid(b, c, &mut vertices), mid(c, a, &mut vertices));
+            next.extend([[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
+        }
+        faces = next;
+    }
+    (vertices.into_iter().map(|v| center + radius * v).collect(), faces)
+}
+
+/// The nearest hit over every triangle.
+fn brute_force(vertices: &[Vec3], faces: &[[u32; 3]], ray: &Ray) -> Option<MeshHit> {
+    let sheared = ShearedRay::new(ray);
+    let mut best: Option<MeshHit> = None;
+    for (i, f) in faces.iter().enumerate() {
+        let tri = Triangle::new(vertices[f[0] as usize], vertices[f[1] as usize], vertices[f[2] as usize]);
+        if let Some(h) = tri.intersect(&sheared)
+            && best.is_none_or(|b| h.t < b.t)
+        {
+            best = Some(MeshHit { t: h.t, primitive: i as u32, u: h.u, v: h.v });
+        }
+    }
+    best
+}
+
+fn assert_agrees(accel: &MeshAccel, vertices: &[Vec3], faces: &[[u32; 3]], ray: &Ray) {
+    let got = accel.intersect(ray);
+    let want = brute_force(vertices, faces, ray);
+    match (got, want) {
+        (None, None) => {}
+        (Some(g), Some(w)) => {
+            assert!((g.t - w.t).abs() <= 1e-5 * w.t.abs().max(1.0), "{ray:?}: t {} vs {}", g.t, w.t);
+            if g.primitive != w.primitive {
+                // a tie (an edge or vertex shared by two triangles): the same t
+                assert_eq!(g.t, w.t, "{ray:?}: different triangles at different t");
+            } else {
+                assert_eq!((g.u, g.v), (w.u, w.v));
+            }
+        }
+        _ => panic!("{ray:?}: accel {got:?}, brute force {want:?}"),
+    }
+    assert_eq!(accel.occluded(ray), want.is_some(), "{ray:?}");
+}
+
+#[test]
+fn rays_at_shared_edges_and_vertices_of_a_closed_mesh_never_pass_through() {
+    let center = Vec3::new(0.3, -0.2, 0.1);
+    let (vertices, faces) = sphere_mesh(4, center, 2.0);
+    for quality in QUALITIES {
+        let accel = MeshAccel::new(&vertices, &faces, quality).unwrap();
+        let bounds: Vec<_> = faces
+            .iter()
+            .map(|f| Triangle::new(vertices[f[0] as usize], vertices[f[1] as usize], vertices[f[2] as usize]).bounds())
+            .collect();
+        accel.bvh().validate(&bounds).unwrap();
+        let mut targets: Vec<Vec3> = vertices.clone();
+        for f in &faces {
+            for k in 0..3 {
+                let (a, b) = (vertices[f[k] as usize], vertices[f[(k + 1) % 3] as usize]);
+                targets.extend([(a + b) / 2.0, a + 0.3 * (b - a), a + 0.71 * (b - a)]);
+            }
+        }
+        for (n, &target) in targets.iter().enumerate() {
+            // from the center and from an inside point off it: a closed mesh is always hit
+            for origin in [center, center + Vec3::new(0.4, 0.1, -0.3)] {
+                let ray = Ray::new(origin, target - origin);
+                let hit = accel.intersect(&ray).unwrap_or_else(|| panic!("target {n} {target}: the ray passed through"));
+                assert!(hit.t > 0.5 && hit.t < 1.5, "target {n}: t {}", hit.t);
+                assert!(accel.occluded(&ray));
+            }
+            // and from outside, through the target: it enters the closed mesh there
+            let outside = center + 3.0 * (target - center);
+            assert!(accel.intersect(&Ray::new(outside, target - outside)).is_some(), "target {n} from outside");
+        }
+    }
+}
+
+#[test]
+fn random_rays_on_a_triangle_soup_agree_with_brute_force() {
+    let mut rng = Rng(11);
+    let mut vertices = Vec::new();
+    let mut faces = Vec::new();
+    for i in 0..600u32 {
+        let c = rng.vec(-5.0, 5.0);
+        let size = if i % 7 == 0 { 3.0 } else { 0.6 };
+        vertices.extend([c + rng.vec(-size, size), c + rng.vec(-size, size), c + rng.vec(-size, size)]);
+        faces.push([3 * i, 3 * i + 1, 3 * i + 2]);
+    }
+    // degenerate triangles: a repeated vertex, three collinear points
+    let base = vertices.len() as u32;
+    vertices.extend([Vec3::ZERO, Vec3::X, 2.0 * Vec3::X]);
+    faces.extend([[base, base, base + 1], [base, base + 1, base + 2]]);
+    for quality in QUALITIES {
+        let accel = MeshAccel::new(&vertices, &faces, quality).unwrap();
+        let mut rays = Vec::new();
+        for _ in 0..3000 {
+            rays.push(Ray::new(rng.vec(-8.0, 8.0), rng.vec(-1.0, 1.0)));
+        }
+        // axis-parallel rays, bounded ranges, and rays along the degenerate triangles' line
+        for axis in [Vec3::X, Vec3::Y, Vec3::Z, -Vec3::X, -Vec3::Y, -Vec3::Z] {
+            for _ in 0..100 {
+                rays.push(Ray::new(rng.vec(-6.0, 6.0), axis));
+            }
+        }
+        for _ in 0..300 {
+            let o = rng.vec(-6.0, 6.0);
+            rays.push(Ray::with_range(o, rng.vec(-1.0, 1.0), 0.5 * rng.next(), 2.0 + 4.0 * rng.next()));
+        }
+        rays.push(Ray::new(Vec3::new(-1.0, 0.0, 0.0), Vec3::X));
+        let mut hits = 0;
+        for ray in &rays {
+            assert_agrees(&accel, &vertices, &faces, ray);
+            hits += accel.intersect(ray).is_some() as usize;
+        }
+        assert!(hits > rays.len() / 5, "too few hits ({hits}) for a real test");
+        // the batch forms give the single answers
+        let mut many = vec![None; rays.len()];
+        accel.intersect_many(&rays, &mut many);
+        let mut occluded = vec![false; rays.len()];
+        accel.occluded_many(&rays, &mut occluded);
+        for ((ray, m), o) in rays.iter().zip(&many).zip(&occluded) {
+            assert_eq!(*m, accel.intersect(ray));
+            assert_eq!(*o, accel.occluded(ray));
+        }
+        // the hierarchy culls: far fewer triangles tested than there are
+        let mut stats = TraversalStats::default();
+        for ray in &rays[..1000] {
+            accel.intersect_with_stats(ray, &mut stats);
+        }
+        assert!(stats.primitives_tested < 1000 * faces.len() as u64 / 10, "{stats:?}");
+    }
+}
+
+#[test]
+fn invalid_rays_and_empty_meshes_miss_and_bad_input_is_refused() {
+    let (vertices, faces) = sphere_mesh(1, Vec3::ZERO, 1.0);
+    let accel = MeshAccel::new(&vertices, &faces, Quality::Medium).unwrap();
+    let nan = f32::NAN;
+    for ray in [
+        Ray::new(Vec3::ZERO, Vec3::ZERO),
+        Ray::new(Vec3::ZERO, Vec3::new(nan, 0.0, 1.0)),
+        Ray::new(Vec3::splat(nan), Vec3::X),
+        Ray::with_range(Vec3::ZERO, Vec3::X, 2.0, 1.0),
+        Ray::with_range(Vec3::ZERO, Vec3::X, nan, 1.0),
+    ] {
+        assert!(accel.intersect(&ray).is_none() && !accel.occluded(&ray), "{ray:?}");
+    }
+    // a range that ends before the surface
+    assert!(accel.intersect(&Ray::with_range(Vec3::ZERO, Vec3::X, 0.0, 0.5)).is_none());
+    let empty = MeshAccel::new(&[], &[], Quality::Fast).unwrap();
+    assert!(empty.is_empty() && empty.intersect(&Ray::new(Vec3::ZERO, Vec3::X)).is_none());
+    assert_eq!(
+        MeshAccel::new(&vertices, &[[0, 1, 99]], Quality::Fast).unwrap_err(),
+        MeshAccelError::VertexOutOfRange { face: 0, vertex: 99, vertices: vertices.len() }
+    );
+    let mut bad = vertices.clone();
+    bad[3].y = f32::INFINITY;
+    assert!(matches!(MeshAccel::new(&bad, &faces, Quality::Fast), Err(MeshAccelError::NonFiniteVertex { vertex: 3, .. })));
+    assert!(MeshAccel::new(&bad, &faces, Quality::Fast).unwrap_err().to_string().contains("vertex 3"));
+}
