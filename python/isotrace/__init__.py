@@ -15,8 +15,10 @@ polygonization to watertight triangle meshes. The work runs in Rust on all cores
 from ._isotrace import (
     KERNELS,
     METHODS,
+    Accel,
     Blobby,
     Field,
+    Hits,
     Mesh,
     Scene,
     __version__,
@@ -31,8 +33,10 @@ from ._isotrace import (
 __all__ = [
     "KERNELS",
     "METHODS",
+    "Accel",
     "Blobby",
     "Field",
+    "Hits",
     "Mesh",
     "Scene",
     "__version__",

@@ -217,3 +217,41 @@ def builtin_scene(name: str) -> Scene:
 
 def builtin_scenes() -> list[Tuple[str, str]]:
     """The built-in scenes as (name, description) pairs."""
+
+
+class Hits:
+    """The results of `Accel.intersect`, one entry per ray."""
+
+    @property
+    def t(self) -> np.ndarray:
+        """(N,) float32 ray parameter of the nearest hit; inf where nothing is hit."""
+    @property
+    def prim(self) -> np.ndarray:
+        """(N,) int64 index of the triangle hit; -1 where nothing is hit."""
+    @property
+    def u(self) -> np.ndarray:
+        """(N,) float32 barycentric coordinate toward the triangle's second vertex (0 where missed)."""
+    @property
+    def v(self) -> np.ndarray:
+        """(N,) float32 barycentric coordinate toward the triangle's third vertex (0 where missed)."""
+    def __len__(self) -> int:
+        """The number of rays."""
+
+class Accel:
+    """A triangle mesh indexed for ray queries (a BVH with the watertight ray-triangle test of
+    Woop, Benthin and Wald: no ray slips through a shared edge or vertex). Queries run in Rust on
+    all cores without the GIL."""
+
+    def __init__(self, vertices: npt.ArrayLike, faces: npt.ArrayLike, structure: str = "bvh", quality: str = "medium") -> None:
+        """Indexes `faces` ((F, 3) integer indices) of `vertices` ((V, 3) float32 or float64).
+        `structure` is "bvh" (the kd-tree, BIH, BSP and grid are not built yet: ValueError);
+        `quality` is "fast", "medium" or "high". Raises ValueError for bad shapes, indices out
+        of range or non-finite vertices."""
+    def intersect(self, origins: npt.ArrayLike, directions: npt.ArrayLike, tmin: Union[float, npt.ArrayLike, None] = None, tmax: Union[float, npt.ArrayLike, None] = None) -> Hits:
+        """The nearest hit of each ray origins[i] + t * directions[i] with t in [tmin, tmax]
+        (defaults 0 and inf; numbers or one per ray). Either array may be a single (3,) row for
+        every ray. Zero-length and NaN rays hit nothing."""
+    def occluded(self, origins: npt.ArrayLike, directions: npt.ArrayLike, tmax: Union[float, npt.ArrayLike, None] = None, tmin: Union[float, npt.ArrayLike, None] = None) -> np.ndarray:
+        """(N,) bool: whether each ray hits anything with t in [tmin, tmax] (shadow rays)."""
+    def __len__(self) -> int:
+        """The number of triangles."""

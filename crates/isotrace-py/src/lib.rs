@@ -4,6 +4,7 @@
 //! Arrays come in as numpy (float32 or float64, read in place when C-contiguous) and go out as
 //! owned numpy arrays; every long call releases the GIL and runs on all cores.
 
+mod accel;
 mod arrays;
 mod fields;
 mod mesh;
@@ -15,6 +16,8 @@ use pyo3::prelude::*;
 /// The compiled core of isotrace.
 #[pymodule]
 fn _isotrace(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<accel::Accel>()?;
+    m.add_class::<accel::Hits>()?;
     m.add_class::<fields::Blobby>()?;
     m.add_class::<fields::Field>()?;
     m.add_class::<mesh::Mesh>()?;

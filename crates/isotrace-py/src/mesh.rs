@@ -73,7 +73,7 @@ fn borrowed_rows<'py, T, E: numpy::Element>(
 }
 
 /// Reads an (F, 3) array of vertex indices below `vertices`.
-fn faces_of(obj: &Bound<'_, PyAny>, vertices: usize) -> PyResult<Vec<[u32; 3]>> {
+pub(crate) fn faces_of(obj: &Bound<'_, PyAny>, vertices: usize) -> PyResult<Vec<[u32; 3]>> {
     let np = obj.py().import("numpy")?;
     let a = np
         .call_method1("asarray", (obj, "int64"))

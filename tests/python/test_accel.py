@@ -1,0 +1,101 @@
+"""isotrace.Accel: ray queries against triangle meshes, checked against a brute-force numpy
+ray-triangle test and against the closedness of polygonized meshes."""
+
+import numpy as np
+import pytest
+
+import isotrace
+
+
+def sphere_mesh(resolution=24):
+    f = isotrace.Field.sphere(1.0)
+    return isotrace.polygonize(f, bounds=((-1.3, -1.3, -1.3), (1.3, 1.3, 1.3)), resolution=resolution)
+
+
+def brute_force(verts, faces, origins, directions):
+    """Nearest t per ray over every triangle (Moller-Trumbore in float64), inf where missed."""
+    v = verts.astype(np.float64)[faces]
+    a, e1, e2 = v[:, 0], v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]
+    best = np.full(len(origins), np.inf)
+    for i, (o, d) in enumerate(zip(origins.astype(np.float64), directions.astype(np.float64))):
+        p = np.cross(d, e2)
+        det = np.einsum("ij,ij->i", e1, p)
+        ok = np.abs(det) > 1e-12
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        s = o - a
+        u = np.einsum("ij,ij->i", s, p) * inv
+        q = np.cross(s, e1)
+        w = (q @ d) * inv
+        t = np.einsum("ij,ij->i", e2, q) * inv
+        hit = ok & (u >= 0) & (w >= 0) & (u + w <= 1) & (t >= 0)
+        if hit.any():
+            best[i] = t[hit].min()
+    return best
+
+
+def test_rays_from_inside_a_closed_mesh_always_hit_and_agree_with_brute_force():
+    mesh = sphere_mesh()
+    assert mesh.is_watertight()
+    accel = isotrace.Accel(mesh.vertices, mesh.faces)
+    assert len(accel) == len(mesh)
+    rng = np.random.default_rng(1)
+    d = rng.normal(size=(2000, 3))
+    # rays aimed exactly at every vertex too (shared by several triangles)
+    d = np.concatenate([d, mesh.vertices.astype(np.float64)])
+    o = np.zeros_like(d) + [0.05, -0.02, 0.01]
+    hits = accel.intersect(o, d)
+    assert len(hits) == len(d)
+    assert (hits.prim >= 0).all(), "a ray from inside a closed mesh passed through"
+    assert np.isfinite(hits.t).all() and (hits.u >= 0).all() and (hits.v >= 0).all() and (hits.u + hits.v <= 1 + 1e-6).all()
+    # the hit point is on the sphere's mesh, about radius 1 away
+    p = o + hits.t[:, None] * d
+    assert np.abs(np.linalg.norm(p, axis=1) - 1.0).max() < 0.05
+    # the hit point is the triangle's barycentric point
+    tri = mesh.vertices[mesh.faces[hits.prim]].astype(np.float64)
+    q = (1 - hits.u - hits.v)[:, None] * tri[:, 0] + hits.u[:, None] * tri[:, 1] + hits.v[:, None] * tri[:, 2]
+    assert np.abs(p - q).max() < 1e-4
+    want = brute_force(mesh.vertices, mesh.faces, o[:300], d[:300])
+    np.testing.assert_allclose(hits.t[:300], want, rtol=1e-5)
+
+
+def test_rays_from_outside_hit_or_miss_like_brute_force_and_occlusion_respects_tmax():
+    mesh = sphere_mesh(16)
+    accel = isotrace.Accel(mesh.vertices.astype(np.float64), mesh.faces.astype(np.int64), quality="high")
+    rng = np.random.default_rng(2)
+    o = rng.uniform(-3, 3, size=(400, 3)).astype(np.float32)
+    # aimed at random points of a box a bit larger than the sphere: some hit, some miss
+    d = (rng.uniform(-1.4, 1.4, size=(400, 3)) - o).astype(np.float32)
+    hits = accel.intersect(o, d)
+    want = brute_force(mesh.vertices, mesh.faces, o, d)
+    missed = np.isinf(want)
+    assert 0.1 < missed.mean() < 0.9
+    assert (hits.prim[missed] == -1).all() and np.isinf(hits.t[missed]).all()
+    np.testing.assert_allclose(hits.t[~missed], want[~missed], rtol=1e-5)
+    assert (accel.occluded(o, d) == ~missed).all()
+    # a range that ends before the hit sees nothing; per-ray ranges work too
+    assert not accel.occluded(o, d, tmax=0.5 * np.where(missed, 1.0, want)).any()
+    assert (accel.occluded(o, d, tmax=np.where(missed, 1.0, 1.01 * want)) == ~missed).all()
+    # one origin for every ray
+    one = accel.intersect(np.array([0.0, 0.0, 0.0]), d)
+    assert (one.prim >= 0).all()
+
+
+def test_bad_input_is_refused_and_degenerate_rays_miss():
+    mesh = sphere_mesh(8)
+    with pytest.raises(ValueError, match="not built yet"):
+        isotrace.Accel(mesh.vertices, mesh.faces, structure="kdtree")
+    with pytest.raises(ValueError, match="not a structure"):
+        isotrace.Accel(mesh.vertices, mesh.faces, structure="octree")
+    with pytest.raises(ValueError, match="refers to vertex"):
+        isotrace.Accel(mesh.vertices, np.array([[0, 1, 10**6]]))
+    bad = mesh.vertices.copy()
+    bad[5, 1] = np.nan
+    with pytest.raises(ValueError, match="vertex 5"):
+        isotrace.Accel(bad, mesh.faces)
+    accel = isotrace.Accel(mesh.vertices, mesh.faces)
+    with pytest.raises(ValueError, match="origins but"):
+        accel.intersect(np.zeros((3, 3)), np.ones((4, 3)))
+    h = accel.intersect(np.zeros((3, 3)), np.array([[0, 0, 0], [np.nan, 0, 1], [0, 0, 1]]))
+    assert list(h.prim[:2]) == [-1, -1] and h.prim[2] >= 0
+    empty = isotrace.Accel(np.zeros((0, 3)), np.zeros((0, 3), int))
+    assert len(empty) == 0 and (empty.intersect(np.zeros((2, 3)), np.ones((2, 3))).prim == -1).all()
