@@ -153,6 +153,52 @@ def animate():
         row("animate", f"isotrace {method}, 1 thread, 120 frames", float(seconds), None, f"{fps:,.0f} frames/s, {lo}-{hi} triangles a frame")
 
 
+SHARED_DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "data")
+
+
+def rays(name):
+    """rays:<mesh>: build, 1024x1024 primary rays and 1M incoherent rays (closest hit and any hit)
+    on a mesh of ../shared/data, isotrace.Accel beside embreex when it is installed."""
+    path = os.path.join(SHARED_DATA, f"{name}.obj")
+    if not os.path.exists(path):
+        print(f"  rays:{name}: {path} is not there (the team's shared data sits beside the clone); skipped")
+        return
+    if not hasattr(isotrace, "Accel"):
+        print(f"  rays:{name}: isotrace.Accel is not available in this build")
+        return
+    v, f = W.load_obj(path)
+    w = f"rays:{name}"
+    t, accel = best(lambda: isotrace.Accel(v, f, structure="bvh"))
+    row(f"{w} build", "isotrace.Accel(bvh)", t, len(f))
+    lo, hi = v.min(0), v.max(0)
+    eye = (lo + hi) / 2 + np.array([0, 0, 1.5 * (hi - lo).max()], np.float32)
+    ray_sets = [("primary", W.primary_rays(1024, 1024, eye)), ("incoherent", W.incoherent_rays(lo, hi))]
+    embree = optional("embreex.rtcore_scene")
+    for what, (o, d) in ray_sets:
+        t, hits = best(lambda: accel.intersect(o, d))
+        row(f"{w} {what}", "isotrace.Accel(bvh) closest", t, None, f"{len(o) / t / 1e6:.2f} Mrays/s, {np.mean(hits.prim >= 0):.1%} hit")
+        t, _ = best(lambda: accel.occluded(o, d))
+        row(f"{w} {what} any", "isotrace.Accel(bvh) any hit", t, None, f"{len(o) / t / 1e6:.2f} Mrays/s")
+    if embree is not None:
+        from embreex import rtcore_scene as rtcs
+        from embreex.mesh_construction import TriangleMesh
+
+        def build():
+            scene = rtcs.EmbreeScene()
+            TriangleMesh(scene, v[f])
+            o, d = W.primary_rays(8, 8)
+            scene.run(o, d)  # the first query commits (builds) the BVH
+            return scene
+
+        t, scene = best(build)
+        row(f"{w} build", "embreex build+copy", t, len(f))
+        for what, (o, d) in ray_sets:
+            t, _ = best(lambda: scene.run(o, d))
+            row(f"{w} {what}", "embreex closest", t, None, f"{len(o) / t / 1e6:.2f} Mrays/s")
+    else:
+        print(f"  {w}: embreex is not installed; no anchor")
+
+
 WORKLOADS = {
     "volume512": lambda: volume(512),
     "volume256": lambda: volume(256),
@@ -160,6 +206,7 @@ WORKLOADS = {
     "blobs32@256": lambda: blobs(32, 256),
     "blobs1024@1024": lambda: blobs(1024, 1024),
     "animate": animate,
+    "rays:sponza": lambda: rays("sponza"),
 }
 DEFAULT = ["volume512", "blobs32@512", "blobs1024@1024", "animate"]
 

@@ -39,3 +39,39 @@ def two_metaballs(frame, frames=120):
     th = 2 * np.pi * frame / frames
     c = np.array([1.5 * np.cos(th), 0.75 * np.sin(th), 0.0], np.float32)
     return np.stack([c, -c])
+
+
+def primary_rays(width=1024, height=1024, eye=(0.0, 0.0, 3.0), half_fov_tan=0.45):
+    """A pinhole camera at `eye` looking down -z: (width*height, 3) float32 origins and unit directions."""
+    xs = (np.arange(width) + 0.5) / width * 2 - 1
+    ys = (np.arange(height) + 0.5) / height * 2 - 1
+    X, Y = np.meshgrid(xs, ys)
+    d = np.stack([X * half_fov_tan, Y * half_fov_tan, -np.ones_like(X)], -1).reshape(-1, 3)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    o = np.repeat(np.asarray(eye, np.float32)[None], len(d), 0)
+    return o.astype(np.float32), d.astype(np.float32)
+
+
+def incoherent_rays(lo, hi, count=1 << 20, seed=1):
+    """Origins uniform in the central 80% of the box [lo, hi], directions uniform on the sphere (float32)."""
+    lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    mid, half = (lo + hi) / 2, (hi - lo) / 2 * 0.8
+    rng = np.random.default_rng(seed)
+    o = rng.uniform(mid - half, mid + half, (count, 3))
+    d = rng.normal(size=(count, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    return o.astype(np.float32), d.astype(np.float32)
+
+
+def load_obj(path):
+    """Vertices (n, 3) float32 and triangles (m, 3) int32 of an OBJ file; polygons are fanned."""
+    vs, fs = [], []
+    with open(path) as fh:
+        for line in fh:
+            if line.startswith("v "):
+                vs.append([float(x) for x in line.split()[1:4]])
+            elif line.startswith("f "):
+                idx = [int(tok.split("/")[0]) for tok in line.split()[1:]]
+                idx = [i - 1 if i > 0 else len(vs) + i for i in idx]
+                fs.extend([idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1))
+    return np.asarray(vs, np.float32), np.asarray(fs, np.int32)

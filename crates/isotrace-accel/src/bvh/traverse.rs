@@ -73,45 +73,46 @@ impl TraversalStats {
 /// rounded operations.
 const GAMMA3: f32 = 3.0 * (f32::EPSILON * 0.5) / (1.0 - 3.0 * (f32::EPSILON * 0.5));
 
-/// The parameter where `ray` enters `node`'s box within `[ray.tmin, tmax]`, or `None` on a miss.
-#[inline]
-fn ray_box(node: &BvhNode, ray: &Ray, inverse_direction: Vec3, tmax: f32) -> Option<f32> {
-    let mut near = ray.tmin;
+/// The parameter where the ray from `origin` with inverse direction `inv` enters `node`'s box
+/// within `[tmin, tmax]`, or `None` on a miss. An axis the ray is parallel to, with the origin on
+/// one of its slab planes (`0 · ∞ = NaN`), does not restrict: the closed slab holds the ray. The far
+/// distance is enlarged by `1 + 2γ₃` so that rounding never loses a box the ray touches.
+#[inline(always)]
+fn ray_box(node: &BvhNode, origin: Vec3, inv: Vec3, tmin: f32, tmax: f32) -> Option<f32> {
+    let mut near = tmin;
     let mut far = tmax;
     for axis in 0..3 {
-        let o = ray.origin[axis];
-        let inv = inverse_direction[axis];
-        let t1 = (node.min[axis] - o) * inv;
-        let t2 = (node.max[axis] - o) * inv;
+        let t1 = (node.min[axis] - origin[axis]) * inv[axis];
+        let t2 = (node.max[axis] - origin[axis]) * inv[axis];
         if t1.is_nan() || t2.is_nan() {
-            // Origin on a slab plane of an axis the ray is parallel to: inside the closed slab.
             continue;
         }
         let (lo, hi) = if t1 <= t2 { (t1, t2) } else { (t2, t1) };
-        near = near.max(lo);
-        // Enlarged away from zero whatever its sign (tmin may be negative); a product, not
-        // `hi + |hi|·2γ₃`, so that `hi = -inf` stays `-inf` instead of becoming NaN.
-        far = far.min(hi * if hi >= 0.0 { 1.0 + 2.0 * GAMMA3 } else { 1.0 - 2.0 * GAMMA3 });
+        near = if lo > near { lo } else { near };
+        // enlarged away from zero whatever its sign (tmin may be negative); a product, so that
+        // `hi = -inf` stays `-inf`
+        let hi = hi * if hi >= 0.0 { 1.0 + 2.0 * GAMMA3 } else { 1.0 - 2.0 * GAMMA3 };
+        far = if hi < far { hi } else { far };
     }
-    // `near = +inf` happens for an axis-parallel ray outside a slab when `tmax` is infinite.
+    // `near = +inf` happens for an axis-parallel ray outside a slab when `tmax` is infinite
     (near <= far && near != f32::INFINITY).then_some(near)
 }
 
 /// A traversal stack that lives on the call stack for ordinary depths and spills to the heap
 /// for the rare deeper tree.
 struct Stack {
-    inline: [u32; 64],
+    inline: [(u32, f32); 64],
     len: usize,
-    spill: Vec<u32>,
+    spill: Vec<(u32, f32)>,
 }
 
 impl Stack {
     fn new() -> Self {
-        Self { inline: [0; 64], len: 0, spill: Vec::new() }
+        Self { inline: [(0, 0.0); 64], len: 0, spill: Vec::new() }
     }
 
     #[inline]
-    fn push(&mut self, node: u32) {
+    fn push(&mut self, node: (u32, f32)) {
         if self.len < self.inline.len() {
             self.inline[self.len] = node;
             self.len += 1;
@@ -121,7 +122,7 @@ impl Stack {
     }
 
     #[inline]
-    fn pop(&mut self) -> Option<u32> {
+    fn pop(&mut self) -> Option<(u32, f32)> {
         if let Some(node) = self.spill.pop() {
             return Some(node);
         }
@@ -145,17 +146,21 @@ impl Bvh {
         if self.nodes.is_empty() || !ray.is_valid() {
             return None;
         }
-        let inverse_direction = ray.direction.recip();
+        let (origin, inv) = (ray.origin, ray.direction.recip());
         let mut best: Option<Hit> = None;
         let mut tmax = ray.tmax;
         let mut stack = Stack::new();
-        stack.push(0);
-        while let Some(index) = stack.pop() {
-            let node = &self.nodes[index as usize];
-            stats.nodes_visited += 1;
-            if ray_box(node, ray, inverse_direction, tmax).is_none() {
+        // a node is on the stack only if the ray enters its box (at the parameter beside it);
+        // children are tested at their parent, the nearer pushed last
+        stats.nodes_visited += 1;
+        if let Some(t) = ray_box(&self.nodes[0], origin, inv, ray.tmin, tmax) {
+            stack.push((0, t));
+        }
+        while let Some((index, entry)) = stack.pop() {
+            if entry > tmax {
                 continue;
             }
+            let node = &self.nodes[index as usize];
             if node.is_leaf() {
                 let first = node.first_primitive() as usize;
                 let count = node.primitive_count() as usize;
@@ -175,9 +180,19 @@ impl Bvh {
                 }
             } else {
                 let left = node.left_child();
-                let (near, far) = if ray.direction[node.axis()] >= 0.0 { (left, left + 1) } else { (left + 1, left) };
-                stack.push(far);
-                stack.push(near);
+                stats.nodes_visited += 2;
+                let a = ray_box(&self.nodes[left as usize], origin, inv, ray.tmin, tmax);
+                let b = ray_box(&self.nodes[left as usize + 1], origin, inv, ray.tmin, tmax);
+                match (a, b) {
+                    (Some(ta), Some(tb)) => {
+                        let (near, far) = if ta <= tb { ((left, ta), (left + 1, tb)) } else { ((left + 1, tb), (left, ta)) };
+                        stack.push(far);
+                        stack.push(near);
+                    }
+                    (Some(ta), None) => stack.push((left, ta)),
+                    (None, Some(tb)) => stack.push((left + 1, tb)),
+                    (None, None) => {}
+                }
             }
         }
         best
@@ -277,7 +292,7 @@ mod tests {
     fn slab_test_edge_cases() {
         let unit = node([0.0; 3], [1.0; 3]);
         let ray = |o: [f32; 3], d: [f32; 3]| Ray::with_range(Vec3::from_array(o), Vec3::from_array(d), 0.0, f32::INFINITY);
-        let boxed = |node: &BvhNode, r: Ray, tmax: f32| ray_box(node, &r, r.direction.recip(), tmax);
+        let boxed = |node: &BvhNode, r: Ray, tmax: f32| ray_box(node, r.origin, r.direction.recip(), r.tmin, tmax);
         // Axis-parallel, origin exactly on a face plane, in the face: hits (closed box).
         assert_eq!(boxed(&unit, ray([0.0, 0.5, -3.0], [0.0, 0.0, 1.0]), f32::INFINITY), Some(3.0));
         // The same with a negative zero component.
