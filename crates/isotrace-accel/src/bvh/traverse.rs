@@ -20,7 +20,7 @@
 //! ```
 //! use isotrace_accel::{Ray, bvh::{Bvh, Quality, TraversalStats}};
 //! use isotrace_geom::{Aabb, Point3};
-//! use glam::Vec3;
+//! use glam::{Vec3, Vec3A};
 //! let bounds: Vec<Aabb> = (0..64).map(|i| Aabb::around(Point3::new(i as f64 * 2.0, 0.0, 0.0), 0.5)).collect();
 //! let centroids: Vec<Point3> = bounds.iter().map(|b| b.center()).collect();
 //! let bvh = Bvh::build(&bounds, &centroids, Quality::High.into()).unwrap();
@@ -40,7 +40,7 @@
 use super::Bvh;
 use super::node::BvhNode;
 use crate::Ray;
-use glam::Vec3;
+use glam::Vec3A;
 use rayon::prelude::*;
 
 /// A hit found by traversal: which primitive, and at which ray parameter.
@@ -78,22 +78,18 @@ const GAMMA3: f32 = 3.0 * (f32::EPSILON * 0.5) / (1.0 - 3.0 * (f32::EPSILON * 0.
 /// one of its slab planes (`0 · ∞ = NaN`), does not restrict: the closed slab holds the ray. The far
 /// distance is enlarged by `1 + 2γ₃` so that rounding never loses a box the ray touches.
 #[inline(always)]
-fn ray_box(node: &BvhNode, origin: Vec3, inv: Vec3, tmin: f32, tmax: f32) -> Option<f32> {
-    let mut near = tmin;
-    let mut far = tmax;
-    for axis in 0..3 {
-        let t1 = (node.min[axis] - origin[axis]) * inv[axis];
-        let t2 = (node.max[axis] - origin[axis]) * inv[axis];
-        if t1.is_nan() || t2.is_nan() {
-            continue;
-        }
-        let (lo, hi) = if t1 <= t2 { (t1, t2) } else { (t2, t1) };
-        near = if lo > near { lo } else { near };
-        // enlarged away from zero whatever its sign (tmin may be negative); a product, so that
-        // `hi = -inf` stays `-inf`
-        let hi = hi * if hi >= 0.0 { 1.0 + 2.0 * GAMMA3 } else { 1.0 - 2.0 * GAMMA3 };
-        far = if hi < far { hi } else { far };
-    }
+fn ray_box(node: &BvhNode, origin: Vec3A, inv: Vec3A, tmin: f32, tmax: f32) -> Option<f32> {
+    // all three slabs at once (SIMD lanes)
+    let t1 = (Vec3A::from_array(node.min) - origin) * inv;
+    let t2 = (Vec3A::from_array(node.max) - origin) * inv;
+    let free = t1.is_nan_mask() | t2.is_nan_mask();
+    let lo = Vec3A::select(free, Vec3A::NEG_INFINITY, t1.min(t2));
+    let hi = Vec3A::select(free, Vec3A::INFINITY, t1.max(t2));
+    let near = lo.max_element().max(tmin);
+    let far = hi.min_element();
+    // enlarged away from zero whatever its sign (tmin may be negative); a product, so that
+    // `-inf` stays `-inf`; monotone, so enlarging the smallest is enlarging each
+    let far = (far * if far >= 0.0 { 1.0 + 2.0 * GAMMA3 } else { 1.0 - 2.0 * GAMMA3 }).min(tmax);
     // `near = +inf` happens for an axis-parallel ray outside a slab when `tmax` is infinite
     (near <= far && near != f32::INFINITY).then_some(near)
 }
@@ -146,7 +142,7 @@ impl Bvh {
         if self.nodes.is_empty() || !ray.is_valid() {
             return None;
         }
-        let (origin, inv) = (ray.origin, ray.direction.recip());
+        let (origin, inv) = (Vec3A::from(ray.origin), Vec3A::from(ray.direction.recip()));
         let mut best: Option<Hit> = None;
         let mut tmax = ray.tmax;
         let mut stack = Stack::new();
@@ -292,7 +288,7 @@ mod tests {
     fn slab_test_edge_cases() {
         let unit = node([0.0; 3], [1.0; 3]);
         let ray = |o: [f32; 3], d: [f32; 3]| Ray::with_range(Vec3::from_array(o), Vec3::from_array(d), 0.0, f32::INFINITY);
-        let boxed = |node: &BvhNode, r: Ray, tmax: f32| ray_box(node, r.origin, r.direction.recip(), r.tmin, tmax);
+        let boxed = |node: &BvhNode, r: Ray, tmax: f32| ray_box(node, r.origin.into(), r.direction.recip().into(), r.tmin, tmax);
         // Axis-parallel, origin exactly on a face plane, in the face: hits (closed box).
         assert_eq!(boxed(&unit, ray([0.0, 0.5, -3.0], [0.0, 0.0, 1.0]), f32::INFINITY), Some(3.0));
         // The same with a negative zero component.
