@@ -1,4 +1,5 @@
-//! `isotrace`, the command-line interface: mesh scenes, list and check them, plot the kernels.
+//! `isotrace`, the command-line interface: mesh scenes, list and check them, plot the kernels,
+//! check meshes and measure ray casting on them.
 //! The only crate that knows the terminal: library errors are printed here, once, as
 //! `error: ...`, and the process exits with status 1 (2 for bad command lines, from clap).
 
@@ -7,6 +8,7 @@ mod check_mesh;
 mod mesh;
 mod plot;
 mod preview;
+mod rays;
 mod scenes;
 
 use clap::{Parser, Subcommand};
@@ -34,6 +36,8 @@ enum Command {
     PlotKernels(plot::PlotArgs),
     /// Check a mesh file (.ply, .obj, .stl, .glb): watertight, manifold, orientation, genus, area, volume.
     CheckMesh(check_mesh::CheckMeshArgs),
+    /// Build an acceleration structure over a mesh file and print its build time, memory and ray throughput.
+    Rays(rays::RaysArgs),
 }
 
 fn main() -> ExitCode {
@@ -44,6 +48,7 @@ fn main() -> ExitCode {
         Command::Scenes => scenes::list(),
         Command::Check(args) => scenes::check(&args),
         Command::PlotKernels(args) => plot::run(&args),
+        Command::Rays(args) => rays::run(&args),
         Command::CheckMesh(args) => match check_mesh::run(&args) {
             Ok(passed) if !passed => return ExitCode::FAILURE,
             other => other.map(|_| ()),

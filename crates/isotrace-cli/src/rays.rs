@@ -1,0 +1,131 @@
+//! `isotrace rays MESH --structure S`: build an acceleration structure over a mesh file and measure
+//! it: build time, memory, and closest-hit and any-hit throughput for primary rays (a pinhole
+//! camera looking down −z at the mesh, as the `rays:*` benchmark workloads place it) and incoherent
+//! rays (origins in the middle 80% of the mesh's box, directions uniform on the sphere).
+
+use clap::Args;
+use glam::Vec3;
+use isotrace_accel::bvh::{Quality, TraversalStats};
+use isotrace_accel::{MeshAccel, MeshHit, Ray};
+use isotrace_mesh::Mesh;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of `isotrace rays`.
+#[derive(Args, Debug)]
+pub struct RaysArgs {
+    /// The mesh file: .ply, .obj, .stl or .glb (by extension).
+    pub file: PathBuf,
+    /// The acceleration structure (only "bvh" is built so far).
+    #[arg(long, default_value = "bvh")]
+    pub structure: String,
+    /// The build quality: fast, medium or high.
+    #[arg(long, default_value = "medium")]
+    pub quality: String,
+    /// Primary rays: a square image this many pixels wide.
+    #[arg(long, default_value_t = 1024)]
+    pub width: usize,
+    /// Incoherent rays: this many.
+    #[arg(long, default_value_t = 1 << 20)]
+    pub incoherent: usize,
+}
+
+/// SplitMix64 in [0, 1), so the incoherent rays are the same every run.
+fn uniform(state: &mut u64) -> f32 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+}
+
+/// Times one ray set: closest hits, then any hits; prints one line each.
+fn measure(accel: &MeshAccel, name: &str, rays: &[Ray]) {
+    let mut hits: Vec<Option<MeshHit>> = vec![None; rays.len()];
+    let t = Instant::now();
+    accel.intersect_many(rays, &mut hits);
+    let closest = t.elapsed().as_secs_f64();
+    let mut occluded = vec![false; rays.len()];
+    let t = Instant::now();
+    accel.occluded_many(rays, &mut occluded);
+    let any = t.elapsed().as_secs_f64();
+    let mut stats = TraversalStats::default();
+    // statistics over 10,000 rays spread over the whole set
+    let stride = (rays.len() / 10_000).max(1);
+    let mut sample = 0usize;
+    for ray in rays.iter().step_by(stride) {
+        accel.intersect_with_stats(ray, &mut stats);
+        sample += 1;
+    }
+    let hit = hits.iter().filter(|h| h.is_some()).count() as f64 / rays.len().max(1) as f64;
+    let n = rays.len() as f64;
+    println!(
+        "  {name:<11} {:>9} rays: closest hit {:>7.2} Mrays/s, any hit {:>7.2} Mrays/s, {:.1}% hit; per ray {:.1} nodes, {:.1} triangles",
+        rays.len(),
+        n / closest / 1e6,
+        n / any / 1e6,
+        100.0 * hit,
+        stats.nodes_visited as f64 / sample.max(1) as f64,
+        stats.primitives_tested as f64 / sample.max(1) as f64,
+    );
+}
+
+/// Runs `isotrace rays`.
+pub fn run(args: &RaysArgs) -> Result<(), String> {
+    if args.structure != "bvh" {
+        let planned = ["kdtree", "bih", "bsp", "grid"];
+        let why = if planned.contains(&args.structure.as_str()) { "is not built yet" } else { "is not a structure" };
+        return Err(format!("structure {:?} {why}; available: bvh", args.structure));
+    }
+    let quality = match args.quality.as_str() {
+        "fast" => Quality::Fast,
+        "medium" => Quality::Medium,
+        "high" => Quality::High,
+        other => return Err(format!("--quality must be fast, medium or high, got {other:?}")),
+    };
+    let mesh = Mesh::load(&args.file).map_err(|e| e.to_string())?;
+    if mesh.triangles.is_empty() {
+        return Err(format!("{}: the mesh has no triangles", args.file.display()));
+    }
+    let t = Instant::now();
+    let accel = MeshAccel::new(&mesh.positions, &mesh.triangles, quality).map_err(|e| format!("{}: {e}", args.file.display()))?;
+    let build = t.elapsed().as_secs_f64();
+    let bvh = accel.bvh();
+    let bytes = bvh.nodes.len() * std::mem::size_of_val(&bvh.nodes[0]) + bvh.primitive_indices.len() * 4 + accel.len() * 36;
+    println!("{}: {} triangles", args.file.display(), accel.len());
+    println!(
+        "  bvh ({}): built in {:.3} s, {} nodes, depth {}, {:.1} MB (nodes, indices and triangles)",
+        args.quality,
+        build,
+        bvh.nodes.len(),
+        bvh.depth(),
+        bytes as f64 / 1e6
+    );
+    let (lo, hi) = mesh.positions.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(a, b), &p| (a.min(p), b.max(p)));
+    let (center, size) = ((lo + hi) / 2.0, (hi - lo).max_element());
+    // the benchmark's camera: 1.5 sizes up +z, a half field of view of tan 0.45
+    let eye = center + Vec3::new(0.0, 0.0, 1.5 * size);
+    let w = args.width.max(1);
+    let primary: Vec<Ray> = (0..w * w)
+        .map(|i| {
+            let (x, y) = ((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
+            let d = Vec3::new((x / w as f32 * 2.0 - 1.0) * 0.45, (y / w as f32 * 2.0 - 1.0) * 0.45, -1.0);
+            Ray::new(eye, d.normalize())
+        })
+        .collect();
+    measure(&accel, "primary", &primary);
+    let mut state = 1u64;
+    let (mid, half) = (center, (hi - lo) / 2.0 * 0.8);
+    let incoherent: Vec<Ray> = (0..args.incoherent)
+        .map(|_| {
+            let o = mid + half * Vec3::new(2.0 * uniform(&mut state) - 1.0, 2.0 * uniform(&mut state) - 1.0, 2.0 * uniform(&mut state) - 1.0);
+            // uniform on the sphere: z uniform in [-1, 1], the angle uniform
+            let z = 2.0 * uniform(&mut state) - 1.0;
+            let phi = std::f32::consts::TAU * uniform(&mut state);
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            Ray::new(o, Vec3::new(r * phi.cos(), r * phi.sin(), z))
+        })
+        .collect();
+    measure(&accel, "incoherent", &incoherent);
+    Ok(())
+}
