@@ -9,7 +9,7 @@ use glam::Vec3;
 use isotrace_accel::bvh::Quality;
 use isotrace_accel::{MeshAccel, MeshHit, Ray};
 use numpy::ndarray::Array1;
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
@@ -52,10 +52,26 @@ impl Hits {
     }
 }
 
+/// A per-ray number: one for every ray, or one each.
+enum PerRay {
+    All(f32),
+    Each(Vec<f32>),
+}
+
+impl PerRay {
+    #[inline]
+    fn at(&self, i: usize) -> f32 {
+        match self {
+            PerRay::All(x) => *x,
+            PerRay::Each(v) => v[i],
+        }
+    }
+}
+
 /// A per-ray number: a scalar for every ray, or an array of one per ray.
-fn per_ray(obj: &Bound<'_, PyAny>, n: usize, name: &str) -> PyResult<Vec<f32>> {
+fn per_ray(obj: &Bound<'_, PyAny>, n: usize, name: &str) -> PyResult<PerRay> {
     if let Ok(x) = obj.extract::<f64>() {
-        return Ok(vec![x as f32; n]);
+        return Ok(PerRay::All(x as f32));
     }
     let np = obj.py().import("numpy")?;
     let a = np.call_method1("ascontiguousarray", (obj, "float32"))?;
@@ -64,13 +80,26 @@ fn per_ray(obj: &Bound<'_, PyAny>, n: usize, name: &str) -> PyResult<Vec<f32>> {
     if a.len() != n {
         return Err(PyValueError::new_err(format!("{name} has {} entries for {n} rays", a.len())));
     }
-    Ok(a.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?.to_vec())
+    Ok(PerRay::Each(a.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?.to_vec()))
+}
+
+/// Rows of an (N, 3) array as f32 vectors: read in place from a C-contiguous float32 array (the
+/// rays' own precision), converted from anything else.
+fn vec3_rows(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Vec3>> {
+    if let Ok(a) = obj.extract::<PyReadonlyArray2<'_, f32>>()
+        && a.shape().len() == 2
+        && a.shape()[1] == 3
+        && let Ok(flat) = a.as_slice()
+    {
+        return Ok(bytemuck::cast_slice::<f32, Vec3>(flat).to_vec());
+    }
+    Ok(arrays::points(obj, name)?.points.iter().map(|p| p.as_vec3()).collect())
 }
 
 /// The rays of (N, 3) origins and directions (either may be one (3,) row for all) over per-ray ranges.
 fn rays(origins: &Bound<'_, PyAny>, directions: &Bound<'_, PyAny>, tmin: &Bound<'_, PyAny>, tmax: &Bound<'_, PyAny>) -> PyResult<Vec<Ray>> {
-    let o = arrays::points(origins, "origins")?.points;
-    let d = arrays::points(directions, "directions")?.points;
+    let o = vec3_rows(origins, "origins")?;
+    let d = vec3_rows(directions, "directions")?;
     let n = match (o.len(), d.len()) {
         (a, b) if a == b => a,
         (1, b) => b,
@@ -81,7 +110,7 @@ fn rays(origins: &Bound<'_, PyAny>, directions: &Bound<'_, PyAny>, tmin: &Bound<
     Ok((0..n)
         .map(|i| {
             let (oi, di) = (o[if o.len() == 1 { 0 } else { i }], d[if d.len() == 1 { 0 } else { i }]);
-            Ray::with_range(oi.as_vec3(), di.as_vec3(), lo[i], hi[i])
+            Ray::with_range(oi, di, lo.at(i), hi.at(i))
         })
         .collect())
 }
