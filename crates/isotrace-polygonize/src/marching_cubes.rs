@@ -459,12 +459,7 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
                 let vb = |row: usize, axis: usize| -> u32 {
                     (vertex_base[row] + rows[row].counts[..axis].iter().map(|&c| c as u64).sum::<u64>()) as u32
                 };
-                let xb = [vb(r[0], 0), vb(r[1], 0), vb(r[2], 0), vb(r[3], 0)];
-                let (yb0, yb2) = (vb(r[0], 1), vb(r[2], 1));
-                let (zb0, zb1) = (vb(r[0], 2), vb(r[1], 2));
-                // running counts of crossed edges before x = i (none before the span's start)
-                let mut cx = [0u32; 4];
-                let (mut cy0, mut cy2, mut cz0, mut cz1) = (0u32, 0u32, 0u32, 0u32);
+                let mut ids = EdgeIds::new(|q, axis| vb(r[q], axis));
                 let mut left = column(base, a);
                 for i in a..b {
                     let right = column(base, i + 1);
@@ -475,21 +470,8 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
                     }
                     let case = cell_case(mask, || corner_values(base, i));
                     let enabled = src.cell_enabled([i, j, k]);
-                    let cr = case.crossed as u32;
-                    let bit = |e: u32| (cr >> e) & 1;
                     // edge vertex ids 0..12, then the cell's interior vertices
-                    let mut id = [0u32; 16];
-                    for e in 0..4 {
-                        id[e] = xb[e] + cx[e];
-                    }
-                    id[4] = yb0 + cy0;
-                    id[5] = id[4] + bit(4);
-                    id[6] = yb2 + cy2;
-                    id[7] = id[6] + bit(6);
-                    id[8] = zb0 + cz0;
-                    id[9] = id[8] + bit(8);
-                    id[10] = zb1 + cz1;
-                    id[11] = id[10] + bit(10);
+                    let mut id = ids.next(case.crossed);
                     if enabled {
                         for (n, w) in case.interior.iter().enumerate() {
                             id[12 + n] = (first_interior + v as u64) as u32;
@@ -508,15 +490,8 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
                             o += 1;
                         }
                     }
-                    for (e, c) in cx.iter_mut().enumerate() {
-                        *c += bit(e as u32);
-                    }
-                    cy0 += bit(4);
-                    cy2 += bit(6);
-                    cz0 += bit(8);
-                    cz1 += bit(10);
                 }
-                debug_assert!(cx.iter().zip(r).all(|(&c, row)| c == rows[row].counts[0]));
+                debug_assert!(ids.x_passed().iter().zip(r).all(|(&c, row)| c == rows[row].counts[0]));
             }
             debug_assert_eq!(o, out.len());
             debug_assert_eq!(v, int_pos.len());
@@ -533,6 +508,70 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
     }
     x.progress.finish();
     Ok(mesh)
+}
+
+/// The vertex ids of the 12 edges of each cell along a cell row, for drivers that number a point
+/// row's vertices x-edges first, then y-, then z-edges, each by x: the first id of each kind on the
+/// four point rows around the cell row, and running counts of the crossed edges already passed.
+/// Cells must be visited by increasing x; cells with no crossed edge may be skipped (they pass none).
+pub(crate) struct EdgeIds {
+    /// The first x-edge vertex of point rows (j, k), (j + 1, k), (j, k + 1), (j + 1, k + 1).
+    x: [u32; 4],
+    /// The first y-edge vertex of rows (j, k) and (j, k + 1); the first z-edge vertex of rows
+    /// (j, k) and (j + 1, k).
+    y: [u32; 2],
+    z: [u32; 2],
+    /// Crossed edges passed so far on each of those.
+    cx: [u32; 4],
+    cy: [u32; 2],
+    cz: [u32; 2],
+}
+
+impl EdgeIds {
+    /// The numbering of a cell row whose four point rows start their x-, y- and z-edge vertices at
+    /// `first(row, axis)` (row 0..4 as in [`EdgeIds::x`]).
+    #[inline]
+    pub(crate) fn new(first: impl Fn(usize, usize) -> u32) -> Self {
+        Self {
+            x: std::array::from_fn(|q| first(q, 0)),
+            y: [first(0, 1), first(2, 1)],
+            z: [first(0, 2), first(1, 2)],
+            cx: [0; 4],
+            cy: [0; 2],
+            cz: [0; 2],
+        }
+    }
+
+    /// The ids of the next cell's edges (0..12, in the table's edge order; the rest zero, for the
+    /// cell's interior vertices) given its crossed-edge mask, and moves past it.
+    #[inline]
+    pub(crate) fn next(&mut self, crossed: u16) -> [u32; 16] {
+        let cr = crossed as u32;
+        let bit = |e: u32| (cr >> e) & 1;
+        let mut id = [0u32; 16];
+        for (e, ((slot, &first), passed)) in id.iter_mut().zip(&self.x).zip(&mut self.cx).enumerate() {
+            *slot = first + *passed;
+            *passed += bit(e as u32);
+        }
+        id[4] = self.y[0] + self.cy[0];
+        id[5] = id[4] + bit(4);
+        id[6] = self.y[1] + self.cy[1];
+        id[7] = id[6] + bit(6);
+        id[8] = self.z[0] + self.cz[0];
+        id[9] = id[8] + bit(8);
+        id[10] = self.z[1] + self.cz[1];
+        id[11] = id[10] + bit(10);
+        self.cy[0] += bit(4);
+        self.cy[1] += bit(6);
+        self.cz[0] += bit(8);
+        self.cz[1] += bit(10);
+        id
+    }
+
+    /// The crossed x-edges passed on each of the four point rows (all of them, after the row).
+    pub(crate) fn x_passed(&self) -> [u32; 4] {
+        self.cx
+    }
 }
 
 /// Gives the vertices whose source normal failed the area-weighted average of their triangles'

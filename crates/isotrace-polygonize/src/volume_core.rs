@@ -32,7 +32,7 @@
 use crate::PolygonizeError;
 use crate::decider::interior_point;
 use crate::grid::{TRIANGLE_BYTES, VERTEX_BYTES};
-use crate::marching_cubes::{cell_case, fix_normals, split_lengths, try_zeroed};
+use crate::marching_cubes::{EdgeIds, cell_case, fix_normals, split_lengths, try_zeroed};
 use glam::{DVec3, Vec3};
 use isotrace_mesh::Mesh;
 use rayon::prelude::*;
@@ -611,37 +611,14 @@ fn mesh_cell_row(
     let flat0 = nx1 * r0;
     let local = |q: usize| q - ny1 * k0;
     let vb = |q: usize, axis: usize| -> u32 { base[local(q)] + counts[local(q)][..axis].iter().sum::<u32>() };
-    let xb = r.map(|q| vb(q, 0));
-    let (yb0, yb2) = (vb(r[0], 1), vb(r[2], 1));
-    let (zb0, zb1) = (vb(r[0], 2), vb(r[1], 2));
-    // running counts of crossed edges before x: crossed edges lie only in mixed cells
-    let mut cx = [0u32; 4];
-    let (mut cy0, mut cy2, mut cz0, mut cz1) = (0u32, 0u32, 0u32, 0u32);
+    // crossed edges lie only in mixed cells, so visiting only those keeps the running counts right
+    let mut ids = EdgeIds::new(|q, axis| vb(r[q], axis));
     eng.for_each_mixed_cell(masks, r0, |i, mask| {
         let flat = flat0 + i;
         let case = cell_case(mask, || eng.corner_phi(flat));
         let cr = case.crossed as u32;
-        let bit = |e: u32| (cr >> e) & 1;
         // edge vertex ids 0..12, then the cell's interior vertices
-        let mut id = [0u32; 16];
-        for e in 0..4 {
-            id[e] = xb[e] + cx[e];
-        }
-        id[4] = yb0 + cy0;
-        id[5] = id[4] + bit(4);
-        id[6] = yb2 + cy2;
-        id[7] = id[6] + bit(6);
-        id[8] = zb0 + cz0;
-        id[9] = id[8] + bit(8);
-        id[10] = zb1 + cz1;
-        id[11] = id[10] + bit(10);
-        for (e, c) in cx.iter_mut().enumerate() {
-            *c += bit(e as u32);
-        }
-        cy0 += bit(4);
-        cy2 += bit(6);
-        cz0 += bit(8);
-        cz1 += bit(10);
+        let mut id = ids.next(case.crossed);
         if !eng.enabled(flat) {
             return;
         }
@@ -753,7 +730,7 @@ fn mesh_cell_row(
             }
         }
     });
-    debug_assert!(cx.iter().zip(r).all(|(&c, row)| c == counts[local(row)][0]));
+    debug_assert!(ids.x_passed().iter().zip(r).all(|(&c, row)| c == counts[local(row)][0]));
 }
 
 /// `len` zeros, from zeroed memory (fresh pages from the system, no memset), or an error naming `what`.
