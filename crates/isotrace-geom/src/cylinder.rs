@@ -181,20 +181,7 @@ impl BoundingCylinder {
                 return None;
             }
         } else {
-            let b = o_perp.dot(d_perp);
-            let discriminant = a * (r2 - (o_perp - d_perp * (b / a)).length_squared());
-            if discriminant < 0.0 {
-                return None;
-            }
-            let q = -(b + discriminant.sqrt().copysign(b));
-            let (mut t0, mut t1) = if q == 0.0 {
-                (0.0, 0.0)
-            } else {
-                (q / a, (o_perp.length_squared() - r2) / q)
-            };
-            if t0 > t1 {
-                std::mem::swap(&mut t0, &mut t1);
-            }
+            let (t0, t1) = crate::sphere::ball_roots(o_perp, d_perp, r2)?;
             enter = enter.max(t0);
             exit = exit.min(t1);
         }

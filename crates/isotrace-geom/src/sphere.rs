@@ -148,25 +148,7 @@ impl BoundingSphere {
         if !ray.is_valid() {
             return None;
         }
-        let d = ray.direction.as_dvec3();
-        let f = ray.origin.as_dvec3() - self.center;
-        let a = d.length_squared();
-        let b = f.dot(d);
-        let r2 = self.radius * self.radius;
-        // a·(r² − |f − (b/a) d|²) loses less to cancellation than b² − a(|f|² − r²).
-        let discriminant = a * (r2 - (f - d * (b / a)).length_squared());
-        if discriminant < 0.0 {
-            return None;
-        }
-        let q = -(b + discriminant.sqrt().copysign(b));
-        let (mut t0, mut t1) = if q == 0.0 {
-            (0.0, 0.0)
-        } else {
-            (q / a, (f.length_squared() - r2) / q)
-        };
-        if t0 > t1 {
-            std::mem::swap(&mut t0, &mut t1);
-        }
+        let (t0, t1) = ball_roots(ray.origin.as_dvec3() - self.center, ray.direction.as_dvec3(), self.radius * self.radius)?;
         let (enter, exit) = (t0.max(f64::from(ray.tmin)), t1.min(f64::from(ray.tmax)));
         (enter <= exit).then_some((enter, exit))
     }
@@ -288,3 +270,20 @@ pub(crate) fn smallest_holding(points: &[Point3]) -> BoundingSphere {
 #[cfg(test)]
 #[path = "sphere_tests.rs"]
 mod tests;
+
+/// The parameters `t0 <= t1` where `|f + t d|² = r2` (a ray from offset `f` to a ball's center
+/// along `d`), `None` when it misses; `d` must not be zero. The discriminant in the form of Haines
+/// et al., "Precision Improvements for Ray/Sphere Intersection" (Ray Tracing Gems, 2019):
+/// a·(r² − |f − (b/a) d|²) loses less to cancellation than b² − a(|f|² − r²). Shared by the sphere
+/// and the cylinder's side (in the plane across its axis).
+pub(crate) fn ball_roots(f: DVec3, d: DVec3, r2: f64) -> Option<(f64, f64)> {
+    let a = d.length_squared();
+    let b = f.dot(d);
+    let discriminant = a * (r2 - (f - d * (b / a)).length_squared());
+    if discriminant < 0.0 {
+        return None;
+    }
+    let q = -(b + discriminant.sqrt().copysign(b));
+    let (t0, t1) = if q == 0.0 { (0.0, 0.0) } else { (q / a, (f.length_squared() - r2) / q) };
+    Some(if t0 <= t1 { (t0, t1) } else { (t1, t0) })
+}
