@@ -81,39 +81,28 @@ pub struct ShearedRay {
 }
 
 impl ShearedRay {
-    /// Computes the permutation and shear of `ray`.
+    /// Computes the permutation and shear of `ray`. Without a branch on the direction (the axis and
+    /// the winding swap are selects, the three quotients one vector division), since incoherent rays
+    /// would mispredict them; the quotients are the same IEEE divisions as one by one.
+    #[inline]
     pub fn new(ray: &Ray) -> Self {
         let d = ray.direction;
         let a = d.abs();
-        let kz = if a.x >= a.y && a.x >= a.z {
-            0
-        } else if a.y >= a.z {
-            1
-        } else {
-            2
-        };
-        let mut kx = (kz + 1) % 3;
-        let mut ky = (kx + 1) % 3;
+        // the largest |d| component, the lowest axis among equal ones
+        let x_wins = a.x >= a.y && a.x >= a.z;
+        let kz = usize::from(!x_wins) * (1 + usize::from(a.y < a.z));
+        const NEXT: [usize; 3] = [1, 2, 0];
+        const AFTER: [usize; 3] = [2, 0, 1];
+        let (next, after) = (NEXT[kz], AFTER[kz]);
         // Swapping kx and ky when the ray runs towards -kz keeps the triangles' winding.
-        if d[kz] < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        let dz = d[kz];
+        let swap = dz < 0.0;
+        let kx = if swap { after } else { next };
+        let ky = if swap { next } else { after };
         let valid = ray.is_valid();
-        let shear = if valid {
-            Vec3::new(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz])
-        } else {
-            Vec3::ZERO
-        };
-        Self {
-            origin: ray.origin,
-            kz,
-            kx,
-            ky,
-            shear,
-            tmin: ray.tmin,
-            tmax: ray.tmax,
-            valid,
-        }
+        let quotients = glam::Vec4::new(d[kx], d[ky], 1.0, 0.0) / glam::Vec4::splat(dz);
+        let shear = if valid { quotients.truncate() } else { Vec3::ZERO };
+        Self { origin: ray.origin, kz, kx, ky, shear, tmin: ray.tmin, tmax: ray.tmax, valid }
     }
 }
 
@@ -247,11 +236,7 @@ impl Triangle {
             return None;
         }
         let reciprocal = 1.0 / det;
-        Some(TriangleHit {
-            t: t_scaled * reciprocal,
-            u: v * reciprocal,
-            v: w * reciprocal,
-        })
+        Some(TriangleHit { t: t_scaled * reciprocal, u: v * reciprocal, v: w * reciprocal })
     }
 }
 
