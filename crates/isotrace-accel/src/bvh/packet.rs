@@ -212,7 +212,7 @@ impl WideBvh {
                         }
                         let t = nearest[c];
                         let mut k = n;
-                        while k > 0 && order[k - 1].0 < t {
+                        while k > 0 && order[k - 1].0 <= t {
                             order[k] = order[k - 1];
                             k -= 1;
                         }
