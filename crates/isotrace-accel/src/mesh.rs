@@ -241,11 +241,18 @@ impl MeshAccel {
 
     /// Whether anything is hit within the ray's `[tmin, tmax]` (a shadow ray).
     pub fn occluded(&self, ray: &Ray) -> bool {
+        self.occluded_with_stats(ray, &mut TraversalStats::default())
+    }
+
+    /// [`MeshAccel::occluded`], counting the nodes visited and triangles tested into `stats`.
+    pub fn occluded_with_stats(&self, ray: &Ray, stats: &mut TraversalStats) -> bool {
         if let AnyStructure::Bvh(wide) = &self.structure {
-            return self.wide_hit(wide, ray, true, &mut TraversalStats::default()).is_some();
+            return self.wide_hit(wide, ray, true, stats).is_some();
         }
         let sheared = ShearedRay::new(ray);
-        self.structure.any_hit(ray, |prim, _| self.triangles[prim as usize].intersect(&sheared).map(|h| h.t)).is_some()
+        self.structure
+            .any_hit_with_stats(ray, stats, |prim, _| self.triangles[prim as usize].intersect(&sheared).map(|h| h.t))
+            .is_some()
     }
 
     /// The wide BVH's traversal with each leaf's triangles tested four at a time from `blocks`

@@ -49,24 +49,28 @@ fn measure(accel: &MeshAccel, name: &str, rays: &[Ray]) {
     let t = Instant::now();
     accel.occluded_many(rays, &mut occluded);
     let any = t.elapsed().as_secs_f64();
-    let mut stats = TraversalStats::default();
+    let (mut stats, mut any_stats) = (TraversalStats::default(), TraversalStats::default());
     // statistics over 10,000 rays spread over the whole set
     let stride = (rays.len() / 10_000).max(1);
     let mut sample = 0usize;
     for ray in rays.iter().step_by(stride) {
         accel.intersect_with_stats(ray, &mut stats);
+        accel.occluded_with_stats(ray, &mut any_stats);
         sample += 1;
     }
+    let per_ray = |count: u64| count as f64 / sample.max(1) as f64;
     let hit = hits.iter().filter(|h| h.is_some()).count() as f64 / rays.len().max(1) as f64;
     let n = rays.len() as f64;
     println!(
-        "  {name:<11} {:>9} rays: closest hit {:>7.2} Mrays/s, any hit {:>7.2} Mrays/s, {:.1}% hit; per ray {:.1} nodes, {:.1} triangles",
+        "  {name:<11} {:>9} rays: closest hit {:>7.2} Mrays/s, any hit {:>7.2} Mrays/s, {:.1}% hit; per ray {:.1} nodes, {:.1} triangles (any hit: {:.1}, {:.1})",
         rays.len(),
         n / closest / 1e6,
         n / any / 1e6,
         100.0 * hit,
-        stats.nodes_visited as f64 / sample.max(1) as f64,
-        stats.primitives_tested as f64 / sample.max(1) as f64,
+        per_ray(stats.nodes_visited),
+        per_ray(stats.primitives_tested),
+        per_ray(any_stats.nodes_visited),
+        per_ray(any_stats.primitives_tested),
     );
 }
 
