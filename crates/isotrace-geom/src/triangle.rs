@@ -86,8 +86,9 @@ impl ShearedRay {
     /// would mispredict them; the quotients are the same IEEE divisions as one by one.
     #[inline]
     pub fn new(ray: &Ray) -> Self {
-        let d = ray.direction;
-        let a = d.abs();
+        let a = ray.direction.abs();
+        // (as an array: glam indexes a `Vec3` with a `match`, a branch on the axis)
+        let d = ray.direction.to_array();
         // the largest |d| component, the lowest axis among equal ones
         let x_wins = a.x >= a.y && a.x >= a.z;
         let kz = usize::from(!x_wins) * (1 + usize::from(a.y < a.z));
@@ -197,9 +198,10 @@ impl Triangle {
         let (kx, ky, kz) = (ray.kx, ray.ky, ray.kz);
         let s = ray.shear;
         // Vertices relative to the origin, then sheared so the ray is the +z axis from 0.
-        let a = self.a - ray.origin;
-        let b = self.b - ray.origin;
-        let c = self.c - ray.origin;
+        // (as arrays: glam indexes a `Vec3` with a `match`, a branch per component on a random axis)
+        let a = (self.a - ray.origin).to_array();
+        let b = (self.b - ray.origin).to_array();
+        let c = (self.c - ray.origin).to_array();
         let ax = a[kx] - s.x * a[kz];
         let ay = a[ky] - s.y * a[kz];
         let bx = b[kx] - s.x * b[kz];

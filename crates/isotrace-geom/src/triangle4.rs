@@ -61,7 +61,8 @@ impl Triangle4 {
         }
         let (kx, ky, kz) = (ray.kx, ray.ky, ray.kz);
         let s = ray.shear;
-        let o = ray.origin;
+        // (as an array: glam indexes a `Vec3` with a `match`, a branch on the axis)
+        let o = ray.origin.to_array();
         let rel = |v: &[Vec4; 3], axis: usize| v[axis] - Vec4::splat(o[axis]);
         let (sx, sy) = (Vec4::splat(s.x), Vec4::splat(s.y));
         let (akz, bkz, ckz) = (rel(&self.a, kz), rel(&self.b, kz), rel(&self.c, kz));

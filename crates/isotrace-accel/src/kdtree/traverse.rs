@@ -131,6 +131,8 @@ impl KdTree {
         let (t0, mut t1) = ray_box_interval(self.root_min, self.root_max, origin, inv, ray.tmin, ray.tmax)?;
         // the slab test enlarges the exit only; the entry is made conservative here too
         let mut t0 = lower(t0, 2.0 * GAMMA3).max(ray.tmin);
+        // as arrays for the per-node axis (glam indexes its vectors with a `match`, a branch on it)
+        let (origin, direction, inv) = (origin.to_array(), direction.to_array(), inv.to_array());
         let mut best: Option<Hit> = None;
         let mut tmax = ray.tmax;
         let mut stack = KdStack::new();
