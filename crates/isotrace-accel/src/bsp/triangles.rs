@@ -108,6 +108,16 @@ fn clip_box(b: &Aabb, normal: DVec3, point: DVec3, front: bool) -> Aabb {
     if b.is_empty() {
         return Aabb::EMPTY;
     }
+    // an axis-aligned plane cuts the box along that axis
+    if let Some(axis) = unit_axis(normal) {
+        let mut out = *b;
+        if front {
+            out.min[axis] = out.min[axis].max(point[axis]);
+        } else {
+            out.max[axis] = out.max[axis].min(point[axis]);
+        }
+        return if out.min[axis] <= out.max[axis] { out } else { Aabb::EMPTY };
+    }
     let corners = b.corners();
     let s = corners.map(|c| {
         let s = normal.dot(c - point);
@@ -128,6 +138,11 @@ fn clip_box(b: &Aabb, normal: DVec3, point: DVec3, front: bool) -> Aabb {
         }
     }
     out.intersection(b)
+}
+
+/// The axis of a unit axis normal (`(1, 0, 0)` and so on), else `None`.
+fn unit_axis(normal: DVec3) -> Option<usize> {
+    (0..3).find(|&a| normal[a] == 1.0 && normal[(a + 1) % 3] == 0.0 && normal[(a + 2) % 3] == 0.0)
 }
 
 /// The sorted union of two sorted disjoint lists.
@@ -156,6 +171,20 @@ struct Trial {
 }
 
 impl TriangleBuild<'_> {
+    /// [`classify_triangle`] of primitive `p`, from its box when the plane is axis-aligned (`axis <
+    /// 3`, unit normal): then `normal · (v − point)` is `v[axis] − point[axis]` exactly (the other
+    /// terms are zeros), and the rounded difference is monotone in `v[axis]`, so the box's extremes
+    /// (the vertices' own) decide the same sides.
+    #[inline]
+    fn classify(&self, normal: DVec3, point: DVec3, band: f64, axis: u32, p: u32) -> Sides {
+        if axis < 3 {
+            let (b, a) = (&self.boxes[p as usize], axis as usize);
+            Sides { front: b.max[a] - point[a] > band, back: b.min[a] - point[a] < -band }
+        } else {
+            classify_triangle(normal, point, band, &self.triangles[p as usize])
+        }
+    }
+
     fn node(&self, primitives: Vec<u32>, cell: Aabb, depth: usize) -> Built {
         let bounds = primitives.iter().fold(Aabb::EMPTY, |a, &p| a.union(&self.boxes[p as usize]));
         let n = primitives.len();
@@ -168,7 +197,7 @@ impl TriangleBuild<'_> {
         };
         let (mut coplanar, mut front, mut back) = (Vec::new(), Vec::new(), Vec::new());
         for &p in &primitives {
-            let sides = classify_triangle(best.normal, best.point, best.band, &self.triangles[p as usize]);
+            let sides = self.classify(best.normal, best.point, best.band, best.axis, p);
             if sides.coplanar() {
                 coplanar.push(p);
             }
@@ -246,7 +275,7 @@ impl TriangleBuild<'_> {
             let (mut nc, mut nf, mut nb) = (0usize, 0usize, 0usize);
             let (mut front_box, mut back_box, mut coplanar_box) = (Aabb::EMPTY, Aabb::EMPTY, Aabb::EMPTY);
             for &p in primitives {
-                let sides = classify_triangle(normal, point, band, &self.triangles[p as usize]);
+                let sides = self.classify(normal, point, band, axis, p);
                 if sides.coplanar() {
                     nc += 1;
                     coplanar_box = coplanar_box.union(&self.boxes[p as usize]);
