@@ -159,7 +159,7 @@ SHARED_DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..
 def rays_table(w, v, f, structures=None):
     """Build, 1024x1024 primary rays and 1M incoherent rays (closest hit and any hit) on the mesh
     (v, f) for every structure of isotrace.Accel (the BVH best of 3, the others once), embreex
-    beside them when it is installed."""
+    (its closest hit and its occlusion query) beside them when it is installed."""
     structures = structures or list(getattr(isotrace, "STRUCTURES", ["bvh"]))
     lo, hi = v.min(0), v.max(0)
     eye = (lo + hi) / 2 + np.array([0, 0, 1.5 * (hi - lo).max()], np.float32)
@@ -191,6 +191,8 @@ def rays_table(w, v, f, structures=None):
         for what, (o, d) in ray_sets:
             t, _ = best(lambda: scene.run(o, d))
             row(f"{w} {what}", "embreex closest", t, None, f"{len(o) / t / 1e6:.2f} Mrays/s")
+            t, _ = best(lambda: scene.run(o, d, query="OCCLUDED"))
+            row(f"{w} {what} any", "embreex any hit", t, None, f"{len(o) / t / 1e6:.2f} Mrays/s")
     else:
         print(f"  {w}: embreex is not installed; no anchor")
 
