@@ -428,7 +428,10 @@ impl MeshAccel {
     #[target_feature(enable = "avx2")]
     unsafe fn packet_hits(&self, wide: &WideBvh, packet: &Packet, rays: &Rays8, any: bool) -> [Option<MeshHit>; WIDTH] {
         let mut tmax = rays.tmax;
-        let mut sheared: [Option<ShearedRay>; WIDTH] = [None; WIDTH];
+        // each lane's ray in the triangle test's form, made at its first leaf (`made` has the bit of
+        // each lane made; uninitialized storage, so a packet costs no clearing of eight of them)
+        let mut sheared = [std::mem::MaybeUninit::<ShearedRay>::uninit(); WIDTH];
+        let mut made = 0u32;
         // per lane: the primitive index entry of its best hit and the hit's barycentrics
         let mut best = [(0u32, 0f32, 0f32); WIDTH];
         // the packet in the triangle test's form, made at the first leaf (`Some(None)`: the lanes'
@@ -449,7 +452,13 @@ impl MeshAccel {
                     let lane = bits.trailing_zeros() as usize;
                     bits &= bits - 1;
                     let ray = &rays.ray(lane);
-                    let s = sheared[lane].get_or_insert_with(|| ShearedRay::new(ray));
+                    if made & (1 << lane) == 0 {
+                        sheared[lane].write(ShearedRay::new(ray));
+                        made |= 1 << lane;
+                    }
+                    // (in the enclosing unsafe block) SAFETY: lane `lane`'s entry was written (its
+                    // bit is in `made`).
+                    let s = sheared[lane].assume_init_mut();
                     s.tmax = tmax[lane];
                     if let Some((entry, h)) = self.leaf_hit(first, count, s, ray.tmin, any) {
                         tmax[lane] = h.t;
