@@ -23,7 +23,7 @@
 
 #![cfg(target_arch = "x86_64")]
 
-use super::wide::{EMPTY_LANE, LEAF_BIT, WIDTH, WideBvh, lane_mask, widen_and_enter};
+use super::wide::{DOWN, EMPTY_LANE, LEAF_BIT, UP, WIDTH, WideBvh, enter, lane_mask, widen_and_enter};
 use crate::Ray;
 use crate::slab::InlineStack;
 use std::arch::x86_64::*;
@@ -70,7 +70,11 @@ impl Rays8 {
 /// Eight rays in structure-of-arrays form, ready for the packet box test.
 pub(crate) struct Packet {
     origin: [[f32; WIDTH]; 3],
-    inverse: [[f32; WIDTH]; 3],
+    /// Per axis and lane, the factors of the near and the far planes' distances (the single-ray
+    /// test's, see `LaneRay` in [`super::wide`]).
+    near_scale: [[f32; WIDTH]; 3],
+    /// See `near_scale`.
+    far_scale: [[f32; WIDTH]; 3],
     tmin: [f32; WIDTH],
     /// Per axis, the bounds row of the near plane (the max row for a negative direction).
     near_row: [usize; 3],
@@ -139,11 +143,19 @@ impl Packet {
             if coherent & valid != valid {
                 return None;
             }
-            let mut inverse = [[0f32; WIDTH]; 3];
+            let nonnegative = tmin.iter().enumerate().all(|(lane, &t)| valid & (1 << lane) == 0 || t >= 0.0);
+            let (mut near_scale, mut far_scale) = ([[0f32; WIDTH]; 3], [[0f32; WIDTH]; 3]);
             let mut near_row = [0usize; 3];
             for axis in 0..3 {
                 let inv = _mm256_div_ps(_mm256_set1_ps(1.0), d[axis]);
-                _mm256_storeu_ps(inverse[axis].as_mut_ptr(), inv);
+                // `plane_scales`, on eight lanes
+                let (n, f) = if nonnegative {
+                    (_mm256_mul_ps(inv, _mm256_set1_ps(DOWN)), _mm256_mul_ps(inv, _mm256_set1_ps(UP)))
+                } else {
+                    (inv, inv)
+                };
+                _mm256_storeu_ps(near_scale[axis].as_mut_ptr(), n);
+                _mm256_storeu_ps(far_scale[axis].as_mut_ptr(), f);
                 // the sign the single-ray test reads: `inverse < 0`, `-0.0` giving `-inf`
                 let negative = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(inv, zero)) as u32 & valid;
                 if negative != 0 && negative != valid {
@@ -151,8 +163,7 @@ impl Packet {
                 }
                 near_row[axis] = if negative != 0 { 3 + axis } else { axis };
             }
-            let nonnegative = tmin.iter().enumerate().all(|(lane, &t)| valid & (1 << lane) == 0 || t >= 0.0);
-            Some(Packet { origin, inverse, tmin, near_row, valid, nonnegative })
+            Some(Packet { origin, near_scale, far_scale, tmin, near_row, valid, nonnegative })
         }
     }
 }
@@ -255,7 +266,8 @@ unsafe fn packet_node_test(
     let mut near = [[f32::INFINITY; WIDTH]; WIDTH];
     // SAFETY (every load below): each array is 8 f32; unaligned loads.
     let o = unsafe { [0, 1, 2].map(|a| _mm256_loadu_ps(packet.origin[a].as_ptr())) };
-    let inv = unsafe { [0, 1, 2].map(|a| _mm256_loadu_ps(packet.inverse[a].as_ptr())) };
+    let near_scale = unsafe { [0, 1, 2].map(|a| _mm256_loadu_ps(packet.near_scale[a].as_ptr())) };
+    let far_scale = unsafe { [0, 1, 2].map(|a| _mm256_loadu_ps(packet.far_scale[a].as_ptr())) };
     let tmin = unsafe { _mm256_loadu_ps(packet.tmin.as_ptr()) };
     let tmax_v = unsafe { _mm256_loadu_ps(tmax.as_ptr()) };
     let far_row = packet.near_row.map(|r| if r >= 3 { r - 3 } else { r + 3 });
@@ -268,19 +280,20 @@ unsafe fn packet_node_test(
             continue;
         }
         let mut lo = tmin;
-        let mut hi = _mm256_set1_ps(f32::INFINITY);
+        let mut hi = if packet.nonnegative { tmax_v } else { _mm256_set1_ps(f32::INFINITY) };
         for axis in 0..3 {
             let bn = _mm256_set1_ps(node.bounds[packet.near_row[axis]][c]);
             let bf = _mm256_set1_ps(node.bounds[far_row[axis]][c]);
-            // the single-ray test's operations in its order: (b − o) · inv, then max/min with the
+            // the single-ray test's operations in its order: (b − o) · scale, then max/min with the
             // accumulator second (a NaN distance leaves it unchanged)
-            let tn = _mm256_mul_ps(_mm256_sub_ps(bn, o[axis]), inv[axis]);
-            let tf = _mm256_mul_ps(_mm256_sub_ps(bf, o[axis]), inv[axis]);
+            let tn = _mm256_mul_ps(_mm256_sub_ps(bn, o[axis]), near_scale[axis]);
+            let tf = _mm256_mul_ps(_mm256_sub_ps(bf, o[axis]), far_scale[axis]);
             lo = _mm256_max_ps(tn, lo);
             hi = _mm256_min_ps(tf, hi);
         }
         // SAFETY: AVX2 is enabled for this function.
-        let (lo, entered) = unsafe { widen_and_enter(lo, hi, tmin, tmax_v, packet.nonnegative) };
+        let (lo, entered) =
+            unsafe { if packet.nonnegative { (lo, enter(lo, hi)) } else { widen_and_enter(lo, hi, tmin, tmax_v) } };
         let inside = _mm256_and_ps(entered, lane_mask);
         masks[c] = _mm256_movemask_ps(inside) as u32;
         if masks[c] != 0 {

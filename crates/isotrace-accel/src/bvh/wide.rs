@@ -16,7 +16,9 @@
 //!   lane has the inverted box `min = +∞, max = −∞`, which no ray enters (no NaN arises from it).
 //! - **Traversal**: the lanes' entry and exit distances by the near/far corners chosen from the ray's
 //!   direction signs, with the same robustness as the binary slab test of [`crate::slab`]: the far
-//!   distance enlarged by `1 + 2γ₃`, and an axis-parallel ray with its origin on a slab plane
+//!   distance enlarged by `1 + 2γ₃` and the near one lowered by `1 − 2γ₃` (for `tmin >= 0`, the
+//!   usual case, by scaling the inverse direction once per ray, so that no error step follows the
+//!   products; see `LaneRay`), and an axis-parallel ray with its origin on a slab plane
 //!   (`0 · ∞ = NaN`) unconstrained on that axis. On x86-64 with AVX2 (detected at run time) the 8 lanes
 //!   are one vector; elsewhere a scalar loop with the same semantics. For the closest hit, hit
 //!   lanes are visited nearest first (a small sort), the rest pushed with their entry distance.
@@ -443,14 +445,12 @@ impl WideBvh {
     }
 }
 
-/// The slab test's last step on eight lanes: the exit `hi` raised and the entry `lo` lowered by
-/// the error factors (1 ± 2γ₃, by sign; see [`crate::slab`]), clamped to `[tmin, tmax]`; returns the
-/// entries and the lanes entered (`lo <= hi`, `lo` finite). With `nonnegative` (every `tmin >= 0`)
-/// the factors need no sign test: `lo >= tmin >= 0` after the clamp, so the entry's factor is
-/// (1 − 2γ₃) wherever it matters (a negative entry clamps to `tmin` either way), and a negative exit
-/// enlarged by (1 + 2γ₃) instead of (1 − 2γ₃) stays below every entry: the same verdicts and entries
-/// as the general rule. `_mm256_min_ps(x, tmax)` with `x` first: a NaN (never produced here) would
-/// give `tmax`, as `f32::min` does.
+/// The slab test's last step on eight lanes for a ray with `tmin < 0` (see [`LaneRay`] for
+/// `tmin >= 0`, where the factors are folded into the inverse direction): the exit `hi` raised and
+/// the entry `lo` lowered by the error factors (1 ± 2γ₃, by sign; see [`crate::slab`]), clamped to
+/// `[tmin, tmax]`; returns the entries and the lanes entered (`lo <= hi`, `lo` finite).
+/// `_mm256_min_ps(x, tmax)` with `x` first: a NaN (never produced here) would give `tmax`, as
+/// `f32::min` does.
 ///
 /// # Safety
 /// The CPU must support AVX2.
@@ -462,20 +462,42 @@ pub(crate) unsafe fn widen_and_enter(
     hi: std::arch::x86_64::__m256,
     tmin: std::arch::x86_64::__m256,
     tmax: std::arch::x86_64::__m256,
-    nonnegative: bool,
 ) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256) {
     use std::arch::x86_64::*;
-    let (up, down) = (_mm256_set1_ps(1.0 + 2.0 * GAMMA3), _mm256_set1_ps(1.0 - 2.0 * GAMMA3));
-    let (lo, hi) = if nonnegative {
-        (_mm256_max_ps(_mm256_mul_ps(lo, down), tmin), _mm256_min_ps(_mm256_mul_ps(hi, up), tmax))
-    } else {
-        let hi_scale = _mm256_blendv_ps(down, up, _mm256_cmp_ps::<_CMP_GE_OQ>(hi, _mm256_setzero_ps()));
-        let lo_scale = _mm256_blendv_ps(up, down, _mm256_cmp_ps::<_CMP_GE_OQ>(lo, _mm256_setzero_ps()));
-        (_mm256_max_ps(_mm256_mul_ps(lo, lo_scale), tmin), _mm256_min_ps(_mm256_mul_ps(hi, hi_scale), tmax))
-    };
+    let (up, down) = (_mm256_set1_ps(UP), _mm256_set1_ps(DOWN));
+    let hi_scale = _mm256_blendv_ps(down, up, _mm256_cmp_ps::<_CMP_GE_OQ>(hi, _mm256_setzero_ps()));
+    let lo_scale = _mm256_blendv_ps(up, down, _mm256_cmp_ps::<_CMP_GE_OQ>(lo, _mm256_setzero_ps()));
+    let (lo, hi) = (_mm256_max_ps(_mm256_mul_ps(lo, lo_scale), tmin), _mm256_min_ps(_mm256_mul_ps(hi, hi_scale), tmax));
+    // SAFETY: AVX2 is enabled for this function.
+    (lo, unsafe { enter(lo, hi) })
+}
+
+/// The lanes entered: `lo <= hi` with a finite entry (an axis-parallel ray outside a slab has
+/// `lo = +inf` when `tmax` is infinite).
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) unsafe fn enter(lo: std::arch::x86_64::__m256, hi: std::arch::x86_64::__m256) -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
     let entered = _mm256_cmp_ps::<_CMP_LE_OQ>(lo, hi);
     let finite = _mm256_cmp_ps::<_CMP_NEQ_OQ>(lo, _mm256_set1_ps(f32::INFINITY));
-    (lo, _mm256_and_ps(entered, finite))
+    _mm256_and_ps(entered, finite)
+}
+
+/// The error factors of the slab test, `1 − 2γ₃` and `1 + 2γ₃` (see [`crate::slab`]).
+pub(crate) const DOWN: f32 = 1.0 - 2.0 * GAMMA3;
+/// See [`DOWN`].
+pub(crate) const UP: f32 = 1.0 + 2.0 * GAMMA3;
+
+/// The inverse direction component `inv` the near and the far planes are scaled by, for a ray with
+/// `tmin >= 0`: `inv · (1 − 2γ₃)` and `inv · (1 + 2γ₃)`, so that the lane test needs no error step of
+/// its own (see [`LaneRay`]); `(inv, inv)` otherwise.
+#[inline(always)]
+pub(crate) fn plane_scales(inv: f32, nonnegative: bool) -> (f32, f32) {
+    if nonnegative { (inv * DOWN, inv * UP) } else { (inv, inv) }
 }
 
 /// The eight lanes of the bit mask `mask` as a vector mask: all ones in lane `k` where bit `k` is set.
@@ -534,12 +556,22 @@ unsafe fn sort_lanes_avx2(near: &[f32; WIDTH], mask: u32) -> [u32; WIDTH] {
     }
 }
 
-/// The ray in the form the lane test takes: origin, inverse direction, per axis the rows of the
-/// node's bounds holding the near and the far planes (the max row for a negative direction, `-0.0`
-/// included), and whether `tmin >= 0` (then the error factors need no sign test).
+/// The ray in the form the lane test takes: origin, per axis the factors of the near and the far
+/// planes' distances, the rows of the node's bounds holding the near and the far planes (the max row
+/// for a negative direction, `-0.0` included), and whether `tmin >= 0`.
+///
+/// The distance to a plane is `(b − o) · s`. For `tmin >= 0`, `s` is the inverse direction times
+/// `1 − 2γ₃` for near planes and `1 + 2γ₃` for far ones ([`plane_scales`]): each distance then carries
+/// four roundings (the subtraction, the reciprocal, the scaling and the product), `(1 + u)⁴ (1 − 2γ₃)
+/// < 1 < (1 − u)⁴ (1 + 2γ₃)`, so a near distance `>= 0` is never above the true one and a far
+/// distance `>= 0` never below it: the interval `[max(near, tmin), min(far, tmax)]` holds the true
+/// one, with no error step after the products (a negative near distance is below `tmin` either way,
+/// and a negative far distance, true or computed, rules the box out either way). For `tmin < 0` the
+/// factors depend on the sign of the result and come after ([`widen_and_enter`]).
 struct LaneRay {
     origin: [f32; 3],
-    inverse: [f32; 3],
+    near_scale: [f32; 3],
+    far_scale: [f32; 3],
     near_row: [usize; 3],
     far_row: [usize; 3],
     tmin: f32,
@@ -550,20 +582,30 @@ impl LaneRay {
     #[inline(always)]
     fn new(origin: Vec3A, inverse: Vec3A, tmin: f32) -> Self {
         let inverse = inverse.to_array();
+        let nonnegative = tmin >= 0.0;
         let near_is_max = [inverse[0] < 0.0, inverse[1] < 0.0, inverse[2] < 0.0];
         let near_row = [0, 1, 2].map(|axis| if near_is_max[axis] { 3 + axis } else { axis });
         let far_row = [0, 1, 2].map(|axis| if near_is_max[axis] { axis } else { 3 + axis });
-        Self { origin: origin.to_array(), inverse, near_row, far_row, tmin, nonnegative: tmin >= 0.0 }
+        let scales = inverse.map(|inv| plane_scales(inv, nonnegative));
+        Self {
+            origin: origin.to_array(),
+            near_scale: scales.map(|s| s.0),
+            far_scale: scales.map(|s| s.1),
+            near_row,
+            far_row,
+            tmin,
+            nonnegative,
+        }
     }
 
     /// The lanes the ray enters within `[tmin, tmax]` as a bit mask, their entry distances in `near`.
     fn test_scalar(&self, node: &WideNode, tmax: f32, near: &mut [f32; WIDTH]) -> u32 {
         let mut mask = 0;
         for (lane, entry) in near.iter_mut().enumerate() {
-            let (mut lo, mut hi) = (self.tmin, f32::INFINITY);
+            let (mut lo, mut hi) = (self.tmin, if self.nonnegative { tmax } else { f32::INFINITY });
             for axis in 0..3 {
-                let tn = (node.bounds[self.near_row[axis]][lane] - self.origin[axis]) * self.inverse[axis];
-                let tf = (node.bounds[self.far_row[axis]][lane] - self.origin[axis]) * self.inverse[axis];
+                let tn = (node.bounds[self.near_row[axis]][lane] - self.origin[axis]) * self.near_scale[axis];
+                let tf = (node.bounds[self.far_row[axis]][lane] - self.origin[axis]) * self.far_scale[axis];
                 // a NaN (origin on the plane of an axis the ray is parallel to) constrains nothing,
                 // as `maxps`/`minps` with the accumulator second do
                 if !tn.is_nan() {
@@ -573,8 +615,10 @@ impl LaneRay {
                     hi = hi.min(tf);
                 }
             }
-            let hi = (hi * if hi >= 0.0 { 1.0 + 2.0 * GAMMA3 } else { 1.0 - 2.0 * GAMMA3 }).min(tmax);
-            let lo = (lo * if lo >= 0.0 { 1.0 - 2.0 * GAMMA3 } else { 1.0 + 2.0 * GAMMA3 }).max(self.tmin);
+            if !self.nonnegative {
+                hi = (hi * if hi >= 0.0 { UP } else { DOWN }).min(tmax);
+                lo = (lo * if lo >= 0.0 { DOWN } else { UP }).max(self.tmin);
+            }
             if lo <= hi && lo != f32::INFINITY {
                 *entry = lo;
                 mask |= 1 << lane;
@@ -594,11 +638,11 @@ impl LaneRay {
         use std::arch::x86_64::*;
         // `_mm256_max_ps(a, b)` / `_mm256_min_ps(a, b)` return `b` when either is NaN, so with the
         // accumulator as `b` a NaN distance leaves it unchanged: the scalar loop's rule.
-        let mut lo = _mm256_set1_ps(self.tmin);
-        let mut hi = _mm256_set1_ps(f32::INFINITY);
+        let tmin = _mm256_set1_ps(self.tmin);
+        let mut lo = tmin;
+        let mut hi = _mm256_set1_ps(if self.nonnegative { tmax } else { f32::INFINITY });
         for axis in 0..3 {
             let o = _mm256_set1_ps(self.origin[axis]);
-            let inv = _mm256_set1_ps(self.inverse[axis]);
             // SAFETY: the node is 32-byte aligned and each row is 8 f32 = 32 bytes at a multiple of 32.
             let (bn, bf) = unsafe {
                 (
@@ -606,13 +650,14 @@ impl LaneRay {
                     _mm256_load_ps(node.bounds[self.far_row[axis]].as_ptr()),
                 )
             };
-            let tn = _mm256_mul_ps(_mm256_sub_ps(bn, o), inv);
-            let tf = _mm256_mul_ps(_mm256_sub_ps(bf, o), inv);
+            let tn = _mm256_mul_ps(_mm256_sub_ps(bn, o), _mm256_set1_ps(self.near_scale[axis]));
+            let tf = _mm256_mul_ps(_mm256_sub_ps(bf, o), _mm256_set1_ps(self.far_scale[axis]));
             lo = _mm256_max_ps(tn, lo);
             hi = _mm256_min_ps(tf, hi);
         }
         // SAFETY: AVX2 is enabled for this function.
-        let (lo, entered) = unsafe { widen_and_enter(lo, hi, _mm256_set1_ps(self.tmin), _mm256_set1_ps(tmax), self.nonnegative) };
+        let (lo, entered) =
+            unsafe { if self.nonnegative { (lo, enter(lo, hi)) } else { widen_and_enter(lo, hi, tmin, _mm256_set1_ps(tmax)) } };
         // SAFETY: `near` is 8 f32; unaligned store.
         unsafe { _mm256_storeu_ps(near.as_mut_ptr(), lo) };
         _mm256_movemask_ps(entered) as u32
@@ -875,6 +920,85 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_lane_test_never_misses_a_box_the_ray_meets() {
+        // Against the slab test in f64 (where the f32 differences are exact and the quotients
+        // nearly so): every box whose exact interval within [tmin, tmax] is not empty is entered,
+        // at an entry no later than the exact one. Boxes grazed (an interval of one point), rays on
+        // face planes and along faces, both tmin signs, random and lattice coordinates.
+        let mut s = Rng(29);
+        let coordinate = |s: &mut Rng, lattice: bool| {
+            if lattice { (unit(s) * 8.0).floor() * 0.5 - 2.0 } else { unit(s) * 8.0 - 4.0 }
+        };
+        let mut entered_cases = 0;
+        for case in 0..40_000 {
+            let lattice = case % 2 == 0;
+            let mut node = WideNode::EMPTY;
+            for lane in 0..WIDTH {
+                let a = [0; 3].map(|_| coordinate(&mut s, lattice));
+                let b = [0; 3].map(|_| coordinate(&mut s, lattice));
+                node.set_lane(lane, [0, 1, 2].map(|k| a[k].min(b[k])), [0, 1, 2].map(|k| a[k].max(b[k])), 0, 0);
+            }
+            let o = Vec3::new(coordinate(&mut s, lattice), coordinate(&mut s, lattice), coordinate(&mut s, lattice));
+            let d = if case % 3 == 0 {
+                // aimed at a corner or an edge midpoint of lane 0's box: grazing rays
+                let b = node.lane_box(0);
+                let target = if case % 2 == 0 {
+                    b.min
+                } else {
+                    (b.min + b.max) * 0.5 * glam::DVec3::new(1.0, 1.0, 0.0) + b.max * glam::DVec3::Z
+                };
+                (target.as_vec3() - o).normalize_or(Vec3::X)
+            } else {
+                let pick = |s: &mut Rng| [-1.0, -0.0, 0.0, 1.0, 0.3, -2.5, 0.7][(unit(s) * 7.0) as usize];
+                Vec3::new(pick(&mut s), pick(&mut s), pick(&mut s))
+            };
+            let tmin = [0.0, 0.25, -1.0][case % 3];
+            let tmax = if case % 5 == 0 { 2.0 } else { f32::INFINITY };
+            let ray = Ray::with_range(o, d, tmin, tmax);
+            if !ray.is_valid() {
+                continue;
+            }
+            let lanes = LaneRay::new(Vec3A::from(o), Vec3A::from(d).recip(), tmin);
+            let mut near = [0f32; WIDTH];
+            let mask = lanes.test_scalar(&node, tmax, &mut near);
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                let mut vector_near = [0f32; WIDTH];
+                // SAFETY: AVX2 detected.
+                assert_eq!(unsafe { lanes.test_avx2(&node, tmax, &mut vector_near) }, mask);
+            }
+            for lane in 0..WIDTH {
+                // the exact interval: an axis the ray is parallel to constrains by the origin's side
+                let b = node.lane_box(lane);
+                let (mut lo, mut hi) = (f64::from(tmin), f64::from(tmax));
+                for k in 0..3 {
+                    let (ok, dk) = (f64::from(o[k]), f64::from(d[k]));
+                    if dk == 0.0 {
+                        if ok < b.min[k] || ok > b.max[k] {
+                            (lo, hi) = (1.0, 0.0);
+                        }
+                        continue;
+                    }
+                    let (t1, t2) = ((b.min[k] - ok) / dk, (b.max[k] - ok) / dk);
+                    lo = lo.max(t1.min(t2));
+                    hi = hi.min(t1.max(t2));
+                }
+                // (a relative slack for the f64 quotients' own rounding)
+                let slack = 1e-12 * lo.abs().max(hi.abs()).max(1.0);
+                if lo <= hi - slack {
+                    entered_cases += 1;
+                    assert!(mask & (1 << lane) != 0, "case {case} lane {lane}: {ray:?} misses {b:?} ({lo}, {hi})");
+                    assert!(f64::from(near[lane]) <= lo + slack, "case {case} lane {lane}: entry {} after {lo}", near[lane]);
+                } else if lo <= hi + slack && mask & (1 << lane) == 0 {
+                    // grazing: an interval of (about) one point must be entered too
+                    panic!("case {case} lane {lane}: {ray:?} grazes {b:?} at {lo} but is not entered");
+                }
+            }
+        }
+        assert!(entered_cases > 10_000, "{entered_cases}");
     }
 
     #[test]
