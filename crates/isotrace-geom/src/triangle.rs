@@ -84,7 +84,7 @@ impl ShearedRay {
     /// Computes the permutation and shear of `ray`. Without a branch on the direction (the axis and
     /// the winding swap are selects, the three quotients one vector division), since incoherent rays
     /// would mispredict them; the quotients are the same IEEE divisions as one by one.
-    #[inline]
+    #[inline(always)]
     pub fn new(ray: &Ray) -> Self {
         let a = ray.direction.abs();
         // (as an array: glam indexes a `Vec3` with a `match`, a branch on the axis)
