@@ -123,6 +123,16 @@ impl Packet {
             if valid == 0 {
                 return None;
             }
+            // one octant first (the cheap test that incoherent rays fail): the direction's sign bits
+            // (`-0.0` negative, as its reciprocal `-inf` is, the sign the single-ray test reads)
+            let mut near_row = [0usize; 3];
+            for axis in 0..3 {
+                let negative = _mm256_movemask_ps(d[axis]) as u32 & valid;
+                if negative != 0 && negative != valid {
+                    return None;
+                }
+                near_row[axis] = if negative != 0 { 3 + axis } else { axis };
+            }
             // coherence: every valid lane within the cone about the first one's direction and
             // within `spread` of its origin (written so that a NaN in an invalid lane cannot matter)
             let first = valid.trailing_zeros() as usize;
@@ -145,7 +155,6 @@ impl Packet {
             }
             let nonnegative = tmin.iter().enumerate().all(|(lane, &t)| valid & (1 << lane) == 0 || t >= 0.0);
             let (mut near_scale, mut far_scale) = ([[0f32; WIDTH]; 3], [[0f32; WIDTH]; 3]);
-            let mut near_row = [0usize; 3];
             for axis in 0..3 {
                 let inv = _mm256_div_ps(_mm256_set1_ps(1.0), d[axis]);
                 // `plane_scales`, on eight lanes
@@ -156,12 +165,6 @@ impl Packet {
                 };
                 _mm256_storeu_ps(near_scale[axis].as_mut_ptr(), n);
                 _mm256_storeu_ps(far_scale[axis].as_mut_ptr(), f);
-                // the sign the single-ray test reads: `inverse < 0`, `-0.0` giving `-inf`
-                let negative = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(inv, zero)) as u32 & valid;
-                if negative != 0 && negative != valid {
-                    return None;
-                }
-                near_row[axis] = if negative != 0 { 3 + axis } else { axis };
             }
             Some(Packet { origin, near_scale, far_scale, tmin, near_row, valid, nonnegative })
         }
