@@ -10,6 +10,7 @@ mod mesh;
 mod plot;
 mod preview;
 mod rays;
+mod render;
 mod scenes;
 
 use clap::{Parser, Subcommand};
@@ -41,6 +42,8 @@ enum Command {
     Rays(rays::RaysArgs),
     /// Render the per-pixel traversal cost of an acceleration structure over a mesh file (.png).
     Heatmap(heatmap::HeatmapArgs),
+    /// Render a built-in scene with the path tracer (or another integrator) to .png or .exr.
+    Render(render::RenderArgs),
 }
 
 fn main() -> ExitCode {
@@ -53,6 +56,7 @@ fn main() -> ExitCode {
         Command::PlotKernels(args) => plot::run(&args),
         Command::Rays(args) => rays::run(&args),
         Command::Heatmap(args) => heatmap::run(&args),
+        Command::Render(args) => render::run(&args),
         Command::CheckMesh(args) => match check_mesh::run(&args) {
             Ok(passed) if !passed => return ExitCode::FAILURE,
             other => other.map(|_| ()),

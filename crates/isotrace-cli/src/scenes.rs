@@ -33,6 +33,11 @@ pub fn list() -> Result<(), String> {
         let default = if *name == isotrace_scene::DEFAULT_SCENE { " (default)" } else { "" };
         println!("{name:width$}  {description}{default}");
     }
+    println!();
+    println!("for `isotrace render`:");
+    for (name, description) in isotrace_scene::RENDER_SCENES {
+        println!("{name:width$}  {description}");
+    }
     Ok(())
 }
 

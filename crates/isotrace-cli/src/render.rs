@@ -1,0 +1,211 @@
+//! `isotrace render [SCENE] -o out.png --width W --height H --spp N --max-depth D --seed S --threads T`:
+//! renders a built-in scene with the path tracer (or another `--integrator`) to PNG (tone-mapped
+//! sRGB) or EXR (linear), with a progress bar showing rays/s and the time left.
+//!
+//! The samples go in passes of a few a pixel. Between passes the run stops once `--time-limit`
+//! has passed (writing the image of the samples so far), and writes the accumulated film to
+//! `--checkpoint` every `--checkpoint-every` seconds; `--resume` continues from that file, and
+//! ends with the same image, bit for bit, as an uninterrupted run (see `isotrace_render::render`).
+//! `--reference ref.npy` prints the RMSE of the result against a float32 (H, W, 3) numpy array.
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use isotrace_render::output::{read_checkpoint, write_checkpoint, write_image};
+use isotrace_render::{Counters, Film, Integrator, RenderSettings, render_samples};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+/// Arguments of `isotrace render`.
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// The built-in scene (`isotrace scenes` lists them).
+    #[arg(default_value = "cornell")]
+    pub scene: String,
+    /// The output image: .png (8-bit sRGB) or .exr (linear float).
+    #[arg(short, long, default_value = "render.png")]
+    pub output: PathBuf,
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 256)]
+    pub width: u32,
+    /// Image height in pixels.
+    #[arg(long, default_value_t = 256)]
+    pub height: u32,
+    /// Samples per pixel (jittered strata of the pixel).
+    #[arg(long, default_value_t = 64)]
+    pub spp: u32,
+    /// The most path segments, the camera's counted (Mitsuba's max_depth); -1 for no limit.
+    #[arg(long, default_value_t = 8, allow_negative_numbers = true)]
+    pub max_depth: i64,
+    /// The seed of the random numbers.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u32,
+    /// Worker threads (default: every core).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// path, light-only, bsdf-only, preview or normals.
+    #[arg(long, default_value = "path")]
+    pub integrator: String,
+    /// Stop after this many seconds (at the end of a pass) and write what is done.
+    #[arg(long)]
+    pub time_limit: Option<f64>,
+    /// Write the accumulated film here between passes (for --resume).
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
+    /// Seconds between checkpoints.
+    #[arg(long, default_value_t = 60.0)]
+    pub checkpoint_every: f64,
+    /// Continue from --checkpoint.
+    #[arg(long, requires = "checkpoint")]
+    pub resume: bool,
+    /// Samples a pixel per pass (checkpoints and the time limit act between passes).
+    #[arg(long, default_value_t = 4)]
+    pub pass: u32,
+    /// Print the RMSE against this float32 (H, W, 3) .npy image.
+    #[arg(long)]
+    pub reference: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// What a checkpoint must match to be continued.
+fn description(args: &RenderArgs, settings: &RenderSettings) -> String {
+    format!(
+        "scene {} {}x{} spp {} max-depth {:?} seed {} integrator {}",
+        args.scene, settings.width, settings.height, settings.spp, settings.max_depth, settings.seed, args.integrator
+    )
+}
+
+/// Reads a little-endian float32 .npy array of shape (h, w, 3).
+pub fn read_npy_rgb(path: &Path) -> Result<(usize, usize, Vec<f32>), String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let bad = |what: &str| format!("{}: {what}", path.display());
+    if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
+        return Err(bad("not a .npy file"));
+    }
+    let (header_len, start) = if bytes[6] == 1 {
+        (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10)
+    } else {
+        (u32::from_le_bytes(bytes[8..12].try_into().map_err(|_| bad("truncated"))?) as usize, 12)
+    };
+    let header = std::str::from_utf8(bytes.get(start..start + header_len).ok_or_else(|| bad("truncated"))?).map_err(|_| bad("bad header"))?;
+    if !header.contains("'<f4'") || header.contains("'fortran_order': True") {
+        return Err(bad("expected little-endian float32 in C order"));
+    }
+    let shape = header.split("'shape':").nth(1).and_then(|s| s.split(['(', ')']).nth(1)).ok_or_else(|| bad("no shape"))?;
+    let dims: Vec<usize> = shape.split(',').filter(|s| !s.trim().is_empty()).map(|s| s.trim().parse().map_err(|_| bad("bad shape"))).collect::<Result<_, _>>()?;
+    let [h, w, 3] = dims[..] else { return Err(bad(&format!("expected shape (H, W, 3), got {dims:?}"))) };
+    let data = &bytes[start + header_len..];
+    if data.len() != h * w * 3 * 4 {
+        return Err(bad("the data does not match the shape"));
+    }
+    Ok((h, w, data.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes"))).collect()))
+}
+
+/// Runs `isotrace render`.
+pub fn run(args: &RenderArgs) -> Result<(), String> {
+    let scene = isotrace_scene::render_scene(&args.scene)
+        .ok_or_else(|| {
+            let names: Vec<&str> = isotrace_scene::RENDER_SCENES.iter().map(|(n, _)| *n).collect();
+            format!("no built-in render scene {:?} (there are: {})", args.scene, names.join(", "))
+        })?
+        .map_err(|e| e.to_string())?;
+    let integrator = Integrator::from_name(&args.integrator)
+        .ok_or_else(|| format!("no integrator {:?} (there are: {})", args.integrator, Integrator::NAMES.join(", ")))?;
+    let max_depth = match args.max_depth {
+        -1 => None,
+        d if d >= 1 && d <= i64::from(u32::MAX) => Some(d as u32),
+        d => return Err(format!("--max-depth must be at least 1, or -1 for no limit, got {d}")),
+    };
+    let settings = RenderSettings { width: args.width, height: args.height, spp: args.spp, max_depth, seed: args.seed, integrator };
+    settings.check().map_err(|e| e.to_string())?;
+    if args.pass == 0 {
+        return Err("--pass must be at least 1".into());
+    }
+    let extension = args.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if !matches!(extension.as_deref(), Some("png" | "exr")) {
+        return Err(format!("{}: the output must be a .png or an .exr file", args.output.display()));
+    }
+    let reference = args.reference.as_deref().map(read_npy_rgb).transpose()?;
+    if let Some((h, w, _)) = &reference
+        && (*w, *h) != (args.width as usize, args.height as usize)
+    {
+        return Err(format!("the reference is {w} × {h}, the render {} × {}", args.width, args.height));
+    }
+    let describe = description(args, &settings);
+    let mut film = match (&args.checkpoint, args.resume) {
+        (Some(path), true) => read_checkpoint(path, args.width, args.height, &describe).map_err(|e| e.to_string())?,
+        _ => Film::new(args.width, args.height).map_err(|e| e.to_string())?,
+    };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build().map_err(|e| e.to_string())?;
+    let counters = Counters::default();
+    let total = u64::from(settings.spp) * u64::from(settings.width) * u64::from(settings.height);
+    let done_before = u64::from(film.samples.min(settings.spp)) * u64::from(settings.width) * u64::from(settings.height);
+    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(total) };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {percent:>3}% {msg} ETA {eta}").map_err(|e| e.to_string())?.progress_chars("█▉▊▋▌▍▎▏ "),
+    );
+    bar.set_position(done_before);
+    let start = Instant::now();
+    let mut last_checkpoint = Instant::now();
+    let mut stopped_early = false;
+    let finished = std::sync::atomic::AtomicBool::new(false);
+    std::thread::scope(|scope| -> Result<(), String> {
+        scope.spawn(|| {
+            while !finished.load(Ordering::Relaxed) {
+                std::thread::sleep(Duration::from_millis(200));
+                let rays = counters.rays.load(Ordering::Relaxed) as f64;
+                let seconds = start.elapsed().as_secs_f64().max(1e-9);
+                bar.set_position(done_before + counters.samples.load(Ordering::Relaxed));
+                bar.set_message(format!("{:.1} Mrays/s", rays / seconds / 1e6));
+            }
+        });
+        let result = (|| {
+            while film.samples < settings.spp {
+                if args.time_limit.is_some_and(|limit| start.elapsed().as_secs_f64() >= limit) {
+                    stopped_early = true;
+                    break;
+                }
+                let count = args.pass.min(settings.spp - film.samples);
+                pool.install(|| render_samples(&scene, &settings, &mut film, count, Some(&counters))).map_err(|e| e.to_string())?;
+                if let Some(path) = &args.checkpoint
+                    && (last_checkpoint.elapsed().as_secs_f64() >= args.checkpoint_every || film.samples == settings.spp)
+                {
+                    write_checkpoint(path, &film, &describe).map_err(|e| e.to_string())?;
+                    last_checkpoint = Instant::now();
+                }
+            }
+            Ok(())
+        })();
+        finished.store(true, Ordering::Relaxed);
+        result
+    })?;
+    bar.finish_and_clear();
+    let seconds = start.elapsed().as_secs_f64();
+    if let Some(path) = &args.checkpoint
+        && stopped_early
+    {
+        write_checkpoint(path, &film, &describe).map_err(|e| e.to_string())?;
+    }
+    write_image(&args.output, &film).map_err(|e| e.to_string())?;
+    let samples = counters.samples.load(Ordering::Relaxed) as f64;
+    let rays = counters.rays.load(Ordering::Relaxed) as f64;
+    println!(
+        "{}: {} × {}, {} of {} samples a pixel{} in {seconds:.2} s: {:.2} M samples/s, {:.1} M rays/s",
+        args.output.display(),
+        settings.width,
+        settings.height,
+        film.samples,
+        settings.spp,
+        if stopped_early { " (time limit)" } else { "" },
+        samples / seconds / 1e6,
+        rays / seconds / 1e6
+    );
+    if let Some((_, _, want)) = reference {
+        let got = film.image();
+        let mse = got.iter().zip(&want).map(|(a, b)| f64::from(a - b).powi(2)).sum::<f64>() / want.len() as f64;
+        println!("RMSE against {}: {:.5}", args.reference.as_ref().expect("given").display(), mse.sqrt());
+    }
+    Ok(())
+}

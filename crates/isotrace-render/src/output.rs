@@ -1,0 +1,161 @@
+//! Writing images and checkpoints: PNG (tone-mapped to 8-bit sRGB), OpenEXR (linear `f32`), and a
+//! film's accumulated sums, which a later run reads back to continue the render.
+//!
+//! Every file is written to a temporary file beside its destination and renamed over it, so a
+//! killed render leaves the previous checkpoint or image whole, never half of a new one.
+//!
+//! PNG values are the linear radiance clamped to `[0, 1]` and encoded with the sRGB transfer
+//! function (IEC 61966-2-1). A checkpoint is little-endian: the magic `ISOTRACE-FILM-1\n`, the
+//! width, height and sample count (`u32`), the length and bytes of the caller's description of
+//! what is being rendered (compared on resume, so a checkpoint cannot continue a different
+//! render), then the per-pixel sums as `f64`.
+
+use crate::RenderError;
+use crate::render::Film;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+const MAGIC: &[u8; 16] = b"ISOTRACE-FILM-1\n";
+
+/// The sRGB encoding of a linear value in `[0, 1]`.
+pub fn srgb_encode(linear: f32) -> f32 {
+    let c = linear.clamp(0.0, 1.0);
+    if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 }
+}
+
+/// 8-bit sRGB RGB bytes of a linear image (`height × width × 3`).
+pub fn to_srgb8(linear: &[f32]) -> Vec<u8> {
+    linear.iter().map(|&c| (srgb_encode(if c.is_nan() { 0.0 } else { c }) * 255.0 + 0.5) as u8).collect()
+}
+
+fn temporary(path: &Path) -> PathBuf {
+    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(format!(".partial-{}", std::process::id()));
+    path.with_file_name(name)
+}
+
+fn io_error(path: &Path, e: impl std::fmt::Display) -> RenderError {
+    RenderError::Io(format!("{}: {e}", path.display()))
+}
+
+/// Writes through a temporary file renamed over `path` once complete.
+fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), RenderError>) -> Result<(), RenderError> {
+    let tmp = temporary(path);
+    let result = write(&tmp).and_then(|()| std::fs::rename(&tmp, path).map_err(|e| io_error(path, e)));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Writes a film's mean image as PNG (`.png`) or OpenEXR (`.exr`), by the path's extension.
+pub fn write_image(path: &Path, film: &Film) -> Result<(), RenderError> {
+    let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let (w, h) = (film.width, film.height);
+    let linear = film.image();
+    match extension.as_deref() {
+        Some("png") => write_atomically(path, |tmp| {
+            image::save_buffer_with_format(tmp, &to_srgb8(&linear), w, h, image::ExtendedColorType::Rgb8, image::ImageFormat::Png)
+                .map_err(|e| io_error(path, e))
+        }),
+        Some("exr") => write_atomically(path, |tmp| {
+            let buffer = image::Rgb32FImage::from_raw(w, h, linear).ok_or_else(|| io_error(path, "image size mismatch"))?;
+            image::DynamicImage::ImageRgb32F(buffer).save_with_format(tmp, image::ImageFormat::OpenExr).map_err(|e| io_error(path, e))
+        }),
+        _ => Err(RenderError::Io(format!("{}: the image must be a .png or an .exr file", path.display()))),
+    }
+}
+
+/// Writes `film` as a checkpoint of the render `description` names.
+pub fn write_checkpoint(path: &Path, film: &Film, description: &str) -> Result<(), RenderError> {
+    write_atomically(path, |tmp| {
+        let file = std::fs::File::create(tmp).map_err(|e| io_error(path, e))?;
+        let mut out = std::io::BufWriter::new(file);
+        let mut put = |bytes: &[u8]| out.write_all(bytes).map_err(|e| io_error(path, e));
+        put(MAGIC)?;
+        for v in [film.width, film.height, film.samples, description.len() as u32] {
+            put(&v.to_le_bytes())?;
+        }
+        put(description.as_bytes())?;
+        for s in &film.sums {
+            for c in s {
+                put(&c.to_le_bytes())?;
+            }
+        }
+        out.into_inner().map_err(|e| io_error(path, e.error()))?.sync_all().map_err(|e| io_error(path, e))
+    })
+}
+
+/// Reads a checkpoint written by [`write_checkpoint`] for the render `description` names, of a
+/// `width` × `height` film; refuses another render's checkpoint, another size, and a truncated or
+/// foreign file, naming what differs.
+pub fn read_checkpoint(path: &Path, width: u32, height: u32, description: &str) -> Result<Film, RenderError> {
+    let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
+    let bad = |what: &str| RenderError::Checkpoint(format!("{}: {what}", path.display()));
+    if bytes.len() < 32 || &bytes[..16] != MAGIC {
+        return Err(bad("not an isotrace checkpoint"));
+    }
+    let word = |k: usize| u32::from_le_bytes(bytes[16 + 4 * k..20 + 4 * k].try_into().expect("4 bytes"));
+    let (w, h, samples, len) = (word(0), word(1), word(2), word(3) as usize);
+    let text_end = 32 + len;
+    if bytes.len() < text_end {
+        return Err(bad("truncated"));
+    }
+    let stored = String::from_utf8_lossy(&bytes[32..text_end]);
+    if stored != description {
+        return Err(bad(&format!("made for another render ({stored}), not this one ({description})")));
+    }
+    if (w, h) != (width, height) {
+        return Err(bad(&format!("made for a {w} × {h} image, not {width} × {height}")));
+    }
+    let pixels = w as usize * h as usize;
+    if bytes.len() != text_end + pixels * 24 {
+        return Err(bad(&format!("holds {} bytes of sums, not the {} of {pixels} pixels", bytes.len() - text_end, pixels * 24)));
+    }
+    let sums = bytes[text_end..]
+        .chunks_exact(24)
+        .map(|c| [0, 1, 2].map(|k| f64::from_le_bytes(c[8 * k..8 * k + 8].try_into().expect("8 bytes"))))
+        .collect();
+    Ok(Film { width: w, height: h, sums, samples })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_has_its_breakpoints() {
+        assert_eq!(srgb_encode(0.0), 0.0);
+        assert!((srgb_encode(1.0) - 1.0).abs() < 1e-6);
+        assert!((srgb_encode(0.18) - 0.4613).abs() < 1e-3);
+        assert_eq!(to_srgb8(&[2.0, -1.0, f32::NAN]), vec![255, 0, 0]);
+    }
+
+    #[test]
+    fn checkpoints_round_trip_and_refuse_other_renders() {
+        let dir = std::env::temp_dir().join(format!("isotrace-ckpt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("a.ckpt");
+        let mut film = Film::new(3, 2).unwrap();
+        film.samples = 7;
+        film.sums[4] = [1.5, -2.0, 1e300];
+        write_checkpoint(&path, &film, "cornell 3x2").unwrap();
+        assert_eq!(read_checkpoint(&path, 3, 2, "cornell 3x2").unwrap(), film);
+        let other = read_checkpoint(&path, 3, 2, "cornell 3x2 seed 1").unwrap_err().to_string();
+        assert!(other.contains("another render"), "{other}");
+        assert!(read_checkpoint(&path, 2, 3, "cornell 3x2").is_err());
+        // a truncated file is refused, not read short
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &bytes[..bytes.len() - 5]).unwrap();
+        assert!(read_checkpoint(&path, 3, 2, "cornell 3x2").unwrap_err().to_string().contains("bytes of sums"));
+        std::fs::write(&path, b"hello").unwrap();
+        assert!(read_checkpoint(&path, 3, 2, "cornell 3x2").is_err());
+        // no temporary files are left behind
+        write_image(&dir.join("a.png"), &film).unwrap();
+        write_image(&dir.join("a.exr"), &film).unwrap();
+        assert!(write_image(&dir.join("a.bmp"), &film).is_err());
+        let names: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+        assert!(names.iter().all(|n| !n.contains("partial")), "{names:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -1,0 +1,162 @@
+//! The render loop and the film: pixels in parallel rows, each pixel's samples in order.
+//!
+//! A pixel's sample `s` takes its position in the pixel from a jittered stratum
+//! ([`crate::sampling::pixel_stratum`]) and every random number from the counter-based generator
+//! keyed by (pixel, seed) and counted by (sample, bounce, slot) ([`crate::rng`]). Each pixel's
+//! samples are added to its running sum (in `f64`) in the order of `s`, by one thread, so the image
+//! is the same bit for bit for any number of threads, and rendering samples `0..k` and later
+//! `k..n` onto the same [`Film`] (a checkpoint and a resume) gives exactly the image of `0..n` at
+//! once. The box filter is the pixel itself: each sample is uniform over its pixel, weight 1.
+
+use crate::RenderError;
+use crate::integrator::{CAMERA_BOUNCE, Integrator, radiance};
+use crate::rng::SampleRng;
+use crate::sampling::pixel_stratum;
+use crate::scene::Scene;
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// The most pixels a film may have (2¹⁶ × 2¹⁶ is far past it; 2²⁸ pixels is 6 GB of sums).
+pub const MAX_PIXELS: u64 = 1 << 28;
+
+/// What to render.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RenderSettings {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// The most path segments, the camera's included (Mitsuba's `max_depth`); `None`: no limit
+    /// but Russian roulette.
+    pub max_depth: Option<u32>,
+    /// The seed of the random numbers.
+    pub seed: u32,
+    /// The integrator.
+    pub integrator: Integrator,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        Self { width: 256, height: 256, spp: 64, max_depth: Some(8), seed: 0, integrator: Integrator::Path }
+    }
+}
+
+impl RenderSettings {
+    /// Refuses an empty image, one too large to hold ([`MAX_PIXELS`]), no samples, and a maximum
+    /// depth of 0.
+    pub fn check(&self) -> Result<(), RenderError> {
+        if self.width == 0 || self.height == 0 {
+            return Err(RenderError::Settings(format!("the image must have pixels, got {} × {}", self.width, self.height)));
+        }
+        let pixels = u64::from(self.width) * u64::from(self.height);
+        if pixels > MAX_PIXELS {
+            return Err(RenderError::Settings(format!(
+                "{} × {} is {pixels} pixels, more than the {MAX_PIXELS} a film may hold",
+                self.width, self.height
+            )));
+        }
+        if self.spp == 0 {
+            return Err(RenderError::Settings("the sample count per pixel must be at least 1".into()));
+        }
+        if self.max_depth == Some(0) {
+            return Err(RenderError::Settings("the maximum depth must be at least 1 (1: only what emits light)".into()));
+        }
+        Ok(())
+    }
+}
+
+/// The accumulated samples of an image: per pixel the sum of its samples' radiance, and how many
+/// samples every pixel has.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Film {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Per pixel, row-major from the top row, the sum of its samples' RGB radiance.
+    pub sums: Vec<[f64; 3]>,
+    /// The samples every pixel has so far.
+    pub samples: u32,
+}
+
+impl Film {
+    /// An empty film (checked against [`MAX_PIXELS`]).
+    pub fn new(width: u32, height: u32) -> Result<Film, RenderError> {
+        RenderSettings { width, height, ..RenderSettings::default() }.check()?;
+        Ok(Film { width, height, sums: vec![[0.0; 3]; width as usize * height as usize], samples: 0 })
+    }
+
+    /// The mean radiance per pixel: `height × width × 3` linear RGB, row 0 at the top (zeros
+    /// before the first sample).
+    pub fn image(&self) -> Vec<f32> {
+        let scale = if self.samples == 0 { 0.0 } else { 1.0 / f64::from(self.samples) };
+        self.sums.iter().flat_map(|s| s.map(|c| (c * scale) as f32)).collect()
+    }
+}
+
+/// Running counts of a render, for a progress display: samples and rays traced so far (updated as
+/// each row of a pass is done).
+#[derive(Debug, Default)]
+pub struct Counters {
+    /// Pixel samples done.
+    pub samples: AtomicU64,
+    /// Rays traced (camera, bounce and shadow rays).
+    pub rays: AtomicU64,
+}
+
+/// Adds samples `film.samples .. film.samples + count` of every pixel of `film`, traced through
+/// `scene` with `settings` (whose size must be the film's; its `spp` is the stratification's
+/// total), adding each row's samples and rays to `counters` when given.
+pub fn render_samples(
+    scene: &Scene,
+    settings: &RenderSettings,
+    film: &mut Film,
+    count: u32,
+    counters: Option<&Counters>,
+) -> Result<(), RenderError> {
+    settings.check()?;
+    if (film.width, film.height) != (settings.width, settings.height) {
+        return Err(RenderError::Settings(format!(
+            "the film is {} × {} but the settings say {} × {}",
+            film.width, film.height, settings.width, settings.height
+        )));
+    }
+    let (start, end) = (film.samples, film.samples.saturating_add(count));
+    let (width, height) = (settings.width, settings.height);
+    film.sums.par_chunks_mut(width as usize).enumerate().for_each(|(y, row)| {
+        let mut rays = 0u64;
+        for (x, sum) in row.iter_mut().enumerate() {
+            let pixel = y as u32 * width + x as u32;
+            for s in start..end {
+                let rng = SampleRng::new(settings.seed, pixel, s);
+                let [jx, jy, _, _] = rng.uniform4(CAMERA_BOUNCE, 0);
+                let offset = pixel_stratum(s, settings.spp, pixel ^ settings.seed.rotate_left(16), Vec2::new(jx, jy));
+                let ray = scene.camera.ray(Vec2::new(x as f32, y as f32) + offset, width, height);
+                let (l, traced) = radiance(scene, ray, &rng, settings.max_depth, settings.integrator);
+                rays += u64::from(traced);
+                // a NaN or infinite sample is dropped rather than spoiling the pixel
+                let l = if l.is_finite() { l } else { Vec3::ZERO };
+                for c in 0..3 {
+                    sum[c] += f64::from(l[c]);
+                }
+            }
+        }
+        if let Some(c) = counters {
+            c.samples.fetch_add(u64::from(end - start) * u64::from(width), Ordering::Relaxed);
+            c.rays.fetch_add(rays, Ordering::Relaxed);
+        }
+    });
+    film.samples = end;
+    Ok(())
+}
+
+/// Renders the whole image at once: a film with `settings.spp` samples a pixel.
+pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<Film, RenderError> {
+    settings.check()?;
+    let mut film = Film::new(settings.width, settings.height)?;
+    render_samples(scene, settings, &mut film, settings.spp, None)?;
+    Ok(film)
+}
