@@ -2,8 +2,8 @@
 //! renders a built-in scene with the path tracer (or another `--integrator`) to PNG (tone-mapped
 //! sRGB) or EXR (linear), with a progress bar showing rays/s and the time left.
 //!
-//! The samples go in passes of a few a pixel. Between passes the run stops once `--time-limit`
-//! has passed (writing the image of the samples so far), and writes the accumulated film to
+//! The samples go in passes of a few a pixel. After each pass the run stops once `--time-limit`
+//! has passed (writing the image of the samples so far, and the checkpoint), and writes the accumulated film to
 //! `--checkpoint` every `--checkpoint-every` seconds; `--resume` continues from that file, and
 //! ends with the same image, bit for bit, as an uninterrupted run (see `isotrace_render::render`).
 //! `--reference ref.npy` prints the RMSE of the result against a float32 (H, W, 3) numpy array.
@@ -46,7 +46,7 @@ pub struct RenderArgs {
     /// path, light-only, bsdf-only, preview or normals.
     #[arg(long, default_value = "path")]
     pub integrator: String,
-    /// Stop after this many seconds (at the end of a pass) and write what is done.
+    /// Stop after this many seconds (at the end of a pass, after at least one) and write what is done.
     #[arg(long)]
     pub time_limit: Option<f64>,
     /// Write the accumulated film here between passes (for --resume).
@@ -163,10 +163,6 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
         });
         let result = (|| {
             while film.samples < settings.spp {
-                if args.time_limit.is_some_and(|limit| start.elapsed().as_secs_f64() >= limit) {
-                    stopped_early = true;
-                    break;
-                }
                 let count = args.pass.min(settings.spp - film.samples);
                 pool.install(|| render_samples(&scene, &settings, &mut film, count, Some(&counters))).map_err(|e| e.to_string())?;
                 if let Some(path) = &args.checkpoint
@@ -174,6 +170,11 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
                 {
                     write_checkpoint(path, &film, &describe).map_err(|e| e.to_string())?;
                     last_checkpoint = Instant::now();
+                }
+                // (checked after a pass, so that every run makes progress)
+                if film.samples < settings.spp && args.time_limit.is_some_and(|limit| start.elapsed().as_secs_f64() >= limit) {
+                    stopped_early = true;
+                    break;
                 }
             }
             Ok(())

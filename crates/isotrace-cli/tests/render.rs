@@ -1,0 +1,77 @@
+//! End-to-end tests of `isotrace render`: PNG and EXR out, a time-limited run checkpointed and
+//! resumed to the image of an uninterrupted one, and bad arguments refused with one line.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn isotrace(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_isotrace")).args(args).current_dir(dir).output().expect("the binary runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("isotrace-render-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+#[test]
+fn renders_the_cornell_box_to_png_and_exr() {
+    let dir = scratch("formats");
+    for name in ["c.png", "c.exr"] {
+        let out = isotrace(&["render", "cornell", "-o", name, "--width", "40", "--height", "30", "--spp", "4", "--quiet"], &dir);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        assert!(text(&out.stdout).contains("4 of 4 samples"), "{}", text(&out.stdout));
+        let image = image::open(dir.join(name)).unwrap();
+        assert_eq!((image.width(), image.height()), (40, 30));
+    }
+    let names: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    assert!(names.iter().all(|n| !n.contains("partial")), "{names:?}");
+}
+
+#[test]
+fn a_time_limited_render_resumes_to_the_uninterrupted_image() {
+    let dir = scratch("resume");
+    let common = ["render", "cornell", "--width", "32", "--height", "32", "--spp", "24", "--pass", "2", "--quiet"];
+    let run = |extra: &[&str]| {
+        let args: Vec<&str> = common.iter().chain(extra).copied().collect();
+        let out = isotrace(&args, &dir);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        text(&out.stdout)
+    };
+    run(&["-o", "whole.exr"]);
+    // a limit of zero seconds stops after the first pass (two samples), each run on its own thread count
+    let first = run(&["-o", "part.exr", "--time-limit", "0", "--checkpoint", "film.ckpt"]);
+    assert!(first.contains("2 of 24 samples") && first.contains("time limit"), "{first}");
+    let second = run(&["-o", "part.exr", "--checkpoint", "film.ckpt", "--resume", "--time-limit", "0", "--threads", "1"]);
+    assert!(second.contains("4 of 24 samples"), "{second}");
+    let last = run(&["-o", "part.exr", "--checkpoint", "film.ckpt", "--resume", "--threads", "2"]);
+    assert!(last.contains("24 of 24 samples"), "{last}");
+    let (a, b) = (image::open(dir.join("whole.exr")).unwrap().to_rgb32f(), image::open(dir.join("part.exr")).unwrap().to_rgb32f());
+    assert_eq!(a.as_raw(), b.as_raw());
+    // a checkpoint of another render is refused
+    let out = isotrace(&["render", "cornell", "--width", "32", "--height", "32", "--spp", "24", "--seed", "1", "--checkpoint", "film.ckpt", "--resume", "-o", "x.png"], &dir);
+    assert!(!out.status.success() && text(&out.stderr).contains("another render"), "{}", text(&out.stderr));
+}
+
+#[test]
+fn bad_arguments_give_one_line() {
+    let dir = scratch("bad");
+    for (args, message) in [
+        (vec!["render", "nowhere"], "no built-in render scene"),
+        (vec!["render", "--spp", "0"], "at least 1"),
+        (vec!["render", "--max-depth", "0"], "--max-depth"),
+        (vec!["render", "--width", "100000", "--height", "100000"], "pixels"),
+        (vec!["render", "-o", "out.bmp"], ".png or an .exr"),
+        (vec!["render", "--integrator", "magic"], "no integrator"),
+    ] {
+        let out = isotrace(&args, &dir);
+        let err = text(&out.stderr);
+        assert!(!out.status.success() && err.contains(message) && err.lines().count() == 1, "{args:?}: {err}");
+    }
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
+}
