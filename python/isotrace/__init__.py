@@ -2,7 +2,7 @@
 
 Blobby fields (sums of skeletal primitives with Blinn, Nishimura, Wyvill, Murakami or cubic force
 functions), signed-distance shapes with constructive geometry and smooth blends, scene files, and
-polygonization to watertight triangle meshes. The work runs in Rust on all cores, without the GIL.
+polygonization to watertight triangle meshes, and a path tracer (`render`, the Cornell box first). The work runs in Rust on all cores, without the GIL.
 
 >>> import numpy as np, isotrace
 >>> f = isotrace.Blobby(kernel="soft", threshold=0.5)
@@ -31,6 +31,8 @@ from ._isotrace import (
     marching_cubes,
     parse_scene,
     polygonize,
+    render,
+    render_scenes,
 )
 
 __all__ = [
@@ -52,4 +54,6 @@ __all__ = [
     "marching_cubes",
     "parse_scene",
     "polygonize",
+    "render",
+    "render_scenes",
 ]

@@ -220,6 +220,25 @@ def builtin_scene(name: str) -> Scene:
 def builtin_scenes() -> list[Tuple[str, str]]:
     """The built-in scenes as (name, description) pairs."""
 
+def render(
+    scene: str,
+    width: int = 256,
+    height: int = 256,
+    spp: int = 64,
+    max_depth: Optional[int] = 8,
+    seed: int = 0,
+    integrator: str = "path",
+) -> np.ndarray:
+    """Renders a built-in render scene (see `render_scenes()`, e.g. "cornell"): float32 (H, W, 3)
+    linear RGB, row 0 at the top. `spp` jittered samples a pixel; `max_depth` path segments at most,
+    the camera's counted as Mitsuba counts them (None: no limit but Russian roulette); the same
+    `seed` gives the same image, bit for bit, on any number of threads. `integrator`: "path"
+    (next-event estimation and MIS), "light-only", "bsdf-only", "preview" (direct light) or
+    "normals"."""
+
+def render_scenes() -> list[Tuple[str, str]]:
+    """The built-in render scenes as (name, description) pairs."""
+
 
 class Hits:
     """The results of `Accel.intersect`, one entry per ray."""

@@ -1,0 +1,61 @@
+"""isotrace.render: the Cornell box as a float32 (H, W, 3) linear image, row 0 at the top."""
+
+import os
+
+import numpy as np
+import pytest
+
+import isotrace
+
+REFERENCE = os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data", "cornell_ref_256_box_8192spp.npy")
+
+
+def test_render_returns_a_linear_float_image_with_the_light_at_the_top():
+    img = isotrace.render("cornell", width=64, height=48, spp=4)
+    assert img.shape == (48, 64, 3) and img.dtype == np.float32
+    assert np.isfinite(img).all() and (img >= 0).all()
+    # the light is near the top edge: the brightest pixel is in the top fifth
+    row = np.unravel_index(np.argmax(img.sum(axis=2)), img.shape[:2])[0]
+    assert row < 48 // 5
+    # the field of view spans the height: the box fills the middle 48 columns, black beside it;
+    # the red wall is on the left, the green one on the right
+    mid = img[20:28].mean(axis=0)
+    assert mid[:6].max() == 0 and mid[-6:].max() == 0
+    assert mid[9:14, 0].mean() > 3 * mid[9:14, 1].mean()
+    assert mid[50:55, 1].mean() > 1.5 * mid[50:55, 0].mean()
+
+
+def test_the_same_seed_gives_the_same_image():
+    a = isotrace.render("cornell", 32, 32, spp=2, seed=4)
+    b = isotrace.render("cornell", 32, 32, spp=2, seed=4)
+    c = isotrace.render("cornell", 32, 32, spp=2, seed=5)
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def test_integrators_and_depths():
+    emit_only = isotrace.render("cornell", 32, 32, spp=1, max_depth=1)
+    # depth 1 sees only the light: everything else is black
+    assert (emit_only.sum(axis=2) > 0).mean() < 0.05
+    normals = isotrace.render("cornell", 32, 32, spp=1, integrator="normals")
+    assert normals.max() <= 1.0 and normals.min() >= 0.0
+    unlimited = isotrace.render("cornell", 16, 16, spp=2, max_depth=None)
+    assert np.isfinite(unlimited).all()
+
+
+@pytest.mark.skipif(not os.path.exists(REFERENCE), reason="the shared Mitsuba reference is absent")
+def test_cornell_is_close_to_mitsubas_reference():
+    ref = np.load(REFERENCE)
+    img = isotrace.render("cornell", 256, 256, spp=16)
+    rmse = float(np.sqrt(np.mean((img - ref) ** 2)))
+    assert rmse < 0.04, rmse
+
+
+def test_bad_arguments_are_value_errors():
+    with pytest.raises(ValueError, match="no built-in render scene"):
+        isotrace.render("nowhere")
+    with pytest.raises(ValueError, match="integrator"):
+        isotrace.render("cornell", integrator="magic")
+    with pytest.raises(ValueError, match="at least 1"):
+        isotrace.render("cornell", spp=0)
+    with pytest.raises(ValueError, match="pixels"):
+        isotrace.render("cornell", width=100000, height=100000)
