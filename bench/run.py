@@ -219,6 +219,39 @@ def rays_blobs(n):
     rays_table(f"rays:blobs{n}", np.ascontiguousarray(v, np.float32), f)
 
 
+def cornell(res=256, spp=64):
+    """cornell256@64: isotrace.render("cornell") (Mitsuba 3's cornell_box(), box filter, max depth 8)
+    and Mitsuba 3 scalar_rgb on the same scene when installed: seconds, samples/s and the RMSE
+    against the 8192-sample reference of ../shared/data; then the tera-ray projection (the seed's
+    2048² image of 317² samples a pixel, and 10¹² rays, at this run's rates)."""
+    name = f"cornell{res}@{spp}"
+    ref_path = os.path.join(SHARED_DATA, "cornell_ref_256_box_8192spp.npy")
+    ref = np.load(ref_path) if res == 256 and os.path.exists(ref_path) else None
+    rmse = (lambda img: f", RMSE {float(np.sqrt(np.mean((img - ref) ** 2))):.4f}") if ref is not None else (lambda img: "")
+    t, (img, stats) = best(lambda: isotrace.render("cornell", res, res, spp, max_depth=8, stats=True), reps=3)
+    samples = res * res * spp
+    rays_per_s = stats["rays"] / stats["seconds"]
+    row(name, "isotrace.render(cornell)", t, None, f"{samples / t / 1e6:.2f} M samples/s, {rays_per_s / 1e6:.1f} M rays/s{rmse(img)}")
+    mi = optional("mitsuba")
+    if mi is not None:
+        mi.set_variant("scalar_rgb")
+        d = mi.cornell_box()
+        d["sensor"]["film"].update(width=res, height=res, rfilter={"type": "box"})
+        d["integrator"] = {"type": "path", "max_depth": 8}
+        scene = mi.load_dict(d)
+        t, img = best(lambda: np.array(mi.render(scene, spp=spp)), reps=1)
+        row(name, "mitsuba scalar_rgb", t, None, f"{samples / t / 1e6:.2f} M samples/s{rmse(img)}")
+    else:
+        print(f"  {name}: mitsuba is not installed (pip install mitsuba); no anchor")
+    seed_samples = 2048 * 2048 * 317 * 317
+    rays_per_sample = stats["rays"] / stats["samples"]
+    print(
+        f"  tera-ray: {rays_per_sample:.2f} rays a sample here; the seed's 2048² × 317² samples "
+        f"({seed_samples * rays_per_sample:.2e} rays) would take {seed_samples / (stats['samples'] / stats['seconds']) / 3600:.1f} h, "
+        f"10¹² rays {1e12 / rays_per_s / 3600:.1f} h on {os.cpu_count()} cores"
+    )
+
+
 WORKLOADS = {
     "volume512": lambda: volume(512),
     "volume256": lambda: volume(256),
@@ -229,6 +262,7 @@ WORKLOADS = {
     "rays:sponza": lambda: rays("sponza"),
     "rays:blobs256": lambda: rays_blobs(256),
     "rays:blobs512": lambda: rays_blobs(512),
+    "cornell256@64": lambda: cornell(256, 64),
 }
 DEFAULT = ["volume512", "blobs32@512", "blobs1024@1024", "animate"]
 

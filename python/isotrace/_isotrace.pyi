@@ -228,13 +228,14 @@ def render(
     max_depth: Optional[int] = 8,
     seed: int = 0,
     integrator: str = "path",
-) -> np.ndarray:
+    stats: bool = False,
+) -> Any:
     """Renders a built-in render scene (see `render_scenes()`, e.g. "cornell"): float32 (H, W, 3)
     linear RGB, row 0 at the top. `spp` jittered samples a pixel; `max_depth` path segments at most,
     the camera's counted as Mitsuba counts them (None: no limit but Russian roulette); the same
     `seed` gives the same image, bit for bit, on any number of threads. `integrator`: "path"
     (next-event estimation and MIS), "light-only", "bsdf-only", "preview" (direct light) or
-    "normals"."""
+    "normals". With `stats=True` returns `(image, {"samples", "rays", "seconds"})` instead."""
 
 def render_scenes() -> list[Tuple[str, str]]:
     """The built-in render scenes as (name, description) pairs."""

@@ -4,12 +4,16 @@
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use isotrace_render::{Integrator, RenderSettings};
+use isotrace_render::{Counters, Film, Integrator, RenderSettings, render_samples};
+use pyo3::types::PyDict;
+use std::sync::atomic::Ordering;
 
 /// Renders `scene` (a built-in render scene's name, such as "cornell") at `width` × `height` with
 /// `spp` jittered samples a pixel and at most `max_depth` path segments (None: no limit).
 #[pyfunction]
-#[pyo3(signature = (scene, width = 256, height = 256, spp = 64, max_depth = Some(8), seed = 0, integrator = "path"))]
+/// With `stats`, returns `(image, {"samples": ..., "rays": ..., "seconds": ...})`: the pixel
+/// samples and rays (camera, bounce and shadow rays) traced and the wall-clock time.
+#[pyo3(signature = (scene, width = 256, height = 256, spp = 64, max_depth = Some(8), seed = 0, integrator = "path", stats = false))]
 #[allow(clippy::too_many_arguments)]
 pub fn render<'py>(
     py: Python<'py>,
@@ -20,6 +24,7 @@ pub fn render<'py>(
     max_depth: Option<u32>,
     seed: u32,
     integrator: &str,
+    stats: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let built = isotrace_scene::render_scene(scene)
         .ok_or_else(|| {
@@ -31,9 +36,25 @@ pub fn render<'py>(
         PyValueError::new_err(format!("no integrator {integrator:?}; there are: {}", Integrator::NAMES.join(", ")))
     })?;
     let settings = RenderSettings { width, height, spp, max_depth, seed, integrator };
-    let film = py.detach(|| isotrace_render::render(&built, &settings)).map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let image = PyArray1::from_vec(py, film.image());
-    Ok(image.reshape([height as usize, width as usize, 3])?.into_any())
+    let counters = Counters::default();
+    let start = std::time::Instant::now();
+    let film = py
+        .detach(|| {
+            settings.check()?;
+            let mut film = Film::new(width, height)?;
+            render_samples(&built, &settings, &mut film, spp, Some(&counters)).map(|()| film)
+        })
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let seconds = start.elapsed().as_secs_f64();
+    let image = PyArray1::from_vec(py, film.image()).reshape([height as usize, width as usize, 3])?.into_any();
+    if !stats {
+        return Ok(image);
+    }
+    let info = PyDict::new(py);
+    info.set_item("samples", counters.samples.load(Ordering::Relaxed))?;
+    info.set_item("rays", counters.rays.load(Ordering::Relaxed))?;
+    info.set_item("seconds", seconds)?;
+    Ok((image, info).into_pyobject(py)?.into_any())
 }
 
 /// The built-in render scenes as (name, description) pairs.
