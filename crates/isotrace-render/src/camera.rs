@@ -84,7 +84,7 @@ impl Camera {
 
     /// The ray through the film position `film` (pixels, from the top left corner) of a
     /// `width` × `height` film, with a unit direction, starting at the near clip.
-    #[inline]
+    #[inline(always)]
     pub fn ray(&self, film: Vec2, width: u32, height: u32) -> Ray {
         let tan_x = self.tan_half_x(width, height);
         let tan_y = tan_x * height as f32 / width as f32;

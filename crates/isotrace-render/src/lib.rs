@@ -50,4 +50,4 @@ pub use integrator::Integrator;
 pub use material::Material;
 pub use render::{Counters, Film, RenderSettings, render, render_samples};
 pub use scene::{Object, Scene};
-pub use shape::{Cuboid, Rectangle, Shape, Sphere};
+pub use shape::{Cuboid, Quad, Rectangle, Shape, Sphere};

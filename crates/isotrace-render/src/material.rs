@@ -78,7 +78,7 @@ impl Material {
     }
 
     /// BSDF × cos θ_i for the pair of directions (0 for specular materials, whose BSDF is a delta).
-    #[inline]
+    #[inline(always)]
     pub fn eval(&self, wo: Vec3, wi: Vec3, n: Vec3) -> Vec3 {
         match *self {
             Material::Diffuse { reflectance } => {
@@ -90,7 +90,7 @@ impl Material {
     }
 
     /// The density per solid angle with which [`Material::sample`] draws `wi` (0 for specular).
-    #[inline]
+    #[inline(always)]
     pub fn pdf(&self, wo: Vec3, wi: Vec3, n: Vec3) -> f32 {
         match *self {
             Material::Diffuse { .. } => {
@@ -103,7 +103,7 @@ impl Material {
 
     /// Draws a direction from `u` in `[0, 1)²` and `pick` in `[0, 1)`; `None` where the path ends
     /// (a one-sided material seen from behind).
-    #[inline]
+    #[inline(always)]
     pub fn sample(&self, wo: Vec3, n: Vec3, u: Vec2, pick: f32) -> Option<BsdfSample> {
         let cos_o = n.dot(wo);
         match *self {

@@ -125,25 +125,9 @@ pub fn render_samples(
         )));
     }
     let (start, end) = (film.samples, film.samples.saturating_add(count));
-    let (width, height) = (settings.width, settings.height);
+    let width = settings.width;
     film.sums.par_chunks_mut(width as usize).enumerate().for_each(|(y, row)| {
-        let mut rays = 0u64;
-        for (x, sum) in row.iter_mut().enumerate() {
-            let pixel = y as u32 * width + x as u32;
-            for s in start..end {
-                let rng = SampleRng::new(settings.seed, pixel, s);
-                let [jx, jy, _, _] = rng.uniform4(CAMERA_BOUNCE, 0);
-                let offset = pixel_stratum(s, settings.spp, pixel ^ settings.seed.rotate_left(16), Vec2::new(jx, jy));
-                let ray = scene.camera.ray(Vec2::new(x as f32, y as f32) + offset, width, height);
-                let (l, traced) = radiance(scene, ray, &rng, settings.max_depth, settings.integrator);
-                rays += u64::from(traced);
-                // a NaN or infinite sample is dropped rather than spoiling the pixel
-                let l = if l.is_finite() { l } else { Vec3::ZERO };
-                for c in 0..3 {
-                    sum[c] += f64::from(l[c]);
-                }
-            }
-        }
+        let rays = render_row(scene, settings, y as u32, row, start..end);
         if let Some(c) = counters {
             c.samples.fetch_add(u64::from(end - start) * u64::from(width), Ordering::Relaxed);
             c.rays.fetch_add(rays, Ordering::Relaxed);
@@ -151,6 +135,51 @@ pub fn render_samples(
     });
     film.samples = end;
     Ok(())
+}
+
+/// Adds the samples `samples` of every pixel of row `y` to `row`; returns the rays traced. Compiled
+/// for AVX2 and FMA too, chosen at run time (Rust never fuses a multiply and an add by itself, so
+/// both compile to the same arithmetic and the same image).
+fn render_row(scene: &Scene, settings: &RenderSettings, y: u32, row: &mut [[f64; 3]], samples: std::ops::Range<u32>) -> u64 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the features were detected.
+        return unsafe { render_row_avx2(scene, settings, y, row, samples) };
+    }
+    render_row_with(scene, settings, y, row, samples)
+}
+
+/// [`render_row_with`] compiled for AVX2 and FMA.
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn render_row_avx2(scene: &Scene, settings: &RenderSettings, y: u32, row: &mut [[f64; 3]], samples: std::ops::Range<u32>) -> u64 {
+    render_row_with(scene, settings, y, row, samples)
+}
+
+#[inline(always)]
+fn render_row_with(scene: &Scene, settings: &RenderSettings, y: u32, row: &mut [[f64; 3]], samples: std::ops::Range<u32>) -> u64 {
+    let (width, height) = (settings.width, settings.height);
+    let mut rays = 0u64;
+    for (x, sum) in row.iter_mut().enumerate() {
+        let pixel = y * width + x as u32;
+        for s in samples.clone() {
+            let rng = SampleRng::new(settings.seed, pixel, s);
+            let [jx, jy, _, _] = rng.uniform4(CAMERA_BOUNCE, 0);
+            let offset = pixel_stratum(s, settings.spp, pixel ^ settings.seed.rotate_left(16), Vec2::new(jx, jy));
+            let ray = scene.camera.ray(Vec2::new(x as f32, y as f32) + offset, width, height);
+            let (l, traced) = radiance(scene, ray, &rng, settings.max_depth, settings.integrator);
+            rays += u64::from(traced);
+            // a NaN or infinite sample is dropped rather than spoiling the pixel
+            let l = if l.is_finite() { l } else { Vec3::ZERO };
+            for c in 0..3 {
+                sum[c] += f64::from(l[c]);
+            }
+        }
+    }
+    rays
 }
 
 /// Renders the whole image at once: a film with `settings.spp` samples a pixel.

@@ -26,7 +26,7 @@ fn mulhilo(a: u32, b: u32) -> (u32, u32) {
 }
 
 /// Philox4x32-10 of `counter` under `key`: four independent uniformly distributed 32-bit words.
-#[inline]
+#[inline(always)]
 pub fn philox4x32(counter: [u32; 4], key: [u32; 2]) -> [u32; 4] {
     let (mut c, mut k) = (counter, key);
     for round in 0..10 {

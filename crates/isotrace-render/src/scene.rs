@@ -11,8 +11,8 @@
 
 use crate::RenderError;
 use crate::material::Material;
-use crate::shape::Shape;
-use glam::{Vec2, Vec3};
+use crate::shape::{Shape, ShapeHit};
+use glam::{Vec2, Vec3, Vec4};
 use isotrace_accel::bvh::{Quality, WideBvh};
 use isotrace_accel::{Accelerator, Ray};
 use isotrace_geom::Aabb;
@@ -62,6 +62,93 @@ pub struct LightSample {
     pub pdf: f32,
 }
 
+/// Four parallelograms as structure of arrays, one SIMD vector per coordinate (an empty lane has
+/// a NaN center, which no ray hits).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct QuadGroup {
+    center: [Vec4; 3],
+    normal: [Vec4; 3],
+    f1: [Vec4; 3],
+    f2: [Vec4; 3],
+    object: [u32; 4],
+}
+
+impl QuadGroup {
+    const EMPTY: QuadGroup = QuadGroup {
+        center: [Vec4::NAN; 3],
+        normal: [Vec4::ZERO; 3],
+        f1: [Vec4::ZERO; 3],
+        f2: [Vec4::ZERO; 3],
+        object: [u32::MAX; 4],
+    };
+
+    /// Per lane the ray parameter of the hit in `(tmin, tmax]`, or infinity; `o` and `d` are the
+    /// ray's origin and direction splatted.
+    #[inline(always)]
+    fn hits(&self, o: &[Vec4; 3], d: &[Vec4; 3], tmin: Vec4, tmax: Vec4) -> Vec4 {
+        let p = [self.center[0] - o[0], self.center[1] - o[1], self.center[2] - o[2]];
+        let n = &self.normal;
+        let denom = d[0] * n[0] + d[1] * n[1] + d[2] * n[2];
+        let t = (p[0] * n[0] + p[1] * n[1] + p[2] * n[2]) / denom;
+        // the hit relative to the center: o + t d − c
+        let q = [t * d[0] - p[0], t * d[1] - p[1], t * d[2] - p[2]];
+        let a = q[0] * self.f1[0] + q[1] * self.f1[1] + q[2] * self.f1[2];
+        let b = q[0] * self.f2[0] + q[1] * self.f2[1] + q[2] * self.f2[2];
+        let inside = t.cmpgt(tmin) & t.cmple(tmax) & a.abs().cmple(Vec4::ONE) & b.abs().cmple(Vec4::ONE);
+        Vec4::select(inside, t, Vec4::INFINITY)
+    }
+
+    fn normal(&self, lane: usize) -> Vec3 {
+        Vec3::new(self.normal[0][lane], self.normal[1][lane], self.normal[2][lane])
+    }
+}
+
+/// A ray's origin and direction splatted for [`QuadGroup::hits`].
+#[inline(always)]
+fn splat(ray: &Ray) -> ([Vec4; 3], [Vec4; 3]) {
+    let (o, d) = (ray.origin, ray.direction);
+    ([Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)], [Vec4::splat(d.x), Vec4::splat(d.y), Vec4::splat(d.z)])
+}
+
+/// The small-scene intersector: the parallelograms (rectangles and the faces of cubes) eight at a
+/// time, the other shapes one by one.
+#[derive(Clone, Debug, Default)]
+struct Flat {
+    groups: Vec<QuadGroup>,
+    others: Vec<u32>,
+}
+
+impl Flat {
+    fn new(objects: &[Object]) -> Flat {
+        let mut quads = Vec::new();
+        let mut others = Vec::new();
+        for (k, o) in objects.iter().enumerate() {
+            match &o.shape {
+                Shape::Rectangle(r) => quads.push((k as u32, r.quad())),
+                Shape::Cuboid(c) => quads.extend(c.quads().map(|q| (k as u32, q))),
+                Shape::Sphere(_) => others.push(k as u32),
+            }
+        }
+        let groups = quads
+            .chunks(4)
+            .map(|chunk| {
+                let mut g = QuadGroup::EMPTY;
+                for (lane, (object, q)) in chunk.iter().enumerate() {
+                    for a in 0..3 {
+                        g.center[a][lane] = q.center[a];
+                        g.normal[a][lane] = q.normal[a];
+                        g.f1[a][lane] = q.f1[a];
+                        g.f2[a][lane] = q.f2[a];
+                    }
+                    g.object[lane] = *object;
+                }
+                g
+            })
+            .collect();
+        Flat { groups, others }
+    }
+}
+
 /// Objects and a camera.
 #[derive(Clone, Debug)]
 pub struct Scene {
@@ -70,10 +157,11 @@ pub struct Scene {
     /// The camera.
     pub camera: crate::Camera,
     bvh: Option<WideBvh>,
+    flat: Flat,
 }
 
 /// The ray origin a fixed number of float steps off `point` along `normal` (the side to leave to).
-#[inline]
+#[inline(always)]
 pub fn offset_origin(point: Vec3, normal: Vec3) -> Vec3 {
     const ORIGIN: f32 = 1.0 / 32.0;
     const FLOAT_SCALE: f32 = 1.0 / 65536.0;
@@ -126,7 +214,8 @@ impl Scene {
         } else {
             None
         };
-        Ok(Scene { objects, lights, camera, bvh })
+        let flat = if bvh.is_none() { Flat::new(&objects) } else { Flat::default() };
+        Ok(Scene { objects, lights, camera, bvh, flat })
     }
 
     /// The objects.
@@ -140,7 +229,7 @@ impl Scene {
     }
 
     /// The nearest hit with `t` in `(tmin, tmax]`.
-    #[inline]
+    #[inline(always)]
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceHit> {
         let (object, hit) = match &self.bvh {
             Some(bvh) => {
@@ -149,12 +238,25 @@ impl Scene {
                 (h.primitive, self.objects[h.primitive as usize].shape.intersect(&shrunk)?)
             }
             None => {
-                let mut best = None;
-                let mut r = *ray;
-                for (k, o) in self.objects.iter().enumerate() {
-                    if let Some(h) = o.shape.intersect(&r) {
+                let mut best: Option<(u32, ShapeHit)> = None;
+                let mut tmax = ray.tmax;
+                let (o, d) = splat(ray);
+                let tmin = Vec4::splat(ray.tmin);
+                for g in &self.flat.groups {
+                    let t = g.hits(&o, &d, tmin, Vec4::splat(tmax));
+                    let nearest = t.min_element();
+                    if nearest < f32::INFINITY {
+                        // the lowest lane among equally near ones
+                        let lane = t.cmpeq(Vec4::splat(nearest)).bitmask().trailing_zeros() as usize;
+                        tmax = nearest;
+                        best = Some((g.object[lane], ShapeHit { t: nearest, normal: g.normal(lane) }));
+                    }
+                }
+                let mut r = Ray { tmax, ..*ray };
+                for &k in &self.flat.others {
+                    if let Some(h) = self.objects[k as usize].shape.intersect(&r) {
                         r.tmax = h.t;
-                        best = Some((k as u32, h));
+                        best = Some((k, h));
                     }
                 }
                 best?
@@ -164,17 +266,22 @@ impl Scene {
     }
 
     /// Whether anything lies on the ray within `(tmin, tmax]`.
-    #[inline]
+    #[inline(always)]
     pub fn occluded(&self, ray: &Ray) -> bool {
         match &self.bvh {
             Some(bvh) => bvh.any_hit(ray, |k, r| self.objects[k as usize].shape.intersect(r).map(|h| h.t)).is_some(),
-            None => self.objects.iter().any(|o| o.shape.intersect(ray).is_some()),
+            None => {
+                let (o, d) = splat(ray);
+                let (tmin, tmax) = (Vec4::splat(ray.tmin), Vec4::splat(ray.tmax));
+                self.flat.groups.iter().any(|g| g.hits(&o, &d, tmin, tmax).cmplt(Vec4::INFINITY).any())
+                    || self.flat.others.iter().any(|&k| self.objects[k as usize].shape.intersect(ray).is_some())
+            }
         }
     }
 
     /// Whether the segment between two surface points (each with the normal of the side it is
     /// seen from) is clear of everything else.
-    #[inline]
+    #[inline(always)]
     pub fn visible(&self, from: Vec3, from_normal: Vec3, to: Vec3, to_normal: Vec3) -> bool {
         let (a, b) = (offset_origin(from, from_normal), offset_origin(to, to_normal));
         !self.occluded(&Ray::with_range(a, b - a, 0.0, 1.0 - 1e-4))
@@ -182,7 +289,7 @@ impl Scene {
 
     /// A point on a light seen from `from`: a light chosen uniformly by `u[0]`, a point on it
     /// uniformly by area from `u[1..4]`; `None` when the point faces away.
-    #[inline]
+    #[inline(always)]
     pub fn sample_light(&self, from: Vec3, u: [f32; 4]) -> Option<LightSample> {
         let count = self.lights.len();
         if count == 0 {
@@ -205,7 +312,7 @@ impl Scene {
 
     /// The density per solid angle with which [`Scene::sample_light`] from `from` picks the point
     /// `hit` on the light `hit.object` (0 if it faces away or does not emit).
-    #[inline]
+    #[inline(always)]
     pub fn light_pdf(&self, from: Vec3, hit: &SurfaceHit) -> f32 {
         let object = &self.objects[hit.object as usize];
         if object.emission.is_none() {
@@ -251,7 +358,7 @@ mod tests {
             .collect();
         let with = Scene::new(objects.clone(), camera).unwrap();
         assert!(with.bvh.is_some());
-        let without = Scene { bvh: None, ..with.clone() };
+        let without = Scene { bvh: None, flat: Flat::new(&objects), ..with.clone() };
         for i in 0..400 {
             let x = (i % 20) as f32 * 0.35 - 3.5;
             let y = (i / 20) as f32 * 0.3 - 3.0;
@@ -259,6 +366,60 @@ mod tests {
             assert_eq!(with.intersect(&ray), without.intersect(&ray), "{i}");
             assert_eq!(with.occluded(&ray), without.occluded(&ray));
         }
+    }
+
+    #[test]
+    fn the_flat_intersector_agrees_with_each_shape_s_own_test() {
+        // cubes become six parallelograms each; the answers must be the slab test's
+        use crate::shape::{Cuboid, Rectangle};
+        use glam::{Affine3A, Mat3};
+        let camera = crate::Camera::look_at(Vec3::new(0.0, 0.0, 10.0), Vec3::ZERO, Vec3::Y, 40.0, crate::FovAxis::X).unwrap();
+        let white = Material::Diffuse { reflectance: Vec3::splat(0.5) };
+        let shapes = [
+            Shape::Cuboid(Cuboid::new(Affine3A::from_mat3_translation(Mat3::from_rotation_y(0.3) * Mat3::from_diagonal(Vec3::new(0.3, 0.6, 0.3)), Vec3::new(-0.3, -0.4, -0.3))).unwrap()),
+            Shape::Cuboid(Cuboid::new(Affine3A::from_mat3_translation(Mat3::from_rotation_x(-0.5) * Mat3::from_rotation_z(0.2) * Mat3::from_diagonal(Vec3::new(0.2, 0.3, 0.4)), Vec3::new(0.4, 0.3, 0.2))).unwrap()),
+            Shape::Rectangle(Rectangle::new(Affine3A::from_translation(Vec3::new(0.0, 0.0, -1.0))).unwrap()),
+            Shape::Rectangle(Rectangle::new(Affine3A::from_mat3_translation(Mat3::from_rotation_x(1.3), Vec3::new(0.0, -1.0, 0.0))).unwrap()),
+            Shape::Sphere(Sphere::new(Vec3::new(0.5, -0.5, 0.5), 0.25).unwrap()),
+        ];
+        let objects: Vec<Object> = shapes.iter().map(|&shape| Object { shape, material: white, emission: None }).collect();
+        let scene = Scene::new(objects.clone(), camera).unwrap();
+        assert!(scene.bvh.is_none() && scene.flat.groups.len() == 4);
+        let mut state = 17u64;
+        let mut uniform = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        };
+        let (mut hits, mut cube_hits) = (0, 0);
+        for _ in 0..20_000 {
+            let o = Vec3::new(uniform(), uniform(), uniform()) * 1.5;
+            let d = Vec3::new(uniform(), uniform(), uniform());
+            let ray = Ray::new(o, d);
+            let mut want: Option<(u32, crate::shape::ShapeHit)> = None;
+            let mut r = ray;
+            for (k, obj) in objects.iter().enumerate() {
+                if let Some(h) = obj.shape.intersect(&r) {
+                    r.tmax = h.t;
+                    want = Some((k as u32, h));
+                }
+            }
+            let got = scene.intersect(&ray);
+            match (want, got) {
+                (None, None) => {}
+                (Some((k, h)), Some(g)) => {
+                    assert!((g.t - h.t).abs() <= 1e-4 * h.t.max(1.0), "{ray:?}: {} vs {}", g.t, h.t);
+                    // the same object and normal, except where two surfaces are at the same distance
+                    if (g.t - h.t).abs() < 1e-6 && g.object == k {
+                        assert!((g.normal - h.normal).length() < 1e-4, "{ray:?}");
+                    }
+                    hits += 1;
+                    cube_hits += usize::from(k < 2);
+                }
+                (w, g) => panic!("{ray:?}: shapes {w:?}, flat {g:?}"),
+            }
+            assert_eq!(scene.occluded(&ray), want.is_some());
+        }
+        assert!(hits > 5000 && cube_hits > 1000, "{hits} {cube_hits}");
     }
 
     #[test]

@@ -47,6 +47,31 @@ pub struct Rectangle {
     area: f32,
 }
 
+/// A parallelogram in the form the small-scene intersector tests eight at a time: center, unit
+/// normal and the dual vectors of its half-edges (`dot(p − center, f1)` is the first coordinate,
+/// in `[-1, 1]` on the parallelogram).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Quad {
+    /// The center.
+    pub center: Vec3,
+    /// The unit normal (the side hits report).
+    pub normal: Vec3,
+    /// The dual of the first half-edge.
+    pub f1: Vec3,
+    /// The dual of the second half-edge.
+    pub f2: Vec3,
+}
+
+impl Quad {
+    /// The parallelogram `center + a·e1 + b·e2`, `a, b` in `[-1, 1]`, facing `normal` (unit,
+    /// perpendicular to both half-edges).
+    fn new(center: Vec3, e1: Vec3, e2: Vec3, normal: Vec3) -> Self {
+        let f1 = e2.cross(normal) / e1.dot(e2.cross(normal));
+        let f2 = normal.cross(e1) / e2.dot(normal.cross(e1));
+        Self { center, normal, f1, f2 }
+    }
+}
+
 /// `[-1, 1]³` under an affine map.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Cuboid {
@@ -97,15 +122,18 @@ impl Rectangle {
             return Err(RenderError::Shape("a rectangle's to_world must not flatten its square".into()));
         }
         let normal = cross.normalize() * det.signum();
-        let n = cross.normalize();
-        let f1 = e2.cross(n) / e1.dot(e2.cross(n));
-        let f2 = n.cross(e1) / e2.dot(n.cross(e1));
+        let Quad { f1, f2, .. } = Quad::new(center, e1, e2, normal);
         Ok(Self { center, e1, e2, normal, f1, f2, area: 4.0 * cross.length() })
     }
 
     /// The unit normal (the side `to_world` sends `+z` to).
     pub fn normal(&self) -> Vec3 {
         self.normal
+    }
+
+    /// The rectangle as a [`Quad`].
+    pub fn quad(&self) -> Quad {
+        Quad { center: self.center, normal: self.normal, f1: self.f1, f2: self.f2 }
     }
 
     #[inline]
@@ -184,6 +212,20 @@ impl Cuboid {
         2.0 * self.face_area.iter().sum::<f32>()
     }
 
+    /// The six faces as [`Quad`]s with outward normals: across x (the −x face first), y, z.
+    pub fn quads(&self) -> [Quad; 6] {
+        let m = self.to_world.matrix3;
+        let axes = [Vec3::from(m.x_axis), Vec3::from(m.y_axis), Vec3::from(m.z_axis)];
+        let center = Vec3::from(self.to_world.translation);
+        std::array::from_fn(|face| {
+            let (axis, side) = (face / 2, if face % 2 == 0 { -1.0 } else { 1.0 });
+            let mut n = Vec3A::ZERO;
+            n[axis] = side;
+            let normal = Vec3::from((self.normal_matrix * n).normalize());
+            Quad::new(center + side * axes[axis], axes[(axis + 1) % 3], axes[(axis + 2) % 3], normal)
+        })
+    }
+
     fn sample(&self, u: Vec2, pick: f32) -> SurfacePoint {
         // a face by area, then a point on it
         let total = self.area();
@@ -260,7 +302,7 @@ impl Sphere {
 
 impl Shape {
     /// The nearest hit with `t` in `(tmin, tmax]`.
-    #[inline]
+    #[inline(always)]
     pub fn intersect(&self, ray: &Ray) -> Option<ShapeHit> {
         match self {
             Shape::Rectangle(r) => r.intersect(ray),
@@ -280,6 +322,7 @@ impl Shape {
 
     /// A point uniformly distributed over the surface (density `1 / area`), from `u` in `[0, 1)²`
     /// and, for shapes of several faces, `pick` in `[0, 1)`.
+    #[inline(always)]
     pub fn sample(&self, u: Vec2, pick: f32) -> SurfacePoint {
         match self {
             Shape::Rectangle(r) => r.sample(u),
