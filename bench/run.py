@@ -252,6 +252,20 @@ def cornell(res=256, spp=64):
     )
 
 
+def trace1001():
+    """trace1001: direct ray casting (isotrace.raycast, no mesh) of the 1,001 cubic-kernel blobs of
+    workloads.trace_scene from 512² primary rays: rays/s and field evaluations a ray (march steps
+    and the root's refinement together); the hit fraction beside them."""
+    centers, radius = W.trace_scene()
+    blobby = isotrace.Blobby(kernel="cubic", threshold=0.5)
+    for c in centers:
+        blobby.add_ball(tuple(map(float, c)), float(radius), 1.0)
+    o, d = W.primary_rays(512, 512, eye=(0.0, 0.0, 3.0))
+    t, (hits, _, steps) = best(lambda: isotrace.raycast(blobby, o, d, stats=True), reps=1)
+    row("trace1001", "isotrace.raycast", t, None, f"{len(o) / t / 1e6:.3f} M rays/s, {steps.mean():.1f} evaluations a ray, {np.isfinite(hits).mean():.1%} hit")
+    print("  trace1001: the anchor is published (segment tracing, Galin et al. 2020: 0.32 M rays/s, 5.4 steps a ray)")
+
+
 WORKLOADS = {
     "volume512": lambda: volume(512),
     "volume256": lambda: volume(256),
@@ -263,6 +277,7 @@ WORKLOADS = {
     "rays:blobs256": lambda: rays_blobs(256),
     "rays:blobs512": lambda: rays_blobs(512),
     "cornell256@64": lambda: cornell(256, 64),
+    "trace1001": trace1001,
 }
 DEFAULT = ["volume512", "blobs32@512", "blobs1024@1024", "animate"]
 

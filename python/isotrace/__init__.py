@@ -31,6 +31,7 @@ from ._isotrace import (
     marching_cubes,
     parse_scene,
     polygonize,
+    raycast,
     render,
     render_scenes,
 )
@@ -54,6 +55,7 @@ __all__ = [
     "marching_cubes",
     "parse_scene",
     "polygonize",
+    "raycast",
     "render",
     "render_scenes",
 ]

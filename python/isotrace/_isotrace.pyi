@@ -237,6 +237,19 @@ def render(
     (next-event estimation and MIS), "light-only", "bsdf-only", "preview" (direct light) or
     "normals". With `stats=True` returns `(image, {"samples", "rays", "seconds"})` instead."""
 
+def raycast(
+    field: Union[Field, Blobby],
+    origins: np.ndarray,
+    directions: np.ndarray,
+    tmin: Optional[Union[float, np.ndarray]] = None,
+    tmax: Optional[Union[float, np.ndarray]] = None,
+    stats: bool = False,
+) -> Any:
+    """Casts rays directly against the surface of a field (no mesh): sphere tracing with local
+    Lipschitz bounds, a bracketing step and bisection, so a hit is reported only where the field
+    changes sign. Returns `(t, normals)`: float64 (N,) distances, inf where missed, and (N, 3) unit
+    outward normals, 0 where missed; with `stats=True` also (N,) int64 field evaluations a ray."""
+
 def render_scenes() -> list[Tuple[str, str]]:
     """The built-in render scenes as (name, description) pairs."""
 

@@ -19,8 +19,8 @@ use std::time::{Duration, Instant};
 /// Arguments of `isotrace render`.
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// The built-in scene (`isotrace scenes` lists them).
-    #[arg(default_value = "cornell")]
+    /// The built-in render scene (`isotrace scenes` lists them).
+    #[arg(default_value = "cornell-blobs")]
     pub scene: String,
     /// The output image: .png (8-bit sRGB) or .exr (linear float).
     #[arg(short, long, default_value = "render.png")]

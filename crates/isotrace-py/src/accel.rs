@@ -114,12 +114,12 @@ impl<'py> Rows<'py> {
 
 /// The rays of (N, 3) origins and directions (either may be one (3,) row for all) over per-ray
 /// ranges, made one at a time where they are traced (no array of rays in between).
-struct RaySource<'a> {
+pub(crate) struct RaySource<'a> {
     origins: &'a [Vec3],
     directions: &'a [Vec3],
     tmin: PerRay,
     tmax: PerRay,
-    len: usize,
+    pub(crate) len: usize,
 }
 
 impl RaySource<'_> {
@@ -134,7 +134,7 @@ impl RaySource<'_> {
     }
 
     #[inline]
-    fn at(&self, i: usize) -> Ray {
+    pub(crate) fn at(&self, i: usize) -> Ray {
         let o = self.origins[if self.origins.len() == 1 { 0 } else { i }];
         let d = self.directions[if self.directions.len() == 1 { 0 } else { i }];
         Ray::with_range(o, d, self.tmin.at(i), self.tmax.at(i))
@@ -142,7 +142,7 @@ impl RaySource<'_> {
 }
 
 /// Reads origins, directions and ranges, and calls `f` with the rays.
-fn with_rays<R>(
+pub(crate) fn with_rays<R>(
     origins: &Bound<'_, PyAny>,
     directions: &Bound<'_, PyAny>,
     tmin: &Bound<'_, PyAny>,

@@ -33,6 +33,7 @@ fn _isotrace(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scene::builtin_scenes, m)?)?;
     m.add_function(wrap_pyfunction!(render::render, m)?)?;
     m.add_function(wrap_pyfunction!(render::render_scenes, m)?)?;
+    m.add_function(wrap_pyfunction!(render::raycast, m)?)?;
     m.add("KERNELS", isotrace_field::Kernel::NAMES.to_vec())?;
     m.add("STRUCTURES", isotrace_accel::StructureKind::NAMES.to_vec())?;
     m.add("METHODS", isotrace_polygonize::Method::ALL.iter().map(|m| m.name()).collect::<Vec<_>>())?;

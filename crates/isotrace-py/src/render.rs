@@ -1,10 +1,12 @@
 //! `isotrace.render`: a built-in render scene traced by the path tracer (or another integrator)
-//! into a float32 (H, W, 3) linear RGB array, row 0 at the top, on all cores without the GIL.
+//! into a float32 (H, W, 3) linear RGB array, row 0 at the top; `isotrace.raycast`: rays cast
+//! directly against a field's surface. Both on all cores without the GIL.
 
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use isotrace_render::{Counters, Film, Integrator, RenderSettings, render_samples};
+use isotrace_render::{Counters, Film, Implicit, Integrator, RenderSettings, render_samples};
+use rayon::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::atomic::Ordering;
 
@@ -61,4 +63,54 @@ pub fn render<'py>(
 #[pyfunction]
 pub fn render_scenes() -> Vec<(&'static str, &'static str)> {
     isotrace_scene::RENDER_SCENES.to_vec()
+}
+
+/// Casts every ray `origins[i] + t · directions[i]` (t in [tmin, tmax]) against the surface of a
+/// `Field` or `Blobby` directly (sphere tracing with local Lipschitz bounds, a bracketing step and
+/// bisection; see `isotrace_render::implicit`): returns `(t, normals)`, float64 (N,) distances
+/// (inf where missed) and (N, 3) unit outward normals (0 where missed); with `stats`, also the
+/// (N,) int64 count of field evaluations each ray took.
+#[pyfunction]
+#[pyo3(signature = (field, origins, directions, tmin = None, tmax = None, stats = false))]
+pub fn raycast<'py>(
+    py: Python<'py>,
+    field: &Bound<'py, PyAny>,
+    origins: &Bound<'py, PyAny>,
+    directions: &Bound<'py, PyAny>,
+    tmin: Option<&Bound<'py, PyAny>>,
+    tmax: Option<&Bound<'py, PyAny>>,
+    stats: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    let field = crate::fields::field_of(field)?;
+    let surface = py.detach(|| Implicit::new(field)).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let zero = 0.0f64.into_pyobject(py)?.into_any();
+    let inf = f64::INFINITY.into_pyobject(py)?.into_any();
+    let (t, normals, steps) = crate::accel::with_rays(origins, directions, tmin.unwrap_or(&zero), tmax.unwrap_or(&inf), |rays| {
+        let n = rays.len;
+        let (mut t, mut normals, mut steps) = (vec![f64::INFINITY; n], vec![0.0f64; 3 * n], vec![0i64; n]);
+        py.detach(|| {
+            const CHUNK: usize = 64;
+            t.par_chunks_mut(CHUNK).zip(normals.par_chunks_mut(3 * CHUNK)).zip(steps.par_chunks_mut(CHUNK)).enumerate().for_each(
+                |(c, ((t, normals), steps))| {
+                    for k in 0..t.len() {
+                        let (hit, spent) = surface.intersect(&rays.at(c * CHUNK + k));
+                        steps[k] = i64::from(spent);
+                        if let Some(h) = hit {
+                            t[k] = h.t;
+                            normals[3 * k..3 * k + 3].copy_from_slice(&h.normal.to_array());
+                        }
+                    }
+                },
+            )
+        });
+        (t, normals, steps)
+    })?;
+    let n = t.len();
+    let t = PyArray1::from_vec(py, t).into_any();
+    let normals = PyArray1::from_vec(py, normals).reshape([n, 3])?.into_any();
+    if stats {
+        Ok((t, normals, PyArray1::from_vec(py, steps)).into_pyobject(py)?.into_any())
+    } else {
+        Ok((t, normals).into_pyobject(py)?.into_any())
+    }
 }

@@ -35,6 +35,7 @@
 
 pub mod camera;
 mod error;
+pub mod implicit;
 pub mod integrator;
 pub mod material;
 pub mod output;
@@ -46,6 +47,7 @@ pub mod shape;
 
 pub use camera::{Camera, FovAxis};
 pub use error::RenderError;
+pub use implicit::{Implicit, ImplicitHit};
 pub use integrator::Integrator;
 pub use material::Material;
 pub use render::{Counters, Film, RenderSettings, render, render_samples};

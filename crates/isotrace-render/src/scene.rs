@@ -21,7 +21,7 @@ use isotrace_geom::Aabb;
 pub const BVH_THRESHOLD: usize = 8;
 
 /// One object of a scene.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Object {
     /// Its shape.
     pub shape: Shape,
@@ -126,7 +126,7 @@ impl Flat {
             match &o.shape {
                 Shape::Rectangle(r) => quads.push((k as u32, r.quad())),
                 Shape::Cuboid(c) => quads.extend(c.quads().map(|q| (k as u32, q))),
-                Shape::Sphere(_) => others.push(k as u32),
+                Shape::Sphere(_) | Shape::Implicit(_) => others.push(k as u32),
             }
         }
         let groups = quads
@@ -204,6 +204,11 @@ impl Scene {
             }
             if let Some(e) = o.emission {
                 check_color(e, "emitted radiance", k, None)?;
+                if e != Vec3::ZERO && o.shape.area().is_none() {
+                    return Err(RenderError::Material(format!(
+                        "object {k}: an implicit surface cannot be an area light (it cannot be sampled by area)"
+                    )));
+                }
             }
         }
         let lights = (0..objects.len() as u32).filter(|&k| objects[k as usize].emission.is_some_and(|e| e != Vec3::ZERO)).collect();
@@ -297,7 +302,7 @@ impl Scene {
         }
         let k = ((u[0] * count as f32) as usize).min(count - 1);
         let object = &self.objects[self.lights[k] as usize];
-        let p = object.shape.sample(Vec2::new(u[1], u[2]), u[3]);
+        let p = object.shape.sample(Vec2::new(u[1], u[2]), u[3])?;
         let to = p.point - from;
         let distance2 = to.length_squared();
         let distance = distance2.sqrt();
@@ -306,7 +311,7 @@ impl Scene {
         if !(cos_light > 0.0 && distance > 0.0) {
             return None;
         }
-        let pdf = distance2 / (cos_light * object.shape.area() * count as f32);
+        let pdf = distance2 / (cos_light * object.shape.area()? * count as f32);
         Some(LightSample { point: p.point, normal: p.normal, direction, distance, radiance: object.emission?, pdf })
     }
 
@@ -315,16 +320,14 @@ impl Scene {
     #[inline(always)]
     pub fn light_pdf(&self, from: Vec3, hit: &SurfaceHit) -> f32 {
         let object = &self.objects[hit.object as usize];
-        if object.emission.is_none() {
-            return 0.0;
-        }
+        let (Some(_), Some(area)) = (object.emission, object.shape.area()) else { return 0.0 };
         let to = hit.point - from;
         let distance2 = to.length_squared();
         let cos_light = -hit.normal.dot(to / distance2.sqrt());
         if cos_light <= 0.0 {
             return 0.0;
         }
-        distance2 / (cos_light * object.shape.area() * self.lights.len() as f32)
+        distance2 / (cos_light * area * self.lights.len() as f32)
     }
 }
 
@@ -375,14 +378,14 @@ mod tests {
         use glam::{Affine3A, Mat3};
         let camera = crate::Camera::look_at(Vec3::new(0.0, 0.0, 10.0), Vec3::ZERO, Vec3::Y, 40.0, crate::FovAxis::X).unwrap();
         let white = Material::Diffuse { reflectance: Vec3::splat(0.5) };
-        let shapes = [
+        let shapes = vec![
             Shape::Cuboid(Cuboid::new(Affine3A::from_mat3_translation(Mat3::from_rotation_y(0.3) * Mat3::from_diagonal(Vec3::new(0.3, 0.6, 0.3)), Vec3::new(-0.3, -0.4, -0.3))).unwrap()),
             Shape::Cuboid(Cuboid::new(Affine3A::from_mat3_translation(Mat3::from_rotation_x(-0.5) * Mat3::from_rotation_z(0.2) * Mat3::from_diagonal(Vec3::new(0.2, 0.3, 0.4)), Vec3::new(0.4, 0.3, 0.2))).unwrap()),
             Shape::Rectangle(Rectangle::new(Affine3A::from_translation(Vec3::new(0.0, 0.0, -1.0))).unwrap()),
             Shape::Rectangle(Rectangle::new(Affine3A::from_mat3_translation(Mat3::from_rotation_x(1.3), Vec3::new(0.0, -1.0, 0.0))).unwrap()),
             Shape::Sphere(Sphere::new(Vec3::new(0.5, -0.5, 0.5), 0.25).unwrap()),
         ];
-        let objects: Vec<Object> = shapes.iter().map(|&shape| Object { shape, material: white, emission: None }).collect();
+        let objects: Vec<Object> = shapes.into_iter().map(|shape| Object { shape, material: white, emission: None }).collect();
         let scene = Scene::new(objects.clone(), camera).unwrap();
         assert!(scene.bvh.is_none() && scene.flat.groups.len() == 4);
         let mut state = 17u64;
@@ -427,11 +430,14 @@ mod tests {
         let camera = crate::Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, 40.0, crate::FovAxis::X).unwrap();
         let sphere = Shape::Sphere(Sphere::new(Vec3::ZERO, 1.0).unwrap());
         let bad = Object { shape: sphere, material: Material::Diffuse { reflectance: Vec3::new(1.2, 0.0, 0.0) }, emission: None };
-        let ok = Object { material: Material::Diffuse { reflectance: Vec3::splat(0.5) }, ..bad };
-        let err = Scene::new(vec![ok, bad], camera).unwrap_err().to_string();
+        let ok = Object { material: Material::Diffuse { reflectance: Vec3::splat(0.5) }, ..bad.clone() };
+        let err = Scene::new(vec![ok.clone(), bad], camera).unwrap_err().to_string();
         assert!(err.contains("object 1") && err.contains("reflectance"), "{err}");
-        let nan = Object { emission: Some(Vec3::new(f32::NAN, 0.0, 0.0)), ..ok };
+        let nan = Object { emission: Some(Vec3::new(f32::NAN, 0.0, 0.0)), ..ok.clone() };
         assert!(Scene::new(vec![nan], camera).is_err());
+        let field = isotrace_field::Field::shape(isotrace_field::Shape::Sphere { radius: 1.0 });
+        let glowing = Object { shape: Shape::Implicit(std::sync::Arc::new(crate::Implicit::new(field).unwrap())), emission: Some(Vec3::ONE), ..ok.clone() };
+        assert!(Scene::new(vec![glowing], camera).unwrap_err().to_string().contains("area light"));
         let glass = Object { material: Material::Dielectric { ior: -1.0 }, ..ok };
         assert!(Scene::new(vec![glass], camera).is_err());
     }

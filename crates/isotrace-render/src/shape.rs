@@ -11,6 +11,7 @@
 //! precision for a ray far from a small sphere.
 
 use crate::RenderError;
+use crate::implicit::Implicit;
 use crate::sampling::uniform_sphere;
 use glam::{Affine3A, Mat3A, Vec2, Vec3, Vec3A};
 use isotrace_geom::{Aabb, Point3, Ray};
@@ -92,8 +93,8 @@ pub struct Sphere {
     pub radius: f32,
 }
 
-/// An analytic shape.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// A shape: analytic, or an implicit surface ray cast directly.
+#[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
     /// A parallelogram.
     Rectangle(Rectangle),
@@ -101,6 +102,8 @@ pub enum Shape {
     Cuboid(Cuboid),
     /// A sphere.
     Sphere(Sphere),
+    /// The zero set of a field (see [`crate::implicit`]); it cannot be an area light.
+    Implicit(std::sync::Arc<Implicit>),
 }
 
 fn check_affine(to_world: &Affine3A, what: &str) -> Result<f32, RenderError> {
@@ -308,26 +311,30 @@ impl Shape {
             Shape::Rectangle(r) => r.intersect(ray),
             Shape::Cuboid(c) => c.intersect(ray),
             Shape::Sphere(s) => s.intersect(ray),
+            Shape::Implicit(f) => f.intersect_f32(ray).map(|(t, normal)| ShapeHit { t, normal }),
         }
     }
 
-    /// The surface area.
-    pub fn area(&self) -> f32 {
+    /// The surface area (`None` for an implicit surface, whose area is not known in closed form).
+    #[inline(always)]
+    pub fn area(&self) -> Option<f32> {
         match self {
-            Shape::Rectangle(r) => r.area,
-            Shape::Cuboid(c) => c.area(),
-            Shape::Sphere(s) => 4.0 * std::f32::consts::PI * s.radius * s.radius,
+            Shape::Rectangle(r) => Some(r.area),
+            Shape::Cuboid(c) => Some(c.area()),
+            Shape::Sphere(s) => Some(4.0 * std::f32::consts::PI * s.radius * s.radius),
+            Shape::Implicit(_) => None,
         }
     }
 
     /// A point uniformly distributed over the surface (density `1 / area`), from `u` in `[0, 1)²`
-    /// and, for shapes of several faces, `pick` in `[0, 1)`.
+    /// and, for shapes of several faces, `pick` in `[0, 1)`; `None` for an implicit surface.
     #[inline(always)]
-    pub fn sample(&self, u: Vec2, pick: f32) -> SurfacePoint {
+    pub fn sample(&self, u: Vec2, pick: f32) -> Option<SurfacePoint> {
         match self {
-            Shape::Rectangle(r) => r.sample(u),
-            Shape::Cuboid(c) => c.sample(u, pick),
-            Shape::Sphere(s) => s.sample(u),
+            Shape::Rectangle(r) => Some(r.sample(u)),
+            Shape::Cuboid(c) => Some(c.sample(u, pick)),
+            Shape::Sphere(s) => Some(s.sample(u)),
+            Shape::Implicit(_) => None,
         }
     }
 
@@ -340,6 +347,7 @@ impl Shape {
                 let r = f64::from(s.radius);
                 Aabb::around(Point3::from(s.center.as_dvec3()), r)
             }
+            Shape::Implicit(f) => f.bounds(),
         }
     }
 }
@@ -371,7 +379,7 @@ mod tests {
         assert!(shape.intersect(&Ray::new(Vec3::new(0.0, 0.0, 0.21), Vec3::Y)).is_none());
         // samples lie on it
         for i in 0..16 {
-            let p = shape.sample(Vec2::new(i as f32 / 16.0, 0.7), 0.0);
+            let p = shape.sample(Vec2::new(i as f32 / 16.0, 0.7), 0.0).unwrap();
             let back = shape.intersect(&Ray::new(p.point - Vec3::Y, Vec3::Y)).unwrap();
             assert!((back.t - 1.0).abs() < 1e-5);
         }
@@ -389,10 +397,10 @@ mod tests {
         assert!((inside.t - 0.6).abs() < 1e-5 && (inside.normal - Vec3::Y).length() < 1e-5);
         // area: 2 (0.6·1.2) · 2 + 2 (0.6·0.6) · ... faces of the 0.6 × 1.2 × 0.6 box
         let want = 2.0 * (0.6 * 1.2 + 1.2 * 0.6 + 0.6 * 0.6);
-        assert!((cube.area() - want).abs() < 1e-5);
+        assert!((cube.area().unwrap() - want).abs() < 1e-5);
         // samples lie on the surface with the outward normal
         for k in 0..60 {
-            let p = cube.sample(Vec2::new(0.3, 0.8), k as f32 / 60.0);
+            let p = cube.sample(Vec2::new(0.3, 0.8), k as f32 / 60.0).unwrap();
             let from = p.point + 0.01 * p.normal;
             let h = cube.intersect(&Ray::new(from, -p.normal)).unwrap();
             assert!((h.t - 0.01).abs() < 1e-4 && (h.normal - p.normal).length() < 1e-4, "{k}");

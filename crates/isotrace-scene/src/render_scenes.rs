@@ -11,8 +11,14 @@ use glam::{Affine3A, Mat3, Vec3};
 use isotrace_render::{Camera, Cuboid, FovAxis, Material, Object, Rectangle, RenderError, Scene, Shape};
 
 /// (name, description) of the built-in render scenes.
-pub const RENDER_SCENES: [(&str, &str); 1] =
-    [("cornell", "Mitsuba 3's cornell_box(): red and green walls, two white boxes, a small area light at the ceiling")];
+pub const RENDER_SCENES: [(&str, &str); 3] = [
+    ("cornell", "Mitsuba 3's cornell_box(): red and green walls, two white boxes, a small area light at the ceiling"),
+    (
+        "cornell-blobs",
+        "the Cornell box holding the blob-cluster and csg-part scenes (ray cast directly, not meshed) and a mirror ball",
+    ),
+    ("two-metaballs", "the lecture's two Nishimura metaballs, ray cast directly, on a floor under a square light"),
+];
 
 /// A row-major 3 × 4 object-to-world matrix as an affine map.
 pub fn affine_from_rows(rows: [[f32; 4]; 3]) -> Affine3A {
@@ -74,10 +80,74 @@ pub fn cornell() -> Result<Scene, RenderError> {
     Scene::new(objects, camera)
 }
 
+/// The field of a built-in field scene, moved so that its box's center of the base sits at
+/// `base` and scaled so that its box's largest side is `size`, as an implicit surface.
+fn placed(name: &str, base: Vec3, size: f64, turn: f64) -> Result<Shape, RenderError> {
+    let scene = crate::builtin(name).ok_or_else(|| RenderError::Shape(format!("no built-in field scene {name:?}")))?;
+    // the solid's own tight box (the scene's meshing box has a margin)
+    let bounds = isotrace_render::Implicit::new(scene.field.clone())?.bounds();
+    let extent = bounds.size();
+    let scale = size / extent.max_element();
+    let center = bounds.center();
+    let rotation = isotrace_geom::Rotation::from_rotation_y(turn);
+    // the local box's base center goes to `base`: world = translation + rotation · (scale · local)
+    let local_base = isotrace_geom::Vector3::new(center.x, bounds.min.y, center.z);
+    let translation = base.as_dvec3() - rotation * (local_base * scale);
+    let field = scene.field.transformed(isotrace_field::Transform { translation, rotation, scale });
+    Ok(Shape::Implicit(std::sync::Arc::new(isotrace_render::Implicit::new(field)?)))
+}
+
+/// The Cornell box's walls, light and camera without its two boxes.
+fn cornell_room() -> Result<(Vec<Object>, Camera), RenderError> {
+    let scene = cornell()?;
+    let objects = scene.objects().iter().filter(|o| !matches!(o.shape, Shape::Cuboid(_))).cloned().collect();
+    Ok((objects, scene.camera))
+}
+
+/// The Cornell box holding blobs and a CSG part (see [`RENDER_SCENES`]).
+pub fn cornell_blobs() -> Result<Scene, RenderError> {
+    let (mut objects, camera) = cornell_room()?;
+    objects.push(Object {
+        shape: placed("blob-cluster", Vec3::new(-0.35, -1.0, -0.3), 0.95, 0.4)?,
+        material: Material::Diffuse { reflectance: Vec3::new(0.2, 0.35, 0.75) },
+        emission: None,
+    });
+    objects.push(Object {
+        shape: placed("csg-part", Vec3::new(0.36, -1.0, 0.25), 0.8, -0.5)?,
+        material: Material::Diffuse { reflectance: Vec3::new(0.8, 0.62, 0.3) },
+        emission: None,
+    });
+    objects.push(Object {
+        shape: Shape::Sphere(isotrace_render::Sphere::new(Vec3::new(0.6, -0.8, -0.55), 0.2)?),
+        material: Material::Mirror { reflectance: Vec3::splat(0.95) },
+        emission: None,
+    });
+    Scene::new(objects, camera)
+}
+
+/// The lecture's two metaballs on a floor under a light (see [`RENDER_SCENES`]).
+pub fn two_metaballs() -> Result<Scene, RenderError> {
+    let floor = Rectangle::new(affine_from_rows([[6.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, -1.3], [0.0, -6.0, 0.0, 0.0]]))?;
+    let light = Rectangle::new(affine_from_rows([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 5.0], [0.0, 1.0, 0.0, 1.0]]))?;
+    let objects = vec![
+        Object { shape: Shape::Rectangle(floor), material: Material::Diffuse { reflectance: Vec3::splat(0.7) }, emission: None },
+        Object { shape: Shape::Rectangle(light), material: Material::Diffuse { reflectance: Vec3::ZERO }, emission: Some(Vec3::splat(12.0)) },
+        Object {
+            shape: placed("two-metaballs", Vec3::new(0.0, -1.3, 0.0), 5.55, 0.0)?,
+            material: Material::Diffuse { reflectance: Vec3::new(0.8, 0.3, 0.2) },
+            emission: None,
+        },
+    ];
+    let camera = Camera::look_at(Vec3::new(0.0, 2.0, 8.0), Vec3::new(0.0, -0.2, 0.0), Vec3::Y, 40.0, FovAxis::Smaller)?;
+    Scene::new(objects, camera)
+}
+
 /// The built-in render scene of this name.
 pub fn render_scene(name: &str) -> Option<Result<Scene, RenderError>> {
     match name {
         "cornell" => Some(cornell()),
+        "cornell-blobs" => Some(cornell_blobs()),
+        "two-metaballs" => Some(two_metaballs()),
         _ => None,
     }
 }

@@ -101,3 +101,25 @@ fn mis_light_only_and_bsdf_only_agree_on_the_cornell_box() {
     let (e_mis, e_light, e_bsdf) = (rmse(&mis.image(), &reference), rmse(&light.image(), &reference), rmse(&bsdf.image(), &reference));
     assert!(e_mis < e_bsdf && e_mis <= e_light * 1.05, "RMSE: MIS {e_mis}, light {e_light}, bsdf {e_bsdf}");
 }
+
+#[test]
+fn the_blob_scenes_render_their_fields_directly() {
+    use isotrace_render::Shape;
+    for (name, fields) in [("cornell-blobs", 2), ("two-metaballs", 1)] {
+        let scene = isotrace_scene::render_scene(name).unwrap().unwrap();
+        assert_eq!(scene.objects().iter().filter(|o| matches!(o.shape, Shape::Implicit(_))).count(), fields, "{name}");
+        let settings = RenderSettings { width: 32, height: 32, spp: 2, max_depth: Some(4), seed: 0, integrator: Integrator::Path };
+        let image = render(&scene, &settings).unwrap().image();
+        assert!(image.iter().all(|v| v.is_finite() && *v >= 0.0), "{name}");
+        // the normals image shows the fields where they are: some pixel of each field's colour
+        let normals = render(&scene, &RenderSettings { integrator: Integrator::Normals, ..settings }).unwrap().image();
+        assert!(normals.iter().any(|&v| v > 0.0), "{name}");
+    }
+    // the blue blobs are left of the middle in the Cornell box, at the bottom (under the warm light
+    // the white walls reflect more red than blue, the blobs more blue than red)
+    let scene = isotrace_scene::render_scene("cornell-blobs").unwrap().unwrap();
+    let image = render(&scene, &RenderSettings { width: 64, height: 64, spp: 8, max_depth: Some(3), seed: 0, integrator: Integrator::Path }).unwrap().image();
+    let at = |x: usize, y: usize| &image[(y * 64 + x) * 3..(y * 64 + x) * 3 + 3];
+    let blue = (40..56).flat_map(|y| (16..30).map(move |x| (x, y))).filter(|&(x, y)| at(x, y)[2] > at(x, y)[0]).count();
+    assert!(blue > 20, "{blue} bluish pixels where the blobs are");
+}

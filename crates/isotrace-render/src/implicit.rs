@@ -1,0 +1,318 @@
+//! Direct ray casting of implicit surfaces (blobby fields, signed-distance shapes and their CSG):
+//! sphere tracing with local Lipschitz bounds (Hart 1996, "Sphere tracing: a geometric method for
+//! the antialiased ray tracing of implicit surfaces"), made safe and never stalling by a final
+//! bracketing step and bisection.
+//!
+//! Along the ray, a candidate segment `[t, t + s]` is boxed and the field's bound on `|∇φ|` over that
+//! box is asked for ([`isotrace_field::Field::slope_bound`]: for a blobby field the sum over only
+//! the primitives whose support meets the box, found through the field's spatial index). No zero
+//! of φ lies within `|φ(t)| / L` of `t` inside the box, so:
+//! - if that reaches past the segment, the whole segment is skipped and the next one doubles;
+//! - else the march steps `|φ(t)| / L` (which stays in the box) and the next segment is twice that;
+//! - once the step is below the tolerance (`1e-6` of the field's box diagonal), the march probes
+//!   one tolerance ahead: a change of sign there brackets a root, refined by the Illinois method
+//!   (regula falsi that keeps the bracket); no change, and it goes on from the probe.
+//!
+//! A hit is reported only where φ changes sign (or is exactly 0), so no hit is invented on a ray
+//! that merely passes near the surface; a root is missed only inside a feature thinner than the
+//! tolerance, which the probe may step across. The ray is first clipped to the field's bounding
+//! box, outside which φ > 0. Rays starting inside the solid find where they leave it. The normal is
+//! the normalized gradient (outward, since φ < 0 inside).
+
+use crate::RenderError;
+use glam::Vec3;
+use isotrace_field::Field;
+use isotrace_geom::{Aabb, Point3, Ray, Vector3};
+
+/// The most march steps a ray may take (a budget against pathological fields, never reached by
+/// sound bounds on ordinary scenes).
+pub const MAX_STEPS: u32 = 100_000;
+
+/// A hit on an implicit surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImplicitHit {
+    /// The ray parameter.
+    pub t: f64,
+    /// The unit outward normal (the normalized gradient).
+    pub normal: Vector3,
+}
+
+/// An implicit surface ready for ray casting: a field and a box holding its solid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Implicit {
+    field: Field,
+    bounds: Aabb,
+    tolerance: f64,
+}
+
+impl Implicit {
+    /// The zero set of `field`; refuses a field that does not validate or whose solid is unbounded
+    /// or empty.
+    pub fn new(field: Field) -> Result<Self, RenderError> {
+        field.validate().map_err(|e| RenderError::Shape(format!("implicit surface: {e}")))?;
+        field.prepare();
+        let bounds = field.surface_bounds(4).ok_or_else(|| {
+            RenderError::Shape("implicit surface: its solid is unbounded or empty, so no box holds it".into())
+        })?;
+        // a margin so that the clipped ray starts strictly outside
+        let bounds = bounds.expanded(1e-9 * bounds.diagonal().max(1e-300));
+        let tolerance = 1e-6 * bounds.diagonal();
+        Ok(Self { field, bounds, tolerance })
+    }
+
+    /// The field.
+    pub fn field(&self) -> &Field {
+        &self.field
+    }
+
+    /// A box holding the solid.
+    pub fn bounds(&self) -> Aabb {
+        self.bounds
+    }
+
+    /// The nearest zero crossing of φ along `ray` with `t` in `(tmin, tmax]`, and the number of
+    /// field evaluations spent (march steps and bisection steps).
+    pub fn intersect(&self, ray: &Ray) -> (Option<ImplicitHit>, u32) {
+        let o = Point3::new(ray.origin.x.into(), ray.origin.y.into(), ray.origin.z.into());
+        let d = Vector3::new(ray.direction.x.into(), ray.direction.y.into(), ray.direction.z.into());
+        if !ray.is_valid() {
+            return (None, 0);
+        }
+        let tmin = f64::from(ray.tmin);
+        let Some((enter, leave)) = self.bounds.ray_interval(ray) else {
+            return (None, 0);
+        };
+        let at = |t: f64| o + t * d;
+        let speed = d.length();
+        let mut steps = 1u32;
+        let mut t = enter.max(tmin);
+        let mut v = self.field.value(at(t));
+        if v == 0.0 && t > tmin {
+            return (self.hit(at(t), t, d), steps);
+        }
+        let inside = v < 0.0;
+        // the candidate segment's length in t
+        let mut segment = (leave - t).max(self.tolerance / speed);
+        while t < leave && steps < MAX_STEPS {
+            let end = (t + segment).min(leave);
+            let (a, b) = (at(t), at(end));
+            let boxed = Aabb::new(a.min(b), a.max(b));
+            let slope = self.field.slope_bound(&boxed) * speed;
+            let safe = if slope > 0.0 { v.abs() / slope } else { f64::INFINITY };
+            let (next, grow) = if safe >= end - t {
+                (end, true)
+            } else if safe * speed > self.tolerance {
+                (t + safe, false)
+            } else {
+                // within the tolerance of the surface: probe one tolerance ahead
+                ((t + self.tolerance / speed).min(leave), false)
+            };
+            let w = self.field.value(at(next));
+            steps += 1;
+            if (w < 0.0) != inside || w == 0.0 {
+                let (root, bisections) = self.bisect(&at, t, next);
+                return (self.hit(at(root), root, d), steps + bisections);
+            }
+            segment = if grow { 2.0 * segment } else { (2.0 * (next - t)).max(self.tolerance / speed) };
+            (t, v) = (next, w);
+        }
+        (None, steps)
+    }
+
+    /// The crossing in `[lo, hi]` (φ of one sign at `lo`, of the other or 0 at `hi`): the Illinois variant of regula falsi (Dowell and Jarratt 1971), which keeps the
+    /// bracket and converges superlinearly, until the bracket is below `1e-12` of the box diagonal
+    /// (or stops shrinking); returns the bracket's outside end and the evaluations spent.
+    fn bisect(&self, at: &impl Fn(f64) -> Point3, lo: f64, hi: f64) -> (f64, u32) {
+        let speed = (at(1.0) - at(0.0)).length();
+        let width = 1e-12 * self.bounds.diagonal() / speed;
+        // a and b bracket the root; fa and fb their values (signs differ, or fb == 0)
+        let (mut a, mut b) = (lo, hi);
+        let (mut fa, mut fb) = (self.field.value(at(a)), self.field.value(at(b)));
+        let mut steps = 2;
+        let mut last = 0i8;
+        while (b - a).abs() > width && fb != 0.0 && steps < 100 {
+            let mut c = b - fb * (b - a) / (fb - fa);
+            // fall back to bisection when the secant leaves the bracket or does not move
+            if !(c > a.min(b) && c < a.max(b)) {
+                c = 0.5 * (a + b);
+            }
+            let fc = self.field.value(at(c));
+            steps += 1;
+            if fc == 0.0 {
+                (b, fb) = (c, fc);
+                break;
+            }
+            if (fc < 0.0) == (fb < 0.0) {
+                // c replaces b; halve fa when the same end is kept twice (the Illinois step)
+                (b, fb) = (c, fc);
+                if last == 1 {
+                    fa *= 0.5;
+                }
+                last = 1;
+            } else {
+                (a, fa) = (b, fb);
+                (b, fb) = (c, fc);
+                last = -1;
+            }
+        }
+        // the end on the outside (φ > 0; or on the surface), where a continuing ray starts
+        (if fb >= 0.0 { b } else { a }, steps)
+    }
+
+    fn hit(&self, p: Point3, t: f64, d: Vector3) -> Option<ImplicitHit> {
+        let g = self.field.gradient(p);
+        let normal = if g.length_squared() > 0.0 && g.is_finite() { g.normalize() } else { -d.normalize() };
+        Some(ImplicitHit { t, normal })
+    }
+
+    /// [`Implicit::intersect`] in the renderer's single precision: `t` and the normal.
+    pub fn intersect_f32(&self, ray: &Ray) -> Option<(f32, Vec3)> {
+        let (hit, _) = self.intersect(ray);
+        let h = hit?;
+        let t = h.t as f32;
+        (t > ray.tmin && t <= ray.tmax).then(|| (t, h.normal.as_vec3()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use isotrace_field::{Blobby, Kernel, Shape, Transform};
+
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn range(&mut self, lo: f64, hi: f64) -> f64 {
+            lo + (hi - lo) * self.next()
+        }
+    }
+
+    /// The reference: φ sampled at `n` points along the clipped ray, the first change of sign
+    /// bisected (in f64).
+    fn dense(field: &Field, bounds: &Aabb, ray: &Ray, n: usize) -> Option<f64> {
+        let (a, b) = bounds.ray_interval(ray)?;
+        let (o, d) = (ray.origin.as_dvec3(), ray.direction.as_dvec3());
+        let at = |t: f64| field.value(o + t * d);
+        let inside = at(a) < 0.0;
+        let mut prev = a;
+        for k in 1..=n {
+            let t = a + (b - a) * k as f64 / n as f64;
+            if (at(t) < 0.0) != inside {
+                let (mut lo, mut hi) = (prev, t);
+                for _ in 0..100 {
+                    let mid = 0.5 * (lo + hi);
+                    if (at(mid) < 0.0) == inside { lo = mid } else { hi = mid }
+                }
+                return Some(0.5 * (lo + hi));
+            }
+            prev = t;
+        }
+        None
+    }
+
+    fn random_blobs(rng: &mut Lcg, count: usize) -> Field {
+        let mut blobby = Blobby::new(0.5);
+        for _ in 0..count {
+            let c = Point3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+            let kernel = [Kernel::SoftObject, Kernel::Metaball, Kernel::Cubic][(rng.next() * 3.0) as usize % 3];
+            blobby.add_ball(c, rng.range(0.3, 0.8), 1.0, kernel);
+        }
+        Field::Blobby(blobby)
+    }
+
+    #[test]
+    fn hits_agree_with_dense_sampling_on_random_blob_scenes() {
+        let mut rng = Lcg(5);
+        let (mut hits, mut rays) = (0, 0);
+        for scene in 0..12 {
+            let field = random_blobs(&mut rng, 3 + scene);
+            let surface = Implicit::new(field.clone()).unwrap();
+            let bounds = surface.bounds();
+            for _ in 0..150 {
+                let o = Vec3::new(rng.range(-3.0, 3.0) as f32, rng.range(-3.0, 3.0) as f32, rng.range(-3.0, 3.0) as f32);
+                let target = Vec3::new(rng.range(-1.2, 1.2) as f32, rng.range(-1.2, 1.2) as f32, rng.range(-1.2, 1.2) as f32);
+                let ray = Ray::new(o, target - o);
+                let want = dense(&field, &bounds, &ray, 20_000);
+                let (got, _) = surface.intersect(&ray);
+                rays += 1;
+                match (want, got) {
+                    (None, None) => {}
+                    (Some(w), Some(g)) => {
+                        assert!((w - g.t).abs() <= 1e-5 * w.abs().max(1.0), "scene {scene}: {w} vs {}", g.t);
+                        let p = ray.origin.as_dvec3() + g.t * ray.direction.as_dvec3();
+                        assert!(field.value(p).abs() < 1e-6, "φ = {} at the hit", field.value(p));
+                        hits += 1;
+                    }
+                    (w, g) => panic!("scene {scene}, ray {ray:?}: dense sampling {w:?}, sphere tracing {g:?}"),
+                }
+            }
+        }
+        assert!(hits > rays / 4, "{hits} of {rays}");
+    }
+
+    #[test]
+    fn grazing_rays_are_neither_missed_nor_invented() {
+        // a sphere SDF of radius 1: a ray at distance h from the center hits iff h < 1
+        let surface = Implicit::new(Field::shape(Shape::Sphere { radius: 1.0 })).unwrap();
+        for &h in &[0.0, 0.5, 0.99, 0.9999, 0.999_999, 1.000_001, 1.0001, 1.01, 1.5] {
+            for k in 0..8 {
+                let angle = k as f64 * 0.7;
+                let side = Vector3::new(angle.cos(), angle.sin(), 0.0);
+                let o = (side * h + Vector3::new(0.0, 0.0, 4.0)).as_vec3();
+                let ray = Ray::new(o, -Vec3::Z);
+                let (hit, steps) = surface.intersect(&ray);
+                let expected = h < 1.0;
+                assert_eq!(hit.is_some(), expected, "h = {h}, k = {k}");
+                if let Some(hit) = hit {
+                    let want = 4.0 - (1.0 - h * h).sqrt();
+                    // the f32 origin rounds h, which moves a grazing hit along the ray by about
+                    // δh / √(1 − h²)
+                    let slack = 1e-6 + 1e-7 / (1.0 - h * h).max(1e-12).sqrt();
+                    assert!((hit.t - want).abs() < slack, "h {h}: {} vs {want}", hit.t);
+                    assert!((hit.normal.length() - 1.0).abs() < 1e-9);
+                }
+                // a ray within the tolerance of the surface walks it a tolerance at a time
+                assert!(steps < 10_000, "h = {h}: {steps} steps");
+                if (h - 1.0f64).abs() > 0.01 {
+                    assert!(steps < 200, "h = {h}: {steps} steps");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn csg_and_transformed_fields_and_rays_from_inside() {
+        // a unit box minus a sphere of radius 1.2: from outside along z through the center the
+        // ray meets nothing until the corners... aim at a corner region instead
+        let part = Field::shape(Shape::Box { half_extents: Vector3::splat(1.0) }).difference(Field::shape(Shape::Sphere { radius: 1.2 }), 0.0);
+        let surface = Implicit::new(part.clone()).unwrap();
+        let ray = Ray::new(Vec3::new(0.95, 0.95, 3.0), -Vec3::Z);
+        let (hit, _) = surface.intersect(&ray);
+        assert!((hit.unwrap().t - 2.0).abs() < 1e-6);
+        let through_middle = Ray::new(Vec3::new(0.0, 0.0, 3.0), -Vec3::Z);
+        assert!(surface.intersect(&through_middle).0.is_none());
+        // transformed: the same sphere moved and scaled
+        let moved = Field::shape(Shape::Sphere { radius: 1.0 })
+            .transformed(Transform { translation: Vector3::new(2.0, 0.0, 0.0), scale: 0.5, ..Transform::default() });
+        let s = Implicit::new(moved).unwrap();
+        let (h, _) = s.intersect(&Ray::new(Vec3::new(2.0, 0.0, 5.0), -Vec3::Z));
+        assert!((h.unwrap().t - 4.5).abs() < 1e-6);
+        // from inside a sphere: the way out
+        let ball = Implicit::new(Field::shape(Shape::Sphere { radius: 1.0 })).unwrap();
+        let (out, _) = ball.intersect(&Ray::new(Vec3::ZERO, Vec3::X));
+        let out = out.unwrap();
+        assert!((out.t - 1.0).abs() < 1e-6 && (out.normal - Vector3::X).length() < 1e-6);
+        // NaN and zero-length rays hit nothing
+        assert!(ball.intersect(&Ray::new(Vec3::new(f32::NAN, 0.0, 0.0), Vec3::X)).0.is_none());
+        assert!(ball.intersect(&Ray::new(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO)).0.is_none());
+    }
+
+    #[test]
+    fn an_unbounded_or_empty_solid_is_refused() {
+        let everything = Field::shape(Shape::Sphere { radius: 1.0 }).difference(Field::shape(Shape::Sphere { radius: 2.0 }), 0.0);
+        assert!(Implicit::new(everything).is_err());
+    }
+}
