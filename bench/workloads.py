@@ -75,3 +75,16 @@ def load_obj(path):
                 idx = [i - 1 if i > 0 else len(vs) + i for i in idx]
                 fs.extend([idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1))
     return np.asarray(vs, np.float32), np.asarray(fs, np.int32)
+
+
+def cubic_kernel(r2, radius):
+    """The kernel of the direct ray-casting workload, (1 - r²/R²)³ of strength 1; 0 beyond the radius."""
+    q = r2 / (radius * radius)
+    return np.where(q < 1, (1 - q) ** 3, 0)
+
+
+def trace_scene(balls=1001, seed=3):
+    """trace1001's blobs: (balls, 3) centers in [-0.6, 0.6]³ and their common radius (1.6 times the
+    density-keeping radius of blob_set), cubic kernel, threshold 0.5; seen by primary_rays(512,
+    512, eye=(0, 0, 3))."""
+    return blob_set(balls, seed, radius=0.45 * (32 / balls) ** (1 / 3) * 1.6)

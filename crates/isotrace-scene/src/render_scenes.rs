@@ -15,7 +15,7 @@ pub const RENDER_SCENES: [(&str, &str); 3] = [
     ("cornell", "Mitsuba 3's cornell_box(): red and green walls, two white boxes, a small area light at the ceiling"),
     (
         "cornell-blobs",
-        "the Cornell box holding the blob-cluster and csg-part scenes (ray cast directly, not meshed) and a mirror ball",
+        "the Cornell box holding the blob-cluster and csg-part scenes, ray cast directly (not meshed)",
     ),
     ("two-metaballs", "the lecture's two Nishimura metaballs, ray cast directly, on a floor under a square light"),
 ];
@@ -115,11 +115,6 @@ pub fn cornell_blobs() -> Result<Scene, RenderError> {
     objects.push(Object {
         shape: placed("csg-part", Vec3::new(0.36, -1.0, 0.25), 0.8, -0.5)?,
         material: Material::Diffuse { reflectance: Vec3::new(0.8, 0.62, 0.3) },
-        emission: None,
-    });
-    objects.push(Object {
-        shape: Shape::Sphere(isotrace_render::Sphere::new(Vec3::new(0.6, -0.8, -0.55), 0.2)?),
-        material: Material::Mirror { reflectance: Vec3::splat(0.95) },
         emission: None,
     });
     Scene::new(objects, camera)
