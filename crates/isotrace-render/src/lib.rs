@@ -5,7 +5,8 @@
 //!   (pixel, seed) and counted by (sample, bounce, slot): images are the same for any thread count.
 //! - [`sampling`]: jittered pixel strata, cosine-weighted directions, the power heuristic.
 //! - [`camera`]: the perspective camera in Mitsuba 3's convention.
-//! - [`shape`], [`material`], [`scene`]: rectangles, cubes and spheres; diffuse, mirror and glass;
+//! - [`shape`], [`implicit`], [`trimesh`], [`material`], [`scene`]: rectangles, cubes and spheres,
+//!   implicit surfaces ray cast directly, triangle meshes through the BVH; diffuse, mirror and glass;
 //!   area lights on any shape; nearest hits, shadow rays and light sampling.
 //! - [`integrator`]: path tracing with next-event estimation, MIS and Russian roulette (and its two
 //!   single-technique halves), a direct-light preview, normals.
@@ -44,6 +45,7 @@ pub mod rng;
 pub mod sampling;
 pub mod scene;
 pub mod shape;
+pub mod trimesh;
 
 pub use camera::{Camera, FovAxis};
 pub use error::RenderError;
@@ -53,3 +55,4 @@ pub use material::Material;
 pub use render::{Counters, Film, RenderSettings, render, render_samples};
 pub use scene::{Object, Scene};
 pub use shape::{Cuboid, Quad, Rectangle, Shape, Sphere};
+pub use trimesh::TriangleMesh;

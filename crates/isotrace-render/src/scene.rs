@@ -126,7 +126,7 @@ impl Flat {
             match &o.shape {
                 Shape::Rectangle(r) => quads.push((k as u32, r.quad())),
                 Shape::Cuboid(c) => quads.extend(c.quads().map(|q| (k as u32, q))),
-                Shape::Sphere(_) | Shape::Implicit(_) => others.push(k as u32),
+                Shape::Sphere(_) | Shape::Implicit(_) | Shape::Mesh(_) => others.push(k as u32),
             }
         }
         let groups = quads
@@ -206,7 +206,7 @@ impl Scene {
                 check_color(e, "emitted radiance", k, None)?;
                 if e != Vec3::ZERO && o.shape.area().is_none() {
                     return Err(RenderError::Material(format!(
-                        "object {k}: an implicit surface cannot be an area light (it cannot be sampled by area)"
+                        "object {k}: an implicit surface (or a mesh without area) cannot be an area light: it cannot be sampled by area"
                     )));
                 }
             }
@@ -274,12 +274,21 @@ impl Scene {
     #[inline(always)]
     pub fn occluded(&self, ray: &Ray) -> bool {
         match &self.bvh {
-            Some(bvh) => bvh.any_hit(ray, |k, r| self.objects[k as usize].shape.intersect(r).map(|h| h.t)).is_some(),
+            Some(bvh) => bvh
+                .any_hit(ray, |k, r| {
+                    let shape = &self.objects[k as usize].shape;
+                    // (an any-hit query needs a distance in range, not the nearest one)
+                    match shape {
+                        Shape::Mesh(_) => shape.occludes(r).then_some(r.tmin.max(0.0).min(r.tmax)),
+                        _ => shape.intersect(r).map(|h| h.t),
+                    }
+                })
+                .is_some(),
             None => {
                 let (o, d) = splat(ray);
                 let (tmin, tmax) = (Vec4::splat(ray.tmin), Vec4::splat(ray.tmax));
                 self.flat.groups.iter().any(|g| g.hits(&o, &d, tmin, tmax).cmplt(Vec4::INFINITY).any())
-                    || self.flat.others.iter().any(|&k| self.objects[k as usize].shape.intersect(ray).is_some())
+                    || self.flat.others.iter().any(|&k| self.objects[k as usize].shape.occludes(ray))
             }
         }
     }

@@ -12,6 +12,7 @@
 
 use crate::RenderError;
 use crate::implicit::Implicit;
+use crate::trimesh::TriangleMesh;
 use crate::sampling::uniform_sphere;
 use glam::{Affine3A, Mat3A, Vec2, Vec3, Vec3A};
 use isotrace_geom::{Aabb, Point3, Ray};
@@ -93,7 +94,7 @@ pub struct Sphere {
     pub radius: f32,
 }
 
-/// A shape: analytic, or an implicit surface ray cast directly.
+/// A shape: analytic, an implicit surface ray cast directly, or a triangle mesh.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
     /// A parallelogram.
@@ -104,6 +105,8 @@ pub enum Shape {
     Sphere(Sphere),
     /// The zero set of a field (see [`crate::implicit`]); it cannot be an area light.
     Implicit(std::sync::Arc<Implicit>),
+    /// A triangle mesh (see [`crate::trimesh`]).
+    Mesh(std::sync::Arc<TriangleMesh>),
 }
 
 fn check_affine(to_world: &Affine3A, what: &str) -> Result<f32, RenderError> {
@@ -312,10 +315,21 @@ impl Shape {
             Shape::Cuboid(c) => c.intersect(ray),
             Shape::Sphere(s) => s.intersect(ray),
             Shape::Implicit(f) => f.intersect_f32(ray).map(|(t, normal)| ShapeHit { t, normal }),
+            Shape::Mesh(m) => m.intersect(ray),
         }
     }
 
-    /// The surface area (`None` for an implicit surface, whose area is not known in closed form).
+    /// Whether the shape meets the ray within its range (a shadow ray's any-hit query).
+    #[inline(always)]
+    pub fn occludes(&self, ray: &Ray) -> bool {
+        match self {
+            Shape::Mesh(m) => m.occludes(ray),
+            other => other.intersect(ray).is_some(),
+        }
+    }
+
+    /// The surface area (`None` for an implicit surface, whose area is not known in closed form,
+    /// and for a mesh of degenerate triangles).
     #[inline(always)]
     pub fn area(&self) -> Option<f32> {
         match self {
@@ -323,11 +337,12 @@ impl Shape {
             Shape::Cuboid(c) => Some(c.area()),
             Shape::Sphere(s) => Some(4.0 * std::f32::consts::PI * s.radius * s.radius),
             Shape::Implicit(_) => None,
+            Shape::Mesh(m) => m.area(),
         }
     }
 
     /// A point uniformly distributed over the surface (density `1 / area`), from `u` in `[0, 1)²`
-    /// and, for shapes of several faces, `pick` in `[0, 1)`; `None` for an implicit surface.
+    /// and, for shapes of several faces, `pick` in `[0, 1)`; `None` where [`Shape::area`] is.
     #[inline(always)]
     pub fn sample(&self, u: Vec2, pick: f32) -> Option<SurfacePoint> {
         match self {
@@ -335,6 +350,7 @@ impl Shape {
             Shape::Cuboid(c) => Some(c.sample(u, pick)),
             Shape::Sphere(s) => Some(s.sample(u)),
             Shape::Implicit(_) => None,
+            Shape::Mesh(m) => m.sample(u, pick),
         }
     }
 
@@ -348,6 +364,7 @@ impl Shape {
                 Aabb::around(Point3::from(s.center.as_dvec3()), r)
             }
             Shape::Implicit(f) => f.bounds(),
+            Shape::Mesh(m) => m.bounds(),
         }
     }
 }

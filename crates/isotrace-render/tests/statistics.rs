@@ -121,3 +121,57 @@ fn bad_settings_are_refused() {
     let mut small = Film::new(4, 4).unwrap();
     assert!(render_samples(&scene, &RenderSettings { width: 5, height: 4, ..base }, &mut small, 1, None).is_err());
 }
+
+#[test]
+fn a_mesh_light_and_a_mesh_object_render_as_the_shapes_they_replace() {
+    use isotrace_render::{Cuboid, TriangleMesh};
+    use std::sync::Arc;
+    // the Cornell-like setup: a floor, a box on it, a square light above
+    let floor = Rectangle::new(Affine3A::from_mat3_translation(Mat3::from_cols(Vec3::X * 2.0, -Vec3::Z * 2.0, Vec3::Y), Vec3::ZERO)).unwrap();
+    let light_rows = Affine3A::from_mat3_translation(Mat3::from_cols(Vec3::X * 0.5, Vec3::Z * 0.5, -Vec3::Y), Vec3::new(0.0, 2.0, 0.0));
+    let light = Rectangle::new(light_rows).unwrap();
+    let box_map = Affine3A::from_mat3_translation(Mat3::from_rotation_y(0.4) * Mat3::from_diagonal(Vec3::new(0.4, 0.3, 0.4)), Vec3::new(0.3, 0.3, 0.0));
+    let white = Material::Diffuse { reflectance: Vec3::splat(0.7) };
+    // the same light and box as triangle meshes
+    let corner = |a: f32, b: f32| light_rows.transform_point3(Vec3::new(a, b, 0.0));
+    let light_mesh = TriangleMesh::new(&[corner(-1.0, -1.0), corner(1.0, -1.0), corner(1.0, 1.0), corner(-1.0, 1.0)], &[[0, 1, 2], [0, 2, 3]]).unwrap();
+    assert!((light_mesh.area().unwrap() - 1.0).abs() < 1e-5);
+    let cube_points: Vec<Vec3> =
+        (0..8).map(|i| box_map.transform_point3(Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32) * 2.0 - 1.0)).collect();
+    let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    let cube_faces: Vec<[u32; 3]> = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
+    let box_mesh = TriangleMesh::new(&cube_points, &cube_faces).unwrap();
+    let camera = Camera::look_at(Vec3::new(0.0, 1.5, 4.0), Vec3::new(0.0, 0.4, 0.0), Vec3::Y, 45.0, FovAxis::Smaller).unwrap();
+    let analytic = Scene::new(
+        vec![
+            Object { shape: Shape::Rectangle(floor), material: white, emission: None },
+            Object { shape: Shape::Rectangle(light), material: white, emission: Some(Vec3::splat(8.0)) },
+            Object { shape: Shape::Cuboid(Cuboid::new(box_map).unwrap()), material: white, emission: None },
+        ],
+        camera,
+    )
+    .unwrap();
+    let meshed = Scene::new(
+        vec![
+            Object { shape: Shape::Rectangle(floor), material: white, emission: None },
+            Object { shape: Shape::Mesh(Arc::new(light_mesh)), material: white, emission: Some(Vec3::splat(8.0)) },
+            Object { shape: Shape::Mesh(Arc::new(box_mesh)), material: white, emission: None },
+        ],
+        camera,
+    )
+    .unwrap();
+    let settings = RenderSettings { width: 40, height: 40, spp: 32, max_depth: Some(5), seed: 2, integrator: Integrator::Path };
+    let (a, b) = (render(&analytic, &settings).unwrap().image(), render(&meshed, &RenderSettings { seed: 3, ..settings }).unwrap().image());
+    let d: Vec<f64> = a.iter().zip(&b).map(|(x, y)| f64::from(x - y)).collect();
+    let n = d.len() as f64;
+    let mean = d.iter().sum::<f64>() / n;
+    let sd = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    assert!((mean / (sd / n.sqrt())).abs() < 4.0, "mean difference {mean} ± {}", sd / n.sqrt());
+    // and the images are lit: the floor is bright under the light
+    assert!(a.iter().sum::<f32>() > 0.05 * a.len() as f32);
+    // the normals integrator is deterministic: the same hits and normals wherever the surfaces agree
+    let normals = |s: &Scene| render(s, &RenderSettings { integrator: Integrator::Normals, spp: 1, ..settings }).unwrap().image();
+    let (na, nb) = (normals(&analytic), normals(&meshed));
+    let same = na.chunks(3).zip(nb.chunks(3)).filter(|(p, q)| p.iter().zip(q.iter()).all(|(x, y)| (x - y).abs() < 1e-3)).count();
+    assert!(same as f64 > 0.97 * (40.0 * 40.0), "{same} of 1600 pixels see the same normal");
+}
