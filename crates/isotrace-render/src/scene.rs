@@ -12,7 +12,7 @@
 use crate::RenderError;
 use crate::material::Material;
 use crate::shape::{Shape, ShapeHit};
-use glam::{Vec2, Vec3, Vec4};
+use glam::{Vec2, Vec3};
 use isotrace_accel::bvh::{Quality, WideBvh};
 use isotrace_accel::{Accelerator, Ray};
 use isotrace_geom::Aabb;
@@ -62,40 +62,47 @@ pub struct LightSample {
     pub pdf: f32,
 }
 
-/// Four parallelograms as structure of arrays, one SIMD vector per coordinate (an empty lane has
-/// a NaN center, which no ray hits).
+/// The lanes of a [`QuadGroup`]: eight, one AVX2 vector (two SSE ones without AVX2).
+const LANES: usize = 8;
+
+/// Eight parallelograms as structure of arrays (an empty lane has a NaN center, which no ray
+/// hits), tested in one pass of lane-wise arithmetic that the compiler turns into SIMD.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(32))]
 struct QuadGroup {
-    center: [Vec4; 3],
-    normal: [Vec4; 3],
-    f1: [Vec4; 3],
-    f2: [Vec4; 3],
-    object: [u32; 4],
+    center: [[f32; LANES]; 3],
+    normal: [[f32; LANES]; 3],
+    f1: [[f32; LANES]; 3],
+    f2: [[f32; LANES]; 3],
+    object: [u32; LANES],
 }
 
 impl QuadGroup {
     const EMPTY: QuadGroup = QuadGroup {
-        center: [Vec4::NAN; 3],
-        normal: [Vec4::ZERO; 3],
-        f1: [Vec4::ZERO; 3],
-        f2: [Vec4::ZERO; 3],
-        object: [u32::MAX; 4],
+        center: [[f32::NAN; LANES]; 3],
+        normal: [[0.0; LANES]; 3],
+        f1: [[0.0; LANES]; 3],
+        f2: [[0.0; LANES]; 3],
+        object: [u32::MAX; LANES],
     };
 
-    /// Per lane the ray parameter of the hit in `(tmin, tmax]`, or infinity; `o` and `d` are the
-    /// ray's origin and direction splatted.
+    /// Per lane the ray parameter of the hit in `(tmin, tmax]`, or infinity.
     #[inline(always)]
-    fn hits(&self, o: &[Vec4; 3], d: &[Vec4; 3], tmin: Vec4, tmax: Vec4) -> Vec4 {
-        let p = [self.center[0] - o[0], self.center[1] - o[1], self.center[2] - o[2]];
-        let n = &self.normal;
-        let denom = d[0] * n[0] + d[1] * n[1] + d[2] * n[2];
-        let t = (p[0] * n[0] + p[1] * n[1] + p[2] * n[2]) / denom;
-        // the hit relative to the center: o + t d − c
-        let q = [t * d[0] - p[0], t * d[1] - p[1], t * d[2] - p[2]];
-        let a = q[0] * self.f1[0] + q[1] * self.f1[1] + q[2] * self.f1[2];
-        let b = q[0] * self.f2[0] + q[1] * self.f2[1] + q[2] * self.f2[2];
-        let inside = t.cmpgt(tmin) & t.cmple(tmax) & a.abs().cmple(Vec4::ONE) & b.abs().cmple(Vec4::ONE);
-        Vec4::select(inside, t, Vec4::INFINITY)
+    fn hits(&self, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32) -> [f32; LANES] {
+        let mut out = [0.0f32; LANES];
+        for k in 0..LANES {
+            let (px, py, pz) = (self.center[0][k] - o[0], self.center[1][k] - o[1], self.center[2][k] - o[2]);
+            let (nx, ny, nz) = (self.normal[0][k], self.normal[1][k], self.normal[2][k]);
+            let denom = d[0] * nx + d[1] * ny + d[2] * nz;
+            let t = (px * nx + py * ny + pz * nz) / denom;
+            // the hit relative to the center: o + t d − c
+            let (qx, qy, qz) = (t * d[0] - px, t * d[1] - py, t * d[2] - pz);
+            let a = qx * self.f1[0][k] + qy * self.f1[1][k] + qz * self.f1[2][k];
+            let b = qx * self.f2[0][k] + qy * self.f2[1][k] + qz * self.f2[2][k];
+            let inside = (t > tmin) & (t <= tmax) & (a.abs() <= 1.0) & (b.abs() <= 1.0);
+            out[k] = if inside { t } else { f32::INFINITY };
+        }
+        out
     }
 
     fn normal(&self, lane: usize) -> Vec3 {
@@ -103,11 +110,15 @@ impl QuadGroup {
     }
 }
 
-/// A ray's origin and direction splatted for [`QuadGroup::hits`].
+/// The nearest of the lanes' distances and its lane (the lowest among equals); `None` if all are
+/// infinite.
 #[inline(always)]
-fn splat(ray: &Ray) -> ([Vec4; 3], [Vec4; 3]) {
-    let (o, d) = (ray.origin, ray.direction);
-    ([Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)], [Vec4::splat(d.x), Vec4::splat(d.y), Vec4::splat(d.z)])
+fn nearest_lane(t: &[f32; LANES]) -> Option<(usize, f32)> {
+    let mut nearest = f32::INFINITY;
+    for &x in t {
+        nearest = nearest.min(x);
+    }
+    (nearest < f32::INFINITY).then(|| (t.iter().position(|&x| x == nearest).unwrap_or(0), nearest))
 }
 
 /// The small-scene intersector: the parallelograms (rectangles and the faces of cubes) eight at a
@@ -130,7 +141,7 @@ impl Flat {
             }
         }
         let groups = quads
-            .chunks(4)
+            .chunks(LANES)
             .map(|chunk| {
                 let mut g = QuadGroup::EMPTY;
                 for (lane, (object, q)) in chunk.iter().enumerate() {
@@ -245,16 +256,11 @@ impl Scene {
             None => {
                 let mut best: Option<(u32, ShapeHit)> = None;
                 let mut tmax = ray.tmax;
-                let (o, d) = splat(ray);
-                let tmin = Vec4::splat(ray.tmin);
+                let (o, d) = (ray.origin.to_array(), ray.direction.to_array());
                 for g in &self.flat.groups {
-                    let t = g.hits(&o, &d, tmin, Vec4::splat(tmax));
-                    let nearest = t.min_element();
-                    if nearest < f32::INFINITY {
-                        // the lowest lane among equally near ones
-                        let lane = t.cmpeq(Vec4::splat(nearest)).bitmask().trailing_zeros() as usize;
-                        tmax = nearest;
-                        best = Some((g.object[lane], ShapeHit { t: nearest, normal: g.normal(lane) }));
+                    if let Some((lane, t)) = nearest_lane(&g.hits(o, d, ray.tmin, tmax)) {
+                        tmax = t;
+                        best = Some((g.object[lane], ShapeHit { t, normal: g.normal(lane) }));
                     }
                 }
                 let mut r = Ray { tmax, ..*ray };
@@ -285,9 +291,8 @@ impl Scene {
                 })
                 .is_some(),
             None => {
-                let (o, d) = splat(ray);
-                let (tmin, tmax) = (Vec4::splat(ray.tmin), Vec4::splat(ray.tmax));
-                self.flat.groups.iter().any(|g| g.hits(&o, &d, tmin, tmax).cmplt(Vec4::INFINITY).any())
+                let (o, d) = (ray.origin.to_array(), ray.direction.to_array());
+                self.flat.groups.iter().any(|g| g.hits(o, d, ray.tmin, ray.tmax).iter().any(|&t| t < f32::INFINITY))
                     || self.flat.others.iter().any(|&k| self.objects[k as usize].shape.occludes(ray))
             }
         }
@@ -396,7 +401,7 @@ mod tests {
         ];
         let objects: Vec<Object> = shapes.into_iter().map(|shape| Object { shape, material: white, emission: None }).collect();
         let scene = Scene::new(objects.clone(), camera).unwrap();
-        assert!(scene.bvh.is_none() && scene.flat.groups.len() == 4);
+        assert!(scene.bvh.is_none() && scene.flat.groups.len() == 14usize.div_ceil(LANES));
         let mut state = 17u64;
         let mut uniform = || {
             state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
