@@ -90,7 +90,7 @@ impl QuadGroup {
     #[inline(always)]
     fn hits(&self, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32) -> [f32; LANES] {
         let mut out = [0.0f32; LANES];
-        for k in 0..LANES {
+        for (k, slot) in out.iter_mut().enumerate() {
             let (px, py, pz) = (self.center[0][k] - o[0], self.center[1][k] - o[1], self.center[2][k] - o[2]);
             let (nx, ny, nz) = (self.normal[0][k], self.normal[1][k], self.normal[2][k]);
             let denom = d[0] * nx + d[1] * ny + d[2] * nz;
@@ -100,7 +100,7 @@ impl QuadGroup {
             let a = qx * self.f1[0][k] + qy * self.f1[1][k] + qz * self.f1[2][k];
             let b = qx * self.f2[0][k] + qy * self.f2[1][k] + qz * self.f2[2][k];
             let inside = (t > tmin) & (t <= tmax) & (a.abs() <= 1.0) & (b.abs() <= 1.0);
-            out[k] = if inside { t } else { f32::INFINITY };
+            *slot = if inside { t } else { f32::INFINITY };
         }
         out
     }
