@@ -221,7 +221,7 @@ def builtin_scenes() -> list[Tuple[str, str]]:
     """The built-in scenes as (name, description) pairs."""
 
 def render(
-    scene: str,
+    scene: Union[str, Scene],
     width: int = 256,
     height: int = 256,
     spp: int = 64,
@@ -230,7 +230,8 @@ def render(
     integrator: str = "path",
     stats: bool = False,
 ) -> Any:
-    """Renders a built-in render scene (see `render_scenes()`, e.g. "cornell"): float32 (H, W, 3)
+    """Renders a built-in render scene (see `render_scenes()`, e.g. "cornell"), a scene file's path
+    or a loaded `Scene`, either with a `[render]` section (a camera and objects): float32 (H, W, 3)
     linear RGB, row 0 at the top. `spp` jittered samples a pixel; `max_depth` path segments at most,
     the camera's counted as Mitsuba counts them (None: no limit but Russian roulette); the same
     `seed` gives the same image, bit for bit, on any number of threads. `integrator`: "path"

@@ -59,3 +59,40 @@ def test_bad_arguments_are_value_errors():
         isotrace.render("cornell", spp=0)
     with pytest.raises(ValueError, match="pixels"):
         isotrace.render("cornell", width=100000, height=100000)
+
+
+SCENE = """
+[nodes.ball]
+type = "sphere"
+radius = 1
+
+[render]
+camera = { eye = [0, 0, 5], target = [0, 0, 0] }
+
+[[render.objects]]
+shape = "field"
+material = { type = "diffuse", reflectance = [0.9, 0.2, 0.2] }
+
+[[render.objects]]
+shape = "rectangle"
+rotate = [90, 0, 0]
+translate = [0, 3, 2]
+emission = [10, 10, 10]
+"""
+
+
+def test_a_scene_file_or_a_loaded_scene_with_a_render_section(tmp_path):
+    path = tmp_path / "ball.toml"
+    path.write_text(SCENE)
+    a = isotrace.render(str(path), 24, 24, spp=2)
+    b = isotrace.render(isotrace.parse_scene(SCENE), 24, 24, spp=2)
+    assert np.array_equal(a, b)
+    # the red ball is lit from above: red dominates in its upper half
+    top = a[6:12, 8:16]
+    assert top[..., 0].mean() > 2 * top[..., 1].mean() > 0
+    with pytest.raises(ValueError, match="no \\[render\\] section"):
+        isotrace.render(isotrace.builtin_scene("csg-part"))
+    with pytest.raises(ValueError, match="did you mean"):
+        isotrace.parse_scene(SCENE.replace('"field"', '"feild"'))
+    with pytest.raises(ValueError, match="no such file"):
+        isotrace.render(str(tmp_path / "nothing.toml"))

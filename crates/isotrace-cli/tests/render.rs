@@ -59,10 +59,30 @@ fn a_time_limited_render_resumes_to_the_uninterrupted_image() {
 }
 
 #[test]
+fn renders_a_scene_file_with_a_render_section_and_refuses_a_bad_one_with_its_position() {
+    let dir = scratch("file");
+    let good = "[nodes.ball]\ntype = \"sphere\"\nradius = 1\n\n[render]\ncamera = { eye = [0, 0, 5], target = [0, 0, 0] }\n\n[[render.objects]]\nshape = \"field\"\n\n[[render.objects]]\nshape = \"sphere\"\ncenter = [0, 4, 4]\nradius = 0.5\nemission = [20, 20, 20]\n";
+    std::fs::write(dir.join("ball.toml"), good).unwrap();
+    let out = isotrace(&["render", "ball.toml", "-o", "ball.png", "--width", "24", "--height", "24", "--spp", "2", "--quiet"], &dir);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let image = image::open(dir.join("ball.png")).unwrap().to_rgb8();
+    // the lit ball fills the middle (its upper half faces the light); the corner sees nothing
+    let lit: u32 = (6..12).flat_map(|y| (8..16).map(move |x| (x, y))).map(|(x, y)| u32::from(image.get_pixel(x, y)[0])).sum();
+    assert!(lit > 0 && image.get_pixel(0, 23)[0] == 0, "{lit}");
+    let bad = good.replace("radius = 0.5", "radius = -0.5").replace("shape = \"field\"", "shape = \"feild\"");
+    std::fs::write(dir.join("bad.toml"), &bad).unwrap();
+    let out = isotrace(&["render", "bad.toml", "-o", "bad.png", "--quiet"], &dir);
+    let err = text(&out.stderr);
+    assert!(!out.status.success() && err.contains("bad.toml:9:") && err.contains("did you mean \"field\""), "{err}");
+    assert!(!dir.join("bad.png").exists());
+}
+
+#[test]
 fn bad_arguments_give_one_line() {
     let dir = scratch("bad");
     for (args, message) in [
         (vec!["render", "nowhere"], "no built-in render scene"),
+        (vec!["render", concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/csg-part.toml")], "no [render] section"),
         (vec!["render", "--spp", "0"], "at least 1"),
         (vec!["render", "--max-depth", "0"], "--max-depth"),
         (vec!["render", "--width", "100000", "--height", "100000"], "pixels"),

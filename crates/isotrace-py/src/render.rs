@@ -10,8 +10,36 @@ use rayon::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::atomic::Ordering;
 
-/// Renders `scene` (a built-in render scene's name, such as "cornell") at `width` × `height` with
-/// `spp` jittered samples a pixel and at most `max_depth` path segments (None: no limit).
+/// The renderable scene of `scene`: a built-in render scene's name, a path to a scene file with a
+/// `[render]` section, or a loaded `isotrace.Scene` with one.
+fn render_scene_of(scene: &Bound<'_, PyAny>) -> PyResult<isotrace_render::Scene> {
+    let setup = if let Ok(loaded) = scene.cast::<crate::scene::Scene>() {
+        let loaded = loaded.borrow();
+        loaded.inner.render.clone().ok_or_else(|| {
+            PyValueError::new_err(format!("the scene {:?} has no [render] section (a camera and objects)", loaded.inner.name))
+        })?
+    } else {
+        let name: String = scene.extract().map_err(|_| PyValueError::new_err("scene must be a built-in name, a path or an isotrace.Scene"))?;
+        if let Some(built) = isotrace_scene::render_scene(&name) {
+            return built.map_err(|e| PyValueError::new_err(e.to_string()));
+        }
+        let path = std::path::Path::new(&name);
+        if !path.exists() {
+            let names: Vec<&str> = isotrace_scene::RENDER_SCENES.iter().map(|(n, _)| *n).collect();
+            return Err(PyValueError::new_err(format!(
+                "no built-in render scene {name:?} and no such file; the built-in ones are: {}",
+                names.join(", ")
+            )));
+        }
+        let loaded = isotrace_scene::load(path).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        loaded.render.ok_or_else(|| PyValueError::new_err(format!("{name}: the scene has no [render] section (a camera and objects)")))?
+    };
+    setup.scene().map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// Renders `scene` (a built-in render scene's name such as "cornell", a scene file's path, or a
+/// loaded `isotrace.Scene`, either with a `[render]` section) at `width` × `height` with `spp`
+/// jittered samples a pixel and at most `max_depth` path segments (None: no limit).
 #[pyfunction]
 /// With `stats`, returns `(image, {"samples": ..., "rays": ..., "seconds": ...})`: the pixel
 /// samples and rays (camera, bounce and shadow rays) traced and the wall-clock time.
@@ -19,7 +47,7 @@ use std::sync::atomic::Ordering;
 #[allow(clippy::too_many_arguments)]
 pub fn render<'py>(
     py: Python<'py>,
-    scene: &str,
+    scene: &Bound<'py, PyAny>,
     width: u32,
     height: u32,
     spp: u32,
@@ -28,12 +56,7 @@ pub fn render<'py>(
     integrator: &str,
     stats: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let built = isotrace_scene::render_scene(scene)
-        .ok_or_else(|| {
-            let names: Vec<&str> = isotrace_scene::RENDER_SCENES.iter().map(|(n, _)| *n).collect();
-            PyValueError::new_err(format!("no built-in render scene {scene:?}; there are: {}", names.join(", ")))
-        })?
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let built = render_scene_of(scene)?;
     let integrator = Integrator::from_name(integrator).ok_or_else(|| {
         PyValueError::new_err(format!("no integrator {integrator:?}; there are: {}", Integrator::NAMES.join(", ")))
     })?;

@@ -53,6 +53,7 @@ mod graph;
 mod motion;
 mod nodes;
 mod reader;
+pub mod render_file;
 pub mod render_scenes;
 mod scene;
 

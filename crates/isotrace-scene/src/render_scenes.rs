@@ -120,21 +120,11 @@ pub fn cornell_blobs() -> Result<Scene, RenderError> {
     Scene::new(objects, camera)
 }
 
-/// The lecture's two metaballs on a floor under a light (see [`RENDER_SCENES`]).
+/// The lecture's two metaballs on a floor under a light: the `[render]` section of the built-in
+/// field scene `two-metaballs` (`scenes/two-metaballs.toml`).
 pub fn two_metaballs() -> Result<Scene, RenderError> {
-    let floor = Rectangle::new(affine_from_rows([[6.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, -1.3], [0.0, -6.0, 0.0, 0.0]]))?;
-    let light = Rectangle::new(affine_from_rows([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 5.0], [0.0, 1.0, 0.0, 1.0]]))?;
-    let objects = vec![
-        Object { shape: Shape::Rectangle(floor), material: Material::Diffuse { reflectance: Vec3::splat(0.7) }, emission: None },
-        Object { shape: Shape::Rectangle(light), material: Material::Diffuse { reflectance: Vec3::ZERO }, emission: Some(Vec3::splat(12.0)) },
-        Object {
-            shape: placed("two-metaballs", Vec3::new(0.0, -1.3, 0.0), 5.55, 0.0)?,
-            material: Material::Diffuse { reflectance: Vec3::new(0.8, 0.3, 0.2) },
-            emission: None,
-        },
-    ];
-    let camera = Camera::look_at(Vec3::new(0.0, 2.0, 8.0), Vec3::new(0.0, -0.2, 0.0), Vec3::Y, 40.0, FovAxis::Smaller)?;
-    Scene::new(objects, camera)
+    let scene = crate::builtin("two-metaballs").ok_or_else(|| RenderError::Shape("no built-in scene two-metaballs".into()))?;
+    scene.render.ok_or_else(|| RenderError::Shape("two-metaballs has no [render] section".into()))?.scene()
 }
 
 /// The built-in render scene of this name.

@@ -49,6 +49,8 @@ pub struct Scene {
     pub mesh: MeshSettings,
     /// `[animation]`: the defaults for `isotrace animate`.
     pub animation: AnimationSettings,
+    /// `[render]`: the camera and objects for `isotrace render` (see [`crate::render_file`]).
+    pub render: Option<crate::render_file::RenderSetup>,
     /// What moves (still for a scene without keys or orbits).
     motion: Motion,
 }
@@ -211,7 +213,7 @@ pub fn parse(source: &str, file: &str) -> Result<Scene, SceneError> {
         }
         src.error(span, message)
     })?;
-    let top = TableReader::new(&src, doc.get_ref(), 0..0, "the top level", &["scene", "mesh", "animation", "nodes"])?;
+    let top = TableReader::new(&src, doc.get_ref(), 0..0, "the top level", &["scene", "mesh", "animation", "nodes", "render"])?;
 
     let default_name = Path::new(file).file_stem().and_then(|s| s.to_str()).unwrap_or("scene").to_owned();
     let (mut name, mut description, mut root) = (default_name, String::new(), None);
@@ -291,7 +293,11 @@ pub fn parse(source: &str, file: &str) -> Result<Scene, SceneError> {
             crate::reader::ANIMATABLE
         )));
     }
-    Ok(Scene { name, description, field, mesh, animation, motion })
+    let render = match top.optional_table("render", "[render]", &["camera", "objects"])? {
+        Some(r) => Some(crate::render_file::parse_render(&src, &r, &nodes)?),
+        None => None,
+    };
+    Ok(Scene { name, description, field, mesh, animation, render, motion })
 }
 
 /// `[[xmin, ymin, zmin], [xmax, ymax, zmax]]` with min < max on every axis.
