@@ -306,8 +306,10 @@ impl Scene {
         !self.occluded(&Ray::with_range(a, b - a, 0.0, 1.0 - 1e-4))
     }
 
-    /// A point on a light seen from `from`: a light chosen uniformly by `u[0]`, a point on it
-    /// uniformly by area from `u[1..4]`; `None` when the point faces away.
+    /// A point on a light seen from `from`: a light chosen uniformly by `u[0]`, a point on it from
+    /// `u[1..4]`: uniformly by area, except on a sphere seen from outside, where the direction is
+    /// uniform over the cone the sphere subtends (every sample then lands on its visible side);
+    /// `None` when the point faces away.
     #[inline(always)]
     pub fn sample_light(&self, from: Vec3, u: [f32; 4]) -> Option<LightSample> {
         let count = self.lights.len();
@@ -316,6 +318,15 @@ impl Scene {
         }
         let k = ((u[0] * count as f32) as usize).min(count - 1);
         let object = &self.objects[self.lights[k] as usize];
+        if let Shape::Sphere(sphere) = &object.shape
+            && let Some(cone) = SphereCone::seen_from(sphere, from)
+        {
+            let (point, normal) = cone.sample(sphere, Vec2::new(u[1], u[2]));
+            let to = point - from;
+            let distance = to.length();
+            let direction = to / distance;
+            return Some(LightSample { point, normal, direction, distance, radiance: object.emission?, pdf: cone.pdf() / count as f32 });
+        }
         let p = object.shape.sample(Vec2::new(u[1], u[2]), u[3])?;
         let to = p.point - from;
         let distance2 = to.length_squared();
@@ -335,6 +346,11 @@ impl Scene {
     pub fn light_pdf(&self, from: Vec3, hit: &SurfaceHit) -> f32 {
         let object = &self.objects[hit.object as usize];
         let (Some(_), Some(area)) = (object.emission, object.shape.area()) else { return 0.0 };
+        if let Shape::Sphere(sphere) = &object.shape
+            && let Some(cone) = SphereCone::seen_from(sphere, from)
+        {
+            return cone.pdf() / self.lights.len() as f32;
+        }
         let to = hit.point - from;
         let distance2 = to.length_squared();
         let cos_light = -hit.normal.dot(to / distance2.sqrt());
@@ -342,6 +358,57 @@ impl Scene {
             return 0.0;
         }
         distance2 / (cos_light * area * self.lights.len() as f32)
+    }
+}
+
+/// The cone of directions in which a sphere is seen from a point outside it (PBRT's sphere
+/// sampling, Pharr, Jakob and Humphreys, 4th ed., §6.2.4): uniform over the cone, density
+/// `1 / (2π (1 − cos θ_max))`.
+struct SphereCone {
+    from: Vec3,
+    axis: Vec3,
+    distance: f32,
+    cos_max: f32,
+}
+
+impl SphereCone {
+    /// The cone from `from`, if it is outside the sphere (by a margin, so that the cone is not
+    /// degenerate).
+    #[inline(always)]
+    fn seen_from(sphere: &crate::shape::Sphere, from: Vec3) -> Option<Self> {
+        let to = sphere.center - from;
+        let d2 = to.length_squared();
+        let r2 = sphere.radius * sphere.radius;
+        if d2 <= r2 * 1.0001 {
+            return None;
+        }
+        let distance = d2.sqrt();
+        let sin2_max = r2 / d2;
+        let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
+        (cos_max < 1.0).then_some(Self { from, axis: to / distance, distance, cos_max })
+    }
+
+    #[inline(always)]
+    fn pdf(&self) -> f32 {
+        1.0 / (2.0 * std::f32::consts::PI * (1.0 - self.cos_max))
+    }
+
+    /// A direction uniform in the cone and where it meets the sphere first, with the normal there.
+    #[inline(always)]
+    fn sample(&self, sphere: &crate::shape::Sphere, u: Vec2) -> (Vec3, Vec3) {
+        let cos_theta = 1.0 - u.x * (1.0 - self.cos_max);
+        let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+        let phi = 2.0 * std::f32::consts::PI * u.y;
+        let (t, b) = crate::sampling::basis(self.axis);
+        let w = (t * (sin_theta * phi.cos()) + b * (sin_theta * phi.sin()) + self.axis * cos_theta).normalize();
+        // the nearer intersection of the ray from `from` along `w` (it exists up to rounding at
+        // the cone's rim, where it is the tangent point)
+        let along = self.distance * cos_theta;
+        let perp2 = (self.distance * self.distance - along * along).max(0.0);
+        let half = (sphere.radius * sphere.radius - perp2).max(0.0).sqrt();
+        let point = self.from + w * (along - half);
+        let normal = (point - sphere.center).normalize();
+        (point, normal)
     }
 }
 

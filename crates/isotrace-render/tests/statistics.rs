@@ -175,3 +175,29 @@ fn a_mesh_light_and_a_mesh_object_render_as_the_shapes_they_replace() {
     let same = na.chunks(3).zip(nb.chunks(3)).filter(|(p, q)| p.iter().zip(q.iter()).all(|(x, y)| (x - y).abs() < 1e-3)).count();
     assert!(same as f64 > 0.97 * (40.0 * 40.0), "{same} of 1600 pixels see the same normal");
 }
+
+#[test]
+fn a_sphere_light_sampled_by_its_cone_agrees_across_the_three_estimators() {
+    use isotrace_render::Sphere;
+    // a floor and a ball under a spherical light: light-only, BSDF-only and MIS must agree
+    let floor = Rectangle::new(Affine3A::from_mat3_translation(Mat3::from_cols(Vec3::X * 3.0, -Vec3::Z * 3.0, Vec3::Y), Vec3::ZERO)).unwrap();
+    let white = Material::Diffuse { reflectance: Vec3::splat(0.7) };
+    let objects = vec![
+        Object { shape: Shape::Rectangle(floor), material: white, emission: None },
+        Object { shape: Shape::Sphere(Sphere::new(Vec3::new(0.0, 0.6, 0.0), 0.6).unwrap()), material: white, emission: None },
+        Object { shape: Shape::Sphere(Sphere::new(Vec3::new(0.8, 2.5, 0.5), 0.4).unwrap()), material: white, emission: Some(Vec3::splat(6.0)) },
+    ];
+    let camera = Camera::look_at(Vec3::new(0.0, 1.8, 4.5), Vec3::new(0.0, 0.5, 0.0), Vec3::Y, 45.0, FovAxis::Smaller).unwrap();
+    let scene = Scene::new(objects, camera).unwrap();
+    let base = RenderSettings { width: 32, height: 32, spp: 64, max_depth: Some(3), seed: 1, integrator: Integrator::Path };
+    let mis = render(&scene, &base).unwrap().image();
+    for (k, integrator) in [Integrator::LightOnly, Integrator::BsdfOnly].into_iter().enumerate() {
+        let other = render(&scene, &RenderSettings { integrator, seed: 2 + k as u32, ..base }).unwrap().image();
+        let d: Vec<f64> = mis.iter().zip(&other).map(|(a, b)| f64::from(a - b)).collect();
+        let n = d.len() as f64;
+        let mean = d.iter().sum::<f64>() / n;
+        let sd = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        assert!((mean / (sd / n.sqrt())).abs() < 4.0, "{integrator:?}: mean difference {mean} ± {}", sd / n.sqrt());
+    }
+    assert!(mis.iter().sum::<f32>() > 0.02 * mis.len() as f32);
+}
