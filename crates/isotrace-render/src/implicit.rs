@@ -7,6 +7,8 @@
 //! box is asked for ([`isotrace_field::Field::slope_bound`]: for a blobby field the sum over only
 //! the primitives whose support meets the box, found through the field's spatial index). No zero
 //! of φ lies within `|φ(t)| / L` of `t` inside the box, so:
+//! - the first segment is an eighth of the ray's span in the field's box (a box around the whole
+//!   span would gather the slopes of every primitive along it: 4.5× slower on `trace1001`);
 //! - if that reaches past the segment, the whole segment is skipped and the next one doubles;
 //! - else the march steps `|φ(t)| / L` (which stays in the box) and the next segment is twice that;
 //! - once the step is below the tolerance (`1e-6` of the field's box diagonal), the march probes
@@ -92,7 +94,9 @@ impl Implicit {
         }
         let inside = v < 0.0;
         // the candidate segment's length in t
-        let mut segment = (leave - t).max(self.tolerance / speed);
+        // the first segment an eighth of the ray's span in the box (a box of the whole span would
+        // gather the slopes of every primitive along it: a step too small and costly)
+        let mut segment = ((leave - t) / 8.0).max(self.tolerance / speed);
         while t < leave && steps < MAX_STEPS {
             let end = (t + segment).min(leave);
             let (a, b) = (at(t), at(end));
@@ -120,11 +124,11 @@ impl Implicit {
     }
 
     /// The crossing in `[lo, hi]` (φ of one sign at `lo`, of the other or 0 at `hi`): the Illinois variant of regula falsi (Dowell and Jarratt 1971), which keeps the
-    /// bracket and converges superlinearly, until the bracket is below `1e-12` of the box diagonal
+    /// bracket and converges superlinearly, until the bracket is below `1e-9` of the box diagonal
     /// (or stops shrinking); returns the bracket's outside end and the evaluations spent.
     fn bisect(&self, at: &impl Fn(f64) -> Point3, lo: f64, hi: f64) -> (f64, u32) {
         let speed = (at(1.0) - at(0.0)).length();
-        let width = 1e-12 * self.bounds.diagonal() / speed;
+        let width = 1e-9 * self.bounds.diagonal() / speed;
         // a and b bracket the root; fa and fb their values (signs differ, or fb == 0)
         let (mut a, mut b) = (lo, hi);
         let (mut fa, mut fb) = (self.field.value(at(a)), self.field.value(at(b)));
