@@ -164,9 +164,10 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
     let mut stopped_early = false;
     let finished = std::sync::atomic::AtomicBool::new(false);
     std::thread::scope(|scope| -> Result<(), String> {
-        scope.spawn(|| {
+        let bar_thread = scope.spawn(|| {
             while !finished.load(Ordering::Relaxed) {
-                std::thread::sleep(Duration::from_millis(200));
+                // (woken at the end, so the run does not wait out a period)
+                std::thread::park_timeout(Duration::from_millis(200));
                 let rays = counters.rays.load(Ordering::Relaxed) as f64;
                 let seconds = start.elapsed().as_secs_f64().max(1e-9);
                 bar.set_position(done_before + counters.samples.load(Ordering::Relaxed));
@@ -192,6 +193,7 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
             Ok(())
         })();
         finished.store(true, Ordering::Relaxed);
+        bar_thread.thread().unpark();
         result
     })?;
     bar.finish_and_clear();
