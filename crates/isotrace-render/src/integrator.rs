@@ -16,7 +16,6 @@
 //!   lighting at a fraction of a path's cost.
 //! - [`Integrator::Normals`]: the first hit's normal mapped to `0.5 + 0.5 n` (deterministic).
 
-use crate::material::Material;
 use crate::rng::SampleRng;
 use crate::sampling::power_heuristic;
 use crate::scene::{Scene, offset_origin};
@@ -173,12 +172,12 @@ fn preview(scene: &Scene, mut ray: Ray, rng: &SampleRng, max_depth: Option<u32>)
             total += throughput * e;
         }
         match object.material {
-            Material::Diffuse { .. } => {
+            material if !material.is_specular() => {
                 let [pick, u, v, face] = rng.uniform4(depth, 0);
                 if front && let Some(light) = scene.sample_light(hit.point, [pick, u, v, face]) {
                     rays += 1;
                     if scene.visible(hit.point, hit.normal, light.point, light.normal) {
-                        total += throughput * object.material.eval(wo, light.direction, hit.normal) * light.radiance / light.pdf;
+                        total += throughput * material.eval(wo, light.direction, hit.normal) * light.radiance / light.pdf;
                     }
                 }
                 return (total, rays);

@@ -6,7 +6,8 @@
 //! - [`sampling`]: jittered pixel strata, cosine-weighted directions, the power heuristic.
 //! - [`camera`]: the perspective camera in Mitsuba 3's convention.
 //! - [`shape`], [`implicit`], [`trimesh`], [`material`], [`scene`]: rectangles, cubes and spheres,
-//!   implicit surfaces ray cast directly, triangle meshes through the BVH; diffuse, mirror and glass;
+//!   implicit surfaces ray cast directly, triangle meshes through the BVH; diffuse, mirror, rough
+//!   metal and glass;
 //!   area lights on any shape; nearest hits, shadow rays and light sampling.
 //! - [`integrator`]: path tracing with next-event estimation, MIS and Russian roulette (and its two
 //!   single-technique halves), a direct-light preview, normals.

@@ -1,5 +1,11 @@
-//! Materials: Lambertian diffuse, perfect mirror and smooth dielectric (glass), with the sampling,
-//! evaluation and density each path vertex needs.
+//! Materials: Lambertian diffuse, perfect mirror, rough conductor and smooth dielectric (glass),
+//! with the sampling, evaluation and density each path vertex needs.
+//!
+//! The rough conductor is the GGX microfacet model (Walter, Marschner, Li and Torrance 2007) with
+//! the separable Smith shadowing-masking term and Schlick's Fresnel approximation tinted by the
+//! reflectance (the color at normal incidence); its directions are drawn from the distribution of
+//! visible normals (Heitz 2018, "Sampling the GGX distribution of visible normals"), for which the
+//! sample weight is `F · G1(wi)`.
 //!
 //! Directions are world-space unit vectors pointing away from the surface: `wo` toward where the
 //! path came from, `wi` toward where it goes next; `n` is the unit geometric normal. As in Mitsuba
@@ -26,6 +32,15 @@ pub enum Material {
     Mirror {
         /// The reflectance.
         reflectance: Vec3,
+    },
+    /// A rough metal: GGX microfacets of roughness `alpha` (the distribution's α, in `[0.001, 1]`;
+    /// about the square of an artist's "roughness"), Schlick's Fresnel from `reflectance` at
+    /// normal incidence.
+    RoughConductor {
+        /// The reflectance at normal incidence (the metal's color).
+        reflectance: Vec3,
+        /// The GGX α.
+        alpha: f32,
     },
     /// A smooth dielectric interface (glass: 1.5).
     Dielectric {
@@ -66,13 +81,15 @@ pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> (f32, f32) {
 impl Material {
     /// Whether the material scatters only into discrete (delta) directions.
     pub fn is_specular(&self) -> bool {
-        !matches!(self, Material::Diffuse { .. })
+        matches!(self, Material::Mirror { .. } | Material::Dielectric { .. })
     }
 
     /// The material's color for the preview (its albedo; white for glass).
     pub fn albedo(&self) -> Vec3 {
         match *self {
-            Material::Diffuse { reflectance } | Material::Mirror { reflectance } => reflectance,
+            Material::Diffuse { reflectance } | Material::Mirror { reflectance } | Material::RoughConductor { reflectance, .. } => {
+                reflectance
+            }
             Material::Dielectric { .. } => Vec3::ONE,
         }
     }
@@ -85,6 +102,16 @@ impl Material {
                 let (co, ci) = (n.dot(wo), n.dot(wi));
                 if co > 0.0 && ci > 0.0 { reflectance * (FRAC_1_PI * ci) } else { Vec3::ZERO }
             }
+            Material::RoughConductor { reflectance, alpha } => {
+                let (co, ci) = (n.dot(wo), n.dot(wi));
+                if co <= 0.0 || ci <= 0.0 {
+                    return Vec3::ZERO;
+                }
+                let h = (wo + wi).normalize();
+                let ggx = Ggx(alpha);
+                // D G F / (4 cos θo cos θi) · cos θi
+                schlick(reflectance, wo.dot(h)) * (ggx.d(n.dot(h)) * ggx.g1(co) * ggx.g1(ci) / (4.0 * co))
+            }
             _ => Vec3::ZERO,
         }
     }
@@ -96,6 +123,17 @@ impl Material {
             Material::Diffuse { .. } => {
                 let (co, ci) = (n.dot(wo), n.dot(wi));
                 if co > 0.0 && ci > 0.0 { FRAC_1_PI * ci } else { 0.0 }
+            }
+            Material::RoughConductor { alpha, .. } => {
+                let (co, ci) = (n.dot(wo), n.dot(wi));
+                if co <= 0.0 || ci <= 0.0 {
+                    return 0.0;
+                }
+                let h = (wo + wi).normalize();
+                let ggx = Ggx(alpha);
+                // the visible-normal density D_v(h) = G1(wo) max(0, wo·h) D(h) / cos θo, times the
+                // Jacobian 1 / (4 wo·h) of reflection
+                ggx.g1(co) * ggx.d(n.dot(h)) / (4.0 * co)
             }
             _ => 0.0,
         }
@@ -124,6 +162,26 @@ impl Material {
                 let wi = (2.0 * cos_o * n - wo).normalize();
                 Some(BsdfSample { wi, weight: reflectance, pdf: f32::INFINITY, specular: true, eta: 1.0 })
             }
+            Material::RoughConductor { reflectance, alpha } => {
+                if cos_o <= 0.0 {
+                    return None;
+                }
+                let (t, b) = basis(n);
+                let local = Vec3::new(wo.dot(t), wo.dot(b), cos_o);
+                let ggx = Ggx(alpha);
+                let m = ggx.sample_visible(local, u);
+                let h = t * m.x + b * m.y + n * m.z;
+                let wi = (2.0 * wo.dot(h) * h - wo).normalize();
+                let ci = n.dot(wi);
+                if ci <= 0.0 {
+                    return None;
+                }
+                let pdf = self.pdf(wo, wi, n);
+                if !(pdf > 0.0 && pdf.is_finite()) {
+                    return None;
+                }
+                Some(BsdfSample { wi, weight: schlick(reflectance, wo.dot(h)) * ggx.g1(ci), pdf, specular: false, eta: 1.0 })
+            }
             Material::Dielectric { ior } => {
                 // the side the path is on: entering from the normal's side
                 let (n, cos_i, eta) = if cos_o >= 0.0 { (n, cos_o, ior) } else { (-n, -cos_o, 1.0 / ior) };
@@ -141,9 +199,125 @@ impl Material {
     }
 }
 
+/// Schlick's Fresnel approximation with reflectance `f0` at normal incidence, at the cosine
+/// `cos_d` between the direction and the microfacet normal.
+#[inline(always)]
+fn schlick(f0: Vec3, cos_d: f32) -> Vec3 {
+    let x = (1.0 - cos_d.clamp(0.0, 1.0)).powi(5);
+    f0 + (Vec3::ONE - f0) * x
+}
+
+/// The GGX (Trowbridge–Reitz) microfacet distribution of roughness α, in the frame of the normal.
+#[derive(Clone, Copy, Debug)]
+struct Ggx(f32);
+
+impl Ggx {
+    /// The smallest α used (a smaller one would make `d` overflow).
+    const MIN_ALPHA: f32 = 1e-3;
+
+    fn alpha(self) -> f32 {
+        self.0.max(Self::MIN_ALPHA)
+    }
+
+    /// D(h) for `cos_h = n·h`.
+    #[inline(always)]
+    fn d(self, cos_h: f32) -> f32 {
+        if cos_h <= 0.0 {
+            return 0.0;
+        }
+        let a2 = self.alpha() * self.alpha();
+        let x = cos_h * cos_h * (a2 - 1.0) + 1.0;
+        a2 / (std::f32::consts::PI * x * x)
+    }
+
+    /// Smith's G1 for a direction of cosine `cos` with the normal.
+    #[inline(always)]
+    fn g1(self, cos: f32) -> f32 {
+        let a2 = self.alpha() * self.alpha();
+        2.0 * cos / (cos + (a2 + (1.0 - a2) * cos * cos).sqrt())
+    }
+
+    /// A microfacet normal (local frame, `z` the normal) drawn from the normals visible from `wo`
+    /// (Heitz 2018): the view stretched to the unit-roughness configuration, a point of the
+    /// projected hemisphere, unstretched.
+    #[inline(always)]
+    fn sample_visible(self, wo: Vec3, u: Vec2) -> Vec3 {
+        let a = self.alpha();
+        let vh = Vec3::new(a * wo.x, a * wo.y, wo.z).normalize();
+        let lensq = vh.x * vh.x + vh.y * vh.y;
+        let t1 = if lensq > 0.0 { Vec3::new(-vh.y, vh.x, 0.0) / lensq.sqrt() } else { Vec3::X };
+        let t2 = vh.cross(t1);
+        let r = u.x.sqrt();
+        let phi = 2.0 * std::f32::consts::PI * u.y;
+        let p1 = r * phi.cos();
+        let s = 0.5 * (1.0 + vh.z);
+        let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * (r * phi.sin());
+        let nh = p1 * t1 + p2 * t2 + (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt() * vh;
+        Vec3::new(a * nh.x, a * nh.y, nh.z.max(0.0)).normalize()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rough_conductor_sampling_matches_its_density_and_integral() {
+        let n = Vec3::new(0.2, 0.3, 0.9).normalize();
+        let (t, b) = basis(n);
+        for &alpha in &[0.05f32, 0.3, 0.8] {
+            let metal = Material::RoughConductor { reflectance: Vec3::new(0.9, 0.6, 0.3), alpha };
+            for &theta in &[0.1f32, 0.8, 1.3] {
+                let wo = (n * theta.cos() + t * theta.sin()).normalize();
+                // the mean sample weight is the directional albedo, as is the integral of eval
+                // over the hemisphere by uniform directions
+                let (mut by_sampling, mut samples) = (Vec3::ZERO, 0);
+                let k = 300;
+                for i in 0..k {
+                    for j in 0..k {
+                        let u = Vec2::new((i as f32 + 0.5) / k as f32, (j as f32 + 0.5) / k as f32);
+                        samples += 1;
+                        if let Some(s) = metal.sample(wo, n, u, 0.0) {
+                            assert!((s.pdf - metal.pdf(wo, s.wi, n)).abs() <= 1e-3 * s.pdf, "pdf");
+                            let ratio = metal.eval(wo, s.wi, n) / s.pdf;
+                            assert!((ratio - s.weight).length() <= 1e-3 * s.weight.length().max(1e-3), "weight");
+                            by_sampling += s.weight;
+                        }
+                    }
+                }
+                let by_sampling = by_sampling / samples as f32;
+                let mut by_uniform = Vec3::ZERO;
+                let m = 600;
+                for i in 0..m {
+                    for j in 0..m {
+                        // uniform over the hemisphere: z = u, density 1 / 2π
+                        let z = (i as f32 + 0.5) / m as f32;
+                        let phi = 2.0 * std::f32::consts::PI * (j as f32 + 0.5) / m as f32;
+                        let r = (1.0 - z * z).sqrt();
+                        let wi = t * (r * phi.cos()) + b * (r * phi.sin()) + n * z;
+                        by_uniform += metal.eval(wo, wi, n) * (2.0 * std::f32::consts::PI);
+                    }
+                }
+                let by_uniform = by_uniform / (m * m) as f32;
+                // narrow lobes are coarse on a uniform grid: looser for α = 0.05
+                let tolerance = if alpha < 0.1 { 0.06 } else { 0.01 };
+                assert!((by_sampling - by_uniform).abs().max_element() < tolerance, "α {alpha} θ {theta}: {by_sampling} vs {by_uniform}");
+                // energy: never above the reflectance at grazing-free incidence... at most 1
+                assert!(by_sampling.max_element() <= 1.0 + 1e-3);
+            }
+        }
+        // a white smooth-ish metal at normal incidence reflects nearly everything
+        let white = Material::RoughConductor { reflectance: Vec3::ONE, alpha: 0.05 };
+        let mut sum = Vec3::ZERO;
+        for i in 0..100 {
+            for j in 0..100 {
+                if let Some(s) = white.sample(n, n, Vec2::new((i as f32 + 0.5) / 100.0, (j as f32 + 0.5) / 100.0), 0.0) {
+                    sum += s.weight;
+                }
+            }
+        }
+        assert!((sum.x / 1e4 - 1.0).abs() < 0.01, "{}", sum.x / 1e4);
+    }
 
     #[test]
     fn fresnel_has_its_textbook_values() {

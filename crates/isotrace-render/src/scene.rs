@@ -207,6 +207,12 @@ impl Scene {
                 Material::Diffuse { reflectance } | Material::Mirror { reflectance } => {
                     check_color(reflectance, "reflectance", k, Some(1.0))?
                 }
+                Material::RoughConductor { reflectance, alpha } => {
+                    check_color(reflectance, "reflectance", k, Some(1.0))?;
+                    if !(alpha > 0.0 && alpha <= 1.0) {
+                        return Err(RenderError::Material(format!("object {k}: the roughness must be in (0, 1], got {alpha}")));
+                    }
+                }
                 Material::Dielectric { ior } => {
                     if !(ior > 0.0 && ior.is_finite()) {
                         return Err(RenderError::Material(format!("object {k}: the index of refraction must be > 0, got {ior}")));

@@ -177,14 +177,19 @@ fn a_mesh_light_and_a_mesh_object_render_as_the_shapes_they_replace() {
 }
 
 #[test]
-fn a_sphere_light_sampled_by_its_cone_agrees_across_the_three_estimators() {
+fn a_sphere_light_and_a_rough_metal_agree_across_the_three_estimators() {
     use isotrace_render::Sphere;
     // a floor and a ball under a spherical light: light-only, BSDF-only and MIS must agree
     let floor = Rectangle::new(Affine3A::from_mat3_translation(Mat3::from_cols(Vec3::X * 3.0, -Vec3::Z * 3.0, Vec3::Y), Vec3::ZERO)).unwrap();
     let white = Material::Diffuse { reflectance: Vec3::splat(0.7) };
     let objects = vec![
         Object { shape: Shape::Rectangle(floor), material: white, emission: None },
-        Object { shape: Shape::Sphere(Sphere::new(Vec3::new(0.0, 0.6, 0.0), 0.6).unwrap()), material: white, emission: None },
+        // a rough metal ball: glossy reflection through next-event estimation and MIS too
+        Object {
+            shape: Shape::Sphere(Sphere::new(Vec3::new(0.0, 0.6, 0.0), 0.6).unwrap()),
+            material: Material::RoughConductor { reflectance: Vec3::new(0.9, 0.7, 0.4), alpha: 0.25 },
+            emission: None,
+        },
         Object { shape: Shape::Sphere(Sphere::new(Vec3::new(0.8, 2.5, 0.5), 0.4).unwrap()), material: white, emission: Some(Vec3::splat(6.0)) },
     ];
     let camera = Camera::look_at(Vec3::new(0.0, 1.8, 4.5), Vec3::new(0.0, 0.5, 0.0), Vec3::Y, 45.0, FovAxis::Smaller).unwrap();

@@ -22,8 +22,9 @@
 //! ```
 //!
 //! Shapes: `rectangle`, `cube` (`[-1, 1]³`), `sphere` (`center`, `radius`), `field`. Materials:
-//! `diffuse` (`reflectance`, default 0.8 grey), `mirror` (`reflectance`, default 1), `dielectric`
-//! (`ior`, default 1.5). Transforms apply scale (a number or per axis), then `rotate` (degrees
+//! `diffuse` (`reflectance`, default 0.8 grey), `mirror` (`reflectance`, default 1), `conductor`
+//! (rough metal: `reflectance`, default 0.9, and `roughness`, the GGX α in (0, 1], default 0.2),
+//! `dielectric` (`ior`, default 1.5). Transforms apply scale (a number or per axis), then `rotate` (degrees
 //! about x, then y, then z), then `translate`, as for nodes.
 
 use crate::SceneError;
@@ -85,7 +86,7 @@ fn color(src: &Source<'_>, key: &str, value: &Value<'_>, upper: Option<f32>) -> 
 }
 
 fn material(src: &Source<'_>, value: &Value<'_>) -> Result<Material, SceneError> {
-    let m = TableReader::new(src, table(src, "material", value)?, value.span(), "the material", &["type", "reflectance", "ior"])?;
+    let m = TableReader::new(src, table(src, "material", value)?, value.span(), "the material", &["type", "reflectance", "ior", "roughness"])?;
     let (kind, span) = m.required_str("type")?;
     let reflectance = |default: f32| -> Result<Vec3, SceneError> {
         m.get("reflectance").map(|v| color(src, "reflectance", v, Some(1.0))).transpose().map(|c| c.unwrap_or(Vec3::splat(default)))
@@ -99,14 +100,25 @@ fn material(src: &Source<'_>, value: &Value<'_>) -> Result<Material, SceneError>
     match kind {
         "diffuse" => {
             refuse("ior")?;
+            refuse("roughness")?;
             Ok(Material::Diffuse { reflectance: reflectance(0.8)? })
         }
         "mirror" => {
             refuse("ior")?;
+            refuse("roughness")?;
             Ok(Material::Mirror { reflectance: reflectance(1.0)? })
+        }
+        "conductor" => {
+            refuse("ior")?;
+            let alpha = m.optional_f64("roughness")?.unwrap_or(0.2);
+            if !(alpha > 0.0 && alpha <= 1.0) {
+                return Err(m.error_at("roughness", format!("roughness (GGX α) must be in (0, 1], got {alpha}")));
+            }
+            Ok(Material::RoughConductor { reflectance: reflectance(0.9)?, alpha: alpha as f32 })
         }
         "dielectric" => {
             refuse("reflectance")?;
+            refuse("roughness")?;
             let ior = m.optional_f64("ior")?.unwrap_or(1.5);
             if !(ior > 0.0 && ior.is_finite()) {
                 return Err(m.error_at("ior", format!("ior must be a positive number, got {ior}")));
@@ -115,7 +127,7 @@ fn material(src: &Source<'_>, value: &Value<'_>) -> Result<Material, SceneError>
         }
         other => Err(src.error(
             span,
-            format!("unknown material type \"{other}\"{}; expected one of: diffuse, mirror, dielectric", crate::reader::did_you_mean(other, ["diffuse", "mirror", "dielectric"])),
+            format!("unknown material type \"{other}\"{}; expected one of: diffuse, mirror, conductor, dielectric", crate::reader::did_you_mean(other, ["diffuse", "mirror", "conductor", "dielectric"])),
         )),
     }
 }
@@ -227,13 +239,15 @@ mod tests {
                 "[[render.objects]]\nshape = \"field\"\nmaterial = { type = \"mirror\", reflectance = [0.9, 0.9, 0.9] }\n\
                  [[render.objects]]\nshape = \"rectangle\"\nscale = [2, 3, 1]\nrotate = [90, 0, 0]\ntranslate = [0, 1, 0]\nemission = [5, 5, 5]\n\
                  [[render.objects]]\nshape = \"cube\"\nto_world = [[0.5, 0, 0, 1], [0, 0.5, 0, 0], [0, 0, 0.5, 0]]\nmaterial = { type = \"dielectric\", ior = 1.33 }\n\
-                 [[render.objects]]\nshape = \"sphere\"\ncenter = [1, 2, 3]\nradius = 0.5\n",
+                 [[render.objects]]\nshape = \"sphere\"\ncenter = [1, 2, 3]\nradius = 0.5\n\
+                 [[render.objects]]\nshape = \"sphere\"\ncenter = [1, 2, 3]\nradius = 0.5\nmaterial = { type = \"conductor\", roughness = 0.3 }\n",
             ),
             "s.toml",
         )
         .unwrap();
         let setup = scene.render.unwrap();
-        assert_eq!(setup.objects.len(), 4);
+        assert_eq!(setup.objects.len(), 5);
+        assert_eq!(setup.objects[4].material, Material::RoughConductor { reflectance: Vec3::splat(0.9), alpha: 0.3 });
         assert!(matches!(setup.objects[0].shape, Shape::Implicit(_)));
         assert_eq!(setup.objects[0].material, Material::Mirror { reflectance: Vec3::splat(0.9) });
         let Shape::Rectangle(r) = &setup.objects[1].shape else { panic!() };
@@ -264,6 +278,7 @@ mod tests {
             ("[[render.objects]]\nshape = \"sphere\"\nnode = \"ball\"\n", 9, "has no node"),
             ("[[render.objects]]\nshape = \"field\"\nnode = \"nothing\"\n", 9, "nothing"),
             ("[[render.objects]]\nshape = \"field\"\ncolour = [1, 1, 1]\n", 9, "unknown key"),
+            ("[[render.objects]]\nshape = \"field\"\nmaterial = { type = \"conductor\", roughness = 2 }\n", 9, "roughness"),
         ] {
             let e = error(&with(objects));
             assert!(e.contains(&format!("s.toml:{line}:")) && e.contains(needle), "{objects:?}: {e}");
