@@ -11,7 +11,7 @@
 //!   area lights on any shape; nearest hits, shadow rays and light sampling.
 //! - [`integrator`]: path tracing with next-event estimation, MIS and Russian roulette (and its two
 //!   single-technique halves), a direct-light preview, normals.
-//! - [`render`], [`output`]: the film, the parallel render loop, PNG / EXR and checkpoints.
+//! - [`render`](mod@render), [`output`]: the film, the parallel render loop, PNG / EXR and checkpoints.
 //!
 //! ```
 //! use glam::Vec3;
