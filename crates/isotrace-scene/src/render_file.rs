@@ -21,7 +21,8 @@
 //! emission = [12, 12, 12]
 //! ```
 //!
-//! Shapes: `rectangle`, `cube` (`[-1, 1]³`), `sphere` (`center`, `radius`), `field`. Materials:
+//! Shapes: `rectangle`, `cube` (`[-1, 1]³`), `sphere` (`center`, `radius`), `field`, `mesh`
+//! (`file`: .ply, .obj, .stl or .glb, relative to the scene file, under the transform). Materials:
 //! `diffuse` (`reflectance`, default 0.8 grey), `mirror` (`reflectance`, default 1), `conductor`
 //! (rough metal: `reflectance`, default 0.9, and `roughness`, the GGX α in (0, 1], default 0.2),
 //! `dielectric` (`ior`, default 1.5). Transforms apply scale (a number or per axis), then `rotate` (degrees
@@ -52,7 +53,8 @@ impl RenderSetup {
     }
 }
 
-const OBJECT_KEYS: [&str; 10] = ["shape", "material", "emission", "translate", "rotate", "scale", "to_world", "center", "radius", "node"];
+const OBJECT_KEYS: [&str; 11] =
+    ["shape", "material", "emission", "translate", "rotate", "scale", "to_world", "center", "radius", "node", "file"];
 
 /// Parses `[render]` (the reader of its table); `nodes` are the scene's nodes, for field objects.
 pub(crate) fn parse_render(src: &Source<'_>, r: &TableReader<'_, '_>, nodes: &[NodeDef<'_>]) -> Result<RenderSetup, SceneError> {
@@ -178,17 +180,18 @@ fn object(src: &Source<'_>, k: usize, item: &Value<'_>, nodes: &[NodeDef<'_>]) -
         "rectangle" | "cube" => &["to_world", "translate", "rotate", "scale"],
         "sphere" => &["center", "radius"],
         "field" => &["node"],
+        "mesh" => &["file", "to_world", "translate", "rotate", "scale"],
         other => {
             return Err(src.error(
                 kind_span,
                 format!(
-                    "unknown shape \"{other}\"{} in {what}; expected one of: rectangle, cube, sphere, field",
-                    crate::reader::did_you_mean(other, ["rectangle", "cube", "sphere", "field"])
+                    "unknown shape \"{other}\"{} in {what}; expected one of: rectangle, cube, sphere, field, mesh",
+                    crate::reader::did_you_mean(other, ["rectangle", "cube", "sphere", "field", "mesh"])
                 ),
             ));
         }
     };
-    for key in ["to_world", "translate", "rotate", "scale", "center", "radius", "node"] {
+    for key in ["to_world", "translate", "rotate", "scale", "center", "radius", "node", "file"] {
         if !allowed.contains(&key) && o.get(key).is_some() {
             return Err(o.error_at(key, format!("a {kind} has no {key} (it takes: {})", allowed.join(", "))));
         }
@@ -201,6 +204,18 @@ fn object(src: &Source<'_>, k: usize, item: &Value<'_>, nodes: &[NodeDef<'_>]) -
             let center = o.required_vec3("center")?.as_vec3();
             let radius = o.required_f64("radius")? as f32;
             Shape::Sphere(Sphere::new(center, radius).map_err(|e| o.error_at("radius", format!("{what}: {e}")))?)
+        }
+        "mesh" => {
+            let (name, span) = o.required_str("file")?;
+            // relative to the scene file's folder (to the working folder for text not from a file)
+            let base = std::path::Path::new(src.file).parent().filter(|p| src.file != "<string>" && !p.as_os_str().is_empty());
+            let path = base.map_or_else(|| std::path::PathBuf::from(name), |b| b.join(name));
+            let mesh = isotrace_mesh::Mesh::load(&path).map_err(|e| src.error(span.clone(), format!("{what}: {e}")))?;
+            let to_world = placement(src, &o)?;
+            let vertices: Vec<Vec3> = mesh.positions.iter().map(|&p| to_world.transform_point3(p)).collect();
+            let triangles = isotrace_render::TriangleMesh::new(&vertices, &mesh.triangles)
+                .map_err(|e| src.error(span, format!("{what} ({}): {e}", path.display())))?;
+            Shape::Mesh(Arc::new(triangles))
         }
         _ => {
             let node: Option<Named<'_>> = o.optional_str("node")?;
@@ -262,6 +277,30 @@ mod tests {
         assert!(setup.scene().is_ok());
         // a scene without [render] has none
         assert!(parse(BASE.split("[render]").next().unwrap(), "s.toml").unwrap().render.is_none());
+    }
+
+    #[test]
+    fn a_mesh_file_is_read_relative_to_the_scene_file_and_placed() {
+        let dir = std::env::temp_dir().join(format!("isotrace-render-mesh-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut tetra = isotrace_mesh::Mesh::new();
+        tetra.positions = vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z];
+        tetra.triangles = vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
+        tetra.save(dir.join("tetra.ply")).unwrap();
+        let text = with("[[render.objects]]\nshape = \"mesh\"\nfile = \"tetra.ply\"\ntranslate = [0, 0, 2]\nscale = 2\n");
+        let path = dir.join("s.toml");
+        std::fs::write(&path, &text).unwrap();
+        let scene = crate::load(&path).unwrap();
+        let Shape::Mesh(m) = &scene.render.as_ref().unwrap().objects[0].shape else { panic!() };
+        assert_eq!(m.len(), 4);
+        let b = m.bounds();
+        assert!((b.min.z - 2.0).abs() < 1e-6 && (b.max.x - 2.0).abs() < 1e-6, "{b:?}");
+        // a missing file is refused at the file key
+        let missing = text.replace("tetra.ply", "nothing.ply");
+        std::fs::write(&path, &missing).unwrap();
+        let e = crate::load(&path).unwrap_err().to_string();
+        assert!(e.contains("s.toml:9:") && e.contains("nothing.ply"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
