@@ -213,6 +213,17 @@ impl Blobby {
         sum
     }
 
+    /// A bound on |d/ds F(o + s·d)| for `s` in `[s0, s1]` along the unit direction `d`: the sum of
+    /// [`Primitive::directional_slope_bound`] over the primitives whose support meets the segment's
+    /// box.
+    pub fn directional_slope_bound(&self, o: Point3, d: Vector3, s0: f64, s1: f64) -> f64 {
+        let (a, b) = (o + s0 * d, o + s1 * d);
+        let boxed = Aabb::new(a.min(b), a.max(b));
+        let mut sum = 0.0;
+        self.index().for_each_candidate_in(&boxed, |id| sum += self.primitives[id as usize].directional_slope_bound(o, d, s0, s1));
+        sum
+    }
+
     /// The global Lipschitz constant Σ |aᵢ| max|kᵢ'|: safe but, for many primitives, very loose.
     pub fn global_slope_bound(&self) -> f64 {
         self.primitives.iter().map(|p| p.strength.abs() * p.kernel.max_slope(p.radius)).sum()

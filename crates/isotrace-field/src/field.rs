@@ -263,6 +263,25 @@ impl Field {
         }
     }
 
+    /// A bound on |d/ds φ(o + s·d)| for `s` in `[s0, s1]` along the unit direction `d` (a
+    /// directional Lipschitz constant over that segment, at most [`Field::slope_bound`] over its
+    /// box): 1 for distance shapes, the primitives' directional bounds for blobby sums, the larger
+    /// operand's for Booleans (a smooth minimum's gradient is a convex combination of its
+    /// operands'), and the child's along the segment in its frame for a similarity transform
+    /// (φ scales with the transform as lengths do, so the slope is the same).
+    pub fn directional_slope_bound(&self, o: Point3, d: Vector3, s0: f64, s1: f64) -> f64 {
+        match self {
+            Field::Shape(_) => 1.0,
+            Field::Blobby(blobby) => blobby.directional_slope_bound(o, d, s0, s1),
+            Field::Csg { a, b, .. } => a.directional_slope_bound(o, d, s0, s1).max(b.directional_slope_bound(o, d, s0, s1)),
+            Field::Transformed { transform, child } => {
+                let local_o = transform.to_local(o);
+                let local_d = transform.rotation.inverse() * d;
+                child.directional_slope_bound(local_o, local_d, s0 / transform.scale, s1 / transform.scale)
+            }
+        }
+    }
+
     /// A box outside which φ > 0, from the tree's structure (possibly infinite, for a plane).
     /// Smooth unions are grown by their blend radius. See [`Field::surface_bounds`] for a tight one.
     pub fn bounding_box(&self) -> Aabb {

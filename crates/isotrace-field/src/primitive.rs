@@ -150,6 +150,32 @@ impl Primitive {
         self.strength.abs() * self.kernel.max_slope_between(s0.sqrt(), s1.sqrt(), self.radius)
     }
 
+    /// A bound on |d/ds F(o + s·d)| for `s` in `[s0, s1]` along the unit direction `d` (the
+    /// directional Lipschitz constant of segment tracing, Galin et al. 2020): for a ball, the
+    /// kernel's largest slope over the segment's exact range of distances from the center, times
+    /// the largest |cos| between the segment and the direction to the center on it; for a segment
+    /// skeleton, [`Primitive::slope_bound`] over the segment's box.
+    pub fn directional_slope_bound(&self, o: Point3, d: Vector3, s0: f64, s1: f64) -> f64 {
+        match self.skeleton {
+            Skeleton::Point(c) => {
+                let along = (c - o).dot(d);
+                let foot = o + along * d;
+                let h2 = (c - foot).length_squared();
+                let (u0, u1) = (s0 - along, s1 - along);
+                // nearest: the foot if inside the segment, else the nearer end; farthest: an end
+                let nearest2 = h2 + if u0 <= 0.0 && u1 >= 0.0 { 0.0 } else { (u0 * u0).min(u1 * u1) };
+                let farthest2 = h2 + (u0 * u0).max(u1 * u1);
+                let u = u0.abs().max(u1.abs());
+                let cos = if farthest2 > 0.0 { (u / farthest2.sqrt()).min(1.0) } else { 0.0 };
+                self.strength.abs() * self.kernel.max_slope_between(nearest2.sqrt(), farthest2.sqrt(), self.radius) * cos
+            }
+            Skeleton::Segment(..) => {
+                let (a, b) = (o + s0 * d, o + s1 * d);
+                self.slope_bound(&Aabb::new(a.min(b), a.max(b)))
+            }
+        }
+    }
+
     /// Checks the numbers: finite coordinates, a positive finite radius, a finite strength (zero is allowed: it contributes nothing).
     pub fn validate(&self) -> Result<(), String> {
         let finite = match self.skeleton {

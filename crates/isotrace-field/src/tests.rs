@@ -100,6 +100,30 @@ fn finite_difference(f: &Field, p: Point3, h: f64) -> Option<DVec3> {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
 
+    /// The directional slope bound holds: |dφ/ds| sampled densely along the segment (by the
+    /// analytic gradient) stays under it, and it is never above the box bound of the segment.
+    #[test]
+    fn directional_slope_bounds_hold_along_segments(
+        f in field(),
+        o in vec3(2.0),
+        dir in vec3(1.0),
+        s0 in -0.5f64..1.0,
+        len in 0.0f64..2.0,
+    ) {
+        prop_assume!(dir.length() > 1e-3);
+        let d = dir.normalize();
+        let s1 = s0 + len;
+        let bound = f.directional_slope_bound(o, d, s0, s1);
+        for k in 0..=200 {
+            let s = s0 + len * k as f64 / 200.0;
+            let slope = f.gradient(o + s * d).dot(d).abs();
+            prop_assert!(slope <= bound * (1.0 + 1e-9) + 1e-9, "at s = {s}: |dφ/ds| = {slope} > {bound}");
+        }
+        let (a, b) = (o + s0 * d, o + s1 * d);
+        let boxed = f.slope_bound(&Aabb::new(a.min(b), a.max(b)));
+        prop_assert!(bound <= boxed * (1.0 + 1e-9) + 1e-12, "{bound} above the box bound {boxed}");
+    }
+
     #[test]
     fn index_agrees_with_brute_force(b in blobby(), points in prop::collection::vec(vec3(2.5), 64)) {
         for p in points {

@@ -3,10 +3,13 @@
 //! the antialiased ray tracing of implicit surfaces"), made safe and never stalling by a final
 //! bracketing step and bisection.
 //!
-//! Along the ray, a candidate segment `[t, t + s]` is boxed and the field's bound on `|∇φ|` over that
-//! box is asked for ([`isotrace_field::Field::slope_bound`]: for a blobby field the sum over only
-//! the primitives whose support meets the box, found through the field's spatial index). No zero
-//! of φ lies within `|φ(t)| / L` of `t` inside the box, so:
+//! Along the ray, the field is asked for a bound L on `|dφ/dt|` over a candidate segment `[t, t +
+//! s]` ([`isotrace_field::Field::directional_slope_bound`], the directional Lipschitz bound of
+//! segment tracing, Galin et al. 2020: for a blobby field the sum, over only the primitives whose
+//! support meets the segment's box (found through the field's spatial index), of each kernel's
+//! largest slope over the segment's exact range of distances times the largest cosine between the
+//! ray and the direction to the primitive; 1 for distance shapes). No zero of φ lies within
+//! `|φ(t)| / L` of `t` on the segment, so:
 //! - the first segment is an eighth of the ray's span in the field's box (a box around the whole
 //!   span would gather the slopes of every primitive along it: 4.5× slower on `trace1001`);
 //! - if that reaches past the segment, the whole segment is skipped and the next one doubles;
@@ -86,6 +89,7 @@ impl Implicit {
         };
         let at = |t: f64| o + t * d;
         let speed = d.length();
+        let unit = d / speed;
         let mut steps = 1u32;
         let mut t = enter.max(tmin);
         let mut v = self.field.value(at(t));
@@ -99,9 +103,8 @@ impl Implicit {
         let mut segment = ((leave - t) / 8.0).max(self.tolerance / speed);
         while t < leave && steps < MAX_STEPS {
             let end = (t + segment).min(leave);
-            let (a, b) = (at(t), at(end));
-            let boxed = Aabb::new(a.min(b), a.max(b));
-            let slope = self.field.slope_bound(&boxed) * speed;
+            // the directional slope along the segment (arc length s = t · speed), per unit of t
+            let slope = self.field.directional_slope_bound(o, unit, t * speed, end * speed) * speed;
             let safe = if slope > 0.0 { v.abs() / slope } else { f64::INFINITY };
             let (next, grow) = if safe >= end - t {
                 (end, true)
@@ -114,7 +117,7 @@ impl Implicit {
             let w = self.field.value(at(next));
             steps += 1;
             if (w < 0.0) != inside || w == 0.0 {
-                let (root, bisections) = self.bisect(&at, t, next);
+                let (root, bisections) = self.bisect(&at, (t, v), (next, w));
                 return (self.hit(at(root), root, d), steps + bisections);
             }
             segment = if grow { 2.0 * segment } else { (2.0 * (next - t)).max(self.tolerance / speed) };
@@ -123,16 +126,17 @@ impl Implicit {
         (None, steps)
     }
 
-    /// The crossing in `[lo, hi]` (φ of one sign at `lo`, of the other or 0 at `hi`): the Illinois variant of regula falsi (Dowell and Jarratt 1971), which keeps the
-    /// bracket and converges superlinearly, until the bracket is below `1e-9` of the box diagonal
+    /// The crossing in `[lo, hi]` (φ of one sign at `lo`, of the other or 0 at `hi`; both values
+    /// given): the Illinois variant of regula falsi (Dowell and Jarratt 1971), which keeps the
+    /// bracket and converges superlinearly, until the bracket is below `1e-8` of the box diagonal
     /// (or stops shrinking); returns the bracket's outside end and the evaluations spent.
-    fn bisect(&self, at: &impl Fn(f64) -> Point3, lo: f64, hi: f64) -> (f64, u32) {
+    fn bisect(&self, at: &impl Fn(f64) -> Point3, (lo, f_lo): (f64, f64), (hi, f_hi): (f64, f64)) -> (f64, u32) {
         let speed = (at(1.0) - at(0.0)).length();
-        let width = 1e-9 * self.bounds.diagonal() / speed;
+        let width = 1e-8 * self.bounds.diagonal() / speed;
         // a and b bracket the root; fa and fb their values (signs differ, or fb == 0)
         let (mut a, mut b) = (lo, hi);
-        let (mut fa, mut fb) = (self.field.value(at(a)), self.field.value(at(b)));
-        let mut steps = 2;
+        let (mut fa, mut fb) = (f_lo, f_hi);
+        let mut steps = 0;
         let mut last = 0i8;
         while (b - a).abs() > width && fb != 0.0 && steps < 100 {
             let mut c = b - fb * (b - a) / (fb - fa);
