@@ -255,9 +255,21 @@ impl Scene {
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceHit> {
         let (object, hit) = match &self.bvh {
             Some(bvh) => {
-                let h = bvh.closest_hit(ray, |k, r| self.objects[k as usize].shape.intersect(r).map(|h| h.t))?;
-                let shrunk = Ray { tmax: h.t, ..*ray };
-                (h.primitive, self.objects[h.primitive as usize].shape.intersect(&shrunk)?)
+                // the nearest hit so far with its normal, so that the winner is not tested again
+                // (an implicit surface would be marched twice)
+                let mut nearest: Option<(u32, ShapeHit)> = None;
+                let h = bvh.closest_hit(ray, |k, r| {
+                    let hit = self.objects[k as usize].shape.intersect(r)?;
+                    if nearest.is_none_or(|(_, n)| hit.t < n.t) {
+                        nearest = Some((k, hit));
+                    }
+                    Some(hit.t)
+                })?;
+                match nearest {
+                    Some((k, hit)) if k == h.primitive && hit.t == h.t => (k, hit),
+                    // (the traversal kept another hit at the same distance)
+                    _ => (h.primitive, self.objects[h.primitive as usize].shape.intersect(&Ray { tmax: h.t, ..*ray })?),
+                }
             }
             None => {
                 let mut best: Option<(u32, ShapeHit)> = None;
