@@ -48,6 +48,16 @@ fn mean_and_error(film: &Film) -> (f64, f64) {
     (mean, (variance / n).sqrt())
 }
 
+/// The mean of the per-value difference of two independent renders of the same expectation, and
+/// its standard error (zero within a few errors when both are unbiased).
+fn mean_difference(a: &[f32], b: &[f32]) -> (f64, f64) {
+    let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| f64::from(x - y)).collect();
+    let n = d.len() as f64;
+    let mean = d.iter().sum::<f64>() / n;
+    let sd = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    (mean, sd / n.sqrt())
+}
+
 #[test]
 fn the_furnace_gives_its_known_radiance_at_every_depth_and_with_every_technique() {
     let (rho, le) = (0.6f32, 0.5f32);
@@ -162,11 +172,8 @@ fn a_mesh_light_and_a_mesh_object_render_as_the_shapes_they_replace() {
     .unwrap();
     let settings = RenderSettings { width: 40, height: 40, spp: 32, max_depth: Some(5), seed: 2, integrator: Integrator::Path };
     let (a, b) = (render(&analytic, &settings).unwrap().image(), render(&meshed, &RenderSettings { seed: 3, ..settings }).unwrap().image());
-    let d: Vec<f64> = a.iter().zip(&b).map(|(x, y)| f64::from(x - y)).collect();
-    let n = d.len() as f64;
-    let mean = d.iter().sum::<f64>() / n;
-    let sd = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-    assert!((mean / (sd / n.sqrt())).abs() < 4.0, "mean difference {mean} ± {}", sd / n.sqrt());
+    let (mean, error) = mean_difference(&a, &b);
+    assert!((mean / error).abs() < 4.0, "mean difference {mean} ± {error}");
     // and the images are lit: the floor is bright under the light
     assert!(a.iter().sum::<f32>() > 0.05 * a.len() as f32);
     // the normals integrator is deterministic: the same hits and normals wherever the surfaces agree
@@ -198,11 +205,8 @@ fn a_sphere_light_and_a_rough_metal_agree_across_the_three_estimators() {
     let mis = render(&scene, &base).unwrap().image();
     for (k, integrator) in [Integrator::LightOnly, Integrator::BsdfOnly].into_iter().enumerate() {
         let other = render(&scene, &RenderSettings { integrator, seed: 2 + k as u32, ..base }).unwrap().image();
-        let d: Vec<f64> = mis.iter().zip(&other).map(|(a, b)| f64::from(a - b)).collect();
-        let n = d.len() as f64;
-        let mean = d.iter().sum::<f64>() / n;
-        let sd = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-        assert!((mean / (sd / n.sqrt())).abs() < 4.0, "{integrator:?}: mean difference {mean} ± {}", sd / n.sqrt());
+        let (mean, error) = mean_difference(&mis, &other);
+        assert!((mean / error).abs() < 4.0, "{integrator:?}: mean difference {mean} ± {error}");
     }
     assert!(mis.iter().sum::<f32>() > 0.02 * mis.len() as f32);
 }
