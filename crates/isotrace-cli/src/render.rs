@@ -103,26 +103,9 @@ pub fn read_npy_rgb(path: &Path) -> Result<(usize, usize, Vec<f32>), String> {
     Ok((h, w, data.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes"))).collect()))
 }
 
-/// A built-in render scene by name, or a scene file with a `[render]` section.
-pub fn load_render_scene(name: &str) -> Result<isotrace_render::Scene, String> {
-    if let Some(built) = isotrace_scene::render_scene(name) {
-        return built.map_err(|e| e.to_string());
-    }
-    let path = Path::new(name);
-    if !path.exists() {
-        let names: Vec<&str> = isotrace_scene::RENDER_SCENES.iter().map(|(n, _)| *n).collect();
-        return Err(format!("no built-in render scene {name:?} and no such file (the built-in ones are: {})", names.join(", ")));
-    }
-    let scene = isotrace_scene::load(path).map_err(|e| e.to_string())?;
-    let setup = scene.render.ok_or_else(|| {
-        format!("{name}: the scene has no [render] section (a camera and objects; see docs/scene-format.md#rendering)")
-    })?;
-    setup.scene().map_err(|e| format!("{name}: {e}"))
-}
-
 /// Runs `isotrace render`.
 pub fn run(args: &RenderArgs) -> Result<(), String> {
-    let scene = load_render_scene(&args.scene)?;
+    let scene = isotrace_scene::load_render_scene(&args.scene).map_err(|e| e.to_string())?;
     let integrator = Integrator::from_name(&args.integrator)
         .ok_or_else(|| format!("no integrator {:?} (there are: {})", args.integrator, Integrator::NAMES.join(", ")))?;
     let max_depth = match args.max_depth {

@@ -20,19 +20,7 @@ fn render_scene_of(scene: &Bound<'_, PyAny>) -> PyResult<isotrace_render::Scene>
         })?
     } else {
         let name: String = scene.extract().map_err(|_| PyValueError::new_err("scene must be a built-in name, a path or an isotrace.Scene"))?;
-        if let Some(built) = isotrace_scene::render_scene(&name) {
-            return built.map_err(|e| PyValueError::new_err(e.to_string()));
-        }
-        let path = std::path::Path::new(&name);
-        if !path.exists() {
-            let names: Vec<&str> = isotrace_scene::RENDER_SCENES.iter().map(|(n, _)| *n).collect();
-            return Err(PyValueError::new_err(format!(
-                "no built-in render scene {name:?} and no such file; the built-in ones are: {}",
-                names.join(", ")
-            )));
-        }
-        let loaded = isotrace_scene::load(path).map_err(|e| PyValueError::new_err(e.to_string()))?;
-        loaded.render.ok_or_else(|| PyValueError::new_err(format!("{name}: the scene has no [render] section (a camera and objects)")))?
+        return isotrace_scene::load_render_scene(&name).map_err(|e| PyValueError::new_err(e.to_string()));
     };
     setup.scene().map_err(|e| PyValueError::new_err(e.to_string()))
 }

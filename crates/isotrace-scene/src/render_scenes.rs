@@ -85,7 +85,7 @@ pub fn cornell() -> Result<Scene, RenderError> {
 fn placed(name: &str, base: Vec3, size: f64, turn: f64) -> Result<Shape, RenderError> {
     let scene = crate::builtin(name).ok_or_else(|| RenderError::Shape(format!("no built-in field scene {name:?}")))?;
     // the solid's own tight box (the scene's meshing box has a margin)
-    let bounds = isotrace_render::Implicit::new(scene.field.clone())?.bounds();
+    let bounds = scene.field.surface_bounds(4).ok_or_else(|| RenderError::Shape(format!("{name}: the solid is unbounded or empty")))?;
     let extent = bounds.size();
     let scale = size / extent.max_element();
     let center = bounds.center();
@@ -125,6 +125,30 @@ pub fn cornell_blobs() -> Result<Scene, RenderError> {
 pub fn two_metaballs() -> Result<Scene, RenderError> {
     let scene = crate::builtin("two-metaballs").ok_or_else(|| RenderError::Shape("no built-in scene two-metaballs".into()))?;
     scene.render.ok_or_else(|| RenderError::Shape("two-metaballs has no [render] section".into()))?.scene()
+}
+
+/// The renderable scene `name` stands for: a built-in render scene, else a scene file with a
+/// `[render]` section. Errors name the file or the scene and say what is wrong.
+pub fn load_render_scene(name: &str) -> Result<Scene, crate::SceneError> {
+    let unpositioned = |e: RenderError| crate::SceneError::unpositioned(name, e.to_string());
+    if let Some(built) = render_scene(name) {
+        return built.map_err(unpositioned);
+    }
+    let path = std::path::Path::new(name);
+    if !path.exists() {
+        let names: Vec<&str> = RENDER_SCENES.iter().map(|(n, _)| *n).collect();
+        return Err(crate::SceneError::unpositioned(
+            name,
+            format!("no built-in render scene of this name and no such file (the built-in ones are: {})", names.join(", ")),
+        ));
+    }
+    let setup = crate::load(path)?.render.ok_or_else(|| {
+        crate::SceneError::unpositioned(
+            name,
+            "the scene has no [render] section (a camera and objects; see docs/scene-format.md#rendering)",
+        )
+    })?;
+    setup.scene().map_err(unpositioned)
 }
 
 /// The built-in render scene of this name.
