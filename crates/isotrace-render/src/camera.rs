@@ -86,16 +86,41 @@ impl Camera {
     /// `width` × `height` film, with a unit direction, starting at the near clip.
     #[inline(always)]
     pub fn ray(&self, film: Vec2, width: u32, height: u32) -> Ray {
+        self.film(width, height).ray(film)
+    }
+
+    /// The camera for a `width` × `height` film, its field of view's tangents computed once, for
+    /// many rays ([`FilmCamera::ray`]).
+    #[inline(always)]
+    pub fn film(&self, width: u32, height: u32) -> FilmCamera<'_> {
         let tan_x = self.tan_half_x(width, height);
         let tan_y = tan_x * height as f32 / width as f32;
-        let s = film / Vec2::new(width as f32, height as f32);
-        let local = Vec3A::new((1.0 - 2.0 * s.x) * tan_x, (1.0 - 2.0 * s.y) * tan_y, 1.0);
-        let world = self.to_world.transform_vector3a(local);
+        FilmCamera { camera: self, size: Vec2::new(width as f32, height as f32), tan_x, tan_y }
+    }
+}
+
+/// A [`Camera`] with a film size: the tangents of its field of view computed once.
+#[derive(Clone, Copy, Debug)]
+pub struct FilmCamera<'a> {
+    camera: &'a Camera,
+    size: Vec2,
+    tan_x: f32,
+    tan_y: f32,
+}
+
+impl FilmCamera<'_> {
+    /// The ray through the film position `film` (pixels, from the top left corner), with a unit
+    /// direction, starting at the near clip.
+    #[inline(always)]
+    pub fn ray(&self, film: Vec2) -> Ray {
+        let s = film / self.size;
+        let local = Vec3A::new((1.0 - 2.0 * s.x) * self.tan_x, (1.0 - 2.0 * s.y) * self.tan_y, 1.0);
+        let world = self.camera.to_world.transform_vector3a(local);
         let length = world.length();
         let direction = Vec3::from(world / length);
-        let origin = Vec3::from(self.to_world.translation);
+        let origin = Vec3::from(self.camera.to_world.translation);
         // the near clip is a plane at camera-space z = near_clip
-        let tmin = self.near_clip * length / local.z;
+        let tmin = self.camera.near_clip * length / local.z;
         Ray::with_range(origin, direction, tmin, f32::INFINITY)
     }
 }

@@ -48,7 +48,7 @@ pub mod scene;
 pub mod shape;
 pub mod trimesh;
 
-pub use camera::{Camera, FovAxis};
+pub use camera::{Camera, FilmCamera, FovAxis};
 pub use error::RenderError;
 pub use implicit::{Implicit, ImplicitHit};
 pub use integrator::Integrator;

@@ -162,6 +162,7 @@ unsafe fn render_row_avx2(scene: &Scene, settings: &RenderSettings, y: u32, row:
 #[inline(always)]
 fn render_row_with(scene: &Scene, settings: &RenderSettings, y: u32, row: &mut [[f64; 3]], samples: std::ops::Range<u32>) -> u64 {
     let (width, height) = (settings.width, settings.height);
+    let camera = scene.camera.film(width, height);
     let mut rays = 0u64;
     for (x, sum) in row.iter_mut().enumerate() {
         let pixel = y * width + x as u32;
@@ -169,7 +170,7 @@ fn render_row_with(scene: &Scene, settings: &RenderSettings, y: u32, row: &mut [
             let rng = SampleRng::new(settings.seed, pixel, s);
             let [jx, jy, _, _] = rng.uniform4(CAMERA_BOUNCE, 0);
             let offset = pixel_stratum(s, settings.spp, pixel ^ settings.seed.rotate_left(16), Vec2::new(jx, jy));
-            let ray = scene.camera.ray(Vec2::new(x as f32, y as f32) + offset, width, height);
+            let ray = camera.ray(Vec2::new(x as f32, y as f32) + offset);
             let (l, traced) = radiance(scene, ray, &rng, settings.max_depth, settings.integrator);
             rays += u64::from(traced);
             // a NaN or infinite sample is dropped rather than spoiling the pixel
