@@ -254,16 +254,28 @@ def cornell(res=256, spp=64):
 
 def trace1001():
     """trace1001: direct ray casting (isotrace.raycast, no mesh) of the 1,001 cubic-kernel blobs of
-    workloads.trace_scene from 512² primary rays: rays/s and field evaluations a ray (march steps
-    and the root's refinement together); the hit fraction beside them."""
+    workloads.trace_scene from 512² primary rays: rays/s, march steps and field evaluations a ray,
+    the hit fraction; plain sphere tracing (one global Lipschitz constant) beside it on every
+    256th ray, its steps a ray and whether it found the same hits."""
     centers, radius = W.trace_scene()
     blobby = isotrace.Blobby(kernel="cubic", threshold=0.5)
     for c in centers:
         blobby.add_ball(tuple(map(float, c)), float(radius), 1.0)
     o, d = W.primary_rays(512, 512, eye=(0.0, 0.0, 3.0))
-    t, (hits, _, steps) = best(lambda: isotrace.raycast(blobby, o, d, stats=True), reps=1)
-    row("trace1001", "isotrace.raycast", t, None, f"{len(o) / t / 1e6:.3f} M rays/s, {steps.mean():.1f} evaluations a ray, {np.isfinite(hits).mean():.1%} hit")
-    print("  trace1001: the anchor is published (segment tracing, Galin et al. 2020: 0.32 M rays/s, 5.4 steps a ray)")
+    t, (hits, _, cost) = best(lambda: isotrace.raycast(blobby, o, d, stats=True), reps=1)
+    row("trace1001", "isotrace.raycast", t, None,
+        f"{len(o) / t / 1e6:.3f} M rays/s, {cost['steps'].mean():.2f} steps a ray, "
+        f"{cost['evaluations'].mean():.2f} field evaluations a ray, {np.isfinite(hits).mean():.1%} hit")
+    few = slice(None, None, 256)
+    ts, (hits_s, _, cost_s) = best(lambda: isotrace.raycast(blobby, o[few], d[few], stats=True, marching="sphere"), reps=1)
+    same = np.isfinite(hits_s) == np.isfinite(hits[few])
+    close = np.allclose(hits_s[np.isfinite(hits_s)], hits[few][np.isfinite(hits_s)], atol=1e-5) if same.all() else False
+    row("trace1001", "isotrace.raycast(marching=sphere)", ts * 256, None,
+        f"plain sphere tracing on every 256th ray ({len(hits_s)} rays, seconds scaled to all): "
+        f"{len(hits_s) / ts / 1e6:.4f} M rays/s, {cost_s['steps'].mean():.0f} steps a ray, "
+        f"same hits as segment tracing: {bool(same.all() and close)}")
+    print("  trace1001: the anchor is published (segment tracing, Galin et al. 2020: 0.32 M rays/s, 5.4 steps a ray;"
+          " plain sphere tracing 26,000 steps a ray)")
 
 
 WORKLOADS = {

@@ -245,11 +245,14 @@ def raycast(
     tmin: Optional[Union[float, np.ndarray]] = None,
     tmax: Optional[Union[float, np.ndarray]] = None,
     stats: bool = False,
+    marching: str = "segment",
 ) -> Any:
-    """Casts rays directly against the surface of a field (no mesh): sphere tracing with local
-    Lipschitz bounds, a bracketing step and bisection, so a hit is reported only where the field
-    changes sign. Returns `(t, normals)`: float64 (N,) distances, inf where missed, and (N, 3) unit
-    outward normals, 0 where missed; with `stats=True` also (N,) int64 field evaluations a ray."""
+    """Casts rays directly against the surface of a field (no mesh): segment tracing (local
+    directional Lipschitz bounds, empty space jumped), a probe and a bracketed refinement, so a hit
+    is reported only where the field changes sign. Returns `(t, normals)`: float64 (N,) distances,
+    inf where missed, and (N, 3) unit outward normals, 0 where missed; with `stats=True` also a
+    dict of (N,) int64 counts: "evaluations" of the field and march "steps" a ray.
+    `marching="sphere"`: plain sphere tracing with one global Lipschitz constant (the baseline)."""
 
 def render_scenes() -> list[Tuple[str, str]]:
     """The built-in render scenes as (name, description) pairs."""

@@ -30,9 +30,19 @@ def test_blobby_hits_agree_with_dense_sampling():
         b.add_ball(tuple(c), 0.6, 1.0)
     o = rng.uniform(-3, 3, (300, 3)).astype(np.float32)
     d = (rng.uniform(-0.9, 0.9, (300, 3)) - o).astype(np.float32)
-    t, _, steps = isotrace.raycast(b, o, d, stats=True)
+    t, _, cost = isotrace.raycast(b, o, d, stats=True)
+    steps, evaluations = cost["steps"], cost["evaluations"]
     # rays that miss the field's box cost nothing
     assert steps.shape == (300,) and (steps >= 0).all() and (steps[np.isfinite(t)] > 0).all()
+    assert (evaluations <= steps + 1).all() and (evaluations[np.isfinite(t)] > 0).all()
+    # plain sphere tracing finds the same hits, in more steps
+    t_sphere, _, cost_sphere = isotrace.raycast(b, o, d, stats=True, marching="sphere")
+    hit = np.isfinite(t)
+    assert (np.isfinite(t_sphere) == hit).all()
+    assert np.allclose(t_sphere[hit], t[hit], atol=1e-6)
+    assert cost_sphere["steps"].sum() > steps.sum()
+    with pytest.raises(ValueError, match="marching"):
+        isotrace.raycast(b, o, d, marching="newton")
     ts = np.linspace(0, 2.0, 8001)
     for i in range(300):
         pts = o[i] + ts[:, None] * d[i]

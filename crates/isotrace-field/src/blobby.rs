@@ -224,6 +224,13 @@ impl Blobby {
         sum
     }
 
+    /// The first `s` in `[s0, s1]` (`d` a unit direction) at which a primitive's support meets
+    /// the segment `o + s·d`, walking the spatial index along it; F is 0 along `[s0, s)`, and along the
+    /// whole segment when this is `None`.
+    pub fn support_entry(&self, o: Point3, d: Vector3, s0: f64, s1: f64) -> Option<f64> {
+        self.index().first_along(o, d, (s0, s1), |id, best| self.primitives[id as usize].support_entry(o, d, s0, s1.min(best)))
+    }
+
     /// The global Lipschitz constant Σ |aᵢ| max|kᵢ'|: safe but, for many primitives, very loose.
     pub fn global_slope_bound(&self) -> f64 {
         self.primitives.iter().map(|p| p.strength.abs() * p.kernel.max_slope(p.radius)).sum()

@@ -282,6 +282,28 @@ impl Field {
         }
     }
 
+    /// The first `s` in `[s0, s1]` (`d` a unit direction) from which φ along `o + s·d` may vary:
+    /// φ is constant along `[s0, s)`, and along the whole segment when this is `None`. A blobby
+    /// sum is constant outside its primitives' supports; a distance shape nowhere (`s0`); a
+    /// Boolean before both operands' entries; a transform maps the segment into its frame.
+    pub fn support_entry(&self, o: Point3, d: Vector3, s0: f64, s1: f64) -> Option<f64> {
+        match self {
+            Field::Shape(_) => (s0 <= s1).then_some(s0),
+            Field::Blobby(blobby) => blobby.support_entry(o, d, s0, s1),
+            Field::Csg { a, b, .. } => match (a.support_entry(o, d, s0, s1), b.support_entry(o, d, s0, s1)) {
+                (Some(x), Some(y)) => Some(x.min(y)),
+                (x, y) => x.or(y),
+            },
+            Field::Transformed { transform, child } => {
+                let local_o = transform.to_local(o);
+                let local_d = transform.rotation.inverse() * d;
+                child
+                    .support_entry(local_o, local_d, s0 / transform.scale, s1 / transform.scale)
+                    .map(|s| (s * transform.scale).clamp(s0, s1))
+            }
+        }
+    }
+
     /// A box outside which φ > 0, from the tree's structure (possibly infinite, for a plane).
     /// Smooth unions are grown by their blend radius. See [`Field::surface_bounds`] for a tight one.
     pub fn bounding_box(&self) -> Aabb {

@@ -13,6 +13,7 @@
 use crate::{Kernel, Primitive, Skeleton};
 use glam::DVec3;
 use isotrace_accel::grid::{GridOptions, UniformGrid};
+use isotrace_accel::{Accelerator, Ray, TraversalStats};
 use isotrace_geom::{Aabb, Point3, Vector3};
 
 /// A primitive laid out for evaluation: a ball is a segment of zero length.
@@ -158,6 +159,37 @@ impl SupportGrid {
             Some(grid) => &self.packed[grid.span_at(p)],
             None => &self.by_id,
         }
+    }
+
+    /// The least of `entry(id, best)` over the primitives listed in the cells that the segment
+    /// `o + s·d`, `s` in `[s0, s1]`, crosses, walked in order (the grid's DDA) and stopped once no
+    /// later cell can hold a nearer entry; `entry` gets the best so far and returns a primitive's
+    /// first `s` on the segment, if any. All primitives without a grid.
+    pub(crate) fn first_along(
+        &self,
+        o: Point3,
+        d: Vector3,
+        (s0, s1): (f64, f64),
+        mut entry: impl FnMut(u32, f64) -> Option<f64>,
+    ) -> Option<f64> {
+        let mut best = f64::INFINITY;
+        let Some(grid) = &self.grid else {
+            for id in 0..self.by_id.len() as u32 {
+                if let Some(s) = entry(id, best) {
+                    best = best.min(s);
+                }
+            }
+            return best.is_finite().then_some(best);
+        };
+        // the walk's single-precision range a little wider than the segment (the entries are
+        // computed in f64 on the segment itself)
+        let ray = Ray::with_range(o.as_vec3(), d.as_vec3(), (s0 - 1e-6 * s0.abs()) as f32, (s1 + 1e-6 * s1.abs()) as f32);
+        grid.traverse_with_stats(&ray, false, &mut TraversalStats::default(), |id, r| {
+            let s = entry(id, best)?;
+            best = best.min(s);
+            Some((s as f32).clamp(r.tmin, r.tmax))
+        });
+        best.is_finite().then_some(best)
     }
 
     /// Calls `f` with every primitive whose support may meet the box `b`, each once, in

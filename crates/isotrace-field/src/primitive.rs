@@ -176,6 +176,42 @@ impl Primitive {
         }
     }
 
+    /// The first `s` in `[s0, s1]` at which `o + s·d` (`d` a unit direction) is in the
+    /// primitive's support, where its field may be nonzero; `None` if the segment misses it. For a
+    /// ball, where the ray enters the support's sphere; for a segment skeleton, where it enters
+    /// the support's box (no later than the capsule itself).
+    pub fn support_entry(&self, o: Point3, d: Vector3, s0: f64, s1: f64) -> Option<f64> {
+        let reach = self.kernel.support_radius(self.radius);
+        let (enter, exit) = match self.skeleton {
+            Skeleton::Point(c) => {
+                let along = (c - o).dot(d);
+                let h2 = (o + along * d - c).length_squared();
+                if h2 > reach * reach {
+                    return None;
+                }
+                let half = (reach * reach - h2).sqrt();
+                (along - half, along + half)
+            }
+            Skeleton::Segment(..) => {
+                let b = self.support_bounds();
+                let (mut enter, mut exit) = (f64::NEG_INFINITY, f64::INFINITY);
+                for axis in 0..3 {
+                    if d[axis] == 0.0 {
+                        if o[axis] < b.min[axis] || o[axis] > b.max[axis] {
+                            return None;
+                        }
+                        continue;
+                    }
+                    let (near, far) = ((b.min[axis] - o[axis]) / d[axis], (b.max[axis] - o[axis]) / d[axis]);
+                    enter = enter.max(near.min(far));
+                    exit = exit.min(near.max(far));
+                }
+                (enter, exit)
+            }
+        };
+        (enter <= exit && exit >= s0 && enter <= s1).then(|| enter.max(s0))
+    }
+
     /// Checks the numbers: finite coordinates, a positive finite radius, a finite strength (zero is allowed: it contributes nothing).
     pub fn validate(&self) -> Result<(), String> {
         let finite = match self.skeleton {

@@ -124,6 +124,39 @@ proptest! {
         prop_assert!(bound <= boxed * (1.0 + 1e-9) + 1e-12, "{bound} above the box bound {boxed}");
     }
 
+    /// φ is constant along the segment before its support entry (exactly: sampled densely), and
+    /// along all of it when there is none; and for a blobby sum the entry is the first of its
+    /// primitives' (so the walk through the index stops at none too early or too late).
+    #[test]
+    fn phi_is_constant_before_the_support_entry(
+        f in field(),
+        o in vec3(2.5),
+        dir in vec3(1.0),
+        s0 in 0.0f64..1.0,
+        len in 0.0f64..5.0,
+    ) {
+        prop_assume!(dir.length() > 1e-3);
+        let d = dir.normalize();
+        let s1 = s0 + len;
+        let entry = f.support_entry(o, d, s0, s1);
+        if let Some(e) = entry {
+            prop_assert!(e >= s0 && e <= s1, "entry {e} outside [{s0}, {s1}]");
+        }
+        let until = entry.unwrap_or(s1);
+        let first = f.value(o + s0 * d);
+        for k in 0..=400 {
+            let s = s0 + (until - s0) * k as f64 / 400.0;
+            if s < until || entry.is_none() {
+                let v = f.value(o + s * d);
+                prop_assert!(v == first, "φ({s}) = {v}, φ({s0}) = {first}, entry {entry:?}");
+            }
+        }
+        if let Field::Blobby(b) = &f {
+            let brute = b.primitives().iter().filter_map(|p| p.support_entry(o, d, s0, s1)).min_by(f64::total_cmp);
+            prop_assert_eq!(entry, brute);
+        }
+    }
+
     #[test]
     fn index_agrees_with_brute_force(b in blobby(), points in prop::collection::vec(vec3(2.5), 64)) {
         for p in points {

@@ -5,7 +5,7 @@
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use isotrace_render::{Counters, Film, Implicit, Integrator, RenderSettings, render_samples};
+use isotrace_render::{Counters, Film, Implicit, Integrator, MarchCost, Marching, RenderSettings, render_samples};
 use rayon::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::atomic::Ordering;
@@ -77,12 +77,15 @@ pub fn render_scenes() -> Vec<(&'static str, &'static str)> {
 }
 
 /// Casts every ray `origins[i] + t · directions[i]` (t in [tmin, tmax]) against the surface of a
-/// `Field` or `Blobby` directly (sphere tracing with local Lipschitz bounds, a bracketing step and
-/// bisection; see `isotrace_render::implicit`): returns `(t, normals)`, float64 (N,) distances
-/// (inf where missed) and (N, 3) unit outward normals (0 where missed); with `stats`, also the
-/// (N,) int64 count of field evaluations each ray took.
+/// `Field` or `Blobby` directly (segment tracing: local directional Lipschitz bounds, empty space
+/// jumped, a probe and a bracketed refinement; see `isotrace_render::implicit`): returns `(t,
+/// normals)`, float64 (N,) distances (inf where missed) and (N, 3) unit outward normals (0 where
+/// missed); with `stats`, also a dict of (N,) int64 counts, "evaluations" of the field and march
+/// "steps" each ray took. `marching="sphere"` marches with one global Lipschitz constant instead
+/// (plain sphere tracing, the baseline).
 #[pyfunction]
-#[pyo3(signature = (field, origins, directions, tmin = None, tmax = None, stats = false))]
+#[pyo3(signature = (field, origins, directions, tmin = None, tmax = None, stats = false, marching = "segment"))]
+#[allow(clippy::too_many_arguments)]
 pub fn raycast<'py>(
     py: Python<'py>,
     field: &Bound<'py, PyAny>,
@@ -91,21 +94,27 @@ pub fn raycast<'py>(
     tmin: Option<&Bound<'py, PyAny>>,
     tmax: Option<&Bound<'py, PyAny>>,
     stats: bool,
+    marching: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let marching = match marching {
+        "segment" => Marching::Segment,
+        "sphere" => Marching::Sphere,
+        other => return Err(PyValueError::new_err(format!("unknown marching {other:?}: use \"segment\" or \"sphere\""))),
+    };
     let field = crate::fields::field_of(field)?;
-    let surface = py.detach(|| Implicit::new(field)).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let surface = py.detach(|| Implicit::new(field)).map_err(|e| PyValueError::new_err(e.to_string()))?.with_marching(marching);
     let zero = 0.0f64.into_pyobject(py)?.into_any();
     let inf = f64::INFINITY.into_pyobject(py)?.into_any();
-    let (t, normals, steps) = crate::accel::with_rays(origins, directions, tmin.unwrap_or(&zero), tmax.unwrap_or(&inf), |rays| {
+    let (t, normals, costs) = crate::accel::with_rays(origins, directions, tmin.unwrap_or(&zero), tmax.unwrap_or(&inf), |rays| {
         let n = rays.len;
-        let (mut t, mut normals, mut steps) = (vec![f64::INFINITY; n], vec![0.0f64; 3 * n], vec![0i64; n]);
+        let (mut t, mut normals, mut costs) = (vec![f64::INFINITY; n], vec![0.0f64; 3 * n], vec![MarchCost::default(); n]);
         py.detach(|| {
             const CHUNK: usize = 64;
-            t.par_chunks_mut(CHUNK).zip(normals.par_chunks_mut(3 * CHUNK)).zip(steps.par_chunks_mut(CHUNK)).enumerate().for_each(
-                |(c, ((t, normals), steps))| {
+            t.par_chunks_mut(CHUNK).zip(normals.par_chunks_mut(3 * CHUNK)).zip(costs.par_chunks_mut(CHUNK)).enumerate().for_each(
+                |(c, ((t, normals), costs))| {
                     for k in 0..t.len() {
-                        let (hit, spent) = surface.intersect(&rays.at(c * CHUNK + k));
-                        steps[k] = i64::from(spent);
+                        let (hit, cost) = surface.intersect(&rays.at(c * CHUNK + k));
+                        costs[k] = cost;
                         if let Some(h) = hit {
                             t[k] = h.t;
                             normals[3 * k..3 * k + 3].copy_from_slice(&h.normal.to_array());
@@ -114,13 +123,16 @@ pub fn raycast<'py>(
                 },
             )
         });
-        (t, normals, steps)
+        (t, normals, costs)
     })?;
     let n = t.len();
     let t = PyArray1::from_vec(py, t).into_any();
     let normals = PyArray1::from_vec(py, normals).reshape([n, 3])?.into_any();
     if stats {
-        Ok((t, normals, PyArray1::from_vec(py, steps)).into_pyobject(py)?.into_any())
+        let info = PyDict::new(py);
+        info.set_item("evaluations", PyArray1::from_vec(py, costs.iter().map(|c| i64::from(c.evaluations)).collect()))?;
+        info.set_item("steps", PyArray1::from_vec(py, costs.iter().map(|c| i64::from(c.steps)).collect()))?;
+        Ok((t, normals, info).into_pyobject(py)?.into_any())
     } else {
         Ok((t, normals).into_pyobject(py)?.into_any())
     }

@@ -1,37 +1,58 @@
 //! Direct ray casting of implicit surfaces (blobby fields, signed-distance shapes and their CSG):
-//! sphere tracing with local Lipschitz bounds (Hart 1996, "Sphere tracing: a geometric method for
-//! the antialiased ray tracing of implicit surfaces"), made safe and never stalling by a final
-//! bracketing step and bisection.
+//! segment tracing (Galin et al. 2020, "Segment tracing using local Lipschitz bounds"), the
+//! refinement of sphere tracing (Hart 1996, "Sphere tracing: a geometric method for the
+//! antialiased ray tracing of implicit surfaces") that bounds each step by the field's slope over
+//! only the stretch of ray it may cover, made exact at the surface by a probe and a bracketed
+//! refinement.
 //!
 //! Along the ray, the field is asked for a bound L on `|dφ/dt|` over a candidate segment `[t, t +
 //! s]` ([`isotrace_field::Field::directional_slope_bound`], the directional Lipschitz bound of
-//! segment tracing, Galin et al. 2020: for a blobby field the sum, over only the primitives whose
-//! support meets the segment's box (found through the field's spatial index), of each kernel's
-//! largest slope over the segment's exact range of distances times the largest cosine between the
-//! ray and the direction to the primitive; 1 for distance shapes). No zero of φ lies within
-//! `|φ(t)| / L` of `t` on the segment, so:
-//! - the first segment is an eighth of the ray's span in the field's box (a box around the whole
-//!   span would gather the slopes of every primitive along it: 4.5× slower on `trace1001`);
-//! - if that reaches past the segment, the whole segment is skipped and the next one doubles;
-//! - else the march steps `|φ(t)| / L` (which stays in the box) and the next segment is twice that;
+//! segment tracing: for a blobby field the sum, over only the primitives whose support meets the
+//! segment's box (found through the field's spatial index), of each kernel's largest slope over
+//! the segment's exact range of distances times the largest cosine between the ray and the
+//! direction to the primitive; 1 for distance shapes). No zero of φ lies within `|φ(t)| / L` of
+//! `t` on the segment, so:
+//! - the ray is clipped to the field's box (outside which φ > 0) and then to where it first meets
+//!   the support of a primitive ([`isotrace_field::Field::support_entry`], a walk through the
+//!   spatial index): before that φ is constant, and a ray that meets none misses, unevaluated;
+//! - the first segment is an eighth of the remaining span (a box around the whole span would
+//!   gather the slopes of every primitive along it: 4.5× slower on `trace1001`);
+//! - along a segment whose bound is 0, φ is constant: the march jumps to the next support's
+//!   entry without evaluating anything;
+//! - if `|φ(t)| / L` reaches past the segment, the whole segment is skipped and the next doubles;
+//! - else the march steps `|φ(t)| / L` and the next segment is twice that;
 //! - once the step is below the tolerance (`1e-6` of the field's box diagonal), the march probes
-//!   one tolerance ahead: a change of sign there brackets a root, refined by the Illinois method
-//!   (regula falsi that keeps the bracket); no change, and it goes on from the probe.
+//!   one tolerance ahead: a change of sign there brackets a root; no change, and it goes on from
+//!   the probe. The root is the secant's zero inside that bracket (far closer than the tolerance
+//!   to it, and no evaluation more); a wider bracket is first narrowed by the Illinois method.
+//!
+//! φ is evaluated only where a step needs it: a ray entering the box starts outside the solid.
+//! [`Marching::Sphere`] marches with one global Lipschitz constant instead (plain sphere tracing,
+//! the baseline of `trace1001`).
 //!
 //! A hit is reported only where φ changes sign (or is exactly 0), so no hit is invented on a ray
 //! that merely passes near the surface; a root is missed only inside a feature thinner than the
-//! tolerance, which the probe may step across. The ray is first clipped to the field's bounding
-//! box, outside which φ > 0. Rays starting inside the solid find where they leave it. The normal is
-//! the normalized gradient (outward, since φ < 0 inside).
+//! tolerance, which the probe may step across. Rays starting inside the solid find where they leave
+//! it. The normal is the normalized gradient (outward, since φ < 0 inside).
 
 use crate::RenderError;
 use glam::Vec3;
 use isotrace_field::Field;
 use isotrace_geom::{Aabb, Point3, Ray, Vector3};
 
-/// The most march steps a ray may take (a budget against pathological fields, never reached by
+/// The most march iterations a ray may take (a budget against pathological fields, never reached by
 /// sound bounds on ordinary scenes).
 pub const MAX_STEPS: u32 = 100_000;
+
+/// What a march spent.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct MarchCost {
+    /// Evaluations of the field (march steps, the probe, the refinement).
+    pub evaluations: u32,
+    /// Steps: the march's iterations (each takes a slope bound; one along which φ is constant
+    /// evaluates nothing) and the refinement's evaluations.
+    pub steps: u32,
+}
 
 /// A hit on an implicit surface.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -42,12 +63,26 @@ pub struct ImplicitHit {
     pub normal: Vector3,
 }
 
+/// How the march bounds its steps.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Marching {
+    /// Segment tracing (Galin et al. 2020): the field's directional slope bound over each step's
+    /// candidate segment, through its spatial index.
+    #[default]
+    Segment,
+    /// Plain sphere tracing (Hart 1996): one global Lipschitz constant, the field's slope bound
+    /// over its whole box; the baseline segment tracing is measured against.
+    Sphere,
+}
+
 /// An implicit surface ready for ray casting: a field and a box holding its solid.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Implicit {
     field: Field,
     bounds: Aabb,
     tolerance: f64,
+    marching: Marching,
+    global_slope: f64,
 }
 
 impl Implicit {
@@ -62,7 +97,14 @@ impl Implicit {
         // a margin so that the clipped ray starts strictly outside
         let bounds = bounds.expanded(1e-9 * bounds.diagonal().max(1e-300));
         let tolerance = 1e-6 * bounds.diagonal();
-        Ok(Self { field, bounds, tolerance })
+        let global_slope = field.slope_bound(&bounds);
+        Ok(Self { field, bounds, tolerance, marching: Marching::Segment, global_slope })
+    }
+
+    /// The same surface marched as `marching` says.
+    pub fn with_marching(mut self, marching: Marching) -> Self {
+        self.marching = marching;
+        self
     }
 
     /// The field.
@@ -75,37 +117,81 @@ impl Implicit {
         self.bounds
     }
 
-    /// The nearest zero crossing of φ along `ray` with `t` in `(tmin, tmax]`, and the number of
-    /// field evaluations spent (march steps and bisection steps).
-    pub fn intersect(&self, ray: &Ray) -> (Option<ImplicitHit>, u32) {
+    /// The nearest zero crossing of φ along `ray` with `t` in `(tmin, tmax]`, and what finding it
+    /// cost.
+    pub fn intersect(&self, ray: &Ray) -> (Option<ImplicitHit>, MarchCost) {
         let o = Point3::new(ray.origin.x.into(), ray.origin.y.into(), ray.origin.z.into());
         let d = Vector3::new(ray.direction.x.into(), ray.direction.y.into(), ray.direction.z.into());
         if !ray.is_valid() {
-            return (None, 0);
+            return (None, MarchCost::default());
         }
         let tmin = f64::from(ray.tmin);
         let Some((enter, leave)) = self.bounds.ray_interval(ray) else {
-            return (None, 0);
+            return (None, MarchCost::default());
         };
         let at = |t: f64| o + t * d;
         let speed = d.length();
         let unit = d / speed;
-        let mut steps = 1u32;
+        // field evaluations, and the march's iterations
+        let (mut evals, mut iterations) = (0u32, 0u32);
+        let cost = |evaluations: u32, iterations: u32| MarchCost { evaluations, steps: iterations };
         let mut t = enter.max(tmin);
-        let mut v = self.field.value(at(t));
-        if v == 0.0 && t > tmin {
-            return (self.hit(at(t), t, d), steps);
+        // φ at t, evaluated only when a step needs it: a ray that starts on the box starts outside
+        // (φ > 0 there), and along a segment whose slope bound is 0 φ does not change
+        let mut v = None;
+        if enter <= tmin {
+            let v0 = self.field.value(at(t));
+            (evals, iterations) = (1, 1);
+            if v0 == 0.0 && t > tmin {
+                return (self.hit(at(t), t, d), cost(evals, iterations));
+            }
+            v = Some(v0);
         }
-        let inside = v < 0.0;
-        // the candidate segment's length in t
-        // the first segment an eighth of the ray's span in the box (a box of the whole span would
-        // gather the slopes of every primitive along it: a step too small and costly)
-        let mut segment = ((leave - t) / 8.0).max(self.tolerance / speed);
-        while t < leave && steps < MAX_STEPS {
+        let inside = v.is_some_and(|v| v < 0.0);
+        // φ is constant until the ray meets the support of some part of the field
+        let skip = |from: f64| self.field.support_entry(o, unit, from * speed, leave * speed).map(|s| (s / speed).max(from));
+        if self.marching == Marching::Segment {
+            match skip(t) {
+                Some(entry) => t = entry,
+                None => return (None, cost(evals, iterations)),
+            }
+        }
+        // the candidate segment's length in t: the first an eighth of the ray's span in the box
+        // (a box of the whole span would gather the slopes of every primitive along it: a step too
+        // small and costly); with a global bound, the whole span
+        let mut segment = match self.marching {
+            Marching::Segment => ((leave - t) / 8.0).max(self.tolerance / speed),
+            Marching::Sphere => f64::INFINITY,
+        };
+        while t < leave && iterations < MAX_STEPS {
+            iterations += 1;
             let end = (t + segment).min(leave);
-            // the directional slope along the segment (arc length s = t · speed), per unit of t
-            let slope = self.field.directional_slope_bound(o, unit, t * speed, end * speed) * speed;
-            let safe = if slope > 0.0 { v.abs() / slope } else { f64::INFINITY };
+            // the slope along the segment (arc length s = t · speed), per unit of t
+            let slope = match self.marching {
+                Marching::Segment => self.field.directional_slope_bound(o, unit, t * speed, end * speed) * speed,
+                Marching::Sphere => self.global_slope * speed,
+            };
+            if slope == 0.0 {
+                // φ is constant along the segment: nothing to evaluate
+                match skip(end) {
+                    Some(entry) => (t, segment) = (entry, 2.0 * segment),
+                    None => return (None, cost(evals, iterations)),
+                }
+                continue;
+            }
+            let v_t = match v {
+                Some(v) => v,
+                None => {
+                    let v0 = self.field.value(at(t));
+                    evals += 1;
+                    if v0 <= 0.0 {
+                        // only a box that does not hold the solid gets here: report the point
+                        return (self.hit(at(t), t, d), cost(evals, iterations));
+                    }
+                    v0
+                }
+            };
+            let safe = v_t.abs() / slope;
             let (next, grow) = if safe >= end - t {
                 (end, true)
             } else if safe * speed > self.tolerance {
@@ -115,31 +201,36 @@ impl Implicit {
                 ((t + self.tolerance / speed).min(leave), false)
             };
             let w = self.field.value(at(next));
-            steps += 1;
+            evals += 1;
             if (w < 0.0) != inside || w == 0.0 {
-                let (root, bisections) = self.bisect(&at, (t, v), (next, w));
-                return (self.hit(at(root), root, d), steps + bisections);
+                let (root, refinements) = self.refine(&at, (t, v_t), (next, w));
+                return (self.hit(at(root), root, d), cost(evals + refinements, iterations + refinements));
             }
             segment = if grow { 2.0 * segment } else { (2.0 * (next - t)).max(self.tolerance / speed) };
-            (t, v) = (next, w);
+            (t, v) = (next, Some(w));
         }
-        (None, steps)
+        (None, cost(evals, iterations))
     }
 
     /// The crossing in `[lo, hi]` (φ of one sign at `lo`, of the other or 0 at `hi`; both values
-    /// given): the Illinois variant of regula falsi (Dowell and Jarratt 1971), which keeps the
-    /// bracket and converges superlinearly, until the bracket is below `1e-8` of the box diagonal
-    /// (or stops shrinking); returns the bracket's outside end and the evaluations spent.
-    fn bisect(&self, at: &impl Fn(f64) -> Point3, (lo, f_lo): (f64, f64), (hi, f_hi): (f64, f64)) -> (f64, u32) {
+    /// given): while the bracket is wider than the tolerance, the Illinois variant of regula falsi
+    /// (Dowell and Jarratt 1971), which keeps the bracket and converges superlinearly; then the
+    /// secant's zero between the bracket's ends, which for a bracket of the tolerance (the probe's)
+    /// lies far closer than the tolerance to the root, without another evaluation. Returns the root
+    /// and the evaluations spent.
+    fn refine(&self, at: &impl Fn(f64) -> Point3, (lo, f_lo): (f64, f64), (hi, f_hi): (f64, f64)) -> (f64, u32) {
         let speed = (at(1.0) - at(0.0)).length();
-        let width = 1e-8 * self.bounds.diagonal() / speed;
-        // a and b bracket the root; fa and fb their values (signs differ, or fb == 0)
+        // (a bracket of one probe, give or take rounding, is refined no further)
+        let width = 1.001 * self.tolerance / speed;
+        // a and b bracket the root; fa and fb their values (signs differ, or fb == 0); fa is
+        // weighted by the Illinois method's halvings in the secant
         let (mut a, mut b) = (lo, hi);
         let (mut fa, mut fb) = (f_lo, f_hi);
+        let mut weight = 1.0;
         let mut steps = 0;
         let mut last = 0i8;
         while (b - a).abs() > width && fb != 0.0 && steps < 100 {
-            let mut c = b - fb * (b - a) / (fb - fa);
+            let mut c = b - fb * (b - a) / (fb - weight * fa);
             // fall back to bisection when the secant leaves the bracket or does not move
             if !(c > a.min(b) && c < a.max(b)) {
                 c = 0.5 * (a + b);
@@ -147,24 +238,27 @@ impl Implicit {
             let fc = self.field.value(at(c));
             steps += 1;
             if fc == 0.0 {
-                (b, fb) = (c, fc);
-                break;
+                return (c, steps);
             }
             if (fc < 0.0) == (fb < 0.0) {
-                // c replaces b; halve fa when the same end is kept twice (the Illinois step)
+                // c replaces b; halve fa's weight when the same end is kept twice (the Illinois step)
                 (b, fb) = (c, fc);
                 if last == 1 {
-                    fa *= 0.5;
+                    weight *= 0.5;
                 }
                 last = 1;
             } else {
                 (a, fa) = (b, fb);
                 (b, fb) = (c, fc);
+                weight = 1.0;
                 last = -1;
             }
         }
-        // the end on the outside (φ > 0; or on the surface), where a continuing ray starts
-        (if fb >= 0.0 { b } else { a }, steps)
+        if fb == 0.0 {
+            return (b, steps);
+        }
+        let c = b - fb * (b - a) / (fb - fa);
+        (if c > a.min(b) && c < a.max(b) { c } else { 0.5 * (a + b) }, steps)
     }
 
     fn hit(&self, p: Point3, t: f64, d: Vector3) -> Option<ImplicitHit> {
@@ -175,8 +269,7 @@ impl Implicit {
 
     /// [`Implicit::intersect`] in the renderer's single precision: `t` and the normal.
     pub fn intersect_f32(&self, ray: &Ray) -> Option<(f32, Vec3)> {
-        let (hit, _) = self.intersect(ray);
-        let h = hit?;
+        let h = self.intersect(ray).0?;
         let t = h.t as f32;
         (t > ray.tmin && t <= ray.tmax).then(|| (t, h.normal.as_vec3()))
     }
@@ -231,13 +324,21 @@ mod tests {
         Field::Blobby(blobby)
     }
 
+    /// Both marchings find the same hits as the reference (the shared test base of the ray
+    /// casters).
     #[test]
     fn hits_agree_with_dense_sampling_on_random_blob_scenes() {
+        for marching in [Marching::Segment, Marching::Sphere] {
+            agree_with_dense_sampling(marching);
+        }
+    }
+
+    fn agree_with_dense_sampling(marching: Marching) {
         let mut rng = Lcg(5);
         let (mut hits, mut rays) = (0, 0);
         for scene in 0..12 {
             let field = random_blobs(&mut rng, 3 + scene);
-            let surface = Implicit::new(field.clone()).unwrap();
+            let surface = Implicit::new(field.clone()).unwrap().with_marching(marching);
             let bounds = surface.bounds();
             for _ in 0..150 {
                 let o = Vec3::new(rng.range(-3.0, 3.0) as f32, rng.range(-3.0, 3.0) as f32, rng.range(-3.0, 3.0) as f32);
@@ -249,12 +350,12 @@ mod tests {
                 match (want, got) {
                     (None, None) => {}
                     (Some(w), Some(g)) => {
-                        assert!((w - g.t).abs() <= 1e-5 * w.abs().max(1.0), "scene {scene}: {w} vs {}", g.t);
+                        assert!((w - g.t).abs() <= 1e-5 * w.abs().max(1.0), "{marching:?}, scene {scene}: {w} vs {}", g.t);
                         let p = ray.origin.as_dvec3() + g.t * ray.direction.as_dvec3();
                         assert!(field.value(p).abs() < 1e-6, "φ = {} at the hit", field.value(p));
                         hits += 1;
                     }
-                    (w, g) => panic!("scene {scene}, ray {ray:?}: dense sampling {w:?}, sphere tracing {g:?}"),
+                    (w, g) => panic!("{marching:?}, scene {scene}, ray {ray:?}: dense sampling {w:?}, marching {g:?}"),
                 }
             }
         }
@@ -271,7 +372,8 @@ mod tests {
                 let side = Vector3::new(angle.cos(), angle.sin(), 0.0);
                 let o = (side * h + Vector3::new(0.0, 0.0, 4.0)).as_vec3();
                 let ray = Ray::new(o, -Vec3::Z);
-                let (hit, steps) = surface.intersect(&ray);
+                let (hit, cost) = surface.intersect(&ray);
+                let steps = cost.steps;
                 let expected = h < 1.0;
                 assert_eq!(hit.is_some(), expected, "h = {h}, k = {k}");
                 if let Some(hit) = hit {
@@ -288,6 +390,65 @@ mod tests {
                     assert!(steps < 200, "h = {h}: {steps} steps");
                 }
             }
+        }
+    }
+
+    /// Where φ crosses 0 going from `center` along +x (bisection; φ < 0 at the center).
+    fn surface_radius(field: &Field, center: Point3) -> f64 {
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if field.value(center + Vector3::new(mid, 0.0, 0.0)) < 0.0 { lo = mid } else { hi = mid }
+        }
+        0.5 * (lo + hi)
+    }
+
+    #[test]
+    fn grazing_rays_on_a_blob_both_marchings() {
+        // one ball of a blobby field: its surface is the sphere where the kernel falls to the
+        // threshold, at a radius found here by bisection along a radius
+        for kernel in [Kernel::Cubic, Kernel::Metaball, Kernel::SoftObject] {
+            let mut blobby = Blobby::new(0.5);
+            blobby.add_ball(Point3::ZERO, 1.0, 1.0, kernel);
+            let field = Field::Blobby(blobby);
+            let r = surface_radius(&field, Point3::ZERO);
+            for marching in [Marching::Segment, Marching::Sphere] {
+                let surface = Implicit::new(field.clone()).unwrap().with_marching(marching);
+                for &f in &[0.0, 0.5, 0.99, 0.9999, 1.0001, 1.01, 1.5] {
+                    let h = f * r;
+                    let ray = Ray::new(Vec3::new(h as f32, 0.0, 4.0), -Vec3::Z);
+                    let (hit, cost) = surface.intersect(&ray);
+                    assert_eq!(hit.is_some(), f < 1.0, "{kernel:?} {marching:?} h = {h}");
+                    if let Some(hit) = hit {
+                        let h = f64::from(h as f32);
+                        let want = 4.0 - (r * r - h * h).sqrt();
+                        assert!((hit.t - want).abs() < 1e-5, "{kernel:?} {marching:?} h {h}: {} vs {want}", hit.t);
+                    }
+                    assert!(cost.evaluations <= cost.steps + 1, "{cost:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rays_through_empty_space_are_not_evaluated() {
+        // two balls far apart: a ray between them crosses the field's box but no support
+        let mut blobby = Blobby::new(0.5);
+        blobby.add_ball(Point3::new(-3.0, 0.0, 0.0), 1.0, 1.0, Kernel::Cubic);
+        blobby.add_ball(Point3::new(3.0, 0.0, 0.0), 1.0, 1.0, Kernel::Cubic);
+        let field = Field::Blobby(blobby);
+        let r = surface_radius(&field, Point3::new(3.0, 0.0, 0.0));
+        let surface = Implicit::new(field).unwrap();
+        let between = Ray::new(Vec3::new(0.0, 0.0, 4.0), -Vec3::Z);
+        assert!(surface.bounds().ray_interval(&between).is_some());
+        let (hit, cost) = surface.intersect(&between);
+        assert_eq!((hit, cost.evaluations), (None, 0));
+        // along the x axis: the empty middle is jumped, both surfaces are found
+        // from the middle along x: the empty stretch is jumped and the far ball found
+        for (origin, want) in [(0.0, 3.0 - r), (-10.0, 7.0 - r), (-1.0, 4.0 - r)] {
+            let (hit, cost) = surface.intersect(&Ray::new(Vec3::new(origin, 0.0, 0.0), Vec3::X));
+            let t = hit.map(|h| h.t).unwrap_or(f64::NAN);
+            assert!((t - want).abs() < 1e-6 && cost.evaluations < 20, "from {origin}: {t} vs {want}, {cost:?}");
         }
     }
 

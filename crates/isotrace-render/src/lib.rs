@@ -50,7 +50,7 @@ pub mod trimesh;
 
 pub use camera::{Camera, FilmCamera, FovAxis};
 pub use error::RenderError;
-pub use implicit::{Implicit, ImplicitHit};
+pub use implicit::{Implicit, ImplicitHit, MarchCost, Marching};
 pub use integrator::Integrator;
 pub use material::Material;
 pub use render::{Counters, Film, RenderSettings, render, render_samples};
