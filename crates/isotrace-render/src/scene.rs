@@ -110,6 +110,84 @@ impl QuadGroup {
     }
 }
 
+/// The lanes of a [`BoxGroup`]: four, one SSE vector (small scenes have few cubes).
+const BOX_LANES: usize = 4;
+
+/// Four cubes (`[-1, 1]³` under an affine map) as structure of arrays, for the slab test in the
+/// cube's own frame (an empty lane has NaN coefficients, which no ray hits).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(16))]
+struct BoxGroup {
+    /// `to_object`'s linear part, `linear[i][j]` the coefficient of world axis j in object axis i.
+    linear: [[[f32; BOX_LANES]; 3]; 3],
+    translation: [[f32; BOX_LANES]; 3],
+    /// The outward world normal of each `+axis` face (the `−axis` face's is its negation).
+    normals: [[Vec3; 3]; BOX_LANES],
+    object: [u32; BOX_LANES],
+}
+
+impl BoxGroup {
+    const EMPTY: BoxGroup = BoxGroup {
+        linear: [[[f32::NAN; BOX_LANES]; 3]; 3],
+        translation: [[f32::NAN; BOX_LANES]; 3],
+        normals: [[Vec3::ZERO; 3]; BOX_LANES],
+        object: [u32::MAX; BOX_LANES],
+    };
+
+    /// Lane `k`'s slab intervals: per object axis the ray parameters of the near and far planes
+    /// (an axis the ray runs along inside its slab constrains nothing), and the direction in the
+    /// cube's frame.
+    #[inline(always)]
+    fn slabs(&self, k: usize, o: [f32; 3], d: [f32; 3]) -> ([f32; 3], [f32; 3], [f32; 3]) {
+        let (mut near, mut far, mut local) = ([0.0f32; 3], [0.0f32; 3], [0.0f32; 3]);
+        for i in 0..3 {
+            let m = &self.linear[i];
+            let lo = m[0][k] * o[0] + m[1][k] * o[1] + m[2][k] * o[2] + self.translation[i][k];
+            let ld = m[0][k] * d[0] + m[1][k] * d[1] + m[2][k] * d[2];
+            let inv = 1.0 / ld;
+            let (a, b) = ((-1.0 - lo) * inv, (1.0 - lo) * inv);
+            // (NaN: the ray runs in the slab's plane)
+            let clean = a == a && b == b;
+            near[i] = if !clean { f32::NEG_INFINITY } else if a < b { a } else { b };
+            far[i] = if !clean { f32::INFINITY } else if a < b { b } else { a };
+            local[i] = ld;
+        }
+        (near, far, local)
+    }
+
+    /// Per lane the ray parameter of the hit in `(tmin, tmax]` (where the ray enters, or leaves
+    /// when it starts inside), or infinity.
+    #[inline(always)]
+    fn hits(&self, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32) -> [f32; BOX_LANES] {
+        let mut out = [0.0f32; BOX_LANES];
+        for (k, slot) in out.iter_mut().enumerate() {
+            let (near, far, _) = self.slabs(k, o, d);
+            let (tn, tf) = entry_exit(near, far);
+            let t = if tn > tmin { tn } else { tf };
+            *slot = if tn <= tf && t > tmin && t <= tmax { t } else { f32::INFINITY };
+        }
+        out
+    }
+
+    /// The outward normal where lane `k`'s hit at `t` is (the face of the plane that gave `t`).
+    fn normal(&self, k: usize, o: [f32; 3], d: [f32; 3], tmin: f32) -> Vec3 {
+        let (near, far, local) = self.slabs(k, o, d);
+        let (tn, tf) = entry_exit(near, far);
+        // entering: the face against the direction; leaving: the face along it
+        let (planes, t, sign) = if tn > tmin { (near, tn, -1.0) } else { (far, tf, 1.0) };
+        let axis = if planes[0] == t { 0 } else if planes[1] == t { 1 } else { 2 };
+        self.normals[k][axis] * (sign * local[axis].signum())
+    }
+}
+
+/// The last entry and the first exit of three slab intervals.
+#[inline(always)]
+fn entry_exit(near: [f32; 3], far: [f32; 3]) -> (f32, f32) {
+    let max = |a: f32, b: f32| if a > b { a } else { b };
+    let min = |a: f32, b: f32| if a < b { a } else { b };
+    (max(max(near[0], near[1]), near[2]), min(min(far[0], far[1]), far[2]))
+}
+
 /// The nearest of the lanes' distances and its lane (the lowest among equals); `None` if all are
 /// infinite.
 #[inline(always)]
@@ -121,22 +199,24 @@ fn nearest_lane(t: &[f32; LANES]) -> Option<(usize, f32)> {
     (nearest < f32::INFINITY).then(|| (t.iter().position(|&x| x == nearest).unwrap_or(0), nearest))
 }
 
-/// The small-scene intersector: the parallelograms (rectangles and the faces of cubes) eight at a
-/// time, the other shapes one by one.
+/// The small-scene intersector: the parallelograms (rectangles) eight at a time, the cubes four
+/// at a time, the other shapes one by one.
 #[derive(Clone, Debug, Default)]
 struct Flat {
     groups: Vec<QuadGroup>,
+    boxes: Vec<BoxGroup>,
     others: Vec<u32>,
 }
 
 impl Flat {
     fn new(objects: &[Object]) -> Flat {
         let mut quads = Vec::new();
+        let mut cubes = Vec::new();
         let mut others = Vec::new();
         for (k, o) in objects.iter().enumerate() {
             match &o.shape {
                 Shape::Rectangle(r) => quads.push((k as u32, r.quad())),
-                Shape::Cuboid(c) => quads.extend(c.quads().map(|q| (k as u32, q))),
+                Shape::Cuboid(c) => cubes.push((k as u32, c)),
                 Shape::Sphere(_) | Shape::Implicit(_) | Shape::Mesh(_) => others.push(k as u32),
             }
         }
@@ -156,7 +236,25 @@ impl Flat {
                 g
             })
             .collect();
-        Flat { groups, others }
+        let boxes = cubes
+            .chunks(BOX_LANES)
+            .map(|chunk| {
+                let mut g = BoxGroup::EMPTY;
+                for (lane, (object, c)) in chunk.iter().enumerate() {
+                    let (linear, translation, normals) = c.slab_frame();
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            g.linear[i][j][lane] = linear[i][j];
+                        }
+                        g.translation[i][lane] = translation[i];
+                    }
+                    g.normals[lane] = normals;
+                    g.object[lane] = *object;
+                }
+                g
+            })
+            .collect();
+        Flat { groups, boxes, others }
     }
 }
 
@@ -281,6 +379,19 @@ impl Scene {
                         best = Some((g.object[lane], ShapeHit { t, normal: g.normal(lane) }));
                     }
                 }
+                for g in &self.flat.boxes {
+                    let t = g.hits(o, d, ray.tmin, tmax);
+                    let (mut lane, mut nearest) = (0, t[0]);
+                    for (k, &x) in t.iter().enumerate().skip(1) {
+                        if x < nearest {
+                            (lane, nearest) = (k, x);
+                        }
+                    }
+                    if nearest < f32::INFINITY {
+                        tmax = nearest;
+                        best = Some((g.object[lane], ShapeHit { t: nearest, normal: g.normal(lane, o, d, ray.tmin) }));
+                    }
+                }
                 let mut r = Ray { tmax, ..*ray };
                 for &k in &self.flat.others {
                     if let Some(h) = self.objects[k as usize].shape.intersect(&r) {
@@ -310,7 +421,8 @@ impl Scene {
                 .is_some(),
             None => {
                 let (o, d) = (ray.origin.to_array(), ray.direction.to_array());
-                self.flat.groups.iter().any(|g| g.hits(o, d, ray.tmin, ray.tmax).iter().any(|&t| t < f32::INFINITY))
+                self.flat.boxes.iter().any(|g| g.hits(o, d, ray.tmin, ray.tmax).iter().any(|&t| t < f32::INFINITY))
+                    || self.flat.groups.iter().any(|g| g.hits(o, d, ray.tmin, ray.tmax).iter().any(|&t| t < f32::INFINITY))
                     || self.flat.others.iter().any(|&k| self.objects[k as usize].shape.occludes(ray))
             }
         }
@@ -472,7 +584,8 @@ mod tests {
 
     #[test]
     fn the_flat_intersector_agrees_with_each_shape_s_own_test() {
-        // cubes become six parallelograms each; the answers must be the slab test's
+        // cubes four to a lane-wise slab test, rectangles eight to a parallelogram test: the answers
+        // must be each shape's own
         use crate::shape::{Cuboid, Rectangle};
         use glam::{Affine3A, Mat3};
         let camera = crate::Camera::look_at(Vec3::new(0.0, 0.0, 10.0), Vec3::ZERO, Vec3::Y, 40.0, crate::FovAxis::X).unwrap();
@@ -486,7 +599,7 @@ mod tests {
         ];
         let objects: Vec<Object> = shapes.into_iter().map(|shape| Object { shape, material: white, emission: None }).collect();
         let scene = Scene::new(objects.clone(), camera).unwrap();
-        assert!(scene.bvh.is_none() && scene.flat.groups.len() == 14usize.div_ceil(LANES));
+        assert!(scene.bvh.is_none() && scene.flat.groups.len() == 1 && scene.flat.boxes.len() == 1);
         let mut state = 17u64;
         let mut uniform = || {
             state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);

@@ -218,6 +218,16 @@ impl Cuboid {
         2.0 * self.face_area.iter().sum::<f32>()
     }
 
+    /// The slab test's frame: `to_object`'s linear part as rows (`[i][j]`: world axis j's
+    /// coefficient in object axis i) and its translation, and the unit outward world normal of
+    /// each `+axis` face.
+    pub(crate) fn slab_frame(&self) -> ([[f32; 3]; 3], [f32; 3], [Vec3; 3]) {
+        let m = self.to_object.matrix3.transpose();
+        let rows = [m.x_axis.to_array(), m.y_axis.to_array(), m.z_axis.to_array()];
+        let normals = [Vec3A::X, Vec3A::Y, Vec3A::Z].map(|e| Vec3::from((self.normal_matrix * e).normalize()));
+        (rows, self.to_object.translation.to_array(), normals)
+    }
+
     /// The six faces as [`Quad`]s with outward normals: across x (the −x face first), y, z.
     pub fn quads(&self) -> [Quad; 6] {
         let m = self.to_world.matrix3;
