@@ -151,8 +151,9 @@ impl Material {
                 }
                 let local = cosine_hemisphere(u);
                 let (t, b) = basis(n);
-                let wi = (t * local.x + b * local.y + n * local.z).normalize();
-                let pdf = FRAC_1_PI * n.dot(wi);
+                // (unit to within rounding: an orthonormal basis and a unit local direction)
+                let wi = t * local.x + b * local.y + n * local.z;
+                let pdf = FRAC_1_PI * local.z;
                 (pdf > 0.0).then_some(BsdfSample { wi, weight: reflectance, pdf, specular: false, eta: 1.0 })
             }
             Material::Mirror { reflectance } => {
