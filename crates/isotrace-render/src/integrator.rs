@@ -3,10 +3,12 @@
 //! - [`Integrator::Path`]: unidirectional path tracing (Kajiya 1986) with next-event estimation
 //!   (a light sampled at every diffuse vertex) and multiple importance sampling of the light and
 //!   BSDF techniques by the power heuristic (Veach and Guibas 1995), and Russian roulette from the
-//!   third segment on (after two bounces; Mitsuba waits for five) with Mitsuba 3's survival
+//!   second segment on (after the first bounce; Mitsuba waits for five) with Mitsuba 3's survival
 //!   probability (the throughput's largest channel times η², at most 0.95). Starting it early costs
-//!   some variance and saves more time: on the Cornell box at 64 samples, RMSE 0.0155 → 0.017
-//!   against 1.6 → 2.2 M samples/s (Mitsuba's own RMSE there is 0.0205). Depth is counted as Mitsuba counts it: `max_depth = 1` shows only what emits,
+//!   some variance and saves more time: on the Cornell box at 64 samples (mean of seeds 0-3), from
+//!   the third segment RMSE 0.0166 at 1.29 s, from the second 0.0171 at 1.17 s: variance × time
+//!   4% lower (Mitsuba's own RMSE there is 0.0205). Depth is counted as Mitsuba counts it:
+//!   `max_depth = 1` shows only what emits,
 //!   2 adds direct light, and `D` allows paths of `D` segments, the camera's included (so at most
 //!   `D − 1` bounces).
 //! - [`Integrator::LightOnly`] and [`Integrator::BsdfOnly`]: the same estimator with only one of the
@@ -65,7 +67,7 @@ impl Integrator {
 pub const CAMERA_BOUNCE: u32 = 0;
 
 /// Russian roulette decides whether rays of more segments than this are traced.
-pub const RR_DEPTH: u32 = 2;
+pub const RR_DEPTH: u32 = 1;
 
 /// The radiance along `ray` by `integrator`, with at most `max_depth` segments (`None`: no limit
 /// but Russian roulette), and the number of rays traced for it (nearest-hit and shadow rays).
