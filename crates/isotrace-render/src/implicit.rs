@@ -26,6 +26,8 @@
 //!   the probe. The root is the secant's zero inside that bracket (far closer than the tolerance
 //!   to it, and no evaluation more); a wider bracket is first narrowed by the Illinois method.
 //!
+//! A field of distance shapes only (no blobby sum; their Booleans and similarities keep the
+//! slope at most 1) is marched with the bound 1 over the whole ray, without asking the field.
 //! φ is evaluated only where a step needs it: a ray entering the box starts outside the solid.
 //! [`Marching::Sphere`] marches with one global Lipschitz constant instead (plain sphere tracing,
 //! the baseline of `trace1001`).
@@ -83,6 +85,19 @@ pub struct Implicit {
     tolerance: f64,
     marching: Marching,
     global_slope: f64,
+    /// Whether the field is made of distance shapes only (no blobby sum): then its slope is at
+    /// most 1 everywhere and it is nowhere constant, so the march asks the field for neither.
+    distance_only: bool,
+}
+
+/// Whether `field` holds no blobby sum.
+fn distance_only(field: &Field) -> bool {
+    match field {
+        Field::Shape(_) => true,
+        Field::Blobby(_) => false,
+        Field::Csg { a, b, .. } => distance_only(a) && distance_only(b),
+        Field::Transformed { child, .. } => distance_only(child),
+    }
 }
 
 impl Implicit {
@@ -98,7 +113,8 @@ impl Implicit {
         let bounds = bounds.expanded(1e-9 * bounds.diagonal().max(1e-300));
         let tolerance = 1e-6 * bounds.diagonal();
         let global_slope = field.slope_bound(&bounds);
-        Ok(Self { field, bounds, tolerance, marching: Marching::Segment, global_slope })
+        let distance_only = distance_only(&field);
+        Ok(Self { field, bounds, tolerance, marching: Marching::Segment, global_slope, distance_only })
     }
 
     /// The same surface marched as `marching` says.
@@ -150,7 +166,7 @@ impl Implicit {
         let inside = v.is_some_and(|v| v < 0.0);
         // φ is constant until the ray meets the support of some part of the field
         let skip = |from: f64| self.field.support_entry(o, unit, from * speed, leave * speed).map(|s| (s / speed).max(from));
-        if self.marching == Marching::Segment {
+        if self.marching == Marching::Segment && !self.distance_only {
             match skip(t) {
                 Some(entry) => t = entry,
                 None => return (None, cost(evals, iterations)),
@@ -159,15 +175,15 @@ impl Implicit {
         // the candidate segment's length in t: the first an eighth of the ray's span in the box
         // (a box of the whole span would gather the slopes of every primitive along it: a step too
         // small and costly); with a global bound, the whole span
-        let mut segment = match self.marching {
-            Marching::Segment => ((leave - t) / 8.0).max(self.tolerance / speed),
-            Marching::Sphere => f64::INFINITY,
-        };
+        // (with one bound for the whole ray, no segment to fit it to)
+        let local = self.marching == Marching::Segment && !self.distance_only;
+        let mut segment = if local { ((leave - t) / 8.0).max(self.tolerance / speed) } else { f64::INFINITY };
         while t < leave && iterations < MAX_STEPS {
             iterations += 1;
             let end = (t + segment).min(leave);
             // the slope along the segment (arc length s = t · speed), per unit of t
             let slope = match self.marching {
+                Marching::Segment if self.distance_only => speed,
                 Marching::Segment => self.field.directional_slope_bound(o, unit, t * speed, end * speed) * speed,
                 Marching::Sphere => self.global_slope * speed,
             };
@@ -206,7 +222,9 @@ impl Implicit {
                 let (root, refinements) = self.refine(&at, (t, v_t), (next, w));
                 return (self.hit(at(root), root, d), cost(evals + refinements, iterations + refinements));
             }
-            segment = if grow { 2.0 * segment } else { (2.0 * (next - t)).max(self.tolerance / speed) };
+            if local {
+                segment = if grow { 2.0 * segment } else { (2.0 * (next - t)).max(self.tolerance / speed) };
+            }
             (t, v) = (next, Some(w));
         }
         (None, cost(evals, iterations))
