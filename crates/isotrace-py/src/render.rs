@@ -5,7 +5,7 @@
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use isotrace_render::{Counters, Film, Implicit, Integrator, MarchCost, Marching, RenderSettings, render_samples};
+use isotrace_render::{Counters, Implicit, Integrator, MarchCost, Marching, RenderSettings, render_counted};
 use rayon::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::atomic::Ordering;
@@ -28,9 +28,9 @@ fn render_scene_of(scene: &Bound<'_, PyAny>) -> PyResult<isotrace_render::Scene>
 /// Renders `scene` (a built-in render scene's name such as "cornell", a scene file's path, or a
 /// loaded `isotrace.Scene`, either with a `[render]` section) at `width` × `height` with `spp`
 /// jittered samples a pixel and at most `max_depth` path segments (None: no limit).
-#[pyfunction]
 /// With `stats`, returns `(image, {"samples": ..., "rays": ..., "seconds": ...})`: the pixel
 /// samples and rays (camera, bounce and shadow rays) traced and the wall-clock time.
+#[pyfunction]
 #[pyo3(signature = (scene, width = 256, height = 256, spp = 64, max_depth = Some(8), seed = 0, integrator = "path", stats = false))]
 #[allow(clippy::too_many_arguments)]
 pub fn render<'py>(
@@ -51,13 +51,7 @@ pub fn render<'py>(
     let settings = RenderSettings { width, height, spp, max_depth, seed, integrator };
     let counters = Counters::default();
     let start = std::time::Instant::now();
-    let film = py
-        .detach(|| {
-            settings.check()?;
-            let mut film = Film::new(width, height)?;
-            render_samples(&built, &settings, &mut film, spp, Some(&counters)).map(|()| film)
-        })
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let film = py.detach(|| render_counted(&built, &settings, Some(&counters))).map_err(|e| PyValueError::new_err(e.to_string()))?;
     let seconds = start.elapsed().as_secs_f64();
     let image = PyArray1::from_vec(py, film.image()).reshape([height as usize, width as usize, 3])?.into_any();
     if !stats {

@@ -53,7 +53,7 @@ pub use error::RenderError;
 pub use implicit::{Implicit, ImplicitHit, MarchCost, Marching};
 pub use integrator::Integrator;
 pub use material::Material;
-pub use render::{Counters, Film, RenderSettings, render, render_samples};
+pub use render::{Counters, Film, RenderSettings, render, render_counted, render_samples};
 pub use scene::{Object, Scene};
 pub use shape::{Cuboid, Quad, Rectangle, Shape, Sphere};
 pub use trimesh::TriangleMesh;

@@ -185,8 +185,13 @@ fn render_row_with(scene: &Scene, settings: &RenderSettings, y: u32, row: &mut [
 
 /// Renders the whole image at once: a film with `settings.spp` samples a pixel.
 pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<Film, RenderError> {
+    render_counted(scene, settings, None)
+}
+
+/// [`render`], adding each row's samples and rays to `counters` when given.
+pub fn render_counted(scene: &Scene, settings: &RenderSettings, counters: Option<&Counters>) -> Result<Film, RenderError> {
     settings.check()?;
     let mut film = Film::new(settings.width, settings.height)?;
-    render_samples(scene, settings, &mut film, settings.spp, None)?;
+    render_samples(scene, settings, &mut film, settings.spp, counters)?;
     Ok(film)
 }
