@@ -12,7 +12,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use isotrace_render::output::{read_checkpoint, write_checkpoint, write_image};
 use isotrace_render::{Counters, Film, Integrator, RenderSettings, render_samples};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
@@ -77,32 +77,6 @@ fn description(args: &RenderArgs, settings: &RenderSettings) -> String {
     )
 }
 
-/// Reads a little-endian float32 .npy array of shape (h, w, 3).
-pub fn read_npy_rgb(path: &Path) -> Result<(usize, usize, Vec<f32>), String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let bad = |what: &str| format!("{}: {what}", path.display());
-    if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
-        return Err(bad("not a .npy file"));
-    }
-    let (header_len, start) = if bytes[6] == 1 {
-        (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10)
-    } else {
-        (u32::from_le_bytes(bytes[8..12].try_into().map_err(|_| bad("truncated"))?) as usize, 12)
-    };
-    let header = std::str::from_utf8(bytes.get(start..start + header_len).ok_or_else(|| bad("truncated"))?).map_err(|_| bad("bad header"))?;
-    if !header.contains("'<f4'") || header.contains("'fortran_order': True") {
-        return Err(bad("expected little-endian float32 in C order"));
-    }
-    let shape = header.split("'shape':").nth(1).and_then(|s| s.split(['(', ')']).nth(1)).ok_or_else(|| bad("no shape"))?;
-    let dims: Vec<usize> = shape.split(',').filter(|s| !s.trim().is_empty()).map(|s| s.trim().parse().map_err(|_| bad("bad shape"))).collect::<Result<_, _>>()?;
-    let [h, w, 3] = dims[..] else { return Err(bad(&format!("expected shape (H, W, 3), got {dims:?}"))) };
-    let data = &bytes[start + header_len..];
-    if data.len() != h * w * 3 * 4 {
-        return Err(bad("the data does not match the shape"));
-    }
-    Ok((h, w, data.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes"))).collect()))
-}
-
 /// Runs `isotrace render`.
 pub fn run(args: &RenderArgs) -> Result<(), String> {
     let scene = isotrace_scene::load_render_scene(&args.scene).map_err(|e| e.to_string())?;
@@ -122,7 +96,7 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
     if !matches!(extension.as_deref(), Some("png" | "exr")) {
         return Err(format!("{}: the output must be a .png or an .exr file", args.output.display()));
     }
-    let reference = args.reference.as_deref().map(read_npy_rgb).transpose()?;
+    let reference = args.reference.as_deref().map(isotrace_render::output::read_npy_rgb).transpose().map_err(|e| e.to_string())?;
     if let Some((h, w, _)) = &reference
         && (*w, *h) != (args.width as usize, args.height as usize)
     {

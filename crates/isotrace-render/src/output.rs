@@ -8,7 +8,8 @@
 //! function (IEC 61966-2-1). A checkpoint is little-endian: the magic `ISOTRACE-FILM-1\n`, the
 //! width, height and sample count (`u32`), the length and bytes of the caller's description of
 //! what is being rendered (compared on resume, so a checkpoint cannot continue a different
-//! render), then the per-pixel sums as `f64`.
+//! render), then the per-pixel sums as `f64`. Reference images are read from numpy's `.npy`
+//! (version 1 or 2 headers, little-endian float32 in C order).
 
 use crate::RenderError;
 use crate::render::Film;
@@ -119,6 +120,33 @@ pub fn read_checkpoint(path: &Path, width: u32, height: u32, description: &str) 
     Ok(Film { width: w, height: h, sums, samples })
 }
 
+/// Reads a little-endian float32 .npy array of shape (h, w, 3) (a reference image): its height,
+/// width and values; the error names the file and what is wrong with it.
+pub fn read_npy_rgb(path: &Path) -> Result<(usize, usize, Vec<f32>), RenderError> {
+    let bytes = std::fs::read(path).map_err(|e| RenderError::Io(format!("{}: {e}", path.display())))?;
+    let bad = |what: &str| RenderError::Io(format!("{}: {what}", path.display()));
+    if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
+        return Err(bad("not a .npy file"));
+    }
+    let (header_len, start) = if bytes[6] == 1 {
+        (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10)
+    } else {
+        (u32::from_le_bytes(bytes[8..12].try_into().map_err(|_| bad("truncated"))?) as usize, 12)
+    };
+    let header = std::str::from_utf8(bytes.get(start..start + header_len).ok_or_else(|| bad("truncated"))?).map_err(|_| bad("bad header"))?;
+    if !header.contains("'<f4'") || header.contains("'fortran_order': True") {
+        return Err(bad("expected little-endian float32 in C order"));
+    }
+    let shape = header.split("'shape':").nth(1).and_then(|s| s.split(['(', ')']).nth(1)).ok_or_else(|| bad("no shape"))?;
+    let dims: Vec<usize> = shape.split(',').filter(|s| !s.trim().is_empty()).map(|s| s.trim().parse().map_err(|_| bad("bad shape"))).collect::<Result<_, _>>()?;
+    let [h, w, 3] = dims[..] else { return Err(bad(&format!("expected shape (H, W, 3), got {dims:?}"))) };
+    let data = &bytes[start + header_len..];
+    if data.len() != h * w * 3 * 4 {
+        return Err(bad("the data does not match the shape"));
+    }
+    Ok((h, w, data.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes"))).collect()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -129,6 +157,43 @@ mod tests {
         assert!((srgb_encode(1.0) - 1.0).abs() < 1e-6);
         assert!((srgb_encode(0.18) - 0.4613).abs() < 1e-3);
         assert_eq!(to_srgb8(&[2.0, -1.0, f32::NAN]), vec![255, 0, 0]);
+    }
+
+    /// A version-1 .npy file of `shape` and `values` (`descr` its dtype).
+    fn npy(descr: &str, shape: &str, values: &[f32]) -> Vec<u8> {
+        let mut header = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}");
+        while (10 + header.len() + 1) % 64 != 0 {
+            header.push(' ');
+        }
+        header.push('\n');
+        let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
+        bytes.extend((header.len() as u16).to_le_bytes());
+        bytes.extend(header.as_bytes());
+        bytes.extend(values.iter().flat_map(|v| v.to_le_bytes()));
+        bytes
+    }
+
+    #[test]
+    fn npy_references_are_read_and_bad_ones_named() {
+        let dir = std::env::temp_dir().join(format!("isotrace-npy-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let good = dir.join("good.npy");
+        let values: Vec<f32> = (0..12).map(|k| k as f32 * 0.5).collect();
+        std::fs::write(&good, npy("<f4", "(2, 2, 3)", &values)).unwrap();
+        assert_eq!(read_npy_rgb(&good).unwrap(), (2, 2, values.clone()));
+        for (name, bytes, why) in [
+            ("f8.npy", npy("<f8", "(2, 2, 3)", &values), "float32"),
+            ("gray.npy", npy("<f4", "(2, 6)", &values), "shape"),
+            ("short.npy", npy("<f4", "(2, 3, 3)", &values), "does not match"),
+            ("text.npy", b"not numpy at all".to_vec(), "not a .npy"),
+        ] {
+            let path = dir.join(name);
+            std::fs::write(&path, bytes).unwrap();
+            let err = read_npy_rgb(&path).unwrap_err().to_string();
+            assert!(err.contains(name) && err.contains(why), "{name}: {err}");
+        }
+        assert!(read_npy_rgb(&dir.join("absent.npy")).unwrap_err().to_string().contains("absent.npy"));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -147,7 +147,7 @@ impl BoxGroup {
             let inv = 1.0 / ld;
             let (a, b) = ((-1.0 - lo) * inv, (1.0 - lo) * inv);
             // (NaN: the ray runs in the slab's plane)
-            let clean = a == a && b == b;
+            let clean = !a.is_nan() && !b.is_nan();
             near[i] = if !clean { f32::NEG_INFINITY } else if a < b { a } else { b };
             far[i] = if !clean { f32::INFINITY } else if a < b { b } else { a };
             local[i] = ld;
@@ -243,8 +243,8 @@ impl Flat {
                 for (lane, (object, c)) in chunk.iter().enumerate() {
                     let (linear, translation, normals) = c.slab_frame();
                     for i in 0..3 {
-                        for j in 0..3 {
-                            g.linear[i][j][lane] = linear[i][j];
+                        for (j, &coefficient) in linear[i].iter().enumerate() {
+                            g.linear[i][j][lane] = coefficient;
                         }
                         g.translation[i][lane] = translation[i];
                     }

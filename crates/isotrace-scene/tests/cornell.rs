@@ -47,13 +47,12 @@ fn the_built_in_cornell_box_is_mitsubas() {
     assert_eq!(shapes, CORNELL_SHAPES.len());
 }
 
-/// A little-endian float32 (256, 256, 3) .npy file's values.
+/// A float32 (256, 256, 3) .npy file's values (read by the renderer's reader, as the CLI's
+/// `--reference` reads it).
 fn read_reference(path: &std::path::Path) -> Vec<f32> {
-    let bytes = std::fs::read(path).unwrap();
-    let header = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
-    let text = std::str::from_utf8(&bytes[10..10 + header]).unwrap();
-    assert!(text.contains("'<f4'") && text.contains("(256, 256, 3)"), "{text}");
-    bytes[10 + header..].chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect()
+    let (h, w, values) = isotrace_render::output::read_npy_rgb(path).unwrap();
+    assert_eq!((h, w), (256, 256));
+    values
 }
 
 fn rmse(a: &[f32], b: &[f32]) -> f64 {
