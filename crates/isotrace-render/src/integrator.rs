@@ -116,8 +116,7 @@ fn path(scene: &Scene, mut ray: Ray, rng: &SampleRng, max_depth: Option<u32>, in
             break;
         }
         let material = object.material;
-        let [pick_light, lu, lv, lface] = rng.uniform4(depth, 0);
-        let [bu, bv, pick, survive] = rng.uniform4(depth, 1);
+        let ([pick_light, lu, lv, lface], [bu, bv, pick, survive]) = rng.uniform4x2(depth);
         // next-event estimation at non-specular vertices
         if use_light
             && !material.is_specular()

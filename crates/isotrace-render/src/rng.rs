@@ -40,6 +40,27 @@ pub fn philox4x32(counter: [u32; 4], key: [u32; 2]) -> [u32; 4] {
     c
 }
 
+/// Philox4x32-10 of two counters under one key at once: the same words as two calls of
+/// [`philox4x32`], computed side by side so that each round's four multiplications can go to one
+/// SIMD multiply (and the two blocks' chains overlap).
+#[inline(always)]
+pub fn philox4x32x2(a: [u32; 4], b: [u32; 4], key: [u32; 2]) -> ([u32; 4], [u32; 4]) {
+    let (mut c, mut k) = ([a, b], key);
+    for round in 0..10 {
+        if round > 0 {
+            k = [k[0].wrapping_add(W0), k[1].wrapping_add(W1)];
+        }
+        let mut next = [[0u32; 4]; 2];
+        for (n, c) in next.iter_mut().zip(&c) {
+            let (hi0, lo0) = mulhilo(M0, c[0]);
+            let (hi1, lo1) = mulhilo(M1, c[2]);
+            *n = [hi1 ^ c[1] ^ k[0], lo1, hi0 ^ c[3] ^ k[1], lo0];
+        }
+        c = next;
+    }
+    (c[0], c[1])
+}
+
 /// A 32-bit word as a float in `[0, 1)`: its top 24 bits over 2²⁴, so every value is exact and the
 /// largest is `1 − 2⁻²⁴`.
 #[inline(always)]
@@ -67,6 +88,14 @@ impl SampleRng {
         philox4x32([self.sample, bounce, slot, 0], self.key).map(unit_float)
     }
 
+    /// The draws of slots 0 and 1 at bounce `bounce` at once: `(uniform4(bounce, 0),
+    /// uniform4(bounce, 1))`, the same numbers.
+    #[inline]
+    pub fn uniform4x2(&self, bounce: u32) -> ([f32; 4], [f32; 4]) {
+        let (a, b) = philox4x32x2([self.sample, bounce, 0, 0], [self.sample, bounce, 1, 0], self.key);
+        (a.map(unit_float), b.map(unit_float))
+    }
+
     /// Four raw 32-bit words for draw `slot` at bounce `bounce`.
     #[inline]
     pub fn bits4(&self, bounce: u32, slot: u32) -> [u32; 4] {
@@ -87,6 +116,23 @@ mod tests {
             philox4x32([0x243f_6a88, 0x85a3_08d3, 0x1319_8a2e, 0x0370_7344], [0xa409_3822, 0x299f_31d0]),
             [0xd16c_fe09, 0x94fd_cceb, 0x5001_e420, 0x2412_6ea1]
         );
+    }
+
+    #[test]
+    fn two_blocks_at_once_are_two_blocks() {
+        let mut x = 0x1234_5678u32;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            x
+        };
+        for _ in 0..1000 {
+            let (a, b, key) = ([next(), next(), next(), next()], [next(), next(), next(), next()], [next(), next()]);
+            assert_eq!(philox4x32x2(a, b, key), (philox4x32(a, key), philox4x32(b, key)));
+        }
+        let rng = SampleRng::new(3, 77, 5);
+        assert_eq!(rng.uniform4x2(2), (rng.uniform4(2, 0), rng.uniform4(2, 1)));
     }
 
     #[test]
