@@ -170,14 +170,32 @@ impl BoxGroup {
         out
     }
 
-    /// The outward normal where lane `k`'s hit at `t` is (the face of the plane that gave `t`).
-    fn normal(&self, k: usize, o: [f32; 3], d: [f32; 3], tmin: f32) -> Vec3 {
-        let (near, far, local) = self.slabs(k, o, d);
-        let (tn, tf) = entry_exit(near, far);
-        // entering: the face against the direction; leaving: the face along it
-        let (planes, t, sign) = if tn > tmin { (near, tn, -1.0) } else { (far, tf, 1.0) };
-        let axis = if planes[0] == t { 0 } else if planes[1] == t { 1 } else { 2 };
-        self.normals[k][axis] * (sign * local[axis].signum())
+    /// [`BoxGroup::hits`] with each lane's face: `2 · axis + 1` for the `+axis` face, `2 · axis`
+    /// for the `−axis` one (the face of the plane that gave the hit: against the direction where
+    /// the ray enters, along it where it leaves), found lane-wise with the hits.
+    #[inline(always)]
+    fn hits_and_faces(&self, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32) -> ([f32; BOX_LANES], [u32; BOX_LANES]) {
+        let (mut out, mut faces) = ([0.0f32; BOX_LANES], [0u32; BOX_LANES]);
+        for k in 0..BOX_LANES {
+            let (near, far, local) = self.slabs(k, o, d);
+            let (tn, tf) = entry_exit(near, far);
+            let entering = tn > tmin;
+            let (planes, t) = if entering { (near, tn) } else { (far, tf) };
+            out[k] = if tn <= tf && t > tmin && t <= tmax { t } else { f32::INFINITY };
+            let (on_x, on_y) = (planes[0] == t, planes[1] == t);
+            let axis = if on_x { 0 } else if on_y { 1 } else { 2 };
+            let along = if on_x { local[0] } else if on_y { local[1] } else { local[2] };
+            let plus = if entering { along < 0.0 } else { along > 0.0 };
+            faces[k] = 2 * axis + u32::from(plus);
+        }
+        (out, faces)
+    }
+
+    /// The outward unit normal of lane `k`'s face `face` (as [`BoxGroup::hits_and_faces`] names it).
+    #[inline(always)]
+    fn normal(&self, k: usize, face: u32) -> Vec3 {
+        let n = self.normals[k][(face / 2) as usize];
+        if face % 2 == 1 { n } else { -n }
     }
 }
 
@@ -381,7 +399,7 @@ impl Scene {
                     }
                 }
                 for g in &self.flat.boxes {
-                    let t = g.hits(o, d, ray.tmin, tmax);
+                    let (t, faces) = g.hits_and_faces(o, d, ray.tmin, tmax);
                     let (mut lane, mut nearest) = (0, t[0]);
                     for (k, &x) in t.iter().enumerate().skip(1) {
                         if x < nearest {
@@ -390,7 +408,7 @@ impl Scene {
                     }
                     if nearest < f32::INFINITY {
                         tmax = nearest;
-                        best = Some((g.object[lane], ShapeHit { t: nearest, normal: g.normal(lane, o, d, ray.tmin) }));
+                        best = Some((g.object[lane], ShapeHit { t: nearest, normal: g.normal(lane, faces[lane]) }));
                     }
                 }
                 let mut r = Ray { tmax, ..*ray };
