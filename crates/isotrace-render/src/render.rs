@@ -1,7 +1,7 @@
 //! The render loop and the film: pixels in parallel rows, each pixel's samples in order.
 //!
 //! A pixel's sample `s` takes its position in the pixel from a jittered stratum
-//! ([`crate::sampling::pixel_stratum`]) and every random number from the counter-based generator
+//! ([`crate::sampling::pixel_stratum`], its constants computed once a row by [`crate::sampling::Strata`]) and every random number from the counter-based generator
 //! keyed by (pixel, seed) and counted by (sample, bounce, slot) ([`crate::rng`]). Each pixel's
 //! samples are added to its running sum (in `f64`) in the order of `s`, by one thread, so the image
 //! is the same bit for bit for any number of threads, and rendering samples `0..k` and later
@@ -11,7 +11,7 @@
 use crate::RenderError;
 use crate::integrator::{CAMERA_BOUNCE, Integrator, radiance};
 use crate::rng::SampleRng;
-use crate::sampling::pixel_stratum;
+use crate::sampling::Strata;
 use crate::scene::Scene;
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
@@ -163,13 +163,14 @@ unsafe fn render_row_avx2(scene: &Scene, settings: &RenderSettings, y: u32, row:
 fn render_row_with(scene: &Scene, settings: &RenderSettings, y: u32, row: &mut [[f64; 3]], samples: std::ops::Range<u32>) -> u64 {
     let (width, height) = (settings.width, settings.height);
     let camera = scene.camera.film(width, height);
+    let strata = Strata::new(settings.spp);
     let mut rays = 0u64;
     for (x, sum) in row.iter_mut().enumerate() {
         let pixel = y * width + x as u32;
         for s in samples.clone() {
             let rng = SampleRng::new(settings.seed, pixel, s);
             let [jx, jy, _, _] = rng.uniform4(CAMERA_BOUNCE, 0);
-            let offset = pixel_stratum(s, settings.spp, pixel ^ settings.seed.rotate_left(16), Vec2::new(jx, jy));
+            let offset = strata.position(s, pixel ^ settings.seed.rotate_left(16), Vec2::new(jx, jy));
             let ray = camera.ray(Vec2::new(x as f32, y as f32) + offset);
             let (l, traced) = radiance(scene, ray, &rng, settings.max_depth, settings.integrator);
             rays += u64::from(traced);

@@ -62,24 +62,43 @@ pub fn power_heuristic(a: f32, b: f32) -> f32 {
 /// odd numbers, xor with a right shift of itself), walked until it lands below `n`.
 #[inline]
 pub fn permute(i: u32, n: u32, key: u32) -> u32 {
-    debug_assert!(i < n);
-    if n <= 1 {
-        return 0;
+    Permutation::new(n).apply(i, key)
+}
+
+/// The size-dependent constants of [`permute`] for one `n`, computed once for many draws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Permutation {
+    n: u32,
+    mask: u32,
+    half: u32,
+}
+
+impl Permutation {
+    fn new(n: u32) -> Self {
+        let bits = 32 - n.saturating_sub(1).leading_zeros();
+        let mask = if bits == 32 { u32::MAX } else { (1 << bits) - 1 };
+        Self { n, mask, half: bits.div_ceil(2) }
     }
-    let bits = 32 - (n - 1).leading_zeros();
-    let mask = if bits == 32 { u32::MAX } else { (1 << bits) - 1 };
-    let half = bits.div_ceil(2);
-    let mut x = i;
-    loop {
-        x ^= key & mask;
-        x = x.wrapping_mul(0x9E37_79B1) & mask;
-        x ^= x >> half;
-        x = x.wrapping_mul((0x85EB_CA77 ^ key) | 1) & mask;
-        x ^= x >> 1;
-        x = x.wrapping_mul(0xC2B2_AE3D) & mask;
-        x ^= x >> half;
-        if x < n {
-            return x;
+
+    #[inline(always)]
+    fn apply(&self, i: u32, key: u32) -> u32 {
+        debug_assert!(i < self.n);
+        if self.n <= 1 {
+            return 0;
+        }
+        let (mask, half) = (self.mask, self.half);
+        let mut x = i;
+        loop {
+            x ^= key & mask;
+            x = x.wrapping_mul(0x9E37_79B1) & mask;
+            x ^= x >> half;
+            x = x.wrapping_mul((0x85EB_CA77 ^ key) | 1) & mask;
+            x ^= x >> 1;
+            x = x.wrapping_mul(0xC2B2_AE3D) & mask;
+            x ^= x >> half;
+            if x < self.n {
+                return x;
+            }
         }
     }
 }
@@ -90,12 +109,36 @@ pub fn permute(i: u32, n: u32, key: u32) -> u32 {
 /// unbiased box filter) and a square `spp` fills every stratum once (jittered sampling).
 #[inline]
 pub fn pixel_stratum(sample: u32, spp: u32, key: u32, jitter: Vec2) -> Vec2 {
-    let columns = spp.isqrt() + u32::from(spp.isqrt() * spp.isqrt() < spp);
-    let rows = spp.div_ceil(columns);
-    let strata = columns * rows;
-    let s = permute(sample % strata, strata, key);
-    let cell = Vec2::new((s % columns) as f32, (s / columns) as f32);
-    ((cell + jitter) / Vec2::new(columns as f32, rows as f32)).min(Vec2::splat(1.0 - f32::EPSILON / 2.0))
+    Strata::new(spp).position(sample, key, jitter)
+}
+
+/// The strata of [`pixel_stratum`] for one sample count, computed once for many samples (the
+/// same positions).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Strata {
+    columns: u32,
+    size: Vec2,
+    permutation: Permutation,
+}
+
+impl Strata {
+    /// The strata of `spp` samples a pixel.
+    pub fn new(spp: u32) -> Self {
+        let root = spp.isqrt();
+        let columns = (root + u32::from(root * root < spp)).max(1);
+        let rows = spp.div_ceil(columns).max(1);
+        Self { columns, size: Vec2::new(columns as f32, rows as f32), permutation: Permutation::new(columns * rows) }
+    }
+
+    /// The position of sample `sample` in the pixel keyed by `key`, jittered in its stratum by
+    /// `jitter` in `[0, 1)²`.
+    #[inline(always)]
+    pub fn position(&self, sample: u32, key: u32, jitter: Vec2) -> Vec2 {
+        let strata = self.permutation.n;
+        let s = self.permutation.apply(if sample < strata { sample } else { sample % strata }, key);
+        let cell = Vec2::new((s % self.columns) as f32, (s / self.columns) as f32);
+        ((cell + jitter) / self.size).min(Vec2::splat(1.0 - f32::EPSILON / 2.0))
+    }
 }
 
 #[cfg(test)]
