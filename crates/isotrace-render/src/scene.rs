@@ -439,10 +439,27 @@ impl Scene {
                 })
                 .is_some(),
             None => {
+                // (plain loops: the iterator adaptors' closures were not inlined into the caller,
+                // so they ran without its AVX2 and FMA)
                 let (o, d) = (ray.origin.to_array(), ray.direction.to_array());
-                self.flat.boxes.iter().any(|g| g.hits(o, d, ray.tmin, ray.tmax).iter().any(|&t| t < f32::INFINITY))
-                    || self.flat.groups.iter().any(|g| g.hits(o, d, ray.tmin, ray.tmax).iter().any(|&t| t < f32::INFINITY))
-                    || self.flat.others.iter().any(|&k| self.objects[k as usize].shape.occludes(ray))
+                for g in &self.flat.boxes {
+                    let t = g.hits(o, d, ray.tmin, ray.tmax);
+                    if t.iter().fold(f32::INFINITY, |a, &b| a.min(b)) < f32::INFINITY {
+                        return true;
+                    }
+                }
+                for g in &self.flat.groups {
+                    let t = g.hits(o, d, ray.tmin, ray.tmax);
+                    if t.iter().fold(f32::INFINITY, |a, &b| a.min(b)) < f32::INFINITY {
+                        return true;
+                    }
+                }
+                for &k in &self.flat.others {
+                    if self.objects[k as usize].shape.occludes(ray) {
+                        return true;
+                    }
+                }
+                false
             }
         }
     }
