@@ -5,7 +5,7 @@
 //! Guibas 1995).
 
 use glam::{Vec2, Vec3};
-use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+use std::f32::consts::{FRAC_PI_4, PI};
 
 /// Two unit vectors completing the unit vector `n` to a right-handed orthonormal basis, without a
 /// branch on the direction except the sign of `n.z` (Duff et al. 2017).
@@ -25,8 +25,26 @@ pub fn concentric_disk(u: Vec2) -> Vec2 {
     if p == Vec2::ZERO {
         return Vec2::ZERO;
     }
-    let (r, theta) = if p.x.abs() > p.y.abs() { (p.x, FRAC_PI_4 * (p.y / p.x)) } else { (p.y, FRAC_PI_2 - FRAC_PI_4 * (p.x / p.y)) };
-    r * Vec2::new(theta.cos(), theta.sin())
+    // θ = π/4 · y/x, or π/2 − π/4 · x/y (whose cosine and sine are the sine and cosine of π/4 ·
+    // x/y): one angle within ±π/4 either way
+    if p.x.abs() > p.y.abs() {
+        let (sin, cos) = sin_cos_quarter(FRAC_PI_4 * (p.y / p.x));
+        p.x * Vec2::new(cos, sin)
+    } else {
+        let (sin, cos) = sin_cos_quarter(FRAC_PI_4 * (p.x / p.y));
+        p.y * Vec2::new(sin, cos)
+    }
+}
+
+/// The sine and cosine of `x` in `[−π/4, π/4]` by their Taylor series to `x⁹` and `x¹⁰` (the
+/// remainders, below `2·10⁻⁹` there, are far under single precision's rounding), inline: no call
+/// to the math library, whose calling convention spills every vector register in the caller.
+#[inline(always)]
+pub fn sin_cos_quarter(x: f32) -> (f32, f32) {
+    let x2 = x * x;
+    let sin = x * (1.0 + x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362_880.0)))));
+    let cos = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40_320.0 + x2 * (-1.0 / 3_628_800.0)))));
+    (sin, cos)
 }
 
 /// A cosine-weighted direction about `+z` (density `cos θ / π`), from `u` in `[0, 1)²`.
@@ -144,6 +162,24 @@ impl Strata {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_quarter_sine_and_cosine_are_single_precision() {
+        let mut worst = 0.0f64;
+        for k in 0..=100_000 {
+            let x = (k as f32 / 100_000.0 * 2.0 - 1.0) * FRAC_PI_4;
+            let (s, c) = sin_cos_quarter(x);
+            let xd = f64::from(x);
+            worst = worst.max((f64::from(s) - xd.sin()).abs()).max((f64::from(c) - xd.cos()).abs());
+        }
+        assert!(worst < 2.5e-7, "{worst}");
+        // the disk's points keep their radius
+        for &u in &[Vec2::new(0.9, 0.3), Vec2::new(0.2, 0.95), Vec2::new(0.51, 0.5), Vec2::new(0.0, 0.0)] {
+            let p = 2.0 * u - Vec2::ONE;
+            let r = p.x.abs().max(p.y.abs());
+            assert!((concentric_disk(u).length() - r).abs() < 1e-6, "{u}");
+        }
+    }
 
     #[test]
     fn the_basis_is_orthonormal_and_right_handed() {
