@@ -482,7 +482,7 @@ impl Scene {
         if count == 0 {
             return None;
         }
-        let k = ((u[0] * count as f32) as usize).min(count - 1);
+        let k = if count == 1 { 0 } else { ((u[0] * count as f32) as usize).min(count - 1) };
         let object = &self.objects[self.lights[k] as usize];
         if let Shape::Sphere(sphere) = &object.shape
             && let Some(cone) = SphereCone::seen_from(sphere, from)
