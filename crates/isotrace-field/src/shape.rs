@@ -62,6 +62,7 @@ pub enum Shape {
 }
 
 /// The signed distance of a 2D box of half size `h` and its gradient.
+#[inline(always)]
 fn box2(p: DVec2, h: DVec2) -> (f64, DVec2) {
     let q = p.abs() - h;
     let outside = q.max(DVec2::ZERO);
@@ -78,6 +79,7 @@ fn box2(p: DVec2, h: DVec2) -> (f64, DVec2) {
 }
 
 /// The signed distance of a 3D box of half size `h` and its gradient.
+#[inline(always)]
 fn box3(p: DVec3, h: DVec3) -> (f64, DVec3) {
     let q = p.abs() - h;
     let outside = q.max(DVec3::ZERO);
@@ -96,18 +98,22 @@ fn box3(p: DVec3, h: DVec3) -> (f64, DVec3) {
 }
 
 /// `v / |v|`, or `fallback` for a zero vector.
+#[inline(always)]
 fn unit_or(v: DVec3, fallback: DVec3) -> DVec3 {
     let l = v.length();
     if l > 0.0 { v / l } else { fallback }
 }
 
 impl Shape {
-    /// The signed distance at `p`.
+    /// The signed distance at `p` (the gradient's arithmetic, inlined and unused, is dropped by the
+    /// compiler).
+    #[inline]
     pub fn value(&self, p: Point3) -> f64 {
         self.value_and_gradient(p).0
     }
 
     /// The signed distance and its gradient (unit length almost everywhere) at `p`.
+    #[inline(always)]
     pub fn value_and_gradient(&self, p: Point3) -> (f64, Vector3) {
         match *self {
             Shape::Sphere { radius } => (p.length() - radius, unit_or(p, DVec3::Y)),

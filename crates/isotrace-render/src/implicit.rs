@@ -27,7 +27,10 @@
 //!   to it, and no evaluation more); a wider bracket is first narrowed by the Illinois method.
 //!
 //! A field of distance shapes only (no blobby sum; their Booleans and similarities keep the
-//! slope at most 1) is marched with the bound 1 over the whole ray, without asking the field.
+//! slope at most 1) is marched with the bound 1 over the whole ray, without asking the field, and
+//! over-relaxed (Keinert et al. 2014, "Enhanced sphere tracing"): a step of 1.2 times the safe one
+//! is kept where the balls |φ| around its two ends cover it, and the first that fails ends the
+//! relaxation for that ray.
 //! φ is evaluated only where a step needs it: a ray entering the box starts outside the solid.
 //! [`Marching::Sphere`] marches with one global Lipschitz constant instead (plain sphere tracing,
 //! the baseline of `trace1001`).
@@ -45,6 +48,12 @@ use isotrace_geom::{Aabb, Point3, Ray, Vector3};
 /// The most march iterations a ray may take (a budget against pathological fields, never reached by
 /// sound bounds on ordinary scenes).
 pub const MAX_STEPS: u32 = 100_000;
+
+/// The over-relaxation factor ω of sphere tracing on distance fields (Keinert et al. 2014). On
+/// random rays at the `csg-part` field: 16.6 evaluations a ray without, 15.1 at 1.2, 16.2 at 1.4,
+/// 16.9 at 1.6 (a failed try costs an evaluation and ends the relaxation for the ray; trying
+/// again after each failure cost more).
+const RELAXATION: f64 = 1.2;
 
 /// What a march spent.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -178,6 +187,7 @@ impl Implicit {
         // (with one bound for the whole ray, no segment to fit it to)
         let local = self.marching == Marching::Segment && !self.distance_only;
         let mut segment = if local { ((leave - t) / 8.0).max(self.tolerance / speed) } else { f64::INFINITY };
+        let mut relaxed = self.marching == Marching::Segment && self.distance_only;
         while t < leave && iterations < MAX_STEPS {
             iterations += 1;
             let end = (t + segment).min(leave);
@@ -216,6 +226,22 @@ impl Implicit {
                 // within the tolerance of the surface: probe one tolerance ahead
                 ((t + self.tolerance / speed).min(leave), false)
             };
+            // over-relaxed sphere tracing (Keinert et al. 2014) on distance fields: a step of ω
+            // times the safe one, kept where the two ends' balls cover it (then no root lies
+            // between) and its end is on the same side; at the first failure the ray goes on
+            // with plain steps
+            if relaxed && !grow && safe * speed > self.tolerance {
+                let far = t + RELAXATION * safe;
+                if far < leave {
+                    let w = self.field.value(at(far));
+                    evals += 1;
+                    if ((w < 0.0) == inside && w != 0.0) && (v_t.abs() + w.abs()) / slope >= far - t {
+                        (t, v) = (far, Some(w));
+                        continue;
+                    }
+                    relaxed = false;
+                }
+            }
             let w = self.field.value(at(next));
             evals += 1;
             if (w < 0.0) != inside || w == 0.0 {
@@ -495,6 +521,40 @@ mod tests {
         // NaN and zero-length rays hit nothing
         assert!(ball.intersect(&Ray::new(Vec3::new(f32::NAN, 0.0, 0.0), Vec3::X)).0.is_none());
         assert!(ball.intersect(&Ray::new(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO)).0.is_none());
+    }
+
+    /// The over-relaxed march of distance fields finds what dense sampling finds, on random rays at
+    /// a smoothly blended part with holes (thin walls, concave corners).
+    #[test]
+    fn relaxed_distance_fields_agree_with_dense_sampling() {
+        let plate = Field::shape(Shape::RoundBox { half_extents: Vector3::new(1.0, 0.15, 0.8), rounding: 0.05 });
+        let hole = |x: f64| {
+            Field::shape(Shape::Cylinder { radius: 0.2, half_height: 1.0 })
+                .transformed(Transform { translation: Vector3::new(x, 0.0, 0.0), ..Transform::default() })
+        };
+        let ring = Field::shape(Shape::Torus { major: 0.5, minor: 0.08 })
+            .transformed(Transform { translation: Vector3::new(0.0, 0.25, 0.0), ..Transform::default() });
+        let field = plate.difference(hole(-0.5), 0.0).difference(hole(0.5), 0.05).union(ring, 0.1);
+        let surface = Implicit::new(field.clone()).unwrap();
+        assert!(surface.distance_only);
+        let bounds = surface.bounds();
+        let mut rng = Lcg(9);
+        let mut hits = 0;
+        for _ in 0..600 {
+            let o = Vec3::new(rng.range(-3.0, 3.0) as f32, rng.range(-3.0, 3.0) as f32, rng.range(-3.0, 3.0) as f32);
+            let target = Vec3::new(rng.range(-1.1, 1.1) as f32, rng.range(-0.4, 0.4) as f32, rng.range(-0.9, 0.9) as f32);
+            let ray = Ray::new(o, target - o);
+            let (got, _) = surface.intersect(&ray);
+            match (dense(&field, &bounds, &ray, 20_000), got) {
+                (None, None) => {}
+                (Some(w), Some(g)) => {
+                    assert!((w - g.t).abs() <= 1e-5 * w.abs().max(1.0), "{ray:?}: {w} vs {}", g.t);
+                    hits += 1;
+                }
+                (w, g) => panic!("{ray:?}: dense sampling {w:?}, marching {g:?}"),
+            }
+        }
+        assert!(hits > 150, "{hits}");
     }
 
     #[test]
