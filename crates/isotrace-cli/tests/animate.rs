@@ -2,24 +2,16 @@
 //! of the expected size, the previews decode to one picture per frame, and mistakes are one clear
 //! line that leaves nothing behind.
 
+mod common;
+
+use common::{isotrace, text};
 use image::AnimationDecoder;
 use isotrace_mesh::Mesh;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn isotrace(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_isotrace")).args(args).current_dir(dir).output().expect("the binary runs")
-}
-
+/// A fresh scratch folder for one test.
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("isotrace-animate-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
+    common::scratch("animate", name)
 }
 
 fn names(dir: &Path) -> Vec<String> {

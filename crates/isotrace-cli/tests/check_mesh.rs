@@ -2,23 +2,14 @@
 //! pass (exit 0) with the right topology; a mesh with a hole, a non-manifold one and an
 //! inconsistently oriented one fail (exit 1); unreadable files give one error line (exit 1).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn isotrace(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_isotrace")).args(args).current_dir(dir).output().expect("the binary runs")
-}
+use common::{isotrace, text};
+use std::path::PathBuf;
 
 /// A fresh scratch folder for one test.
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("isotrace-check-mesh-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
+    common::scratch("check-mesh", name)
 }
 
 /// The value printed after `key` in a check-mesh report.

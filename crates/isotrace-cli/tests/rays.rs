@@ -2,18 +2,14 @@
 //! report's lines); unknown structures, bad qualities and meshes without triangles are refused
 //! with one error line (exit 1). `isotrace heatmap` writes a PNG of the traversal cost.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn isotrace(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_isotrace")).args(args).current_dir(dir).output().expect("the binary runs")
-}
+use common::{isotrace};
+use std::path::PathBuf;
 
+/// A fresh scratch folder for one test.
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("isotrace-rays-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::scratch("rays", name)
 }
 
 #[test]

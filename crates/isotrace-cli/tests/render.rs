@@ -1,22 +1,14 @@
 //! End-to-end tests of `isotrace render`: PNG and EXR out, a time-limited run checkpointed and
 //! resumed to the image of an uninterrupted one, and bad arguments refused with one line.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn isotrace(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_isotrace")).args(args).current_dir(dir).output().expect("the binary runs")
-}
+use common::{isotrace, text};
+use std::path::PathBuf;
 
+/// A fresh scratch folder for one test.
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("isotrace-render-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
+    common::scratch("render", name)
 }
 
 #[test]
