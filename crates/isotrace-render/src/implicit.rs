@@ -173,19 +173,20 @@ impl Implicit {
             v = Some(v0);
         }
         let inside = v.is_some_and(|v| v < 0.0);
+        // local bounds over candidate segments (segment tracing of a blobby field), or one bound
+        // for the whole ray (a distance field, or plain sphere tracing)
+        let local = self.marching == Marching::Segment && !self.distance_only;
         // φ is constant until the ray meets the support of some part of the field
         let skip = |from: f64| self.field.support_entry(o, unit, from * speed, leave * speed).map(|s| (s / speed).max(from));
-        if self.marching == Marching::Segment && !self.distance_only {
+        if local {
             match skip(t) {
                 Some(entry) => t = entry,
                 None => return (None, cost(evals, iterations)),
             }
         }
-        // the candidate segment's length in t: the first an eighth of the ray's span in the box
-        // (a box of the whole span would gather the slopes of every primitive along it: a step too
-        // small and costly); with a global bound, the whole span
-        // (with one bound for the whole ray, no segment to fit it to)
-        let local = self.marching == Marching::Segment && !self.distance_only;
+        // the candidate segment's length in t: the first an eighth of the ray's span in the box (a
+        // box of the whole span would gather the slopes of every primitive along it: a step too
+        // small and costly); with one bound for the whole ray, no segment to fit it to
         let mut segment = if local { ((leave - t) / 8.0).max(self.tolerance / speed) } else { f64::INFINITY };
         let mut relaxed = self.marching == Marching::Segment && self.distance_only;
         while t < leave && iterations < MAX_STEPS {

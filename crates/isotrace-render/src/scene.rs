@@ -210,7 +210,7 @@ fn entry_exit(near: [f32; 3], far: [f32; 3]) -> (f32, f32) {
 /// The nearest of the lanes' distances and its lane (the lowest among equals); `None` if all are
 /// infinite.
 #[inline(always)]
-fn nearest_lane(t: &[f32; LANES]) -> Option<(usize, f32)> {
+fn nearest_lane<const N: usize>(t: &[f32; N]) -> Option<(usize, f32)> {
     let mut nearest = f32::INFINITY;
     for &x in t {
         nearest = nearest.min(x);
@@ -400,13 +400,7 @@ impl Scene {
                 }
                 for g in &self.flat.boxes {
                     let (t, faces) = g.hits_and_faces(o, d, ray.tmin, tmax);
-                    let (mut lane, mut nearest) = (0, t[0]);
-                    for (k, &x) in t.iter().enumerate().skip(1) {
-                        if x < nearest {
-                            (lane, nearest) = (k, x);
-                        }
-                    }
-                    if nearest < f32::INFINITY {
+                    if let Some((lane, nearest)) = nearest_lane(&t) {
                         tmax = nearest;
                         best = Some((g.object[lane], ShapeHit { t: nearest, normal: g.normal(lane, faces[lane]) }));
                     }
