@@ -11,6 +11,8 @@
 //!   area lights on any shape; nearest hits, shadow rays and light sampling.
 //! - [`integrator`]: path tracing with next-event estimation, MIS and Russian roulette (and its two
 //!   single-technique halves), a direct-light preview, normals.
+//! - `packet`: the path tracer eight paths at a time on SIMD lanes, for scenes of diffuse
+//!   rectangles and cubes (the Cornell box's kind), with the scalar integrator's images bit for bit.
 //! - [`render`](mod@render), [`output`]: the film, the parallel render loop, PNG / EXR and checkpoints.
 //!
 //! ```
@@ -41,6 +43,7 @@ pub mod implicit;
 pub mod integrator;
 pub mod material;
 pub mod output;
+mod packet;
 pub mod render;
 pub mod rng;
 pub mod sampling;

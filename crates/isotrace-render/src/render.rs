@@ -10,6 +10,7 @@
 
 use crate::RenderError;
 use crate::integrator::{CAMERA_BOUNCE, Integrator, radiance};
+use crate::packet::Packets;
 use crate::rng::SampleRng;
 use crate::sampling::Strata;
 use crate::scene::Scene;
@@ -124,10 +125,22 @@ pub fn render_samples(
             film.width, film.height, settings.width, settings.height
         )));
     }
+    render_samples_with(scene, settings, film, count, counters, Packets::new(scene, settings.integrator, settings.max_depth).as_ref())
+}
+
+/// [`render_samples`] with the lane-wise path tracer of [`crate::packet`] when `packets` is given.
+pub(crate) fn render_samples_with(
+    scene: &Scene,
+    settings: &RenderSettings,
+    film: &mut Film,
+    count: u32,
+    counters: Option<&Counters>,
+    packets: Option<&Packets>,
+) -> Result<(), RenderError> {
     let (start, end) = (film.samples, film.samples.saturating_add(count));
     let width = settings.width;
     film.sums.par_chunks_mut(width as usize).enumerate().for_each(|(y, row)| {
-        let rays = render_row(scene, settings, y as u32, row, start..end);
+        let rays = render_row(scene, packets, settings, y as u32, row, start..end);
         if let Some(c) = counters {
             c.samples.fetch_add(u64::from(end - start) * u64::from(width), Ordering::Relaxed);
             c.rays.fetch_add(rays, Ordering::Relaxed);
@@ -140,22 +153,29 @@ pub fn render_samples(
 /// Adds the samples `samples` of every pixel of row `y` to `row`; returns the rays traced. Compiled
 /// for AVX2 and FMA too, chosen at run time (Rust never fuses a multiply and an add by itself, so
 /// both compile to the same arithmetic and the same image).
-fn render_row(scene: &Scene, settings: &RenderSettings, y: u32, row: &mut [[f64; 3]], samples: std::ops::Range<u32>) -> u64 {
+fn render_row(scene: &Scene, packets: Option<&Packets>, settings: &RenderSettings, y: u32, row: &mut [[f64; 3]], samples: std::ops::Range<u32>) -> u64 {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
         // SAFETY: the features were detected.
-        return unsafe { render_row_avx2(scene, settings, y, row, samples) };
+        return unsafe { render_row_avx2(scene, packets, settings, y, row, samples) };
     }
+    // (packets are only made where AVX2 is)
+    let _ = packets;
     render_row_with(scene, settings, y, row, samples)
 }
 
-/// [`render_row_with`] compiled for AVX2 and FMA.
+/// [`render_row_with`] compiled for AVX2 and FMA, or the lane-wise path tracer when `packets` is
+/// given.
 ///
 /// # Safety
 /// The CPU must support AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn render_row_avx2(scene: &Scene, settings: &RenderSettings, y: u32, row: &mut [[f64; 3]], samples: std::ops::Range<u32>) -> u64 {
+unsafe fn render_row_avx2(scene: &Scene, packets: Option<&Packets>, settings: &RenderSettings, y: u32, row: &mut [[f64; 3]], samples: std::ops::Range<u32>) -> u64 {
+    if let Some(p) = packets {
+        let camera = scene.camera.film(settings.width, settings.height);
+        return p.render_row(&camera, &Strata::new(settings.spp), settings.seed, (y, settings.width), row, samples);
+    }
     render_row_with(scene, settings, y, row, samples)
 }
 

@@ -12,11 +12,11 @@
 //! bumped by the Weyl constants between rounds; it passes BigCrush with a margin of three rounds.
 
 /// The Philox4x32 round multipliers.
-const M0: u32 = 0xD251_1F53;
-const M1: u32 = 0xCD9E_8D57;
+pub(crate) const M0: u32 = 0xD251_1F53;
+pub(crate) const M1: u32 = 0xCD9E_8D57;
 /// The Weyl sequence constants the key is bumped by each round (the golden ratio and √3 − 1).
-const W0: u32 = 0x9E37_79B9;
-const W1: u32 = 0xBB67_AE85;
+pub(crate) const W0: u32 = 0x9E37_79B9;
+pub(crate) const W1: u32 = 0xBB67_AE85;
 
 /// The high and low halves of `a · b`.
 #[inline(always)]

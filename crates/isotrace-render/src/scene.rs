@@ -70,12 +70,12 @@ const LANES: usize = 8;
 /// hits), tested in one pass of lane-wise arithmetic that the compiler turns into SIMD.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(32))]
-struct QuadGroup {
-    center: [[f32; LANES]; 3],
-    normal: [[f32; LANES]; 3],
-    f1: [[f32; LANES]; 3],
-    f2: [[f32; LANES]; 3],
-    object: [u32; LANES],
+pub(crate) struct QuadGroup {
+    pub(crate) center: [[f32; LANES]; 3],
+    pub(crate) normal: [[f32; LANES]; 3],
+    pub(crate) f1: [[f32; LANES]; 3],
+    pub(crate) f2: [[f32; LANES]; 3],
+    pub(crate) object: [u32; LANES],
 }
 
 impl QuadGroup {
@@ -87,26 +87,39 @@ impl QuadGroup {
         object: [u32::MAX; LANES],
     };
 
+    /// Lane `k`'s ray parameter of the hit in `(tmin, tmax]`, or infinity.
+    #[inline(always)]
+    pub(crate) fn hit(&self, k: usize, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32) -> f32 {
+        let (px, py, pz) = (self.center[0][k] - o[0], self.center[1][k] - o[1], self.center[2][k] - o[2]);
+        let (nx, ny, nz) = (self.normal[0][k], self.normal[1][k], self.normal[2][k]);
+        let denom = d[0] * nx + d[1] * ny + d[2] * nz;
+        let t = (px * nx + py * ny + pz * nz) / denom;
+        // the hit relative to the center: o + t d − c
+        let (qx, qy, qz) = (t * d[0] - px, t * d[1] - py, t * d[2] - pz);
+        let a = qx * self.f1[0][k] + qy * self.f1[1][k] + qz * self.f1[2][k];
+        let b = qx * self.f2[0][k] + qy * self.f2[1][k] + qz * self.f2[2][k];
+        let inside = (t > tmin) & (t <= tmax) & (a.abs() <= 1.0) & (b.abs() <= 1.0);
+        if inside { t } else { f32::INFINITY }
+    }
+
     /// Per lane the ray parameter of the hit in `(tmin, tmax]`, or infinity.
     #[inline(always)]
     fn hits(&self, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32) -> [f32; LANES] {
         let mut out = [0.0f32; LANES];
         for (k, slot) in out.iter_mut().enumerate() {
-            let (px, py, pz) = (self.center[0][k] - o[0], self.center[1][k] - o[1], self.center[2][k] - o[2]);
-            let (nx, ny, nz) = (self.normal[0][k], self.normal[1][k], self.normal[2][k]);
-            let denom = d[0] * nx + d[1] * ny + d[2] * nz;
-            let t = (px * nx + py * ny + pz * nz) / denom;
-            // the hit relative to the center: o + t d − c
-            let (qx, qy, qz) = (t * d[0] - px, t * d[1] - py, t * d[2] - pz);
-            let a = qx * self.f1[0][k] + qy * self.f1[1][k] + qz * self.f1[2][k];
-            let b = qx * self.f2[0][k] + qy * self.f2[1][k] + qz * self.f2[2][k];
-            let inside = (t > tmin) & (t <= tmax) & (a.abs() <= 1.0) & (b.abs() <= 1.0);
-            *slot = if inside { t } else { f32::INFINITY };
+            *slot = self.hit(k, o, d, tmin, tmax);
         }
         out
     }
 
-    fn normal(&self, lane: usize) -> Vec3 {
+    /// The lanes that hold a parallelogram (they come first).
+    pub(crate) fn used(&self) -> usize {
+        self.object.iter().take_while(|&&o| o != u32::MAX).count()
+    }
+
+    /// Lane `lane`'s unit normal.
+    #[inline(always)]
+    pub(crate) fn normal(&self, lane: usize) -> Vec3 {
         Vec3::new(self.normal[0][lane], self.normal[1][lane], self.normal[2][lane])
     }
 }
@@ -118,13 +131,13 @@ const BOX_LANES: usize = 4;
 /// cube's own frame (an empty lane has NaN coefficients, which no ray hits).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(16))]
-struct BoxGroup {
+pub(crate) struct BoxGroup {
     /// `to_object`'s linear part, `linear[i][j]` the coefficient of world axis j in object axis i.
-    linear: [[[f32; BOX_LANES]; 3]; 3],
-    translation: [[f32; BOX_LANES]; 3],
+    pub(crate) linear: [[[f32; BOX_LANES]; 3]; 3],
+    pub(crate) translation: [[f32; BOX_LANES]; 3],
     /// The outward world normal of each `+axis` face (the `−axis` face's is its negation).
-    normals: [[Vec3; 3]; BOX_LANES],
-    object: [u32; BOX_LANES],
+    pub(crate) normals: [[Vec3; 3]; BOX_LANES],
+    pub(crate) object: [u32; BOX_LANES],
 }
 
 impl BoxGroup {
@@ -156,44 +169,62 @@ impl BoxGroup {
         (near, far, local)
     }
 
-    /// Per lane the ray parameter of the hit in `(tmin, tmax]` (where the ray enters, or leaves
+    /// Lane `k`'s ray parameter of the hit in `(tmin, tmax]` (where the ray enters, or leaves
     /// when it starts inside), or infinity.
+    #[inline(always)]
+    pub(crate) fn hit(&self, k: usize, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32) -> f32 {
+        let (near, far, _) = self.slabs(k, o, d);
+        let (tn, tf) = entry_exit(near, far);
+        let t = if tn > tmin { tn } else { tf };
+        if tn <= tf && t > tmin && t <= tmax { t } else { f32::INFINITY }
+    }
+
+    /// Per lane the ray parameter of the hit in `(tmin, tmax]`, or infinity.
     #[inline(always)]
     fn hits(&self, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32) -> [f32; BOX_LANES] {
         let mut out = [0.0f32; BOX_LANES];
         for (k, slot) in out.iter_mut().enumerate() {
-            let (near, far, _) = self.slabs(k, o, d);
-            let (tn, tf) = entry_exit(near, far);
-            let t = if tn > tmin { tn } else { tf };
-            *slot = if tn <= tf && t > tmin && t <= tmax { t } else { f32::INFINITY };
+            *slot = self.hit(k, o, d, tmin, tmax);
         }
         out
     }
 
-    /// [`BoxGroup::hits`] with each lane's face: `2 · axis + 1` for the `+axis` face, `2 · axis`
-    /// for the `−axis` one (the face of the plane that gave the hit: against the direction where
-    /// the ray enters, along it where it leaves), found lane-wise with the hits.
+    /// [`BoxGroup::hit`] with the face hit: `2 · axis + 1` for the `+axis` face, `2 · axis` for
+    /// the `−axis` one (the face of the plane that gave the hit: against the direction where the
+    /// ray enters, along it where it leaves).
+    #[inline(always)]
+    pub(crate) fn hit_and_face(&self, k: usize, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32) -> (f32, u32) {
+        let (near, far, local) = self.slabs(k, o, d);
+        let (tn, tf) = entry_exit(near, far);
+        let entering = tn > tmin;
+        let (planes, t) = if entering { (near, tn) } else { (far, tf) };
+        let hit = if tn <= tf && t > tmin && t <= tmax { t } else { f32::INFINITY };
+        let (on_x, on_y) = (planes[0] == t, planes[1] == t);
+        let axis = if on_x { 0 } else if on_y { 1 } else { 2 };
+        let along = if on_x { local[0] } else if on_y { local[1] } else { local[2] };
+        let plus = if entering { along < 0.0 } else { along > 0.0 };
+        (hit, 2 * axis + u32::from(plus))
+    }
+
+    /// [`BoxGroup::hits`] with each lane's face (as [`BoxGroup::hit_and_face`] names it), found
+    /// lane-wise with the hits.
     #[inline(always)]
     fn hits_and_faces(&self, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32) -> ([f32; BOX_LANES], [u32; BOX_LANES]) {
         let (mut out, mut faces) = ([0.0f32; BOX_LANES], [0u32; BOX_LANES]);
         for k in 0..BOX_LANES {
-            let (near, far, local) = self.slabs(k, o, d);
-            let (tn, tf) = entry_exit(near, far);
-            let entering = tn > tmin;
-            let (planes, t) = if entering { (near, tn) } else { (far, tf) };
-            out[k] = if tn <= tf && t > tmin && t <= tmax { t } else { f32::INFINITY };
-            let (on_x, on_y) = (planes[0] == t, planes[1] == t);
-            let axis = if on_x { 0 } else if on_y { 1 } else { 2 };
-            let along = if on_x { local[0] } else if on_y { local[1] } else { local[2] };
-            let plus = if entering { along < 0.0 } else { along > 0.0 };
-            faces[k] = 2 * axis + u32::from(plus);
+            (out[k], faces[k]) = self.hit_and_face(k, o, d, tmin, tmax);
         }
         (out, faces)
     }
 
-    /// The outward unit normal of lane `k`'s face `face` (as [`BoxGroup::hits_and_faces`] names it).
+    /// The lanes that hold a cube (they come first).
+    pub(crate) fn used(&self) -> usize {
+        self.object.iter().take_while(|&&o| o != u32::MAX).count()
+    }
+
+    /// The outward unit normal of lane `k`'s face `face` (as [`BoxGroup::hit_and_face`] names it).
     #[inline(always)]
-    fn normal(&self, k: usize, face: u32) -> Vec3 {
+    pub(crate) fn normal(&self, k: usize, face: u32) -> Vec3 {
         let n = self.normals[k][(face / 2) as usize];
         if face % 2 == 1 { n } else { -n }
     }
@@ -288,12 +319,16 @@ pub struct Scene {
     flat: Flat,
 }
 
+/// Within this distance of 0 a coordinate of [`offset_origin`] moves by a fixed step.
+pub(crate) const ORIGIN: f32 = 1.0 / 32.0;
+/// The fixed step near the origin, per unit of the normal.
+pub(crate) const FLOAT_SCALE: f32 = 1.0 / 65536.0;
+/// The units in the last place of a coordinate away from the origin, per unit of the normal.
+pub(crate) const INT_SCALE: f32 = 256.0;
+
 /// The ray origin a fixed number of float steps off `point` along `normal` (the side to leave to).
 #[inline(always)]
 pub fn offset_origin(point: Vec3, normal: Vec3) -> Vec3 {
-    const ORIGIN: f32 = 1.0 / 32.0;
-    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
-    const INT_SCALE: f32 = 256.0;
     let step = |p: f32, n: f32| {
         if p.abs() < ORIGIN {
             return p + FLOAT_SCALE * n;
@@ -518,6 +553,12 @@ impl Scene {
             return 0.0;
         }
         distance2 / (cos_light * area * self.lights.len() as f32)
+    }
+
+    /// The rectangles and cubes of a scene of nothing else and too few objects for a BVH, in the
+    /// groups the small-scene intersector tests (for [`crate::packet`]).
+    pub(crate) fn flat_groups(&self) -> Option<(&[QuadGroup], &[BoxGroup])> {
+        (self.bvh.is_none() && self.flat.others.is_empty()).then_some((&self.flat.groups, &self.flat.boxes))
     }
 }
 

@@ -154,6 +154,12 @@ impl Rectangle {
         (a.abs() <= 1.0 && b.abs() <= 1.0).then_some(ShapeHit { t, normal: self.normal })
     }
 
+    /// The center and the two half-edges: the rectangle is `center + a·e1 + b·e2` for `a, b` in
+    /// `[-1, 1]`.
+    pub fn frame(&self) -> (Vec3, Vec3, Vec3) {
+        (self.center, self.e1, self.e2)
+    }
+
     fn sample(&self, u: Vec2) -> SurfacePoint {
         let p = self.center + (2.0 * u.x - 1.0) * self.e1 + (2.0 * u.y - 1.0) * self.e2;
         SurfacePoint { point: p, normal: self.normal }
