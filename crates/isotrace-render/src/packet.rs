@@ -241,10 +241,13 @@ mod lanes {
         }
 
         /// Adds the samples `samples` of every pixel of row `y` to `row` as
-        /// [`crate::render::render_samples`] does; returns the rays traced. It must be inlined
-        /// into a function compiled for AVX2 and FMA.
+        /// [`crate::render::render_samples`] does; returns the rays traced.
+        ///
+        /// # Safety
+        /// The CPU must have AVX2 and FMA ([`Packets::new`] checked that), and the caller should
+        /// be compiled for them, so that the lane arithmetic inlines into it.
         #[inline(always)]
-        pub(crate) fn render_row(
+        pub(crate) unsafe fn render_row(
             &self,
             camera: &FilmCamera,
             strata: &Strata,

@@ -7,6 +7,10 @@
 //! is the same bit for bit for any number of threads, and rendering samples `0..k` and later
 //! `k..n` onto the same [`Film`] (a checkpoint and a resume) gives exactly the image of `0..n` at
 //! once. The box filter is the pixel itself: each sample is uniform over its pixel, weight 1.
+//!
+//! A row is traced one path at a time by [`crate::integrator`], or, for a scene of diffuse
+//! rectangles and cubes on a CPU with AVX2, eight paths at a time by the lanes of `packet`, which
+//! give the same samples bit for bit.
 
 use crate::RenderError;
 use crate::integrator::{CAMERA_BOUNCE, Integrator, radiance};
@@ -174,7 +178,9 @@ fn render_row(scene: &Scene, packets: Option<&Packets>, settings: &RenderSetting
 unsafe fn render_row_avx2(scene: &Scene, packets: Option<&Packets>, settings: &RenderSettings, y: u32, row: &mut [[f64; 3]], samples: std::ops::Range<u32>) -> u64 {
     if let Some(p) = packets {
         let camera = scene.camera.film(settings.width, settings.height);
-        return p.render_row(&camera, &Strata::new(settings.spp), settings.seed, (y, settings.width), row, samples);
+        // SAFETY: packets are made only where the CPU has AVX2 and FMA, and this function is
+        // compiled for them.
+        return unsafe { p.render_row(&camera, &Strata::new(settings.spp), settings.seed, (y, settings.width), row, samples) };
     }
     render_row_with(scene, settings, y, row, samples)
 }

@@ -4,10 +4,12 @@
 //! `min` / `max` / selects written to give what the scalar code's `f32::min`, `f32::max` and
 //! `if a > b { a } else { b }` give.
 //!
-//! Every function is `#[inline(always)]` and calls the `core::arch` intrinsics, so it must be
-//! inlined into a function compiled for AVX2 and FMA (the render loop's `render_row_avx2`), where
-//! the intrinsics inline in turn; called anywhere else it would fault on a CPU without AVX2. The
-//! packet tracer is only built after the CPU was seen to have both.
+//! Every function is `#[inline(always)]` and calls the `core::arch` intrinsics: inlined into a
+//! function compiled for AVX2 and FMA (the render loop's `render_row_avx2`), the intrinsics inline
+//! in turn and each operation is one instruction. The functions are safe to call only on a CPU
+//! with AVX2, which this crate-private module leaves to its one user: the lanes run only in
+//! `Packets::render_row`, an `unsafe fn` reached only through a `Packets`, which is made only
+//! after the CPU was seen to have AVX2 and FMA.
 
 #![allow(unsafe_op_in_unsafe_fn)]
 
