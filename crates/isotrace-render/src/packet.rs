@@ -36,6 +36,11 @@ impl Packets {
     pub(crate) fn new(_: &crate::Scene, _: crate::Integrator, _: Option<u32>) -> Option<Self> {
         None
     }
+
+    /// Never asked: there are none.
+    pub(crate) fn traces(&self, _: &crate::RenderSettings) -> bool {
+        true
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -98,6 +103,8 @@ mod lanes {
         use_light: bool,
         use_bsdf: bool,
         max_depth: u32,
+        /// The integrator and depth limit it traces for.
+        made_for: (Integrator, Option<u32>),
     }
 
     /// The state of eight paths, one a lane.
@@ -106,6 +113,7 @@ mod lanes {
         origin: A3,
         direction: A3,
         tmin: [f32; W],
+        tmax: [f32; W],
         throughput: A3,
         result: A3,
         /// The previous vertex and the BSDF density of the direction taken from it (`has_from`
@@ -122,7 +130,7 @@ mod lanes {
         live: [bool; W],
     }
 
-    /// The nearest hits of eight rays: the parameter (infinite: none), the object and its normal.
+    /// The nearest hits of eight rays: the parameter, the object (`u32::MAX`: none) and its normal.
     struct Hits {
         t: F8,
         object: U8,
@@ -139,6 +147,8 @@ mod lanes {
     #[inline(always)]
     fn offset_coordinate(p: F8, n: F8) -> F8 {
         let near = p.abs().lt(F8::splat(ORIGIN));
+        // (n is a coordinate of a unit normal, so 256 n is well inside i32, where the conversion
+        // truncates as `as i32` does)
         let of = (INT_SCALE * n).to_i32_bits();
         let negative = p.lt(F8::splat(0.0));
         let bits = U8::select(negative, p.to_bits().wrapping_sub(of), p.to_bits().wrapping_add(of));
@@ -236,8 +246,16 @@ mod lanes {
                 lights,
                 use_light,
                 use_bsdf,
+                // (the lanes compare depths as i32: a limit past 2³¹ segments is no limit, as
+                // Russian roulette ends every path long before)
                 max_depth: max_depth.unwrap_or(u32::MAX).min(i32::MAX as u32),
+                made_for: (integrator, max_depth),
             })
+        }
+
+        /// Whether these lanes trace `settings`' integrator and depth limit.
+        pub(crate) fn traces(&self, settings: &crate::RenderSettings) -> bool {
+            self.made_for == (settings.integrator, settings.max_depth)
         }
 
         /// Adds the samples `samples` of every pixel of row `y` to `row` as
@@ -265,6 +283,7 @@ mod lanes {
                 origin: [[0.0; W]; 3],
                 direction: [[1.0; W]; 3],
                 tmin: [0.0; W],
+                tmax: [f32::INFINITY; W],
                 throughput: [[0.0; W]; 3],
                 result: [[0.0; W]; 3],
                 from: [[0.0; W]; 3],
@@ -290,6 +309,7 @@ mod lanes {
                         set(&mut lanes.origin, k, ray.origin);
                         set(&mut lanes.direction, k, ray.direction);
                         lanes.tmin[k] = ray.tmin;
+                        lanes.tmax[k] = ray.tmax;
                         set(&mut lanes.throughput, k, Vec3::ONE);
                         set(&mut lanes.result, k, Vec3::ZERO);
                         lanes.has_from[k] = false;
@@ -337,8 +357,8 @@ mod lanes {
         fn step(&self, lanes: &mut Lanes, seed: u32) -> u32 {
             let started = M8::load(&lanes.live);
             let (origin, direction) = (V8::load(&lanes.origin), V8::load(&lanes.direction));
-            let hits = self.intersect(origin, direction, F8::load(&lanes.tmin));
-            let hit = hits.t.lt(F8::splat(f32::INFINITY));
+            let hits = self.intersect(origin, direction, F8::load(&lanes.tmin), F8::load(&lanes.tmax));
+            let hit = !hits.object.eq(U8::splat(u32::MAX));
             let mut rays = U8::load(&lanes.rays).wrapping_add(started.ones());
             // the objects' data (a lane that missed reads object 0 and ends)
             let object = U8::select(hit, hits.object, U8::splat(0));
@@ -428,6 +448,7 @@ mod lanes {
             V8::select(moved, offset_origin(point, side), origin).store(&mut lanes.origin);
             V8::select(moved, wi, direction).store(&mut lanes.direction);
             moved.select(F8::splat(0.0), F8::load(&lanes.tmin)).store(&mut lanes.tmin);
+            moved.select(F8::splat(f32::INFINITY), F8::load(&lanes.tmax)).store(&mut lanes.tmax);
             U8::select(moved, next_depth, depth).store(&mut lanes.depth);
             result.store(&mut lanes.result);
             rays.store(&mut lanes.rays);
@@ -477,13 +498,13 @@ mod lanes {
             }
         }
 
-        /// The nearest hits of eight rays from `tmin` on, as [`Scene::intersect`] finds them: the
+        /// The nearest hits of eight rays within `(tmin, tmax]`, as [`Scene::intersect`] finds them: the
         /// rectangles' groups in order, then the cubes', a later group's hit at the same distance
         /// winning, and within a group the first lane.
         #[inline(always)]
-        fn intersect(&self, o: V8, d: V8, tmin: F8) -> Hits {
+        fn intersect(&self, o: V8, d: V8, tmin: F8, tmax: F8) -> Hits {
             let inf = F8::splat(f32::INFINITY);
-            let mut hits = Hits { t: inf, object: U8::splat(u32::MAX), normal: V8::splat(Vec3::ZERO) };
+            let mut hits = Hits { t: tmax, object: U8::splat(u32::MAX), normal: V8::splat(Vec3::ZERO) };
             for g in self.quads {
                 let mut best = Hits { t: inf, object: U8::splat(0), normal: V8::splat(Vec3::ZERO) };
                 for j in 0..g.used() {

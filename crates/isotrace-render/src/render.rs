@@ -132,7 +132,8 @@ pub fn render_samples(
     render_samples_with(scene, settings, film, count, counters, Packets::new(scene, settings.integrator, settings.max_depth).as_ref())
 }
 
-/// [`render_samples`] with the lane-wise path tracer of [`crate::packet`] when `packets` is given.
+/// [`render_samples`] with the lane-wise path tracer of [`crate::packet`] when `packets` is given
+/// (made from `scene` for `settings`' integrator and depth limit).
 pub(crate) fn render_samples_with(
     scene: &Scene,
     settings: &RenderSettings,
@@ -141,6 +142,7 @@ pub(crate) fn render_samples_with(
     counters: Option<&Counters>,
     packets: Option<&Packets>,
 ) -> Result<(), RenderError> {
+    debug_assert!(packets.is_none_or(|p| p.traces(settings)), "the lanes were made for another integrator or depth");
     let (start, end) = (film.samples, film.samples.saturating_add(count));
     let width = settings.width;
     film.sums.par_chunks_mut(width as usize).enumerate().for_each(|(y, row)| {

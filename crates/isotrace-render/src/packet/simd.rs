@@ -229,6 +229,12 @@ impl U8 {
         }
     }
 
+    /// `self == o`.
+    #[inline(always)]
+    pub(crate) fn eq(self, o: U8) -> M8 {
+        unsafe { M8(_mm256_castsi256_ps(_mm256_cmpeq_epi32(self.0, o.0))) }
+    }
+
     /// `self < o` for lanes below 2³¹.
     #[inline(always)]
     pub(crate) fn lt_small(self, o: U8) -> M8 {
