@@ -91,8 +91,9 @@ mod lanes {
     /// A scene in the form the lanes trace, with the integrator's settings.
     #[derive(Debug)]
     pub(crate) struct Packets<'a> {
-        quads: &'a [QuadGroup],
-        boxes: &'a [BoxGroup],
+        /// The scene's groups of rectangles and of cubes, each with the lanes it uses.
+        quads: Vec<(&'a QuadGroup, usize)>,
+        boxes: Vec<(&'a BoxGroup, usize)>,
         /// Per object (as tables to gather from): reflectance, emitted radiance (0 where none),
         /// whether it has an emission, its area.
         reflectance: [Vec<f32>; 3],
@@ -209,6 +210,8 @@ mod lanes {
                 Integrator::Preview | Integrator::Normals => return None,
             };
             let (quads, boxes) = scene.flat_groups()?;
+            let quads = quads.iter().map(|g| (g, g.used())).collect();
+            let boxes = boxes.iter().map(|g| (g, g.used())).collect();
             let objects = scene.objects();
             // (a lane that misses reads object 0)
             if objects.is_empty() {
@@ -366,7 +369,8 @@ mod lanes {
             let n = hits.normal;
             let point = origin + direction.scale(hits.t);
             let wo = -direction;
-            let front = n.dot(wo).gt(F8::splat(0.0));
+            let cos_o = n.dot(wo);
+            let front = cos_o.gt(F8::splat(0.0));
             let mut throughput = V8::load(&lanes.throughput);
             let mut result = V8::load(&lanes.result);
             let depth = U8::load(&lanes.depth);
@@ -405,8 +409,8 @@ mod lanes {
                 let sampled = cos_light.gt(F8::splat(0.0)) & distance.gt(F8::splat(0.0));
                 let pdf = distance2 / (cos_light * light.area * lights as f32);
                 // the diffuse BSDF's value and density
-                let (co, ci) = (n.dot(wo), n.dot(wi));
-                let facing = co.gt(F8::splat(0.0)) & ci.gt(F8::splat(0.0));
+                let ci = n.dot(wi);
+                let facing = front & ci.gt(F8::splat(0.0));
                 let f = V8::select(facing, reflectance.scale(FRAC_1_PI * ci), V8::splat(Vec3::ZERO));
                 let nee = live & front & sampled & f.non_zero();
                 if nee.any() {
@@ -424,7 +428,6 @@ mod lanes {
                 }
             }
             // the diffuse BSDF's sample (Material::sample)
-            let cos_o = n.dot(wo);
             let local = cosine_hemisphere(u[4], u[5]);
             let (t, b) = basis(n);
             let wi = t.scale(local.x) + b.scale(local.y) + n.scale(local.z);
@@ -505,9 +508,9 @@ mod lanes {
         fn intersect(&self, o: V8, d: V8, tmin: F8, tmax: F8) -> Hits {
             let inf = F8::splat(f32::INFINITY);
             let mut hits = Hits { t: tmax, object: U8::splat(u32::MAX), normal: V8::splat(Vec3::ZERO) };
-            for g in self.quads {
+            for &(g, used) in &self.quads {
                 let mut best = Hits { t: inf, object: U8::splat(0), normal: V8::splat(Vec3::ZERO) };
-                for j in 0..g.used() {
+                for j in 0..used {
                     let t = quad_hit(g, j, o, d, tmin, hits.t);
                     let nearer = t.lt(best.t);
                     best.t = nearer.select(t, best.t);
@@ -517,9 +520,9 @@ mod lanes {
                 let found = best.t.lt(inf);
                 hits = Hits { t: found.select(best.t, hits.t), object: U8::select(found, best.object, hits.object), normal: V8::select(found, best.normal, hits.normal) };
             }
-            for g in self.boxes {
+            for &(g, used) in &self.boxes {
                 let mut best = Hits { t: inf, object: U8::splat(0), normal: V8::splat(Vec3::ZERO) };
-                for j in 0..g.used() {
+                for j in 0..used {
                     let (t, normal) = box_hit(g, j, o, d, tmin, hits.t);
                     let nearer = t.lt(best.t);
                     best.t = nearer.select(t, best.t);
@@ -538,15 +541,15 @@ mod lanes {
         fn occluded(&self, o: V8, d: V8, tmax: f32, wanted: M8) -> M8 {
             let (zero, tmax, inf) = (F8::splat(0.0), F8::splat(tmax), F8::splat(f32::INFINITY));
             let mut blocked = M8::splat(false);
-            for g in self.boxes {
-                for j in 0..g.used() {
+            for &(g, used) in &self.boxes {
+                for j in 0..used {
                     blocked = blocked | box_hit(g, j, o, d, zero, tmax).0.lt(inf);
                 }
             }
             // (the walls are tested only where a cube did not block)
             if wanted.and_not(blocked).any() {
-                for g in self.quads {
-                    for j in 0..g.used() {
+                for &(g, used) in &self.quads {
+                    for j in 0..used {
                         blocked = blocked | quad_hit(g, j, o, d, zero, tmax).lt(inf);
                     }
                 }
@@ -597,7 +600,7 @@ mod lanes {
         area: F8,
     }
 
-    /// [`QuadGroup::hit`] of parallelogram `j` for eight rays.
+    /// The hit of parallelogram `j` for eight rays, as [`QuadGroup`]'s lane `j` answers one ray.
     #[inline(always)]
     fn quad_hit(g: &QuadGroup, j: usize, o: V8, d: V8, tmin: F8, tmax: F8) -> F8 {
         let (center, normal) = (V8::splat_lane(&g.center, j), V8::splat_lane(&g.normal, j));
@@ -613,7 +616,8 @@ mod lanes {
         inside.select(t, F8::splat(f32::INFINITY))
     }
 
-    /// [`BoxGroup::hit_and_face`] of cube `j` for eight rays, with the face's outward normal.
+    /// The hit of cube `j` for eight rays, as [`BoxGroup`]'s lane `j` answers one ray (its
+    /// `hits_and_faces`), with the face's outward normal.
     #[inline(always)]
     fn box_hit(g: &BoxGroup, j: usize, o: V8, d: V8, tmin: F8, tmax: F8) -> (F8, V8) {
         let (mut near, mut far, mut local) = ([F8::splat(0.0); 3], [F8::splat(0.0); 3], [F8::splat(0.0); 3]);

@@ -87,27 +87,21 @@ impl QuadGroup {
         object: [u32::MAX; LANES],
     };
 
-    /// Lane `k`'s ray parameter of the hit in `(tmin, tmax]`, or infinity.
-    #[inline(always)]
-    pub(crate) fn hit(&self, k: usize, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32) -> f32 {
-        let (px, py, pz) = (self.center[0][k] - o[0], self.center[1][k] - o[1], self.center[2][k] - o[2]);
-        let (nx, ny, nz) = (self.normal[0][k], self.normal[1][k], self.normal[2][k]);
-        let denom = d[0] * nx + d[1] * ny + d[2] * nz;
-        let t = (px * nx + py * ny + pz * nz) / denom;
-        // the hit relative to the center: o + t d − c
-        let (qx, qy, qz) = (t * d[0] - px, t * d[1] - py, t * d[2] - pz);
-        let a = qx * self.f1[0][k] + qy * self.f1[1][k] + qz * self.f1[2][k];
-        let b = qx * self.f2[0][k] + qy * self.f2[1][k] + qz * self.f2[2][k];
-        let inside = (t > tmin) & (t <= tmax) & (a.abs() <= 1.0) & (b.abs() <= 1.0);
-        if inside { t } else { f32::INFINITY }
-    }
-
     /// Per lane the ray parameter of the hit in `(tmin, tmax]`, or infinity.
     #[inline(always)]
     fn hits(&self, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32) -> [f32; LANES] {
         let mut out = [0.0f32; LANES];
         for (k, slot) in out.iter_mut().enumerate() {
-            *slot = self.hit(k, o, d, tmin, tmax);
+            let (px, py, pz) = (self.center[0][k] - o[0], self.center[1][k] - o[1], self.center[2][k] - o[2]);
+            let (nx, ny, nz) = (self.normal[0][k], self.normal[1][k], self.normal[2][k]);
+            let denom = d[0] * nx + d[1] * ny + d[2] * nz;
+            let t = (px * nx + py * ny + pz * nz) / denom;
+            // the hit relative to the center: o + t d − c
+            let (qx, qy, qz) = (t * d[0] - px, t * d[1] - py, t * d[2] - pz);
+            let a = qx * self.f1[0][k] + qy * self.f1[1][k] + qz * self.f1[2][k];
+            let b = qx * self.f2[0][k] + qy * self.f2[1][k] + qz * self.f2[2][k];
+            let inside = (t > tmin) & (t <= tmax) & (a.abs() <= 1.0) & (b.abs() <= 1.0);
+            *slot = if inside { t } else { f32::INFINITY };
         }
         out
     }
@@ -117,9 +111,7 @@ impl QuadGroup {
         self.object.iter().take_while(|&&o| o != u32::MAX).count()
     }
 
-    /// Lane `lane`'s unit normal.
-    #[inline(always)]
-    pub(crate) fn normal(&self, lane: usize) -> Vec3 {
+    fn normal(&self, lane: usize) -> Vec3 {
         Vec3::new(self.normal[0][lane], self.normal[1][lane], self.normal[2][lane])
     }
 }
@@ -169,50 +161,37 @@ impl BoxGroup {
         (near, far, local)
     }
 
-    /// Lane `k`'s ray parameter of the hit in `(tmin, tmax]` (where the ray enters, or leaves
+    /// Per lane the ray parameter of the hit in `(tmin, tmax]` (where the ray enters, or leaves
     /// when it starts inside), or infinity.
-    #[inline(always)]
-    pub(crate) fn hit(&self, k: usize, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32) -> f32 {
-        let (near, far, _) = self.slabs(k, o, d);
-        let (tn, tf) = entry_exit(near, far);
-        let t = if tn > tmin { tn } else { tf };
-        if tn <= tf && t > tmin && t <= tmax { t } else { f32::INFINITY }
-    }
-
-    /// Per lane the ray parameter of the hit in `(tmin, tmax]`, or infinity.
     #[inline(always)]
     fn hits(&self, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32) -> [f32; BOX_LANES] {
         let mut out = [0.0f32; BOX_LANES];
         for (k, slot) in out.iter_mut().enumerate() {
-            *slot = self.hit(k, o, d, tmin, tmax);
+            let (near, far, _) = self.slabs(k, o, d);
+            let (tn, tf) = entry_exit(near, far);
+            let t = if tn > tmin { tn } else { tf };
+            *slot = if tn <= tf && t > tmin && t <= tmax { t } else { f32::INFINITY };
         }
         out
     }
 
-    /// [`BoxGroup::hit`] with the face hit: `2 · axis + 1` for the `+axis` face, `2 · axis` for
-    /// the `−axis` one (the face of the plane that gave the hit: against the direction where the
-    /// ray enters, along it where it leaves).
-    #[inline(always)]
-    pub(crate) fn hit_and_face(&self, k: usize, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32) -> (f32, u32) {
-        let (near, far, local) = self.slabs(k, o, d);
-        let (tn, tf) = entry_exit(near, far);
-        let entering = tn > tmin;
-        let (planes, t) = if entering { (near, tn) } else { (far, tf) };
-        let hit = if tn <= tf && t > tmin && t <= tmax { t } else { f32::INFINITY };
-        let (on_x, on_y) = (planes[0] == t, planes[1] == t);
-        let axis = if on_x { 0 } else if on_y { 1 } else { 2 };
-        let along = if on_x { local[0] } else if on_y { local[1] } else { local[2] };
-        let plus = if entering { along < 0.0 } else { along > 0.0 };
-        (hit, 2 * axis + u32::from(plus))
-    }
-
-    /// [`BoxGroup::hits`] with each lane's face (as [`BoxGroup::hit_and_face`] names it), found
-    /// lane-wise with the hits.
+    /// [`BoxGroup::hits`] with each lane's face: `2 · axis + 1` for the `+axis` face, `2 · axis`
+    /// for the `−axis` one (the face of the plane that gave the hit: against the direction where
+    /// the ray enters, along it where it leaves), found lane-wise with the hits.
     #[inline(always)]
     fn hits_and_faces(&self, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32) -> ([f32; BOX_LANES], [u32; BOX_LANES]) {
         let (mut out, mut faces) = ([0.0f32; BOX_LANES], [0u32; BOX_LANES]);
         for k in 0..BOX_LANES {
-            (out[k], faces[k]) = self.hit_and_face(k, o, d, tmin, tmax);
+            let (near, far, local) = self.slabs(k, o, d);
+            let (tn, tf) = entry_exit(near, far);
+            let entering = tn > tmin;
+            let (planes, t) = if entering { (near, tn) } else { (far, tf) };
+            out[k] = if tn <= tf && t > tmin && t <= tmax { t } else { f32::INFINITY };
+            let (on_x, on_y) = (planes[0] == t, planes[1] == t);
+            let axis = if on_x { 0 } else if on_y { 1 } else { 2 };
+            let along = if on_x { local[0] } else if on_y { local[1] } else { local[2] };
+            let plus = if entering { along < 0.0 } else { along > 0.0 };
+            faces[k] = 2 * axis + u32::from(plus);
         }
         (out, faces)
     }
@@ -222,9 +201,9 @@ impl BoxGroup {
         self.object.iter().take_while(|&&o| o != u32::MAX).count()
     }
 
-    /// The outward unit normal of lane `k`'s face `face` (as [`BoxGroup::hit_and_face`] names it).
+    /// The outward unit normal of lane `k`'s face `face` (as [`BoxGroup::hits_and_faces`] names it).
     #[inline(always)]
-    pub(crate) fn normal(&self, k: usize, face: u32) -> Vec3 {
+    fn normal(&self, k: usize, face: u32) -> Vec3 {
         let n = self.normals[k][(face / 2) as usize];
         if face % 2 == 1 { n } else { -n }
     }
