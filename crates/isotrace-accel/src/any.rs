@@ -153,7 +153,9 @@ impl AnyStructure {
         centroids: &[Point3],
     ) -> Result<Self, BuildError> {
         match kind {
-            StructureKind::Bsp => Ok(AnyStructure::Bsp(BspTree::build_for_triangles(triangles, BspOptions::default())?)),
+            StructureKind::Bsp => {
+                Ok(AnyStructure::Bsp(BspTree::build_for_triangles(triangles, BspOptions::default())?))
+            }
             other => Self::build(other, bounds, centroids),
         }
     }

@@ -259,7 +259,8 @@ mod tests {
 
     fn cube() -> Arc<MeshAccel> {
         // the unit cube [0, 1]³ as 12 triangles
-        let v: Vec<Vec3> = (0..8).map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32)).collect();
+        let v: Vec<Vec3> =
+            (0..8).map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32)).collect();
         let faces = [
             [0, 2, 1],
             [1, 2, 3],
@@ -284,15 +285,25 @@ mod tests {
         let nan = Affine3A::from_translation(Vec3::new(f32::NAN, 0.0, 0.0));
         assert!(Group::new(vec![(cube(), Affine3A::IDENTITY), (cube(), nan)]).is_err());
         let mut g = Group::new(vec![(cube(), Affine3A::IDENTITY)]).unwrap();
-        assert!(matches!(g.set_transform(3, Affine3A::IDENTITY), Err(GroupError::NoInstance { instance: 3, count: 1 })));
+        assert!(matches!(
+            g.set_transform(3, Affine3A::IDENTITY),
+            Err(GroupError::NoInstance { instance: 3, count: 1 })
+        ));
         assert!(g.set_transform(0, flat).is_err());
         let empty: Group<MeshAccel> = Group::new(vec![]).unwrap();
-        assert!(empty.intersect(&Ray::new(Vec3::ZERO, Vec3::X)).is_none() && !empty.occluded(&Ray::new(Vec3::ZERO, Vec3::X)));
+        assert!(
+            empty.intersect(&Ray::new(Vec3::ZERO, Vec3::X)).is_none()
+                && !empty.occluded(&Ray::new(Vec3::ZERO, Vec3::X))
+        );
     }
 
     #[test]
     fn rotated_scaled_instances_hit_where_their_transformed_triangles_are() {
-        let m = Affine3A::from_scale_rotation_translation(Vec3::splat(2.0), Quat::from_rotation_z(0.5), Vec3::new(3.0, 1.0, 0.0));
+        let m = Affine3A::from_scale_rotation_translation(
+            Vec3::splat(2.0),
+            Quat::from_rotation_z(0.5),
+            Vec3::new(3.0, 1.0, 0.0),
+        );
         let g = Group::new(vec![(cube(), m)]).unwrap();
         // a ray aimed at the world position of the cube's center hits, at the distance to its surface
         let center = m.transform_point3(Vec3::splat(0.5));

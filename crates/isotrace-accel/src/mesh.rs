@@ -229,8 +229,9 @@ impl MeshAccel {
             // the planes where they cross: Sponza's incoherent closest hits 1.23x faster, its shadow
             // rays 0.9x (see the quality presets)
             StructureKind::Bvh(q) => {
-                let clip =
-                    |p: u32, axis: usize, position: f64, part: &Aabb| triangles[p as usize].split_bounds(axis, position, part);
+                let clip = |p: u32, axis: usize, position: f64, part: &Aabb| {
+                    triangles[p as usize].split_bounds(axis, position, part)
+                };
                 AnyStructure::Bvh(WideBvh::build_spatial(&bounds, BuildOptions::from(q).with_leaf_block(2), &clip)?)
             }
             _ => AnyStructure::build(kind, &bounds, &centroids)?,
@@ -246,7 +247,8 @@ impl MeshAccel {
                 .primitive_indices
                 .par_chunks(4)
                 .map(|slots| {
-                    let four: Vec<Triangle> = slots.iter().take_while(|&&p| p != PAD).map(|&p| triangles[p as usize]).collect();
+                    let four: Vec<Triangle> =
+                        slots.iter().take_while(|&&p| p != PAD).map(|&p| triangles[p as usize]).collect();
                     Triangle4::new(&four)
                 })
                 .collect();
@@ -261,7 +263,16 @@ impl MeshAccel {
         }
         // the boxes are made again when a box query first needs them (most uses only trace rays)
         drop(bounds);
-        Ok(Self { triangles, count, bounds: OnceLock::new(), box_tree: OnceLock::new(), structure, blocks, slots, occluders })
+        Ok(Self {
+            triangles,
+            count,
+            bounds: OnceLock::new(),
+            box_tree: OnceLock::new(),
+            structure,
+            blocks,
+            slots,
+            occluders,
+        })
     }
 
     /// Triangle `prim`: from the triangle list, or (for the BVH, which keeps none) from its block.
@@ -394,7 +405,13 @@ impl MeshAccel {
     /// The CPU must support AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn wide_hit_avx2(&self, wide: &WideBvh, ray: &Ray, any: bool, stats: &mut TraversalStats) -> Option<MeshHit> {
+    unsafe fn wide_hit_avx2(
+        &self,
+        wide: &WideBvh,
+        ray: &Ray,
+        any: bool,
+        stats: &mut TraversalStats,
+    ) -> Option<MeshHit> {
         self.wide_hit_with::<true>(wide, *ray, any, stats)
     }
 
@@ -402,14 +419,29 @@ impl MeshAccel {
     /// every box never need it), and the barycentrics come from the block test that found the hit
     /// (bit for bit the scalar test's). `AVX` only where AVX2 is present.
     #[inline(always)]
-    fn wide_hit_with<const AVX: bool>(&self, wide: &WideBvh, ray: Ray, any: bool, stats: &mut TraversalStats) -> Option<MeshHit> {
+    fn wide_hit_with<const AVX: bool>(
+        &self,
+        wide: &WideBvh,
+        ray: Ray,
+        any: bool,
+        stats: &mut TraversalStats,
+    ) -> Option<MeshHit> {
         // one body for each query, so that the closest-hit one carries no code of the any-hit one
-        if any { self.wide_hit_for::<AVX, true>(wide, ray, stats) } else { self.wide_hit_for::<AVX, false>(wide, ray, stats) }
+        if any {
+            self.wide_hit_for::<AVX, true>(wide, ray, stats)
+        } else {
+            self.wide_hit_for::<AVX, false>(wide, ray, stats)
+        }
     }
 
     /// [`MeshAccel::wide_hit_with`] for one kind of query (`ANY`: some hit; else the closest).
     #[inline(always)]
-    fn wide_hit_for<const AVX: bool, const ANY: bool>(&self, wide: &WideBvh, ray: Ray, stats: &mut TraversalStats) -> Option<MeshHit> {
+    fn wide_hit_for<const AVX: bool, const ANY: bool>(
+        &self,
+        wide: &WideBvh,
+        ray: Ray,
+        stats: &mut TraversalStats,
+    ) -> Option<MeshHit> {
         let any = ANY;
         if wide.nodes.is_empty() {
             return None;
@@ -438,7 +470,12 @@ impl MeshAccel {
             });
             if let Some(h) = hit {
                 stats.primitives_tested += tested;
-                return Some(MeshHit { t: h.t, primitive: occluders.tree.primitive_indices[h.primitive as usize], u: uv.0, v: uv.1 });
+                return Some(MeshHit {
+                    t: h.t,
+                    primitive: occluders.tree.primitive_indices[h.primitive as usize],
+                    u: uv.0,
+                    v: uv.1,
+                });
             }
         }
         let hit = wide.traverse_lanes::<AVX, _>(ray, any, stats, |first, count, shrunk| {
@@ -457,7 +494,14 @@ impl MeshAccel {
     /// at primitive index entry `first` (`count` entries, in blocks of four), with its entry; with
     /// `any`, the first found. Lowers `sheared.tmax` to each hit kept.
     #[inline(always)]
-    fn leaf_hit(&self, first: u32, count: u32, sheared: &mut ShearedRay, tmin: f32, any: bool) -> Option<(u32, TriangleHit)> {
+    fn leaf_hit(
+        &self,
+        first: u32,
+        count: u32,
+        sheared: &mut ShearedRay,
+        tmin: f32,
+        any: bool,
+    ) -> Option<(u32, TriangleHit)> {
         let block = first as usize / 4;
         let mut best = None;
         for (k, four) in self.blocks[block..block + (count as usize).div_ceil(4)].iter().enumerate() {

@@ -111,7 +111,8 @@ mod tests {
     #[test]
     fn slab_test_edge_cases() {
         let unit = node([0.0; 3], [1.0; 3]);
-        let ray = |o: [f32; 3], d: [f32; 3]| Ray::with_range(Vec3::from_array(o), Vec3::from_array(d), 0.0, f32::INFINITY);
+        let ray =
+            |o: [f32; 3], d: [f32; 3]| Ray::with_range(Vec3::from_array(o), Vec3::from_array(d), 0.0, f32::INFINITY);
         // entries come back lowered by at most 2γ₃ relative: compare them to the exact value
         let boxed = |node: &BvhNode, r: Ray, tmax: f32| {
             ray_box(node, r.origin.into(), r.direction.recip().into(), r.tmin, tmax).map(|t| {

@@ -171,9 +171,17 @@ pub trait Accelerator: Send + Sync {
     ///
     /// # Panics
     /// When `rays.len() != hits.len()`.
-    fn closest_hits<F: Fn(u32, &Ray) -> Option<f32> + Sync>(&self, rays: &[Ray], hits: &mut [Option<Hit>], intersect: F) {
+    fn closest_hits<F: Fn(u32, &Ray) -> Option<f32> + Sync>(
+        &self,
+        rays: &[Ray],
+        hits: &mut [Option<Hit>],
+        intersect: F,
+    ) {
         assert_eq!(rays.len(), hits.len(), "one output slot per ray");
-        rays.par_iter().zip(hits.par_iter_mut()).with_min_len(64).for_each(|(ray, hit)| *hit = self.closest_hit(ray, &intersect));
+        rays.par_iter()
+            .zip(hits.par_iter_mut())
+            .with_min_len(64)
+            .for_each(|(ray, hit)| *hit = self.closest_hit(ray, &intersect));
     }
 
     /// Whether each ray hits anything, into `occluded` (same length), on all cores.
@@ -281,7 +289,9 @@ pub trait Accelerator: Send + Sync {
                 }
             }),
             // an unbounded frustum (no far plane): every primitive is a candidate
-            None => visible.extend((0..bounds.len() as u32).filter(|&p| may_be_visible(frustum, None, &bounds[p as usize]))),
+            None => {
+                visible.extend((0..bounds.len() as u32).filter(|&p| may_be_visible(frustum, None, &bounds[p as usize])))
+            }
         }
         visible[start..].sort_unstable();
     }

@@ -27,7 +27,9 @@ impl Mesh {
     fn triangles(&self) -> Vec<Triangle> {
         self.faces
             .iter()
-            .map(|f| Triangle::new(self.vertices[f[0] as usize], self.vertices[f[1] as usize], self.vertices[f[2] as usize]))
+            .map(|f| {
+                Triangle::new(self.vertices[f[0] as usize], self.vertices[f[1] as usize], self.vertices[f[2] as usize])
+            })
             .collect()
     }
 
@@ -131,7 +133,9 @@ fn check(bsp: &BspTree, triangles: &[Triangle], ray: &Ray) -> Option<(u32, f32)>
     let want = brute(triangles, ray);
     match (got, want) {
         (None, None) => {}
-        (Some(g), Some(w)) => assert!((g.1 - w.1).abs() <= 1e-5 * w.1.abs().max(1.0), "{ray:?}: bsp {g:?}, brute force {w:?}"),
+        (Some(g), Some(w)) => {
+            assert!((g.1 - w.1).abs() <= 1e-5 * w.1.abs().max(1.0), "{ray:?}: bsp {g:?}, brute force {w:?}")
+        }
         _ => panic!("{ray:?}: bsp {got:?}, brute force {want:?}"),
     }
     let sheared = ShearedRay::new(ray);
@@ -234,7 +238,11 @@ fn random_soups_with_degenerate_triangles_agree_with_brute_force() {
                     Triangle::new(a, a + d, a + d * 2.0)
                 }
                 // axis-aligned (many share planes exactly)
-                3 => Triangle::new(Vec3::new(a.x, a.y, 1.0), Vec3::new(a.x + 1.0, a.y, 1.0), Vec3::new(a.x, a.y + 1.0, 1.0)),
+                3 => Triangle::new(
+                    Vec3::new(a.x, a.y, 1.0),
+                    Vec3::new(a.x + 1.0, a.y, 1.0),
+                    Vec3::new(a.x, a.y + 1.0, 1.0),
+                ),
                 _ => Triangle::new(a, a + rng.vec(-1.5, 1.5), a + rng.vec(-1.5, 1.5)),
             };
             triangles.push(t);
@@ -256,7 +264,10 @@ fn empty_and_invalid_inputs() {
     bsp.validate_triangles(&[]).unwrap();
     let bad = [[DVec3::ZERO, DVec3::X, DVec3::new(f64::NAN, 0.0, 0.0)]];
     assert!(BspTree::build_for_triangles(&bad, BspOptions::default()).is_err());
-    assert!(BspTree::build_for_triangles(&[[DVec3::ZERO, DVec3::X, DVec3::Y]], BspOptions::default().with_leaf_size(0)).is_err());
+    assert!(
+        BspTree::build_for_triangles(&[[DVec3::ZERO, DVec3::X, DVec3::Y]], BspOptions::default().with_leaf_size(0))
+            .is_err()
+    );
     // a tree over one triangle; NaN and zero rays miss
     let one = BspTree::build_for_triangles(&[[DVec3::ZERO, DVec3::X, DVec3::Y]], BspOptions::default()).unwrap();
     for ray in [Ray::new(Vec3::splat(f32::NAN), Vec3::Z), Ray::new(Vec3::ZERO, Vec3::ZERO)] {

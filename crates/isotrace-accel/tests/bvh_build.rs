@@ -68,7 +68,10 @@ fn leaves_respect_the_preset_and_degenerate_input_stays_shallow() {
 #[test]
 fn node_boxes_are_conservative_for_coordinates_f32_cannot_hold() {
     // 0.1 and 1/3 are not f32 numbers: the f32 box must still contain the f64 one.
-    let bounds = [Aabb::new(Point3::splat(0.1), Point3::splat(1.0 / 3.0)), Aabb::new(Point3::splat(-1e-30), Point3::splat(1e30))];
+    let bounds = [
+        Aabb::new(Point3::splat(0.1), Point3::splat(1.0 / 3.0)),
+        Aabb::new(Point3::splat(-1e-30), Point3::splat(1e30)),
+    ];
     let centroids: Vec<Point3> = bounds.iter().map(Aabb::center).collect();
     let bvh = Bvh::build(&bounds, &centroids, Quality::Medium.into()).unwrap();
     bvh.validate(&bounds).unwrap();

@@ -13,7 +13,11 @@ use testbase::Rng;
 fn random_transform(rng: &mut Rng) -> Affine3A {
     let axis = rng.vec(-1.0, 1.0).normalize_or(Vec3::Z);
     let scale = Vec3::new(0.5 + rng.next(), 0.5 + rng.next(), 0.5 + rng.next());
-    Affine3A::from_scale_rotation_translation(scale, Quat::from_axis_angle(axis, 6.0 * rng.next()), rng.vec(-12.0, 12.0))
+    Affine3A::from_scale_rotation_translation(
+        scale,
+        Quat::from_axis_angle(axis, 6.0 * rng.next()),
+        rng.vec(-12.0, 12.0),
+    )
 }
 
 /// A soup of `n` triangles near the origin.
@@ -58,7 +62,8 @@ fn two_levels_of_instances_agree_with_the_flattened_scene() {
         groups.push(Arc::new(Group::new(members.iter().map(|&(m, t)| (accels[m].clone(), t)).collect()).unwrap()));
         inner_transforms.push(members);
     }
-    let top: Vec<(usize, Affine3A)> = (0..5).map(|_| ((rng.next() * 2.0) as usize % 2, random_transform(&mut rng))).collect();
+    let top: Vec<(usize, Affine3A)> =
+        (0..5).map(|_| ((rng.next() * 2.0) as usize % 2, random_transform(&mut rng))).collect();
     let scene = Group::new(top.iter().map(|&(g, t)| (groups[g].clone(), t)).collect()).unwrap();
     for (i, &(g, outer)) in top.iter().enumerate() {
         for (j, &(m, inner)) in inner_transforms[g].iter().enumerate() {
@@ -94,16 +99,22 @@ fn two_levels_of_instances_agree_with_the_flattened_scene() {
                 if !same {
                     let close = world
                         .iter()
-                        .filter(|(_, p, q)| (p[0], p[1], *q) == (hit.instance, hit.inner.instance, hit.inner.inner.primitive))
+                        .filter(|(_, p, q)| {
+                            (p[0], p[1], *q) == (hit.instance, hit.inner.instance, hit.inner.inner.primitive)
+                        })
                         .any(|(tri, _, _)| {
-                            tri.intersect(&ShearedRay::new(&ray)).is_some_and(|h| (h.t - wt).abs() <= 1e-4 * wt.abs().max(1.0))
+                            tri.intersect(&ShearedRay::new(&ray))
+                                .is_some_and(|h| (h.t - wt).abs() <= 1e-4 * wt.abs().max(1.0))
                         });
                     assert!(close, "ray {k}: hit {hit:?} at {t}, brute force {path:?}/{prim} at {wt}");
                 }
                 assert!(scene.occluded(&ray));
                 // short of the hit, occlusion only where brute force also finds something
                 let short = Ray::with_range(ray.origin, ray.direction, 0.0, wt * 0.999 - 1e-4);
-                assert!(!scene.occluded(&short) || brute_force(&world, &Ray { tmax: wt * 0.999, ..short }).is_some(), "ray {k}");
+                assert!(
+                    !scene.occluded(&short) || brute_force(&world, &Ray { tmax: wt * 0.999, ..short }).is_some(),
+                    "ray {k}"
+                );
             }
             _ => panic!("ray {k} {ray:?}: structure {got:?}, brute force {want:?}"),
         }
@@ -123,9 +134,11 @@ fn moving_an_instance_and_refitting_moves_its_hits() {
     let mut rng = Rng(9);
     let (v, f) = soup(&mut rng, 50);
     let mesh = Arc::new(MeshAccel::new(&v, &f, StructureKind::default()).unwrap());
-    let mut group =
-        Group::new(vec![(mesh.clone(), Affine3A::IDENTITY), (mesh, Affine3A::from_translation(Vec3::new(30.0, 0.0, 0.0)))])
-            .unwrap();
+    let mut group = Group::new(vec![
+        (mesh.clone(), Affine3A::IDENTITY),
+        (mesh, Affine3A::from_translation(Vec3::new(30.0, 0.0, 0.0))),
+    ])
+    .unwrap();
     let ray = Ray::new(Vec3::new(0.0, 0.0, 50.0), -Vec3::Z);
     let before = group.intersect(&ray).map(|(t, h)| (t, h.instance));
     assert_eq!(before.map(|b| b.1), Some(0));

@@ -21,7 +21,8 @@ fn presets() -> [KdOptions; 3] {
 /// Builds every preset on the scene, validates, and checks rays, box queries, culling and nearest.
 fn check_scene(scene: &Scene, rays: &[Ray]) {
     for options in presets() {
-        let tree = KdTree::build(&scene.bounds, &scene.centroids, options).unwrap_or_else(|e| panic!("{}: {e}", scene.name));
+        let tree =
+            KdTree::build(&scene.bounds, &scene.centroids, options).unwrap_or_else(|e| panic!("{}: {e}", scene.name));
         tree.validate(&scene.bounds).unwrap_or_else(|e| panic!("{} {options:?}: {e}", scene.name));
         check_agreement(&tree, scene, rays).unwrap_or_else(|e| panic!("{} {options:?}: {e}", scene.name));
         check_spatial_queries(&tree, scene, 5, 60).unwrap_or_else(|e| panic!("{} {options:?}: {e}", scene.name));
@@ -50,7 +51,10 @@ fn bad_options_and_input_are_errors_not_panics() {
     let infinite = Aabb::new(Point3::ZERO, Point3::new(f64::INFINITY, 1.0, 1.0));
     let inverted = Aabb::new(Point3::ONE, Point3::ZERO);
     for bad in [nan, infinite, inverted, Aabb::EMPTY] {
-        assert!(matches!(KdTree::build(&[good, bad], &c, d), Err(BuildError::InvalidBounds { index: 1, .. })), "{bad:?}");
+        assert!(
+            matches!(KdTree::build(&[good, bad], &c, d), Err(BuildError::InvalidBounds { index: 1, .. })),
+            "{bad:?}"
+        );
     }
     assert!(matches!(
         KdTree::build(&[good, good], &[Point3::ZERO, Point3::splat(f64::NAN)], d),
@@ -253,7 +257,8 @@ fn grid_box() -> impl Strategy<Value = Shape> {
 fn grid_ray() -> impl Strategy<Value = Ray> {
     let o = || (-10i32..10).prop_map(|i| i as f32 * 0.5);
     let d = || prop_oneof![Just(0.0f32), Just(-0.0f32), Just(1.0f32), Just(-1.0f32), -1.0f32..1.0];
-    ((o(), o(), o()), (d(), d(), d())).prop_map(|((x, y, z), (a, b, c))| Ray::new(Vec3::new(x, y, z), Vec3::new(a, b, c)))
+    ((o(), o(), o()), (d(), d(), d()))
+        .prop_map(|((x, y, z), (a, b, c))| Ray::new(Vec3::new(x, y, z), Vec3::new(a, b, c)))
 }
 
 proptest! {

@@ -77,14 +77,18 @@ fn rays_at_shared_edges_and_vertices_of_a_closed_mesh_never_pass_through() {
             // from the center and from an inside point off it: a closed mesh is always hit
             for origin in [center, center + Vec3::new(0.4, 0.1, -0.3)] {
                 let ray = Ray::new(origin, target - origin);
-                let hit =
-                    accel.intersect(&ray).unwrap_or_else(|| panic!("{kind:?}: target {n} {target}: the ray passed through"));
+                let hit = accel
+                    .intersect(&ray)
+                    .unwrap_or_else(|| panic!("{kind:?}: target {n} {target}: the ray passed through"));
                 assert!(hit.t > 0.5 && hit.t < 1.5, "target {n}: t {}", hit.t);
                 assert!(accel.occluded(&ray));
             }
             // and from outside, through the target: it enters the closed mesh there
             let outside = center + 3.0 * (target - center);
-            assert!(accel.intersect(&Ray::new(outside, target - outside)).is_some(), "{kind:?}: target {n} from outside");
+            assert!(
+                accel.intersect(&Ray::new(outside, target - outside)).is_some(),
+                "{kind:?}: target {n} from outside"
+            );
         }
     }
 }
@@ -169,7 +173,10 @@ fn invalid_rays_and_empty_meshes_miss_and_bad_input_is_refused() {
     );
     let mut bad = vertices.clone();
     bad[3].y = f32::INFINITY;
-    assert!(matches!(MeshAccel::new(&bad, &faces, Quality::Fast), Err(MeshAccelError::NonFiniteVertex { vertex: 3, .. })));
+    assert!(matches!(
+        MeshAccel::new(&bad, &faces, Quality::Fast),
+        Err(MeshAccelError::NonFiniteVertex { vertex: 3, .. })
+    ));
     assert!(MeshAccel::new(&bad, &faces, Quality::Fast).unwrap_err().to_string().contains("vertex 3"));
 }
 
@@ -191,11 +198,15 @@ fn nearest_points_pairs_and_culling_agree_with_brute_force() {
     let mut rng = Rng(23);
     let (vertices, faces) = soup(&mut rng, 400, Vec3::ZERO);
     let (other_vertices, other_faces) = soup(&mut rng, 150, Vec3::new(4.0, 0.0, 0.0));
-    let triangles: Vec<Triangle> =
-        faces.iter().map(|f| Triangle::new(vertices[f[0] as usize], vertices[f[1] as usize], vertices[f[2] as usize])).collect();
+    let triangles: Vec<Triangle> = faces
+        .iter()
+        .map(|f| Triangle::new(vertices[f[0] as usize], vertices[f[1] as usize], vertices[f[2] as usize]))
+        .collect();
     let others: Vec<Triangle> = other_faces
         .iter()
-        .map(|f| Triangle::new(other_vertices[f[0] as usize], other_vertices[f[1] as usize], other_vertices[f[2] as usize]))
+        .map(|f| {
+            Triangle::new(other_vertices[f[0] as usize], other_vertices[f[1] as usize], other_vertices[f[2] as usize])
+        })
         .collect();
     for kind in kinds() {
         let accel = MeshAccel::new(&vertices, &faces, kind).unwrap();
@@ -235,7 +246,8 @@ fn nearest_points_pairs_and_culling_agree_with_brute_force() {
         // culling: a triangle with a vertex inside the frustum is kept; one the planes cut off is not
         for _ in 0..20 {
             let eye = rng.vec(-9.0, 9.0).as_dvec3();
-            let Some(frustum) = Frustum::perspective(eye, -eye, Point3::Y, 1.0, 1.3, 0.1, 8.0 + 10.0 * f64::from(rng.next()))
+            let Some(frustum) =
+                Frustum::perspective(eye, -eye, Point3::Y, 1.0, 1.3, 0.1, 8.0 + 10.0 * f64::from(rng.next()))
             else {
                 continue;
             };
@@ -338,7 +350,9 @@ fn coherent_batches_give_each_ray_its_own_hit() {
         assert!(hits > rays.len() / 4, "too few hits ({hits})");
         // x-dominant and z-dominant rays side by side in one octant, within a packet's cone
         let mixed: Vec<Ray> = (0..4000)
-            .map(|i| Ray::new(Vec3::new(-9.0, 0.3, 9.0), Vec3::new(1.0 + 0.02 * ((i * 37) % 11) as f32 - 0.1, 0.1, -1.0)))
+            .map(|i| {
+                Ray::new(Vec3::new(-9.0, 0.3, 9.0), Vec3::new(1.0 + 0.02 * ((i * 37) % 11) as f32 - 0.1, 0.1, -1.0))
+            })
             .collect();
         assert_batch_matches_single(&accel, &mixed, "axes mixed in an octant");
     }
@@ -353,7 +367,11 @@ fn coherent_batches_give_each_ray_its_own_hit() {
 fn spatial_splits_cut_large_triangles_and_every_query_still_agrees() {
     let (mut vertices, mut faces) = sphere_mesh(3, Vec3::ZERO, 1.0);
     let corner = |i: u32| {
-        Vec3::new(if i & 1 != 0 { 3.0 } else { -3.0 }, if i & 2 != 0 { 3.0 } else { -3.0 }, if i & 4 != 0 { 3.0 } else { -3.0 })
+        Vec3::new(
+            if i & 1 != 0 { 3.0 } else { -3.0 },
+            if i & 2 != 0 { 3.0 } else { -3.0 },
+            if i & 4 != 0 { 3.0 } else { -3.0 },
+        )
     };
     let base = vertices.len() as u32;
     vertices.extend((0..8).map(corner));
@@ -365,7 +383,12 @@ fn spatial_splits_cut_large_triangles_and_every_query_still_agrees() {
     // two large slanted triangles across the inside (the largest of all: tested first by any-hit
     // queries, whose boxes a ray can enter well before it would reach the triangle)
     let k = vertices.len() as u32;
-    vertices.extend([Vec3::new(-2.9, -2.9, -2.9), Vec3::new(2.9, -2.9, 2.9), Vec3::new(-2.9, 2.9, 2.9), Vec3::new(2.9, 2.9, -2.9)]);
+    vertices.extend([
+        Vec3::new(-2.9, -2.9, -2.9),
+        Vec3::new(2.9, -2.9, 2.9),
+        Vec3::new(-2.9, 2.9, 2.9),
+        Vec3::new(2.9, 2.9, -2.9),
+    ]);
     faces.extend([[k, k + 1, k + 2], [k + 3, k + 2, k + 1]]);
     let mut rng = Rng(41);
     for _ in 0..12 {
@@ -374,8 +397,10 @@ fn spatial_splits_cut_large_triangles_and_every_query_still_agrees() {
         vertices.extend([p, q, p + rng.vec(-0.05, 0.05)]);
         faces.push([k, k + 1, k + 2]);
     }
-    let triangles: Vec<Triangle> =
-        faces.iter().map(|f| Triangle::new(vertices[f[0] as usize], vertices[f[1] as usize], vertices[f[2] as usize])).collect();
+    let triangles: Vec<Triangle> = faces
+        .iter()
+        .map(|f| Triangle::new(vertices[f[0] as usize], vertices[f[1] as usize], vertices[f[2] as usize]))
+        .collect();
     let bounds: Vec<_> = triangles.iter().map(Triangle::bounds).collect();
     for quality in [Quality::Medium, Quality::High] {
         let accel = MeshAccel::new(&vertices, &faces, quality).unwrap();
@@ -387,7 +412,9 @@ fn spatial_splits_cut_large_triangles_and_every_query_still_agrees() {
         assert!((1..=16).contains(&accel.occluder_count()), "{} occluders", accel.occluder_count());
         // random rays from inside and outside the box
         let mut rays: Vec<Ray> = (0..3000).map(|_| Ray::new(rng.vec(-5.0, 5.0), rng.vec(-1.0, 1.0))).collect();
-        rays.extend((0..300).map(|_| Ray::with_range(rng.vec(-2.9, 2.9), rng.vec(-1.0, 1.0), 0.1, 1.0 + 3.0 * rng.next())));
+        rays.extend(
+            (0..300).map(|_| Ray::with_range(rng.vec(-2.9, 2.9), rng.vec(-1.0, 1.0), 0.1, 1.0 + 3.0 * rng.next())),
+        );
         for ray in &rays {
             assert_agrees(&accel, &vertices, &faces, ray);
         }
@@ -432,7 +459,8 @@ fn spatial_splits_cut_large_triangles_and_every_query_still_agrees() {
         assert_eq!(plain.overlapping_pairs_with(&accel), with, "{quality:?}");
         for _ in 0..20 {
             let eye = rng.vec(-9.0, 9.0).as_dvec3();
-            let Some(frustum) = Frustum::perspective(eye, -eye, Point3::Y, 0.6, 1.3, 0.1, 4.0 + 10.0 * f64::from(rng.next()))
+            let Some(frustum) =
+                Frustum::perspective(eye, -eye, Point3::Y, 0.6, 1.3, 0.1, 4.0 + 10.0 * f64::from(rng.next()))
             else {
                 continue;
             };

@@ -30,7 +30,8 @@ fn ray() -> impl Strategy<Value = Ray> {
     // Components from {-1, 0, 1} often (axis-parallel and diagonal rays), any otherwise.
     let component = prop_oneof![(-1i32..=1).prop_map(|i| i as f32), -1.0f32..1.0];
     let direction = (component.clone(), component.clone(), component);
-    let interval = prop_oneof![Just((0.0f32, f32::INFINITY)), (0.0f32..5.0, 0.0f32..10.0).prop_map(|(a, b)| (a, a + b))];
+    let interval =
+        prop_oneof![Just((0.0f32, f32::INFINITY)), (0.0f32..5.0, 0.0f32..10.0).prop_map(|(a, b)| (a, a + b))];
     (origin, direction, interval).prop_map(|((x, y, z), (dx, dy, dz), (tmin, tmax))| {
         Ray::with_range(DVec3::new(x, y, z).as_vec3(), Vec3::new(dx, dy, dz), tmin, tmax)
     })

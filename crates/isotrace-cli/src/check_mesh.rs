@@ -47,7 +47,9 @@ pub fn run(args: &CheckMeshArgs) -> Result<bool, String> {
     let orientation = if !consistent {
         "inconsistent (some edges are traversed the same way by both their triangles)".to_string()
     } else if report.boundary > 0 {
-        format!("consistent, but the mesh is open, so the signed volume ({volume:.6}) does not tell inside from outside")
+        format!(
+            "consistent, but the mesh is open, so the signed volume ({volume:.6}) does not tell inside from outside"
+        )
     } else if volume > 0.0 {
         "outward (positive signed volume)".to_string()
     } else if volume < 0.0 {
@@ -80,11 +82,19 @@ pub fn run(args: &CheckMeshArgs) -> Result<bool, String> {
     if !components.is_empty() && closed.len() == components.len() {
         let genera: Option<Vec<u64>> = components.iter().map(|c| c.genus()).collect();
         match genera {
-            Some(g) => println!("  genus                   {} (g = (2 − χ)/2 per closed component)", g.iter().sum::<u64>()),
-            None => println!("  genus                   undefined (a component's χ is not that of a closed orientable surface)"),
+            Some(g) => {
+                println!("  genus                   {} (g = (2 − χ)/2 per closed component)", g.iter().sum::<u64>())
+            }
+            None => println!(
+                "  genus                   undefined (a component's χ is not that of a closed orientable surface)"
+            ),
         }
     } else {
-        println!("  genus                   undefined ({} of {} components are open)", components.len() - closed.len(), components.len());
+        println!(
+            "  genus                   undefined ({} of {} components are open)",
+            components.len() - closed.len(),
+            components.len()
+        );
     }
     println!("  area                    {:.6}", mesh.area());
     println!("  volume                  {volume:.6}");

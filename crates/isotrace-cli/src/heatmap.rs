@@ -81,7 +81,8 @@ fn look_at_rays(eye: Vec3, target: Vec3, fov: f32, width: usize, height: usize) 
 
 /// The colour of `x` in `[0, 1]` on the ramp black, blue, red, yellow, white (linear between stops).
 pub fn ramp(x: f32) -> [u8; 3] {
-    const STOPS: [[f32; 3]; 5] = [[0.0, 0.0, 0.0], [0.15, 0.1, 0.75], [0.85, 0.1, 0.25], [1.0, 0.8, 0.1], [1.0, 1.0, 1.0]];
+    const STOPS: [[f32; 3]; 5] =
+        [[0.0, 0.0, 0.0], [0.15, 0.1, 0.75], [0.85, 0.1, 0.25], [1.0, 0.8, 0.1], [1.0, 1.0, 1.0]];
     let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, 1.0) } * (STOPS.len() - 1) as f32;
     let i = (x.floor() as usize).min(STOPS.len() - 2);
     let f = x - i as f32;
@@ -115,7 +116,8 @@ pub fn run(args: &HeatmapArgs) -> Result<(), String> {
     if mesh.triangles.is_empty() {
         return Err(format!("{}: the mesh has no triangles", args.file.display()));
     }
-    let accel = MeshAccel::new(&mesh.positions, &mesh.triangles, kind).map_err(|e| format!("{}: {e}", args.file.display()))?;
+    let accel =
+        MeshAccel::new(&mesh.positions, &mesh.triangles, kind).map_err(|e| format!("{}: {e}", args.file.display()))?;
     let rays = match (args.eye, args.target) {
         (Some(eye), Some(target)) => look_at_rays(eye, target, args.fov, args.width as usize, args.height as usize)?,
         _ => primary_rays(&mesh.positions, args.width as usize, args.height as usize),
@@ -133,8 +135,8 @@ pub fn run(args: &HeatmapArgs) -> Result<(), String> {
     let scale = sorted[((sorted.len() - 1) as f64 * 0.995) as usize].max(1) as f32;
     let mean = costs.iter().sum::<u64>() as f64 / costs.len() as f64;
     let pixels: Vec<u8> = costs.iter().flat_map(|&c| ramp(c as f32 / scale)).collect();
-    let image =
-        image::RgbImage::from_raw(args.width, args.height, pixels).ok_or("the picture's size does not match its pixels")?;
+    let image = image::RgbImage::from_raw(args.width, args.height, pixels)
+        .ok_or("the picture's size does not match its pixels")?;
     let dir = args.output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
     let name = args.output.file_name().ok_or("the output path has no file name")?.to_string_lossy().into_owned();
     let temporary = dir.join(format!(".{name}.{}.tmp", std::process::id()));

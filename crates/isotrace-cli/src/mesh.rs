@@ -111,11 +111,7 @@ pub fn run(args: &MeshArgs) -> Result<(), String> {
             grid.cells[1],
             grid.cells[2],
             meshed.as_secs_f64(),
-            if mesh.is_watertight() {
-                "watertight".to_string()
-            } else {
-                format!("NOT watertight ({report:?})")
-            },
+            if mesh.is_watertight() { "watertight".to_string() } else { format!("NOT watertight ({report:?})") },
             output.display()
         );
     }

@@ -86,8 +86,8 @@ pub fn run(args: &RaysArgs) -> Result<(), String> {
     let incoherent = incoherent_rays(&mesh.positions, args.incoherent);
     for kind in kinds {
         let t = Instant::now();
-        let accel =
-            MeshAccel::new(&mesh.positions, &mesh.triangles, kind).map_err(|e| format!("{}: {e}", args.file.display()))?;
+        let accel = MeshAccel::new(&mesh.positions, &mesh.triangles, kind)
+            .map_err(|e| format!("{}: {e}", args.file.display()))?;
         let build = t.elapsed().as_secs_f64();
         let stats = accel.stats();
         let preset = if matches!(kind, StructureKind::Bvh(_) | StructureKind::Bvh2(_)) {
@@ -123,7 +123,9 @@ pub fn kinds(structure: &str, quality: &str) -> Result<Vec<StructureKind>, Strin
     names
         .iter()
         .map(|name| {
-            name.parse::<StructureKind>().map(|k| k.with_quality(quality)).map_err(|e| format!("--structure: {e} (or all)"))
+            name.parse::<StructureKind>()
+                .map(|k| k.with_quality(quality))
+                .map_err(|e| format!("--structure: {e} (or all)"))
         })
         .collect()
 }
@@ -138,7 +140,8 @@ pub fn primary_rays(positions: &[Vec3], width: usize, height: usize) -> Vec<Ray>
     (0..width * height)
         .map(|i| {
             let (x, y) = ((i % width) as f32 + 0.5, (i / width) as f32 + 0.5);
-            let d = Vec3::new((x / width as f32 * 2.0 - 1.0) * 0.45 * aspect, (1.0 - y / height as f32 * 2.0) * 0.45, -1.0);
+            let d =
+                Vec3::new((x / width as f32 * 2.0 - 1.0) * 0.45 * aspect, (1.0 - y / height as f32 * 2.0) * 0.45, -1.0);
             Ray::new(eye, d.normalize())
         })
         .collect()

@@ -87,7 +87,14 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
         d if d >= 1 && d <= i64::from(u32::MAX) => Some(d as u32),
         d => return Err(format!("--max-depth must be at least 1, or -1 for no limit, got {d}")),
     };
-    let settings = RenderSettings { width: args.width, height: args.height, spp: args.spp, max_depth, seed: args.seed, integrator };
+    let settings = RenderSettings {
+        width: args.width,
+        height: args.height,
+        spp: args.spp,
+        max_depth,
+        seed: args.seed,
+        integrator,
+    };
     settings.check().map_err(|e| e.to_string())?;
     if args.pass == 0 {
         return Err("--pass must be at least 1".into());
@@ -96,7 +103,8 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
     if !matches!(extension.as_deref(), Some("png" | "exr")) {
         return Err(format!("{}: the output must be a .png or an .exr file", args.output.display()));
     }
-    let reference = args.reference.as_deref().map(isotrace_render::output::read_npy_rgb).transpose().map_err(|e| e.to_string())?;
+    let reference =
+        args.reference.as_deref().map(isotrace_render::output::read_npy_rgb).transpose().map_err(|e| e.to_string())?;
     if let Some((h, w, _)) = &reference
         && (*w, *h) != (args.width as usize, args.height as usize)
     {
@@ -107,13 +115,17 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
         (Some(path), true) => read_checkpoint(path, args.width, args.height, &describe).map_err(|e| e.to_string())?,
         _ => Film::new(args.width, args.height).map_err(|e| e.to_string())?,
     };
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build().map_err(|e| e.to_string())?;
+    let pool =
+        rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build().map_err(|e| e.to_string())?;
     let counters = Counters::default();
     let total = u64::from(settings.spp) * u64::from(settings.width) * u64::from(settings.height);
-    let done_before = u64::from(film.samples.min(settings.spp)) * u64::from(settings.width) * u64::from(settings.height);
+    let done_before =
+        u64::from(film.samples.min(settings.spp)) * u64::from(settings.width) * u64::from(settings.height);
     let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(total) };
     bar.set_style(
-        ProgressStyle::with_template("{bar:40} {percent:>3}% {msg} ETA {eta}").map_err(|e| e.to_string())?.progress_chars("█▉▊▋▌▍▎▏ "),
+        ProgressStyle::with_template("{bar:40} {percent:>3}% {msg} ETA {eta}")
+            .map_err(|e| e.to_string())?
+            .progress_chars("█▉▊▋▌▍▎▏ "),
     );
     bar.set_position(done_before);
     let start = Instant::now();
@@ -134,15 +146,19 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
         let result = (|| {
             while film.samples < settings.spp {
                 let count = args.pass.min(settings.spp - film.samples);
-                pool.install(|| render_samples(&scene, &settings, &mut film, count, Some(&counters))).map_err(|e| e.to_string())?;
+                pool.install(|| render_samples(&scene, &settings, &mut film, count, Some(&counters)))
+                    .map_err(|e| e.to_string())?;
                 if let Some(path) = &args.checkpoint
-                    && (last_checkpoint.elapsed().as_secs_f64() >= args.checkpoint_every || film.samples == settings.spp)
+                    && (last_checkpoint.elapsed().as_secs_f64() >= args.checkpoint_every
+                        || film.samples == settings.spp)
                 {
                     write_checkpoint(path, &film, &describe).map_err(|e| e.to_string())?;
                     last_checkpoint = Instant::now();
                 }
                 // (checked after a pass, so that every run makes progress)
-                if film.samples < settings.spp && args.time_limit.is_some_and(|limit| start.elapsed().as_secs_f64() >= limit) {
+                if film.samples < settings.spp
+                    && args.time_limit.is_some_and(|limit| start.elapsed().as_secs_f64() >= limit)
+                {
                     stopped_early = true;
                     break;
                 }

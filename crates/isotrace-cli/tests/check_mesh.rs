@@ -14,15 +14,26 @@ fn scratch(name: &str) -> PathBuf {
 
 /// The value printed after `key` in a check-mesh report.
 fn field<'a>(report: &'a str, key: &str) -> &'a str {
-    let line = report.lines().find(|l| l.trim_start().starts_with(key)).unwrap_or_else(|| panic!("no {key:?} in {report}"));
+    let line =
+        report.lines().find(|l| l.trim_start().starts_with(key)).unwrap_or_else(|| panic!("no {key:?} in {report}"));
     line.trim_start()[key.len()..].trim()
 }
 
 /// The unit cube as OBJ text, with some of its 12 triangles changed by `edit`.
 fn cube_obj(edit: impl FnOnce(&mut Vec<[u32; 3]>)) -> String {
     let mut triangles = vec![
-        [0, 2, 3], [0, 3, 1], [4, 5, 7], [4, 7, 6], [0, 1, 5], [0, 5, 4],
-        [2, 6, 7], [2, 7, 3], [0, 4, 6], [0, 6, 2], [1, 3, 7], [1, 7, 5],
+        [0, 2, 3],
+        [0, 3, 1],
+        [4, 5, 7],
+        [4, 7, 6],
+        [0, 1, 5],
+        [0, 5, 4],
+        [2, 6, 7],
+        [2, 7, 3],
+        [0, 4, 6],
+        [0, 6, 2],
+        [1, 3, 7],
+        [1, 7, 5],
     ];
     edit(&mut triangles);
     let mut s = String::new();
@@ -141,7 +152,12 @@ fn unreadable_files_give_one_error_line() {
     std::fs::write(dir.join("garbage.ply"), "this is not a ply file\n").unwrap();
     std::fs::write(dir.join("garbage.glb"), "glTF but not really").unwrap();
     std::fs::write(dir.join("mesh.xyz"), "1 2 3\n").unwrap();
-    for (file, needle) in [("missing.obj", "missing.obj"), ("garbage.ply", "garbage.ply"), ("garbage.glb", "garbage.glb"), ("mesh.xyz", "xyz")] {
+    for (file, needle) in [
+        ("missing.obj", "missing.obj"),
+        ("garbage.ply", "garbage.ply"),
+        ("garbage.glb", "garbage.glb"),
+        ("mesh.xyz", "xyz"),
+    ] {
         let out = isotrace(&["check-mesh", file], &dir);
         assert_eq!(out.status.code(), Some(1), "{file}");
         let err = text(&out.stderr);

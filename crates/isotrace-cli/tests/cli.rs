@@ -18,7 +18,13 @@ fn repo() -> PathBuf {
 #[test]
 fn help_for_every_command() {
     let dir = scratch("help");
-    for command in [vec!["--help"], vec!["mesh", "--help"], vec!["scenes", "--help"], vec!["check", "--help"], vec!["plot-kernels", "--help"]] {
+    for command in [
+        vec!["--help"],
+        vec!["mesh", "--help"],
+        vec!["scenes", "--help"],
+        vec!["check", "--help"],
+        vec!["plot-kernels", "--help"],
+    ] {
         let out = isotrace(&command, &dir);
         assert!(out.status.success(), "{command:?}");
         assert!(text(&out.stdout).contains("Usage"), "{command:?}");
@@ -124,7 +130,10 @@ fn mesh_with_every_method_by_name() {
         let out = isotrace(&["mesh", "two-metaballs", "--method", name, "--depth", "5", "-o", &output], &dir);
         assert!(out.status.success(), "{name}: {}", text(&out.stderr));
         let stdout = text(&out.stdout);
-        assert!(stdout.contains(&format!("({name})")) && stdout.contains("watertight") && !stdout.contains("NOT"), "{stdout}");
+        assert!(
+            stdout.contains(&format!("({name})")) && stdout.contains("watertight") && !stdout.contains("NOT"),
+            "{stdout}"
+        );
         assert!(std::fs::metadata(dir.join(&output)).unwrap().len() > 1000);
     }
     let out = isotrace(&["mesh", "two-metaballs", "--method", "marching-squares"], &dir);

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{isotrace};
+use common::isotrace;
 use std::path::PathBuf;
 
 /// A fresh scratch folder for one test.
@@ -104,7 +104,8 @@ fn a_heatmap_is_written_whole_and_bad_requests_leave_nothing() {
     }
     let out = isotrace(&["heatmap", "blobs.ply", "-o", "cost.jpg"], &dir);
     assert_eq!(out.status.code(), Some(1));
-    let left: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let left: Vec<_> =
+        std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     assert!(left.iter().all(|n| !n.starts_with('.') && n != "bad.png"), "{left:?}");
     assert!(left.contains(&"inside.png".to_owned()));
     let _ = std::fs::remove_dir_all(&dir);

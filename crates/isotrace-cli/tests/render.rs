@@ -15,13 +15,17 @@ fn scratch(name: &str) -> PathBuf {
 fn renders_the_cornell_box_to_png_and_exr() {
     let dir = scratch("formats");
     for name in ["c.png", "c.exr"] {
-        let out = isotrace(&["render", "cornell", "-o", name, "--width", "40", "--height", "30", "--spp", "4", "--quiet"], &dir);
+        let out = isotrace(
+            &["render", "cornell", "-o", name, "--width", "40", "--height", "30", "--spp", "4", "--quiet"],
+            &dir,
+        );
         assert!(out.status.success(), "{}", text(&out.stderr));
         assert!(text(&out.stdout).contains("4 of 4 samples"), "{}", text(&out.stdout));
         let image = image::open(dir.join(name)).unwrap();
         assert_eq!((image.width(), image.height()), (40, 30));
     }
-    let names: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    let names: Vec<String> =
+        std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
     assert!(names.iter().all(|n| !n.contains("partial")), "{names:?}");
 }
 
@@ -39,14 +43,37 @@ fn a_time_limited_render_resumes_to_the_uninterrupted_image() {
     // a limit of zero seconds stops after the first pass (two samples), each run on its own thread count
     let first = run(&["-o", "part.exr", "--time-limit", "0", "--checkpoint", "film.ckpt"]);
     assert!(first.contains("2 of 24 samples") && first.contains("time limit"), "{first}");
-    let second = run(&["-o", "part.exr", "--checkpoint", "film.ckpt", "--resume", "--time-limit", "0", "--threads", "1"]);
+    let second =
+        run(&["-o", "part.exr", "--checkpoint", "film.ckpt", "--resume", "--time-limit", "0", "--threads", "1"]);
     assert!(second.contains("4 of 24 samples"), "{second}");
     let last = run(&["-o", "part.exr", "--checkpoint", "film.ckpt", "--resume", "--threads", "2"]);
     assert!(last.contains("24 of 24 samples"), "{last}");
-    let (a, b) = (image::open(dir.join("whole.exr")).unwrap().to_rgb32f(), image::open(dir.join("part.exr")).unwrap().to_rgb32f());
+    let (a, b) = (
+        image::open(dir.join("whole.exr")).unwrap().to_rgb32f(),
+        image::open(dir.join("part.exr")).unwrap().to_rgb32f(),
+    );
     assert_eq!(a.as_raw(), b.as_raw());
     // a checkpoint of another render is refused
-    let out = isotrace(&["render", "cornell", "--width", "32", "--height", "32", "--spp", "24", "--seed", "1", "--checkpoint", "film.ckpt", "--resume", "-o", "x.png"], &dir);
+    let out = isotrace(
+        &[
+            "render",
+            "cornell",
+            "--width",
+            "32",
+            "--height",
+            "32",
+            "--spp",
+            "24",
+            "--seed",
+            "1",
+            "--checkpoint",
+            "film.ckpt",
+            "--resume",
+            "-o",
+            "x.png",
+        ],
+        &dir,
+    );
     assert!(!out.status.success() && text(&out.stderr).contains("another render"), "{}", text(&out.stderr));
 }
 
@@ -55,11 +82,15 @@ fn renders_a_scene_file_with_a_render_section_and_refuses_a_bad_one_with_its_pos
     let dir = scratch("file");
     let good = "[nodes.ball]\ntype = \"sphere\"\nradius = 1\n\n[render]\ncamera = { eye = [0, 0, 5], target = [0, 0, 0] }\n\n[[render.objects]]\nshape = \"field\"\n\n[[render.objects]]\nshape = \"sphere\"\ncenter = [0, 4, 4]\nradius = 0.5\nemission = [20, 20, 20]\n";
     std::fs::write(dir.join("ball.toml"), good).unwrap();
-    let out = isotrace(&["render", "ball.toml", "-o", "ball.png", "--width", "24", "--height", "24", "--spp", "2", "--quiet"], &dir);
+    let out = isotrace(
+        &["render", "ball.toml", "-o", "ball.png", "--width", "24", "--height", "24", "--spp", "2", "--quiet"],
+        &dir,
+    );
     assert!(out.status.success(), "{}", text(&out.stderr));
     let image = image::open(dir.join("ball.png")).unwrap().to_rgb8();
     // the lit ball fills the middle (its upper half faces the light); the corner sees nothing
-    let lit: u32 = (6..12).flat_map(|y| (8..16).map(move |x| (x, y))).map(|(x, y)| u32::from(image.get_pixel(x, y)[0])).sum();
+    let lit: u32 =
+        (6..12).flat_map(|y| (8..16).map(move |x| (x, y))).map(|(x, y)| u32::from(image.get_pixel(x, y)[0])).sum();
     assert!(lit > 0 && image.get_pixel(0, 23)[0] == 0, "{lit}");
     let bad = good.replace("radius = 0.5", "radius = -0.5").replace("shape = \"field\"", "shape = \"feild\"");
     std::fs::write(dir.join("bad.toml"), &bad).unwrap();

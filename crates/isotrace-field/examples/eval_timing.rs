@@ -23,7 +23,10 @@ fn main() {
         points.sort_by(|a, b| (a.z, a.y, a.x).partial_cmp(&(b.z, b.y, b.x)).unwrap());
     }
     if std::env::var("COUNT").is_ok() {
-        let total: usize = points.iter().map(|p| f.primitives().iter().filter(|q| q.skeleton.distance_squared(*p) < q.radius * q.radius).count()).sum();
+        let total: usize = points
+            .iter()
+            .map(|p| f.primitives().iter().filter(|q| q.skeleton.distance_squared(*p) < q.radius * q.radius).count())
+            .sum();
         println!("mean primitives reaching a point: {:.2}", total as f64 / points.len() as f64);
     }
     let mut out = vec![0.0; points.len()];
@@ -47,5 +50,8 @@ fn main() {
     }
     println!("baseline loop: {:.2} M points/s", points.len() as f64 / base / 1e6);
     let checksum: f64 = out.iter().sum();
-    println!("{balls} balls: {:.2} M points/s (one thread, best of 9), checksum {checksum:.6}", points.len() as f64 / best / 1e6);
+    println!(
+        "{balls} balls: {:.2} M points/s (one thread, best of 9), checksum {checksum:.6}",
+        points.len() as f64 / best / 1e6
+    );
 }

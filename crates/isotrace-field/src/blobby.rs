@@ -220,7 +220,9 @@ impl Blobby {
         let (a, b) = (o + s0 * d, o + s1 * d);
         let boxed = Aabb::new(a.min(b), a.max(b));
         let mut sum = 0.0;
-        self.index().for_each_candidate_in(&boxed, |id| sum += self.primitives[id as usize].directional_slope_bound(o, d, s0, s1));
+        self.index().for_each_candidate_in(&boxed, |id| {
+            sum += self.primitives[id as usize].directional_slope_bound(o, d, s0, s1)
+        });
         sum
     }
 
@@ -228,7 +230,8 @@ impl Blobby {
     /// the segment `o + s·d`, walking the spatial index along it; F is 0 along `[s0, s)`, and along the
     /// whole segment when this is `None`.
     pub fn support_entry(&self, o: Point3, d: Vector3, s0: f64, s1: f64) -> Option<f64> {
-        self.index().first_along(o, d, (s0, s1), |id, best| self.primitives[id as usize].support_entry(o, d, s0, s1.min(best)))
+        self.index()
+            .first_along(o, d, (s0, s1), |id, best| self.primitives[id as usize].support_entry(o, d, s0, s1.min(best)))
     }
 
     /// The global Lipschitz constant Σ |aᵢ| max|kᵢ'|: safe but, for many primitives, very loose.

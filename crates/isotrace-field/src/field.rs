@@ -273,7 +273,9 @@ impl Field {
         match self {
             Field::Shape(_) => 1.0,
             Field::Blobby(blobby) => blobby.directional_slope_bound(o, d, s0, s1),
-            Field::Csg { a, b, .. } => a.directional_slope_bound(o, d, s0, s1).max(b.directional_slope_bound(o, d, s0, s1)),
+            Field::Csg { a, b, .. } => {
+                a.directional_slope_bound(o, d, s0, s1).max(b.directional_slope_bound(o, d, s0, s1))
+            }
             Field::Transformed { transform, child } => {
                 let local_o = transform.to_local(o);
                 let local_d = transform.rotation.inverse() * d;

@@ -183,7 +183,8 @@ impl SupportGrid {
         };
         // the walk's single-precision range a little wider than the segment (the entries are
         // computed in f64 on the segment itself)
-        let ray = Ray::with_range(o.as_vec3(), d.as_vec3(), (s0 - 1e-6 * s0.abs()) as f32, (s1 + 1e-6 * s1.abs()) as f32);
+        let ray =
+            Ray::with_range(o.as_vec3(), d.as_vec3(), (s0 - 1e-6 * s0.abs()) as f32, (s1 + 1e-6 * s1.abs()) as f32);
         grid.traverse_with_stats(&ray, false, &mut TraversalStats::default(), |id, r| {
             let s = entry(id, best)?;
             best = best.min(s);

@@ -32,7 +32,6 @@ impl Interval {
         self.lo <= v && v <= self.hi
     }
 
-
     /// `c − self`.
     pub fn subtracted_from(self, c: f64) -> Self {
         Self { lo: c - self.hi, hi: c - self.lo }

@@ -141,7 +141,11 @@ impl Primitive {
             return None;
         }
         let (lo, hi) = self.kernel.value_range_squared(s0, s1, self.radius);
-        Some(if self.strength >= 0.0 { (self.strength * lo, self.strength * hi) } else { (self.strength * hi, self.strength * lo) })
+        Some(if self.strength >= 0.0 {
+            (self.strength * lo, self.strength * hi)
+        } else {
+            (self.strength * hi, self.strength * lo)
+        })
     }
 
     /// A bound on |∇F| over the box `b` (local Lipschitz constant).
@@ -167,7 +171,9 @@ impl Primitive {
                 let farthest2 = h2 + (u0 * u0).max(u1 * u1);
                 let u = u0.abs().max(u1.abs());
                 let cos = if farthest2 > 0.0 { (u / farthest2.sqrt()).min(1.0) } else { 0.0 };
-                self.strength.abs() * self.kernel.max_slope_between(nearest2.sqrt(), farthest2.sqrt(), self.radius) * cos
+                self.strength.abs()
+                    * self.kernel.max_slope_between(nearest2.sqrt(), farthest2.sqrt(), self.radius)
+                    * cos
             }
             Skeleton::Segment(..) => {
                 let (a, b) = (o + s0 * d, o + s1 * d);

@@ -5,8 +5,8 @@
 //! the capsule is the set within `radius` of a segment; the plane is `normal · p = offset` with the
 //! solid on the side opposite the normal.
 
-use isotrace_geom::{Aabb, Point3, Vector3};
 use glam::{DVec2, DVec3};
+use isotrace_geom::{Aabb, Point3, Vector3};
 
 /// A signed-distance primitive.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -153,7 +153,9 @@ impl Shape {
     pub fn bounds(&self) -> Aabb {
         match *self {
             Shape::Sphere { radius } => Aabb::around(DVec3::ZERO, radius),
-            Shape::Box { half_extents } | Shape::RoundBox { half_extents, .. } => Aabb::new(-half_extents, half_extents),
+            Shape::Box { half_extents } | Shape::RoundBox { half_extents, .. } => {
+                Aabb::new(-half_extents, half_extents)
+            }
             Shape::Torus { major, minor } => {
                 let r = major + minor;
                 Aabb::new(DVec3::new(-r, -minor, -r), DVec3::new(r, minor, r))
@@ -169,7 +171,11 @@ impl Shape {
     /// Checks the numbers: finite, positive sizes, the rounding within the box, a unit normal.
     pub fn validate(&self) -> Result<(), String> {
         let positive = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("{name} must be a positive finite number, got {v}")) }
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{name} must be a positive finite number, got {v}"))
+            }
         };
         let positive3 = |name: &str, v: DVec3| {
             if v.is_finite() && v.min_element() > 0.0 {

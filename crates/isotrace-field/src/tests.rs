@@ -66,13 +66,15 @@ fn leaf() -> impl Strategy<Value = Field> {
 fn field() -> impl Strategy<Value = Field> {
     leaf().prop_recursive(3, 8, 2, |inner| {
         prop_oneof![
-            (inner.clone(), inner.clone(), 0usize..3, prop_oneof![Just(0.0), 0.05f64..0.5]).prop_map(|(a, b, op, k)| {
-                match op {
-                    0 => a.union(b, k),
-                    1 => a.intersection(b, k),
-                    _ => a.difference(b, k),
+            (inner.clone(), inner.clone(), 0usize..3, prop_oneof![Just(0.0), 0.05f64..0.5]).prop_map(
+                |(a, b, op, k)| {
+                    match op {
+                        0 => a.union(b, k),
+                        1 => a.intersection(b, k),
+                        _ => a.difference(b, k),
+                    }
                 }
-            }),
+            ),
             (inner, transform()).prop_map(|(c, t)| c.transformed(t)),
         ]
     })
@@ -270,11 +272,15 @@ fn bounds_on_a_dense_random_box_sample() {
         let bx = Aabb::around(center, half);
         let bound = f.value_bounds(&bx);
         let n = 20;
-        for i in 0..n { for j in 0..n { for k in 0..n {
-            let t = DVec3::new(i as f64, j as f64, k as f64) / (n - 1) as f64;
-            let v = f.value(bx.min + (bx.max - bx.min) * t);
-            assert!(bound.contains(v) || (v - bound.lo).abs() < 1e-9 || (v - bound.hi).abs() < 1e-9);
-        }}}
+        for i in 0..n {
+            for j in 0..n {
+                for k in 0..n {
+                    let t = DVec3::new(i as f64, j as f64, k as f64) / (n - 1) as f64;
+                    let v = f.value(bx.min + (bx.max - bx.min) * t);
+                    assert!(bound.contains(v) || (v - bound.lo).abs() < 1e-9 || (v - bound.hi).abs() < 1e-9);
+                }
+            }
+        }
     }
 }
 

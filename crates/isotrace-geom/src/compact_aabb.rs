@@ -45,43 +45,26 @@ impl Default for CompactAabb {
 
 fn round_down(x: f64) -> f32 {
     let nearest = x as f32;
-    if f64::from(nearest) > x {
-        nearest.next_down()
-    } else {
-        nearest
-    }
+    if f64::from(nearest) > x { nearest.next_down() } else { nearest }
 }
 
 fn round_up(x: f64) -> f32 {
     let nearest = x as f32;
-    if f64::from(nearest) < x {
-        nearest.next_up()
-    } else {
-        nearest
-    }
+    if f64::from(nearest) < x { nearest.next_up() } else { nearest }
 }
 
 impl CompactAabb {
     /// The empty box (`min = +inf`, `max = -inf`), the identity of [`CompactAabb::union`].
-    pub const EMPTY: CompactAabb = CompactAabb {
-        min: [f32::INFINITY; 3],
-        max: [f32::NEG_INFINITY; 3],
-    };
+    pub const EMPTY: CompactAabb = CompactAabb { min: [f32::INFINITY; 3], max: [f32::NEG_INFINITY; 3] };
 
     /// The smallest `f32` box holding `aabb` (each bound rounded outward).
     pub fn from_aabb(aabb: &Aabb) -> Self {
-        Self {
-            min: aabb.min.to_array().map(round_down),
-            max: aabb.max.to_array().map(round_up),
-        }
+        Self { min: aabb.min.to_array().map(round_down), max: aabb.max.to_array().map(round_up) }
     }
 
     /// The same box in `f64` (exact).
     pub fn to_aabb(&self) -> Aabb {
-        Aabb::new(
-            DVec3::from_array(self.min.map(f64::from)),
-            DVec3::from_array(self.max.map(f64::from)),
-        )
+        Aabb::new(DVec3::from_array(self.min.map(f64::from)), DVec3::from_array(self.max.map(f64::from)))
     }
 
     /// True when the box holds no point.
@@ -170,18 +153,12 @@ mod tests {
         let on_face = Ray::new(Vec3::new(-5.0, 1.0, 1.0), Vec3::X).precompute();
         let (enter, exit) = b.ray_interval(&on_face).unwrap();
         assert!((enter - 4.0).abs() < 1e-5 && (exit - 6.0).abs() < 1e-5);
-        assert_eq!(
-            b.ray_interval(&Ray::new(Vec3::new(-5.0, 1.5, 0.0), Vec3::X).precompute()),
-            None
-        );
+        assert_eq!(b.ray_interval(&Ray::new(Vec3::new(-5.0, 1.5, 0.0), Vec3::X).precompute()), None);
         let (enter, _) = b.ray_interval(&Ray::new(Vec3::ZERO, -Vec3::Y).precompute()).unwrap();
         assert_eq!(enter, 0.0);
         for bad in [Vec3::ZERO, Vec3::splat(f32::NAN)] {
             assert_eq!(b.ray_interval(&Ray::new(Vec3::ZERO, bad).precompute()), None);
         }
-        assert_eq!(
-            CompactAabb::EMPTY.ray_interval(&Ray::new(Vec3::ZERO, Vec3::X).precompute()),
-            None
-        );
+        assert_eq!(CompactAabb::EMPTY.ray_interval(&Ray::new(Vec3::ZERO, Vec3::X).precompute()), None);
     }
 }

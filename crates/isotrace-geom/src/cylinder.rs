@@ -217,11 +217,7 @@ impl BoundingCylinder {
     /// This cylinder grown by `margin` in radius and at both ends.
     fn grown(&self, margin: f64) -> Self {
         let axis = self.axis();
-        BoundingCylinder::new(
-            self.start - axis * margin,
-            self.end + axis * margin,
-            self.radius + margin,
-        )
+        BoundingCylinder::new(self.start - axis * margin, self.end + axis * margin, self.radius + margin)
     }
 
     /// The two cap centers and `per_cap` points on each cap's rim.

@@ -14,27 +14,15 @@ fn sample_cylinder(c: &BoundingCylinder, random: &mut SplitMix, n: usize) -> Vec
     (0..n)
         .map(|i| {
             let angle = random.range(0.0, std::f64::consts::TAU);
-            let rho = if i % 2 == 0 {
-                c.radius
-            } else {
-                c.radius * random.unit().sqrt()
-            };
-            let s = if i % 3 == 0 {
-                if i % 2 == 0 { 0.0 } else { 1.0 }
-            } else {
-                random.unit()
-            };
+            let rho = if i % 2 == 0 { c.radius } else { c.radius * random.unit().sqrt() };
+            let s = if i % 3 == 0 { if i % 2 == 0 { 0.0 } else { 1.0 } } else { random.unit() };
             c.start + (c.end - c.start) * s + (u * angle.cos() + v * angle.sin()) * rho
         })
         .collect()
 }
 
 fn random_cylinder(random: &mut SplitMix) -> BoundingCylinder {
-    BoundingCylinder::new(
-        random.point(-2.0, 2.0),
-        random.point(-2.0, 2.0),
-        random.range(0.05, 1.0),
-    )
+    BoundingCylinder::new(random.point(-2.0, 2.0), random.point(-2.0, 2.0), random.range(0.05, 1.0))
 }
 
 #[test]
@@ -64,10 +52,7 @@ fn union_holds_both() {
     for _ in 0..300 {
         let (a, b) = (random_cylinder(&mut random), random_cylinder(&mut random));
         let u = a.union(&b);
-        for p in sample_cylinder(&a, &mut random, 200)
-            .into_iter()
-            .chain(sample_cylinder(&b, &mut random, 200))
-        {
+        for p in sample_cylinder(&a, &mut random, 200).into_iter().chain(sample_cylinder(&b, &mut random, 200)) {
             assert!(holds(&u, p), "{a:?} {b:?} {u:?} {p}");
         }
     }
@@ -113,10 +98,7 @@ fn ray_interval_cases_and_sampling() {
             let in_interval = enter <= t + 1e-9 && t <= exit + 1e-9;
             assert!(!inside || in_interval, "{c:?} {ray:?} t {t}");
             let clearly_outside = c.distance_squared_to(p) > 1e-12;
-            assert!(
-                !(clearly_outside && enter + 1e-6 < t && t < exit - 1e-6),
-                "{c:?} {ray:?} t {t}"
-            );
+            assert!(!(clearly_outside && enter + 1e-6 < t && t < exit - 1e-6), "{c:?} {ray:?} t {t}");
         }
     }
 }

@@ -16,10 +16,7 @@
 pub(crate) type Symmetric3 = [[f64; 3]; 3];
 
 /// The eigenvalues (decreasing) and matching unit eigenvectors of the symmetric matrix `a`.
-#[expect(
-    clippy::needless_range_loop,
-    reason = "rows p and q are updated together from one another"
-)]
+#[expect(clippy::needless_range_loop, reason = "rows p and q are updated together from one another")]
 pub(crate) fn symmetric_eigen(mut a: Symmetric3) -> ([f64; 3], [[f64; 3]; 3]) {
     // Columns of v are the eigenvectors: v accumulates the rotations.
     let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
@@ -34,11 +31,8 @@ pub(crate) fn symmetric_eigen(mut a: Symmetric3) -> ([f64; 3], [[f64; 3]; 3]) {
                 continue;
             }
             let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-            let t = if theta.is_infinite() {
-                0.0
-            } else {
-                theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt())
-            };
+            let t =
+                if theta.is_infinite() { 0.0 } else { theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt()) };
             let c = 1.0 / (t * t + 1.0).sqrt();
             let s = t * c;
             // a ← Jᵀ a J with J the identity except J[p][p] = J[q][q] = c, J[p][q] = s, J[q][p] = −s.
@@ -73,10 +67,7 @@ mod tests {
     use crate::test_random::SplitMix;
 
     #[test]
-    #[expect(
-        clippy::needless_range_loop,
-        reason = "a symmetric fill reads and writes a[i][j] and a[j][i]"
-    )]
+    #[expect(clippy::needless_range_loop, reason = "a symmetric fill reads and writes a[i][j] and a[j][i]")]
     fn reconstructs_random_symmetric_matrices() {
         let mut random = SplitMix(41);
         for case in 0..2000 {

@@ -48,10 +48,7 @@ impl Plane {
         if !(length > 0.0 && length.is_finite() && offset.is_finite()) {
             return None;
         }
-        Some(Self {
-            normal: normal / length,
-            offset: offset / length,
-        })
+        Some(Self { normal: normal / length, offset: offset / length })
     }
 
     /// The half-space through `point` whose inward normal is `normal` (normalized); `None` as for
@@ -126,10 +123,7 @@ impl Frustum {
             Plane::through(eye + forward * far, -forward)?
         } else {
             // No far clipping: a half-space holding everything (0 · p + 1 >= 0).
-            Plane {
-                normal: -forward,
-                offset: f64::INFINITY,
-            }
+            Plane { normal: -forward, offset: f64::INFINITY }
         };
         Some(Self {
             planes: [
@@ -173,11 +167,7 @@ impl Frustum {
                 inside = false;
             }
         }
-        if inside {
-            Visibility::Inside
-        } else {
-            Visibility::Intersecting
-        }
+        if inside { Visibility::Inside } else { Visibility::Intersecting }
     }
 
     /// How much of `sphere` lies in the frustum (conservative; see the module page).
@@ -192,11 +182,7 @@ impl Frustum {
                 inside = false;
             }
         }
-        if inside {
-            Visibility::Inside
-        } else {
-            Visibility::Intersecting
-        }
+        if inside { Visibility::Inside } else { Visibility::Intersecting }
     }
 
     /// A box holding the whole frustum (its corners, where three planes meet inside the others,

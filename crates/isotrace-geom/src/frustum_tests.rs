@@ -22,16 +22,8 @@ fn random_camera(random: &mut SplitMix) -> (Camera, Frustum) {
     let far = near + random.range(0.5, 20.0);
     let frustum = Frustum::perspective(eye, forward * 3.0, up_hint, fov, aspect, near, far).unwrap();
     let right = forward.cross(up_hint).normalize();
-    let camera = Camera {
-        eye,
-        forward,
-        right,
-        up: right.cross(forward),
-        half_height: (0.5 * fov).tan(),
-        aspect,
-        near,
-        far,
-    };
+    let camera =
+        Camera { eye, forward, right, up: right.cross(forward), half_height: (0.5 * fov).tan(), aspect, near, far };
     (camera, frustum)
 }
 
@@ -150,14 +142,8 @@ fn degenerate_descriptions_and_inputs() {
         Plane::new(-DVec3::Z * 2.0, 2.0).unwrap(),
     ]);
     assert!(cube.contains(Point3::splat(0.5)) && !cube.contains(Point3::splat(1.5)));
-    assert_eq!(
-        cube.classify_sphere(&BoundingSphere::new(Point3::splat(0.5), 0.5)),
-        Visibility::Inside
-    );
-    assert_eq!(
-        cube.classify_sphere(&BoundingSphere::new(Point3::splat(0.5), 0.6)),
-        Visibility::Intersecting
-    );
+    assert_eq!(cube.classify_sphere(&BoundingSphere::new(Point3::splat(0.5), 0.5)), Visibility::Inside);
+    assert_eq!(cube.classify_sphere(&BoundingSphere::new(Point3::splat(0.5), 0.6)), Visibility::Intersecting);
     assert!(!cube.may_see_sphere(&BoundingSphere::new(Point3::splat(3.0), 0.5)));
     assert!(cube.may_see_aabb(&Aabb::around(Point3::ZERO, 0.1)));
 }
@@ -178,7 +164,10 @@ fn bounding_box_holds_the_frustum_and_is_its_corners_box() {
             }
         }
         let tolerance = 1e-6 * (1.0 + want.diagonal());
-        assert!((hull.min - want.min).abs().max_element() < tolerance && (hull.max - want.max).abs().max_element() < tolerance);
+        assert!(
+            (hull.min - want.min).abs().max_element() < tolerance
+                && (hull.max - want.max).abs().max_element() < tolerance
+        );
         for _ in 0..50 {
             assert!(hull.contains(point_inside(&c, &mut random)));
         }
@@ -194,8 +183,17 @@ fn bounding_box_holds_the_frustum_and_is_its_corners_box() {
         plane(-DVec3::Z, 1.0),
     ]);
     let hull = cube.bounding_box().unwrap();
-    assert!((hull.min - Point3::ZERO).abs().max_element() < 1e-8 && (hull.max - Point3::ONE).abs().max_element() < 1e-8);
-    let slab = Frustum::from_planes([plane(DVec3::X, 0.0), plane(-DVec3::X, 1.0), plane(DVec3::Y, 0.0), plane(-DVec3::Y, 1.0), plane(DVec3::X, 0.0), plane(-DVec3::X, 1.0)]);
+    assert!(
+        (hull.min - Point3::ZERO).abs().max_element() < 1e-8 && (hull.max - Point3::ONE).abs().max_element() < 1e-8
+    );
+    let slab = Frustum::from_planes([
+        plane(DVec3::X, 0.0),
+        plane(-DVec3::X, 1.0),
+        plane(DVec3::Y, 0.0),
+        plane(-DVec3::Y, 1.0),
+        plane(DVec3::X, 0.0),
+        plane(-DVec3::X, 1.0),
+    ]);
     assert_eq!(slab.bounding_box(), None);
     let open = Frustum::perspective(Point3::ZERO, -DVec3::Z, DVec3::Y, 1.0, 1.0, 0.1, f64::INFINITY).unwrap();
     assert_eq!(open.bounding_box(), None);

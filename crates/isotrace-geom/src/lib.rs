@@ -37,12 +37,12 @@ pub use aabb::Aabb;
 pub use compact_aabb::CompactAabb;
 pub use cylinder::BoundingCylinder;
 pub use frustum::{Frustum, Plane, Visibility};
+pub use glam;
 pub use overlap::{BoundingVolume, gjk_distance_bounds};
 pub use ray::{PrecomputedRay, Ray};
 pub use sphere::BoundingSphere;
 pub use triangle::{ShearedRay, Triangle, TriangleHit, ray_triangle_reference};
 pub use triangle4::Triangle4;
-pub use glam;
 
 /// A point in space, in `f64` (field evaluation precision).
 pub type Point3 = glam::DVec3;

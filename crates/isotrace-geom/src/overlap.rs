@@ -320,10 +320,7 @@ fn closest_on_tetrahedron(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> (DVec3, Sim
         let outside = normal.dot(-p) * normal.dot(opposite - p) < 0.0;
         if flat || outside {
             let (x, w) = closest_on_triangle(p, q, r);
-            if best
-                .as_ref()
-                .is_none_or(|(y, _)| x.length_squared() < y.length_squared())
-            {
+            if best.as_ref().is_none_or(|(y, _)| x.length_squared() < y.length_squared()) {
                 best = Some((x, keep(&[p, q, r], &w)));
             }
         }

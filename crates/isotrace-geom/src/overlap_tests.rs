@@ -29,21 +29,13 @@ fn sample(volume: &BoundingVolume, random: &mut SplitMix, n: usize) -> Vec<Point
                 p
             }
             BoundingVolume::Sphere(s) => {
-                let radius = if i % 3 == 0 {
-                    s.radius
-                } else {
-                    s.radius * random.unit().cbrt()
-                };
+                let radius = if i % 3 == 0 { s.radius } else { s.radius * random.unit().cbrt() };
                 s.center + random.direction() * radius
             }
             BoundingVolume::Cylinder(c) => {
                 let (u, v) = c.axis().any_orthonormal_pair();
                 let angle = random.range(0.0, std::f64::consts::TAU);
-                let rho = if i % 3 == 0 {
-                    c.radius
-                } else {
-                    c.radius * random.unit().sqrt()
-                };
+                let rho = if i % 3 == 0 { c.radius } else { c.radius * random.unit().sqrt() };
                 c.start + (c.end - c.start) * random.unit() + (u * angle.cos() + v * angle.sin()) * rho
             }
         })
@@ -63,36 +55,21 @@ fn all_pairs_agree_with_sampling() {
                 assert_eq!(reported, b.overlaps(&a), "not symmetric: {a:?} {b:?}");
                 let samples_a = sample(&a, &mut random, 1500);
                 let samples_b = sample(&b, &mut random, 1500);
-                let gap_a = samples_a
-                    .iter()
-                    .map(|p| b.distance_squared_to(*p))
-                    .fold(f64::INFINITY, f64::min);
-                let gap_b = samples_b
-                    .iter()
-                    .map(|p| a.distance_squared_to(*p))
-                    .fold(f64::INFINITY, f64::min);
+                let gap_a = samples_a.iter().map(|p| b.distance_squared_to(*p)).fold(f64::INFINITY, f64::min);
+                let gap_b = samples_b.iter().map(|p| a.distance_squared_to(*p)).fold(f64::INFINITY, f64::min);
                 let sampled_gap = gap_a.min(gap_b).sqrt();
                 if sampled_gap == 0.0 {
-                    assert!(
-                        reported,
-                        "a shared point was sampled but no overlap reported: {a:?} {b:?}"
-                    );
+                    assert!(reported, "a shared point was sampled but no overlap reported: {a:?} {b:?}");
                 }
                 if reported {
                     // The sampled gap over-estimates the true one by at most the sampling resolution.
-                    assert!(
-                        sampled_gap < 0.3,
-                        "overlap reported with a sampled gap of {sampled_gap}: {a:?} {b:?}"
-                    );
+                    assert!(sampled_gap < 0.3, "overlap reported with a sampled gap of {sampled_gap}: {a:?} {b:?}");
                     overlapping += 1;
                 } else {
                     apart += 1;
                 }
             }
-            assert!(
-                overlapping > 40 && apart > 40,
-                "{a_kind} {b_kind}: {overlapping} {apart}"
-            );
+            assert!(overlapping > 40 && apart > 40, "{a_kind} {b_kind}: {overlapping} {apart}");
         }
     }
 }
@@ -105,31 +82,19 @@ fn gjk_distance_matches_exact_distances() {
         let b = BoundingSphere::new(random.point(-3.0, 3.0), random.range(0.1, 1.0));
         let exact = (a.center.distance(b.center) - a.radius - b.radius).max(0.0);
         let (lower, upper) = gjk_distance_bounds(|d| a.support(d), |d| b.support(d), 1e-9, f64::INFINITY);
-        assert!(
-            lower <= exact + 1e-9 && upper >= exact - 1e-9,
-            "{lower} {upper} {exact}"
-        );
+        assert!(lower <= exact + 1e-9 && upper >= exact - 1e-9, "{lower} {upper} {exact}");
         if exact > 1e-6 {
             assert!(upper - lower <= 1e-6, "{lower} {upper} {exact}");
         }
         // Box–box: the per-axis gaps.
-        let (p, q, r, s) = (
-            random.point(-2.0, 2.0),
-            random.point(-2.0, 2.0),
-            random.point(-2.0, 2.0),
-            random.point(-2.0, 2.0),
-        );
-        let (x, y) = (
-            BoundingVolume::Box(Aabb::new(p.min(q), p.max(q))),
-            BoundingVolume::Box(Aabb::new(r.min(s), r.max(s))),
-        );
+        let (p, q, r, s) =
+            (random.point(-2.0, 2.0), random.point(-2.0, 2.0), random.point(-2.0, 2.0), random.point(-2.0, 2.0));
+        let (x, y) =
+            (BoundingVolume::Box(Aabb::new(p.min(q), p.max(q))), BoundingVolume::Box(Aabb::new(r.min(s), r.max(s))));
         let (bx, by) = (x.bounds(), y.bounds());
         let exact = (bx.min - by.max).max(by.min - bx.max).max(DVec3::ZERO).length();
         let (lower, upper) = gjk_distance_bounds(|d| x.support(d), |d| y.support(d), 1e-9, f64::INFINITY);
-        assert!(
-            lower <= exact + 1e-9 && upper >= exact - 1e-9,
-            "{lower} {upper} {exact}"
-        );
+        assert!(lower <= exact + 1e-9 && upper >= exact - 1e-9, "{lower} {upper} {exact}");
     }
 }
 
@@ -138,16 +103,9 @@ fn supports_lie_in_their_volumes_even_along_the_axis() {
     let mut random = SplitMix(71);
     for _ in 0..2000 {
         let volume = random_volume(&mut random, 2);
-        let BoundingVolume::Cylinder(c) = volume else {
-            unreachable!()
-        };
+        let BoundingVolume::Cylinder(c) = volume else { unreachable!() };
         // Directions along the axis up to rounding, and random ones.
-        for d in [
-            c.axis(),
-            -c.axis(),
-            c.axis() * 0.03 + DVec3::splat(1e-17),
-            random.direction(),
-        ] {
+        for d in [c.axis(), -c.axis(), c.axis() * 0.03 + DVec3::splat(1e-17), random.direction()] {
             let s = volume.support(d);
             assert!(volume.distance_squared_to(s) < 1e-20, "{c:?} {d} {s}");
         }
@@ -167,10 +125,7 @@ fn near_contact_is_decided_at_the_tolerance() {
         assert_eq!(a.overlaps_aabb(&face), gap < 0.0, "box face, gap {gap}");
         let cap = Aabb::new(Point3::new(-0.5, -0.5, 3.0 + gap), Point3::new(0.5, 0.5, 4.0));
         assert_eq!(a.overlaps_aabb(&cap), gap < 0.0, "box on cap, gap {gap}");
-        let corner = Aabb::new(
-            Point3::splat(std::f64::consts::FRAC_1_SQRT_2 + gap).with_z(1.0),
-            Point3::splat(3.0),
-        );
+        let corner = Aabb::new(Point3::splat(std::f64::consts::FRAC_1_SQRT_2 + gap).with_z(1.0), Point3::splat(3.0));
         assert_eq!(a.overlaps_aabb(&corner), gap < 0.0, "box corner, gap {gap}");
         let sphere = BoundingSphere::new(Point3::new(0.0, 0.0, 3.5 + gap), 0.5);
         assert_eq!(a.overlaps_sphere(&sphere), gap < 0.0, "sphere on cap, gap {gap}");

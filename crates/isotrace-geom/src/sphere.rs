@@ -93,13 +93,12 @@ impl BoundingSphere {
     pub fn fit_fast(points: &[Point3]) -> Option<Self> {
         let first = *points.first()?;
         let farthest_from = |q: Point3| {
-            points.iter().copied().fold(q, |best, p| {
-                if p.distance_squared(q) > best.distance_squared(q) {
-                    p
-                } else {
-                    best
-                }
-            })
+            points.iter().copied().fold(
+                q,
+                |best, p| {
+                    if p.distance_squared(q) > best.distance_squared(q) { p } else { best }
+                },
+            )
         };
         let y = farthest_from(first);
         let z = farthest_from(y);
@@ -135,9 +134,8 @@ impl BoundingSphere {
         // distance > 0 here: equal centers would have returned above.
         let center = self.center + offset * ((radius - self.radius) / distance);
         // Rounding of the center can cost an ulp or two of coverage: add them back.
-        let radius = radius
-            .max(center.distance(self.center) + self.radius)
-            .max(center.distance(other.center) + other.radius);
+        let radius =
+            radius.max(center.distance(self.center) + self.radius).max(center.distance(other.center) + other.radius);
         BoundingSphere::new(center, radius)
     }
 
@@ -148,7 +146,8 @@ impl BoundingSphere {
         if !ray.is_valid() {
             return None;
         }
-        let (t0, t1) = ball_roots(ray.origin.as_dvec3() - self.center, ray.direction.as_dvec3(), self.radius * self.radius)?;
+        let (t0, t1) =
+            ball_roots(ray.origin.as_dvec3() - self.center, ray.direction.as_dvec3(), self.radius * self.radius)?;
         let (enter, exit) = (t0.max(f64::from(ray.tmin)), t1.min(f64::from(ray.tmax)));
         (enter <= exit).then_some((enter, exit))
     }
@@ -169,11 +168,7 @@ impl BoundingSphere {
 
 /// Every vertex of `triangles`, in `f64`.
 pub(crate) fn triangle_vertices(triangles: &[Triangle]) -> Vec<Point3> {
-    triangles
-        .iter()
-        .flat_map(|t| [t.a, t.b, t.c])
-        .map(|p| p.as_dvec3())
-        .collect()
+    triangles.iter().flat_map(|t| [t.a, t.b, t.c]).map(|p| p.as_dvec3()).collect()
 }
 
 /// A fixed-seed Fisher–Yates shuffle (splitmix64), so that fits are reproducible.
@@ -230,15 +225,10 @@ fn circumsphere(a: Point3, b: Point3, c: Point3, d: Point3) -> Option<BoundingSp
 pub(crate) fn smallest_holding(points: &[Point3]) -> BoundingSphere {
     let n = points.len();
     let scale = points.iter().fold(0.0f64, |m, p| m.max(p.abs().max_element()));
-    let holds_all = |s: &BoundingSphere| {
-        points
-            .iter()
-            .all(|p| p.distance(s.center) <= s.radius + 1e-9 * scale.max(1e-300))
-    };
-    let mut best = BoundingSphere::new(
-        points.first().copied().unwrap_or(DVec3::ZERO),
-        if n <= 1 { 0.0 } else { f64::INFINITY },
-    );
+    let holds_all =
+        |s: &BoundingSphere| points.iter().all(|p| p.distance(s.center) <= s.radius + 1e-9 * scale.max(1e-300));
+    let mut best =
+        BoundingSphere::new(points.first().copied().unwrap_or(DVec3::ZERO), if n <= 1 { 0.0 } else { f64::INFINITY });
     let mut consider = |s: BoundingSphere| {
         if s.radius < best.radius && holds_all(&s) {
             best = s;

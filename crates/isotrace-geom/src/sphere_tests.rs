@@ -4,9 +4,7 @@ use glam::Vec3;
 use proptest::prelude::*;
 
 fn holds_all(s: &BoundingSphere, points: &[Point3]) -> bool {
-    points
-        .iter()
-        .all(|p| p.distance(s.center) <= s.radius * (1.0 + 1e-12) + 1e-12)
+    points.iter().all(|p| p.distance(s.center) <= s.radius * (1.0 + 1e-12) + 1e-12)
 }
 
 #[test]
@@ -18,12 +16,7 @@ fn welzl_matches_brute_force_on_tiny_sets() {
             let exact = BoundingSphere::fit(&points).unwrap();
             let brute = smallest_holding(&points);
             assert!(holds_all(&exact, &points));
-            assert!(
-                (exact.radius - brute.radius).abs() <= 1e-9,
-                "n {n}: {} vs {}",
-                exact.radius,
-                brute.radius
-            );
+            assert!((exact.radius - brute.radius).abs() <= 1e-9, "n {n}: {} vs {}", exact.radius, brute.radius);
         }
     }
 }
@@ -32,16 +25,11 @@ fn welzl_matches_brute_force_on_tiny_sets() {
 fn degenerate_sets() {
     // All equal, collinear, coplanar.
     let same = [Point3::ONE; 5];
-    assert_eq!(
-        BoundingSphere::fit(&same).unwrap(),
-        BoundingSphere::new(Point3::ONE, 0.0)
-    );
+    assert_eq!(BoundingSphere::fit(&same).unwrap(), BoundingSphere::new(Point3::ONE, 0.0));
     let line: Vec<Point3> = (0..10).map(|i| Point3::new(i as f64, 0.0, 0.0)).collect();
     let s = BoundingSphere::fit(&line).unwrap();
     assert!((s.radius - 4.5).abs() < 1e-12 && (s.center.x - 4.5).abs() < 1e-12);
-    let square: Vec<Point3> = (0..4)
-        .map(|i| Point3::new((i & 1) as f64, (i >> 1) as f64, 0.0))
-        .collect();
+    let square: Vec<Point3> = (0..4).map(|i| Point3::new((i & 1) as f64, (i >> 1) as f64, 0.0)).collect();
     let s = BoundingSphere::fit(&square).unwrap();
     assert!((s.radius - 0.5f64.sqrt()).abs() < 1e-12);
     assert!(BoundingSphere::fit(&[]).is_none() && BoundingSphere::fit_fast(&[]).is_none());
@@ -70,9 +58,7 @@ fn ray_interval_cases() {
     let (enter, exit) = s.ray_interval(&Ray::new(Vec3::ZERO, Vec3::Z)).unwrap();
     assert!((enter - 4.0).abs() < 1e-12 && (exit - 6.0).abs() < 1e-12);
     // From inside: enters at tmin.
-    let (enter, exit) = s
-        .ray_interval(&Ray::new(Vec3::new(0.0, 0.0, 5.0), Vec3::X * 2.0))
-        .unwrap();
+    let (enter, exit) = s.ray_interval(&Ray::new(Vec3::new(0.0, 0.0, 5.0), Vec3::X * 2.0)).unwrap();
     assert!(enter == 0.0 && (exit - 0.5).abs() < 1e-12);
     assert!(s.ray_interval(&Ray::new(Vec3::ZERO, -Vec3::Z)).is_none());
     assert!(s.ray_interval(&Ray::new(Vec3::new(0.0, 1.5, 0.0), Vec3::Z)).is_none());

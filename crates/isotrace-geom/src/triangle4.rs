@@ -82,8 +82,14 @@ impl Triangle4 {
             let bits = exact_zero.bitmask();
             let (mut uu, mut vv, mut ww) = (u.to_array(), v.to_array(), w.to_array());
             for lane in (0..4).filter(|l| bits & (1 << l) != 0) {
-                let (ax, ay, bx, by, cx, cy) =
-                    (ax[lane] as f64, ay[lane] as f64, bx[lane] as f64, by[lane] as f64, cx[lane] as f64, cy[lane] as f64);
+                let (ax, ay, bx, by, cx, cy) = (
+                    ax[lane] as f64,
+                    ay[lane] as f64,
+                    bx[lane] as f64,
+                    by[lane] as f64,
+                    cx[lane] as f64,
+                    cy[lane] as f64,
+                );
                 uu[lane] = (cx * by - cy * bx) as f32;
                 vv[lane] = (ax * cy - ay * cx) as f32;
                 ww[lane] = (bx * ay - by * ax) as f32;
@@ -100,7 +106,8 @@ impl Triangle4 {
         let det_negative = det.cmplt(zero);
         let t_signed = Vec4::select(det_negative, -t_scaled, t_scaled);
         let det_abs = Vec4::select(det_negative, -det, det);
-        let in_range = t_signed.cmpge(Vec4::splat(ray.tmin) * det_abs) & t_signed.cmple(Vec4::splat(ray.tmax) * det_abs);
+        let in_range =
+            t_signed.cmpge(Vec4::splat(ray.tmin) * det_abs) & t_signed.cmple(Vec4::splat(ray.tmax) * det_abs);
         let hit: BVec4A = !(negative & positive) & usable & in_range;
         let mut bits = hit.bitmask();
         if bits == 0 {

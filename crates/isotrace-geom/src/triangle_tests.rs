@@ -95,7 +95,8 @@ fn agrees_with_f64_reference_away_from_edges() {
     let mut random = SplitMix(11);
     let mut compared = 0;
     for _ in 0..20000 {
-        let triangle = Triangle::new(random.point_f32(-2.0, 2.0), random.point_f32(-2.0, 2.0), random.point_f32(-2.0, 2.0));
+        let triangle =
+            Triangle::new(random.point_f32(-2.0, 2.0), random.point_f32(-2.0, 2.0), random.point_f32(-2.0, 2.0));
         let origin = random.point_f32(-4.0, 4.0);
         // Half the rays aim at a random point of the plane near the triangle, so that many hit.
         let direction = if random.unit() < 0.5 {
@@ -203,8 +204,9 @@ proptest::proptest! {
 fn closest_point_agrees_with_dense_sampling() {
     let mut random = SplitMix(17);
     for case in 0..300 {
-        let mut corner =
-            || Vec3::new(random.range(-2.0, 2.0) as f32, random.range(-2.0, 2.0) as f32, random.range(-2.0, 2.0) as f32);
+        let mut corner = || {
+            Vec3::new(random.range(-2.0, 2.0) as f32, random.range(-2.0, 2.0) as f32, random.range(-2.0, 2.0) as f32)
+        };
         let (a, b) = (corner(), corner());
         // every 10th triangle degenerate: c on the line through a and b
         let c = if case % 10 == 0 { a + (b - a) * 0.3 } else { corner() };
@@ -221,7 +223,8 @@ fn closest_point_agrees_with_dense_sampling() {
         for i in 0..=n {
             for j in 0..=n - i {
                 let (su, sv) = (i as f64 / n as f64, j as f64 / n as f64);
-                let s = triangle.a.as_dvec3() * (1.0 - su - sv) + triangle.b.as_dvec3() * su + triangle.c.as_dvec3() * sv;
+                let s =
+                    triangle.a.as_dvec3() * (1.0 - su - sv) + triangle.b.as_dvec3() * su + triangle.c.as_dvec3() * sv;
                 assert!((s - p).length() >= d - 1e-9, "case {case}: sample {s} nearer than {q}");
             }
         }

@@ -31,16 +31,21 @@ impl Mesh {
 
     /// The closed unit cube [0, 1]³ as 8 vertices and 12 outward-facing triangles (handy for tests).
     pub fn unit_cube() -> Self {
-        let positions = (0..8u32)
-            .map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32))
-            .collect();
+        let positions =
+            (0..8u32).map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32)).collect();
         let triangles = vec![
-            [0, 2, 3], [0, 3, 1], // z = 0, facing −z
-            [4, 5, 7], [4, 7, 6], // z = 1, facing +z
-            [0, 1, 5], [0, 5, 4], // y = 0, facing −y
-            [2, 6, 7], [2, 7, 3], // y = 1, facing +y
-            [0, 4, 6], [0, 6, 2], // x = 0, facing −x
-            [1, 3, 7], [1, 7, 5], // x = 1, facing +x
+            [0, 2, 3],
+            [0, 3, 1], // z = 0, facing −z
+            [4, 5, 7],
+            [4, 7, 6], // z = 1, facing +z
+            [0, 1, 5],
+            [0, 5, 4], // y = 0, facing −y
+            [2, 6, 7],
+            [2, 7, 3], // y = 1, facing +y
+            [0, 4, 6],
+            [0, 6, 2], // x = 0, facing −x
+            [1, 3, 7],
+            [1, 7, 5], // x = 1, facing +x
         ];
         Self::from_triangles(positions, triangles)
     }
@@ -87,9 +92,10 @@ impl Mesh {
     /// The corners of every triangle with valid indices, in f64, relative to `origin`.
     fn triangles_f64(&self, origin: DVec3) -> impl Iterator<Item = [DVec3; 3]> + '_ {
         let n = self.positions.len();
-        self.triangles.iter().filter(move |t| t.iter().all(|&i| (i as usize) < n)).map(move |t| {
-            t.map(|i| self.positions[i as usize].as_dvec3() - origin)
-        })
+        self.triangles
+            .iter()
+            .filter(move |t| t.iter().all(|&i| (i as usize) < n))
+            .map(move |t| t.map(|i| self.positions[i as usize].as_dvec3() - origin))
     }
 
     /// The bounding box of the vertices (all of them, referenced or not; empty for no vertices).

@@ -117,7 +117,10 @@ impl Mesh {
     /// single fan (no two surfaces touching at a vertex). Orientation is not checked.
     pub fn is_manifold(&self) -> bool {
         let r = self.edge_report();
-        r.non_manifold == 0 && r.degenerate_triangles == 0 && r.invalid_triangles == 0 && self.non_manifold_vertices() == 0
+        r.non_manifold == 0
+            && r.degenerate_triangles == 0
+            && r.invalid_triangles == 0
+            && self.non_manifold_vertices() == 0
     }
 
     /// The number of vertices where the incident triangles do not form a single fan: the link

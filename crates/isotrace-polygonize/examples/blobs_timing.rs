@@ -107,8 +107,7 @@ fn main() {
             best = best.min(start.elapsed().as_secs_f64());
             triangles = m.triangle_count();
         }
-        let evaluations =
-            if name == "octree" { octree.stats().evaluations } else { continuation.stats().evaluations };
+        let evaluations = if name == "octree" { octree.stats().evaluations } else { continuation.stats().evaluations };
         println!("{name}: best of {runs}: {best:.3} s; {triangles} triangles, {evaluations} field evaluations");
     }
 }

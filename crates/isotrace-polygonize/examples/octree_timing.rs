@@ -36,7 +36,8 @@ fn main() {
     let resolution: usize = args.get(1).map_or(1023, |a| a.parse().expect("a whole number"));
     let runs: usize = args.get(2).map_or(3, |a| a.parse().expect("a whole number")).max(1);
     let leaf: u32 = args.get(3).map_or(isotrace_polygonize::DEFAULT_LEAF_SIZE, |a| a.parse().expect("a whole number"));
-    let brick: u32 = args.get(4).map_or(isotrace_polygonize::DEFAULT_BRICK_SIZE, |a| a.parse().expect("a whole number"));
+    let brick: u32 =
+        args.get(4).map_or(isotrace_polygonize::DEFAULT_BRICK_SIZE, |a| a.parse().expect("a whole number"));
     let text = std::fs::read_to_string(path).expect("a readable centers file");
     let mut lines = text.lines().filter(|l| !l.trim().is_empty());
     let radius: f64 = lines.next().expect("the radius line").trim().parse().expect("a radius");

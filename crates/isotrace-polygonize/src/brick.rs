@@ -235,7 +235,14 @@ impl Scratch {
 
 /// Walks the brick at `origin` (its octant already tested; `list` the primitives reaching it)
 /// down to its leaves and meshes them into `out` (its contents replaced).
-pub(crate) fn mesh_brick(walk: &Walk<'_>, ctx: &Ctx<'_>, origin: [u32; 3], list: &[u32], s: &mut Scratch, out: &mut BrickOut) {
+pub(crate) fn mesh_brick(
+    walk: &Walk<'_>,
+    ctx: &Ctx<'_>,
+    origin: [u32; 3],
+    list: &[u32],
+    s: &mut Scratch,
+    out: &mut BrickOut,
+) {
     out.clear(origin);
     s.begin(ctx.brick as usize + 1);
     let Scratch { side, slots, current, arena, batch_slots, batch_points, batch_values } = s;
@@ -455,9 +462,14 @@ impl BrickMesher<'_, '_> {
                     normals[e] = n;
                 }
             }
-            let (p, n) = place_interior(w, &positions, &normals, |e| e as u32, ctx.normals, |q| {
-                ctx.field.gradient(q.as_dvec3()).try_normalize().map(|g| g.as_vec3())
-            });
+            let (p, n) = place_interior(
+                w,
+                &positions,
+                &normals,
+                |e| e as u32,
+                ctx.normals,
+                |q| ctx.field.gradient(q.as_dvec3()).try_normalize().map(|g| g.as_vec3()),
+            );
             let v = self.out.positions.len() as u32;
             self.out.positions.push(p);
             if ctx.normals {

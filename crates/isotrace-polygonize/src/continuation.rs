@@ -57,8 +57,8 @@ use crate::marching_cubes::{Progress, Reporter, to_f32};
 use crate::sparse::{SparseMesher, check_grid};
 use crate::table::{CORNERS, face_corners};
 use crate::{GridSpec, MeshOptions, PolygonizeError};
-use isotrace_field::{Field, Shape, Skeleton};
 use glam::DVec3;
+use isotrace_field::{Field, Shape, Skeleton};
 use isotrace_geom::{Aabb, Point3};
 use isotrace_mesh::Mesh;
 
@@ -242,7 +242,16 @@ impl Continuation {
         self.seed_cells = seeds;
         reporter.add(1);
 
-        let counts = self.mesher.mesh(field, grid, &self.cells, 1, options.normals, options.refine.as_ref(), options.max_bytes, mesh)?;
+        let counts = self.mesher.mesh(
+            field,
+            grid,
+            &self.cells,
+            1,
+            options.normals,
+            options.refine.as_ref(),
+            options.max_bytes,
+            mesh,
+        )?;
         debug_assert_eq!(counts.surface_cells, self.cells.len() as u64);
         reporter.finish();
         self.stats.cells_visited = self.cells.len() as u64;

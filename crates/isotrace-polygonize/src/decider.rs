@@ -307,7 +307,8 @@ static AMBIGUOUS: LazyLock<Vec<AmbiguousFaces>> = LazyLock::new(|| {
             for (f, c) in FACE_CORNERS.iter().enumerate() {
                 if table().cases[case as usize].ambiguous & (1 << f) != 0 {
                     let inside0 = (case >> c[0]) & 1 == 1;
-                    out.faces[out.count as usize] = if inside0 { [c[0], c[2], c[1], c[3]] } else { [c[1], c[3], c[0], c[2]] };
+                    out.faces[out.count as usize] =
+                        if inside0 { [c[0], c[2], c[1], c[3]] } else { [c[1], c[3], c[0], c[2]] };
                     out.count += 1;
                 }
             }

@@ -30,29 +30,29 @@
 //! # Ok::<(), isotrace_polygonize::PolygonizeError>(())
 //! ```
 
+mod brick;
 pub mod continuation;
+pub mod decider;
 mod error;
 mod grid;
 mod lattice_map;
 mod marching_cubes;
 pub mod octree;
+mod refine;
 mod sparse;
-mod brick;
 pub mod table;
 mod tetrahedra;
+mod triangulate;
 mod volume;
 mod volume_core;
-mod triangulate;
-pub mod decider;
-mod refine;
 
+pub use continuation::{Continuation, ContinuationStats, continuation, seed_points};
 pub use decider::{CellTriangulation, cell_triangles};
 pub use error::{PolygonizeError, human_bytes};
 pub use grid::{GridSpec, estimate_memory};
-pub use continuation::{Continuation, ContinuationStats, continuation, seed_points};
 pub use marching_cubes::{Progress, marching_cubes, marching_cubes_volume, marching_cubes_volume_with};
-pub use tetrahedra::{Decomposition, estimate_tetrahedra_memory, marching_tetrahedra};
 pub use octree::{DEFAULT_BRICK_SIZE, DEFAULT_LEAF_SIZE, Octree, OctreeStats, octree};
+pub use tetrahedra::{Decomposition, estimate_tetrahedra_memory, marching_tetrahedra};
 pub use volume::{Facing, VolumeMesh, VolumeNormals, VolumeOptions, marching_cubes_volume_ext};
 
 use isotrace_field::Field;
@@ -183,13 +183,8 @@ pub enum Method {
 
 impl Method {
     /// Every method (the shared property tests run each).
-    pub const ALL: &'static [Method] = &[
-        Method::MarchingCubes,
-        Method::Tetrahedra6,
-        Method::Tetrahedra5,
-        Method::Octree,
-        Method::Continuation,
-    ];
+    pub const ALL: &'static [Method] =
+        &[Method::MarchingCubes, Method::Tetrahedra6, Method::Tetrahedra5, Method::Octree, Method::Continuation];
 
     /// The method's short name, as used by the CLI and Python: `mc`, `mt6`, `mt5`, `octree`,
     /// `continuation`.

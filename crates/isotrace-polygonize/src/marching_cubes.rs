@@ -32,10 +32,10 @@
 //! The mesh is closed wherever the surface stays inside the grid; where it meets the grid's
 //! boundary it is open there.
 
-use crate::grid::{SAMPLE_BYTES, TRIANGLE_BYTES, VERTEX_BYTES, bookkeeping_bytes};
 use crate::decider::{HOT, interior_point, triangulate_case};
-use crate::table::InteriorVertex;
+use crate::grid::{SAMPLE_BYTES, TRIANGLE_BYTES, VERTEX_BYTES, bookkeeping_bytes};
 use crate::refine::refine_root;
+use crate::table::InteriorVertex;
 use crate::{GridSpec, MeshOptions, PolygonizeError, Refinement, VolumeNormals, VolumeOptions, estimate_memory};
 use glam::{DVec3, Vec3};
 use isotrace_field::Field;
@@ -475,7 +475,14 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
                     if enabled {
                         for (n, w) in case.interior.iter().enumerate() {
                             id[12 + n] = (first_interior + v as u64) as u32;
-                            let (p, nrm) = place_interior(w, edge_positions, edge_normals, |e| id[e], x.normals, |q| src.interior_normal(q));
+                            let (p, nrm) = place_interior(
+                                w,
+                                edge_positions,
+                                edge_normals,
+                                |e| id[e],
+                                x.normals,
+                                |q| src.interior_normal(q),
+                            );
                             int_pos[v] = p;
                             if x.normals {
                                 int_nrm[v] = nrm.unwrap_or_else(|| {
@@ -839,7 +846,11 @@ pub fn marching_cubes_volume_with(
     options: &MeshOptions,
 ) -> Result<Mesh, PolygonizeError> {
     if !level.is_finite() {
-        return Err(PolygonizeError::BadParameter { name: "level", value: level.to_string(), expected: "a finite number" });
+        return Err(PolygonizeError::BadParameter {
+            name: "level",
+            value: level.to_string(),
+            expected: "a finite number",
+        });
     }
     let opts = VolumeOptions {
         level: Some(level as f64),
@@ -998,11 +1009,21 @@ mod tests {
         let cell = crate::cell_triangles(&phi, 0.0).unwrap();
         assert!(cell.tube.is_some() && !cell.interior.is_empty());
         // as a 2 × 2 × 2 volume: lattice corner (x, y, z) at array index (z, y, x), value −φ
-        let v: Vec<f32> = (0..8).map(|a| {
-            let (i, j, k) = (a >> 2, (a >> 1) & 1, a & 1);
-            -phi[k | (j << 1) | (i << 2)]
-        }).collect();
-        let mesh = marching_cubes_volume_with(&v, [2, 2, 2], 0.0, [1.0; 3], [0.0; 3], &MeshOptions::default().with_normals(false)).unwrap();
+        let v: Vec<f32> = (0..8)
+            .map(|a| {
+                let (i, j, k) = (a >> 2, (a >> 1) & 1, a & 1);
+                -phi[k | (j << 1) | (i << 2)]
+            })
+            .collect();
+        let mesh = marching_cubes_volume_with(
+            &v,
+            [2, 2, 2],
+            0.0,
+            [1.0; 3],
+            [0.0; 3],
+            &MeshOptions::default().with_normals(false),
+        )
+        .unwrap();
         assert_eq!(mesh.triangle_count(), cell.triangles.len());
         // the API's vertices in world coordinates (x and z swap)
         let edge: [[f32; 3]; 12] = std::array::from_fn(|e| {

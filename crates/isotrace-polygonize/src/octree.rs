@@ -503,7 +503,11 @@ impl Octree {
         let threads = rayon::current_num_threads().max(1);
         let scratch_bytes = Scratch::bytes_for(brick).saturating_mul(threads as u64);
         if scratch_bytes > options.max_bytes {
-            return Err(PolygonizeError::TooLarge { cells: grid.cells, bytes: scratch_bytes, limit: options.max_bytes });
+            return Err(PolygonizeError::TooLarge {
+                cells: grid.cells,
+                bytes: scratch_bytes,
+                limit: options.max_bytes,
+            });
         }
         let reporter = Reporter::new(progress, 2);
         field.prepare();
@@ -513,7 +517,8 @@ impl Octree {
                 self.arena.extend(0..b.primitives().len() as u32);
                 self.reach.clear();
                 self.reach.extend(b.primitives().iter().map(Reach::new));
-                let bounder = Bounder::Blobby { threshold: b.threshold(), primitives: b.primitives(), reach: &self.reach };
+                let bounder =
+                    Bounder::Blobby { threshold: b.threshold(), primitives: b.primitives(), reach: &self.reach };
                 (bounder, options.skip_by_bounds.then_some(b))
             }
             other => (Bounder::Field(other), None),
@@ -608,8 +613,11 @@ impl Octree {
                 })
                 .collect()
         };
-        let mut resolved: Vec<Vec<u32>> =
-            if nb > 1 && threads > 1 { bricks.par_iter().map(resolve).collect() } else { bricks.iter().map(resolve).collect() };
+        let mut resolved: Vec<Vec<u32>> = if nb > 1 && threads > 1 {
+            bricks.par_iter().map(resolve).collect()
+        } else {
+            bricks.iter().map(resolve).collect()
+        };
         // edges whose owner did not mesh them (never with sound bounds: the cells on both sides of
         // a crossed edge are mixed, so no bound discards them): a vertex of their own, once each
         let mut extra_positions = Vec::new();
@@ -628,8 +636,17 @@ impl Octree {
                         let (fa, fb) = (f.ends[0] as f64, f.ends[1] as f64);
                         let p = f.point.map(|c| c as usize);
                         let axis = f.axis as usize;
-                        let (position, normal) =
-                            field_vertex(field, ctx.min, ctx.h, p, axis, fa / (fa - fb), ctx.normals, ctx.refine, fa <= 0.0);
+                        let (position, normal) = field_vertex(
+                            field,
+                            ctx.min,
+                            ctx.h,
+                            p,
+                            axis,
+                            fa / (fa - fb),
+                            ctx.normals,
+                            ctx.refine,
+                            fa <= 0.0,
+                        );
                         extra_positions.push(position);
                         if ctx.normals {
                             if normal == Vec3::ZERO {
@@ -649,7 +666,11 @@ impl Octree {
         let held: u64 = bricks.iter().map(|b| b.bytes() as u64).sum::<u64>() + scratch_bytes;
         let mesh_bytes = vertices * if ctx.normals { 24 } else { 12 } + triangles * 12;
         if held + mesh_bytes > options.max_bytes {
-            return Err(PolygonizeError::TooLarge { cells: grid.cells, bytes: held + mesh_bytes, limit: options.max_bytes });
+            return Err(PolygonizeError::TooLarge {
+                cells: grid.cells,
+                bytes: held + mesh_bytes,
+                limit: options.max_bytes,
+            });
         }
 
         // 4. the output, each brick's part copied (and its triangles renumbered) in parallel,
@@ -658,10 +679,15 @@ impl Octree {
         if ctx.normals {
             gather(&mut mesh.normals, &vertex_base, |b| &bricks[b].normals, |_, &n| n);
         }
-        gather(&mut mesh.triangles, &triangle_base, |b| &bricks[b].triangles, |b, t| {
-            let base = vertex_base[b] as u32;
-            t.map(|c| if c & FOREIGN == 0 { c + base } else { resolved[b][(c & !FOREIGN) as usize] })
-        });
+        gather(
+            &mut mesh.triangles,
+            &triangle_base,
+            |b| &bricks[b].triangles,
+            |b, t| {
+                let base = vertex_base[b] as u32;
+                t.map(|c| if c & FOREIGN == 0 { c + base } else { resolved[b][(c & !FOREIGN) as usize] })
+            },
+        );
         mesh.positions.extend_from_slice(&extra_positions);
         mesh.normals.extend_from_slice(&extra_normals);
         let mut fallback: Vec<u32> = bricks

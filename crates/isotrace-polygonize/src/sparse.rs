@@ -341,7 +341,8 @@ impl SparseMesher {
             let (fa, fb) = (points.value(v.ends[0]) as f64, points.value(v.ends[1]) as f64);
             let t = fa / (fa - fb);
             let p = v.point.map(|c| c as usize);
-            let (position, normal) = field_vertex(field, grid.bounds.min, h, p, v.axis as usize, t, normals, refine, fa <= 0.0);
+            let (position, normal) =
+                field_vertex(field, grid.bounds.min, h, p, v.axis as usize, t, normals, refine, fa <= 0.0);
             // where the gradient vanishes: provisionally along the edge, from its inside end out
             let fallback = (normals && normal == Vec3::ZERO).then(|| {
                 let d = Vec3::AXES[v.axis as usize];
@@ -375,9 +376,14 @@ impl SparseMesher {
         }
         // interior vertices: the dense driver's weighted means of the (provisional) edge vertices
         for &(v, w, edges) in &self.interior {
-            let (position, normal) = place_interior(w, &out.positions, &out.normals, |e| edges[e], normals, |q| {
-                field.gradient(q.as_dvec3()).try_normalize().map(|g| g.as_vec3())
-            });
+            let (position, normal) = place_interior(
+                w,
+                &out.positions,
+                &out.normals,
+                |e| edges[e],
+                normals,
+                |q| field.gradient(q.as_dvec3()).try_normalize().map(|g| g.as_vec3()),
+            );
             out.positions[v as usize] = position;
             if normals {
                 out.normals[v as usize] = normal.unwrap_or_else(|| {
@@ -416,7 +422,11 @@ mod tests {
         for block in [1u32, 2, 4] {
             let blocks: Vec<[u32; 3]> = (0..6)
                 .step_by(block as usize)
-                .flat_map(|k| (0..5).step_by(block as usize).flat_map(move |j| (0..7).step_by(block as usize).map(move |i| [i, j, k])))
+                .flat_map(|k| {
+                    (0..5)
+                        .step_by(block as usize)
+                        .flat_map(move |j| (0..7).step_by(block as usize).map(move |i| [i, j, k]))
+                })
                 .collect();
             let mut mesher = SparseMesher::default();
             mesher.clear(&grid);

@@ -346,7 +346,8 @@ fn complements_under_opposite_decisions_reverse_the_loops() {
         assert_eq!(ca.ambiguous, cb.ambiguous, "case {c}");
         for a in &ca.configurations {
             let b = cb.configuration(!a.decisions & ca.ambiguous);
-            let mut la: Vec<Vec<u8>> = a.loops.iter().map(|l| canon(&l.iter().rev().copied().collect::<Vec<_>>())).collect();
+            let mut la: Vec<Vec<u8>> =
+                a.loops.iter().map(|l| canon(&l.iter().rev().copied().collect::<Vec<_>>())).collect();
             let mut lb: Vec<Vec<u8>> = b.loops.iter().map(|l| canon(l)).collect();
             la.sort();
             lb.sort();
@@ -416,12 +417,16 @@ fn every_pair_of_adjacent_cells_fits_under_every_decision() {
                 for cfg_a in &case_a.configurations {
                     for cfg_b in &case_b.configurations {
                         // the same decision on the shared face (a's face 2·axis + 1 is b's face 2·axis)
-                        if ambiguous_shared && ((cfg_a.decisions >> (2 * axis + 1)) & 1) != ((cfg_b.decisions >> (2 * axis)) & 1) {
+                        if ambiguous_shared
+                            && ((cfg_a.decisions >> (2 * axis + 1)) & 1) != ((cfg_b.decisions >> (2 * axis)) & 1)
+                        {
                             continue;
                         }
                         // the open edges: face segments of the outer faces
                         let mut open = [[false; N]; N];
-                        for (case, cfg, id, shared) in [(a, cfg_a, None, 2 * axis + 1), (b, cfg_b, Some(&b_id), 2 * axis)] {
+                        for (case, cfg, id, shared) in
+                            [(a, cfg_a, None, 2 * axis + 1), (b, cfg_b, Some(&b_id), 2 * axis)]
+                        {
                             for f in (0..6).filter(|&f| f != shared) {
                                 for (p, q) in face_segments(case, f, cfg.decisions & (1 << f) != 0) {
                                     let m = |e: u8| id.map_or(e, |id| id[e as usize]) as usize;
@@ -437,7 +442,11 @@ fn every_pair_of_adjacent_cells_fits_under_every_decision() {
                                         cfg_a.decisions, va.tube, cfg_b.decisions, vb.tube
                                     )
                                 };
-                                let tris = va.triangles.iter().copied().chain(vb.triangles.iter().map(|t| t.map(|e| b_id[e as usize])));
+                                let tris = va
+                                    .triangles
+                                    .iter()
+                                    .copied()
+                                    .chain(vb.triangles.iter().map(|t| t.map(|e| b_id[e as usize])));
                                 let mut used = [[0u8; N]; N];
                                 // link[v][p] = q for the triangle (v, p, q); 255 for none
                                 let mut link = [[u8::MAX; N]; N];
@@ -446,7 +455,12 @@ fn every_pair_of_adjacent_cells_fits_under_every_decision() {
                                     for k in 0..3 {
                                         let (v, p, q) = (t[k] as usize, t[(k + 1) % 3], t[(k + 2) % 3]);
                                         used[v][p as usize] += 1;
-                                        assert_eq!(link[v][p as usize], u8::MAX, "{}: vertex {v}: link vertex {p} twice", what());
+                                        assert_eq!(
+                                            link[v][p as usize],
+                                            u8::MAX,
+                                            "{}: vertex {v}: link vertex {p} twice",
+                                            what()
+                                        );
                                         link[v][p as usize] = q;
                                         degree[v] += 1;
                                     }
@@ -472,9 +486,18 @@ fn every_pair_of_adjacent_cells_fits_under_every_decision() {
                                     }
                                     let l = &link[v];
                                     let is_head = |x: usize| l.iter().any(|&q| q as usize == x);
-                                    let starts: Vec<usize> = (0..N).filter(|&p| l[p] != u8::MAX && !is_head(p)).collect();
-                                    assert!(starts.len() <= 1, "{}: vertex {v}: link of {} paths", what(), starts.len());
-                                    let start = starts.first().copied().unwrap_or_else(|| (0..N).find(|&p| l[p] != u8::MAX).expect("degree > 0"));
+                                    let starts: Vec<usize> =
+                                        (0..N).filter(|&p| l[p] != u8::MAX && !is_head(p)).collect();
+                                    assert!(
+                                        starts.len() <= 1,
+                                        "{}: vertex {v}: link of {} paths",
+                                        what(),
+                                        starts.len()
+                                    );
+                                    let start = starts
+                                        .first()
+                                        .copied()
+                                        .unwrap_or_else(|| (0..N).find(|&p| l[p] != u8::MAX).expect("degree > 0"));
                                     let (mut x, mut steps) = (start, 0);
                                     while l[x] != u8::MAX && steps <= degree[v] as usize {
                                         x = l[x] as usize;
@@ -483,7 +506,12 @@ fn every_pair_of_adjacent_cells_fits_under_every_decision() {
                                             break;
                                         }
                                     }
-                                    assert_eq!(steps, degree[v] as usize, "{}: vertex {v}: link not one path or cycle", what());
+                                    assert_eq!(
+                                        steps,
+                                        degree[v] as usize,
+                                        "{}: vertex {v}: link not one path or cycle",
+                                        what()
+                                    );
                                 }
                                 pairs += 1;
                             }

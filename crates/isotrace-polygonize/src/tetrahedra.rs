@@ -194,7 +194,12 @@ impl Cube {
                 if index[c0 as usize][c1 as usize] == u8::MAX {
                     index[c0 as usize][c1 as usize] = edges.len() as u8;
                     index[c1 as usize][c0 as usize] = edges.len() as u8;
-                    edges.push(CubeEdge { ends: [c0, c1], owner: c0 & c1, slot: slot_of_mask(c0 ^ c1) as u8, partner: u8::MAX });
+                    edges.push(CubeEdge {
+                        ends: [c0, c1],
+                        owner: c0 & c1,
+                        slot: slot_of_mask(c0 ^ c1) as u8,
+                        partner: u8::MAX,
+                    });
                 }
             }
         }
@@ -422,11 +427,15 @@ pub(crate) fn extract(
 
     // vertices, by z-slabs of point rows: per row, slot by slot, in order of x
     let mut positions: Vec<Vec3> = try_zeroed(vertices as usize, "vertex positions")?;
-    let mut normals: Vec<Vec3> = if normals_wanted { try_zeroed(vertices as usize, "vertex normals")? } else { Vec::new() };
+    let mut normals: Vec<Vec3> =
+        if normals_wanted { try_zeroed(vertices as usize, "vertex normals")? } else { Vec::new() };
     let slab_vertices = (0..nz1).map(|k| (vertex_base[(k + 1) * ny1] - vertex_base[k * ny1]) as usize);
     let pos_slabs = split_lengths(&mut positions, slab_vertices.clone());
-    let nrm_slabs: Vec<&mut [Vec3]> =
-        if normals_wanted { split_lengths(&mut normals, slab_vertices) } else { (0..nz1).map(|_| &mut [][..]).collect() };
+    let nrm_slabs: Vec<&mut [Vec3]> = if normals_wanted {
+        split_lengths(&mut normals, slab_vertices)
+    } else {
+        (0..nz1).map(|_| &mut [][..]).collect()
+    };
     let fallback: Vec<u32> = pos_slabs
         .into_par_iter()
         .zip(nrm_slabs)
@@ -440,8 +449,10 @@ pub(crate) fn extract(
                     lattice.for_each_crossed(d, rows, j, k, slot, |i, ends, a, b| {
                         let (fa, fb) = (lattice.values[a] as f64, lattice.values[b] as f64);
                         let t = fa / (fa - fb);
-                        let lattice_point = |c: u8| [i + (c & 1) as usize, j + ((c >> 1) & 1) as usize, k + ((c >> 2) & 1) as usize];
-                        let (p0, p1) = ((lattice.point)(lattice_point(ends[0])), (lattice.point)(lattice_point(ends[1])));
+                        let lattice_point =
+                            |c: u8| [i + (c & 1) as usize, j + ((c >> 1) & 1) as usize, k + ((c >> 2) & 1) as usize];
+                        let (p0, p1) =
+                            ((lattice.point)(lattice_point(ends[0])), (lattice.point)(lattice_point(ends[1])));
                         let q = p0 + t * (p1 - p0);
                         pos[o] = q.as_vec3();
                         if let Some(gradient) = lattice.gradient {

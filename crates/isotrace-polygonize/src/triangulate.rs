@@ -300,7 +300,8 @@ mod tests {
     #[test]
     fn split_triangles_keep_their_orientation() {
         // each piece's sides are sub-sides of the original's in its direction, or inner edges paired
-        for mids in [[None, None, None], [Some(40), None, None], [None, Some(41), Some(42)], [Some(40), Some(41), None]] {
+        for mids in [[None, None, None], [Some(40), None, None], [None, Some(41), Some(42)], [Some(40), Some(41), None]]
+        {
             let parts = split_triangle([0, 1, 2], mids);
             assert_eq!(parts.len(), 1 + mids.iter().flatten().count());
             let d = directed(&parts);
@@ -313,7 +314,8 @@ mod tests {
                     chain.push(m);
                 }
             }
-            let mut expected: Vec<(u8, u8)> = (0..chain.len()).map(|k| (chain[k], chain[(k + 1) % chain.len()])).collect();
+            let mut expected: Vec<(u8, u8)> =
+                (0..chain.len()).map(|k| (chain[k], chain[(k + 1) % chain.len()])).collect();
             boundary.sort();
             expected.sort();
             assert_eq!(boundary, expected, "{mids:?}");

@@ -324,7 +324,11 @@ pub(crate) fn mesh_checked(
         });
     }
     if !origin.iter().all(|o| o.is_finite()) {
-        return Err(PolygonizeError::BadParameter { name: "origin", value: format!("{origin:?}"), expected: "three finite numbers" });
+        return Err(PolygonizeError::BadParameter {
+            name: "origin",
+            value: format!("{origin:?}"),
+            expected: "three finite numbers",
+        });
     }
     let step = options.step;
     if step == 0 {
@@ -342,7 +346,11 @@ pub(crate) fn mesh_checked(
     if let Some(level) = options.level
         && !level.is_finite()
     {
-        return Err(PolygonizeError::BadParameter { name: "level", value: level.to_string(), expected: "a finite number" });
+        return Err(PolygonizeError::BadParameter {
+            name: "level",
+            value: level.to_string(),
+            expected: "a finite number",
+        });
     }
     let nan_at = |idx: usize| {
         let index = [idx / (dims[1] * dims[2]), (idx / dims[2]) % dims[1], idx % dims[2]];
@@ -451,7 +459,12 @@ mod tests {
         let dims = [12, 13, 14];
         let v = ball(dims, [5.5, 6.2, 6.9]);
         let a = marching_cubes_volume(&v, dims, 4.0, [1.0, 2.0, 0.5], [1.0, 0.0, -1.0]).unwrap();
-        let opts = VolumeOptions { level: Some(4.0), spacing: [1.0, 2.0, 0.5], origin: [1.0, 0.0, -1.0], ..VolumeOptions::default() };
+        let opts = VolumeOptions {
+            level: Some(4.0),
+            spacing: [1.0, 2.0, 0.5],
+            origin: [1.0, 0.0, -1.0],
+            ..VolumeOptions::default()
+        };
         let b = marching_cubes_volume_ext(&v, dims, &opts).unwrap();
         assert_eq!(a.triangles, b.mesh.triangles);
         assert_eq!(a.positions.len(), b.mesh.positions.len());
@@ -481,7 +494,8 @@ mod tests {
         }
         // no finite f32 is above f32::MAX: only +inf is inside
         let l = Level::new(f32::MAX as f64, true);
-        let inside: Vec<(bool, bool)> = [0.0f32, f32::INFINITY, 1.0, f32::MAX].iter().map(|&v| (l.inside(v), l.phi(v) <= 0.0)).collect();
+        let inside: Vec<(bool, bool)> =
+            [0.0f32, f32::INFINITY, 1.0, f32::MAX].iter().map(|&v| (l.inside(v), l.phi(v) <= 0.0)).collect();
         assert_eq!(inside, [(false, false), (true, true), (false, false), (false, false)]);
     }
 
@@ -489,7 +503,8 @@ mod tests {
     fn facing_increasing_reverses_every_triangle() {
         let dims = [10, 10, 10];
         let v = ball(dims, [4.5, 4.4, 4.6]);
-        let dec = marching_cubes_volume_ext(&v, dims, &VolumeOptions { level: Some(3.0), ..VolumeOptions::default() }).unwrap();
+        let dec = marching_cubes_volume_ext(&v, dims, &VolumeOptions { level: Some(3.0), ..VolumeOptions::default() })
+            .unwrap();
         let inc = marching_cubes_volume_ext(
             &v,
             dims,
@@ -510,11 +525,13 @@ mod tests {
         let out = marching_cubes_volume_ext(&v, dims, &VolumeOptions::default()).unwrap();
         assert_eq!(out.level, 4.5);
         assert!(out.mesh.positions.iter().all(|p| (p.x - 2.5).abs() < 1e-6));
-        let e = marching_cubes_volume_ext(&v, dims, &VolumeOptions { level: Some(8.0), ..VolumeOptions::default() }).unwrap_err();
+        let e = marching_cubes_volume_ext(&v, dims, &VolumeOptions { level: Some(8.0), ..VolumeOptions::default() })
+            .unwrap_err();
         assert_eq!(e, PolygonizeError::LevelOutsideRange { level: 8.0, min: 2.0, max: 7.0 });
         assert!(e.to_string().contains("outside [2, 7]"), "{e}");
         // the ends of the range are allowed (and give nothing to mesh at the top)
-        let top = marching_cubes_volume_ext(&v, dims, &VolumeOptions { level: Some(7.0), ..VolumeOptions::skimage() }).unwrap();
+        let top = marching_cubes_volume_ext(&v, dims, &VolumeOptions { level: Some(7.0), ..VolumeOptions::skimage() })
+            .unwrap();
         assert!(top.mesh.is_empty());
     }
 
@@ -533,7 +550,10 @@ mod tests {
             VolumeOptions { origin: [f32::INFINITY, 0.0, 0.0], ..ok.clone() },
         ];
         for o in &cases {
-            assert!(matches!(marching_cubes_volume_ext(&v, dims, o), Err(PolygonizeError::BadParameter { .. })), "{o:?}");
+            assert!(
+                matches!(marching_cubes_volume_ext(&v, dims, o), Err(PolygonizeError::BadParameter { .. })),
+                "{o:?}"
+            );
         }
         v[(3 + 2) * 3 + 1] = f32::NAN; // [1, 2, 1]
         v[(2 * 3 + 2) * 3 + 2] = f32::NAN;
@@ -552,7 +572,8 @@ mod tests {
         let dims = [3, 3, 3];
         let mut v = vec![0.0f32; 27];
         v[13] = 0.5;
-        let at = |strict: bool| VolumeOptions { level: Some(0.5), at_level_inside: !strict, ..VolumeOptions::default() };
+        let at =
+            |strict: bool| VolumeOptions { level: Some(0.5), at_level_inside: !strict, ..VolumeOptions::default() };
         assert!(marching_cubes_volume_ext(&v, dims, &at(true)).unwrap().mesh.is_empty());
         let inside = marching_cubes_volume_ext(&v, dims, &at(false)).unwrap();
         assert_eq!(inside.mesh.vertex_count(), 6);
@@ -562,7 +583,8 @@ mod tests {
         w[13] = 0.5;
         let strict = marching_cubes_volume_ext(&w, dims, &at(true)).unwrap();
         assert_eq!(strict.mesh.triangle_count(), 8);
-        let dropped = marching_cubes_volume_ext(&w, dims, &VolumeOptions { drop_degenerate: true, ..at(true) }).unwrap();
+        let dropped =
+            marching_cubes_volume_ext(&w, dims, &VolumeOptions { drop_degenerate: true, ..at(true) }).unwrap();
         assert!(dropped.mesh.is_empty());
     }
 
@@ -610,8 +632,12 @@ mod tests {
             let sub = subsample(&v, dims, step);
             assert_eq!(sub.len(), sub_dims.iter().product::<usize>());
             let s = step as f32;
-            let a = marching_cubes_volume_ext(&v, dims, &VolumeOptions { level: Some(5.0), step, spacing: [1.0, 2.0, 1.0], ..VolumeOptions::skimage() })
-                .unwrap();
+            let a = marching_cubes_volume_ext(
+                &v,
+                dims,
+                &VolumeOptions { level: Some(5.0), step, spacing: [1.0, 2.0, 1.0], ..VolumeOptions::skimage() },
+            )
+            .unwrap();
             let b = marching_cubes_volume_ext(
                 &sub,
                 sub_dims,
@@ -622,7 +648,12 @@ mod tests {
             assert_eq!(a, b);
         }
         // a step that leaves one sample on an axis: nothing to mesh
-        let none = marching_cubes_volume_ext(&v, dims, &VolumeOptions { level: Some(5.0), step: 20, ..VolumeOptions::default() }).unwrap();
+        let none = marching_cubes_volume_ext(
+            &v,
+            dims,
+            &VolumeOptions { level: Some(5.0), step: 20, ..VolumeOptions::default() },
+        )
+        .unwrap();
         assert!(none.mesh.is_empty());
     }
 
@@ -633,7 +664,10 @@ mod tests {
         let opts = VolumeOptions { level: Some(2.5), ..VolumeOptions::skimage() };
         let full = marching_cubes_volume_ext(&v, dims, &opts).unwrap();
         let on = vec![true; 512];
-        assert_eq!(marching_cubes_volume_ext(&v, dims, &VolumeOptions { mask: Some(&on), ..opts.clone() }).unwrap(), full);
+        assert_eq!(
+            marching_cubes_volume_ext(&v, dims, &VolumeOptions { mask: Some(&on), ..opts.clone() }).unwrap(),
+            full
+        );
         // only the cells with i ≥ 3 (highest sample i + 1 ≥ 4)
         let half: Vec<bool> = (0..512).map(|f| f / 64 >= 4).collect();
         let cut = marching_cubes_volume_ext(&v, dims, &VolumeOptions { mask: Some(&half), ..opts.clone() }).unwrap();
@@ -646,7 +680,9 @@ mod tests {
         let r = cut.mesh.edge_report();
         assert!(r.boundary > 0 && r.inconsistent == 0 && r.non_manifold == 0, "{r:?}");
         let off = vec![false; 512];
-        assert!(marching_cubes_volume_ext(&v, dims, &VolumeOptions { mask: Some(&off), ..opts }).unwrap().mesh.is_empty());
+        assert!(
+            marching_cubes_volume_ext(&v, dims, &VolumeOptions { mask: Some(&off), ..opts }).unwrap().mesh.is_empty()
+        );
     }
 
     /// On a linear volume every cell difference is the gradient: scikit-image's normals are exactly
@@ -758,7 +794,8 @@ mod tests {
         let dims = [20, 21, 22];
         let v = volume(dims, |i, j, k| 10.0 - ((i - 9.3).powi(2) + (j - 10.1).powi(2) + (k - 10.7).powi(2)).sqrt());
         // a density (high inside): descent faces toward increasing values, into the ball
-        let out = marching_cubes_volume_ext(&v, dims, &VolumeOptions { level: Some(3.0), ..VolumeOptions::skimage() }).unwrap();
+        let out = marching_cubes_volume_ext(&v, dims, &VolumeOptions { level: Some(3.0), ..VolumeOptions::skimage() })
+            .unwrap();
         assert!(out.mesh.is_watertight() && out.mesh.is_manifold());
         assert!(out.mesh.volume() < 0.0);
         let c = Vec3::new(9.3, 10.1, 10.7);

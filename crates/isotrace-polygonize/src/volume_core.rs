@@ -475,7 +475,8 @@ fn mesh_slab(
     let plane_words = ny1 * eng.words;
     // the planes classified: k0 ..= k1 + 1 (within the lattice)
     let last = (k1 + 1).min(nz);
-    let mut masks = Masks { first: k0, words: eng.words, ny1, bits: try_zeroed((last + 1 - k0) * plane_words, "row masks")? };
+    let mut masks =
+        Masks { first: k0, words: eng.words, ny1, bits: try_zeroed((last + 1 - k0) * plane_words, "row masks")? };
     let mut out = Slab { scan: Scan::EMPTY, ..Slab::default() };
     // per row of planes k0..=k1: its counts and first local vertex id (plane k1 numbered from 0
     // and flagged: the next slab's)
@@ -491,8 +492,10 @@ fn mesh_slab(
         scan = scan.join(classify(&mut masks, k0 + 1));
     }
     let mut next_id = 0u32;
-    let bytes_per_vertex =
-        12 + 12 * (want.gradient_normals || want.skimage_normals) as u64 + 4 * want.values as u64 + 8 * want.edges as u64;
+    let bytes_per_vertex = 12
+        + 12 * (want.gradient_normals || want.skimage_normals) as u64
+        + 4 * want.values as u64
+        + 8 * want.edges as u64;
     for k in k0..=k1.min(nz) {
         // plane k + 1's masks, for plane k's z-edges (and the cells between them)
         if k < last && k > k0 {
@@ -525,7 +528,11 @@ fn mesh_slab(
             let total = used.fetch_add(bytes, std::sync::atomic::Ordering::Relaxed) + bytes;
             if total > max_bytes {
                 let [nx1, ny1, nz1] = eng.n;
-                return Err(PolygonizeError::TooLarge { cells: [nz1 - 1, ny1 - 1, nx1 - 1], bytes: total, limit: max_bytes });
+                return Err(PolygonizeError::TooLarge {
+                    cells: [nz1 - 1, ny1 - 1, nx1 - 1],
+                    bytes: total,
+                    limit: max_bytes,
+                });
             }
             if next_id as u64 >= FOREIGN as u64 {
                 return Err(PolygonizeError::TooManyVertices { vertices: next_id as u64 });
@@ -771,7 +778,8 @@ pub(crate) fn mesh_volume(
     let spans: Vec<(usize, usize)> =
         starts.iter().enumerate().map(|(s, &k0)| (k0, starts.get(s + 1).copied().unwrap_or(nz1 - 1))).collect();
     let used = std::sync::atomic::AtomicU64::new(held_bytes);
-    let slabs: Vec<Slab> = spans.par_iter().map(|&(k0, k1)| mesh_slab(&eng, k0, k1, &used, max_bytes)).collect::<Result<_, _>>()?;
+    let slabs: Vec<Slab> =
+        spans.par_iter().map(|&(k0, k1)| mesh_slab(&eng, k0, k1, &used, max_bytes)).collect::<Result<_, _>>()?;
     let scan = slabs.iter().fold(Scan::EMPTY, |s, slab| s.join(slab.scan));
     check(scan)?;
     assemble(&eng, slabs, max_bytes)
@@ -818,9 +826,11 @@ fn assemble(eng: &Engine<'_>, mut slabs: Vec<Slab>, max_bytes: u64) -> Result<Ou
         return Err(PolygonizeError::TooManyVertices { vertices });
     }
     let normals = want.gradient_normals || want.skimage_normals;
-    let per_vertex = if normals { VERTEX_BYTES } else { VERTEX_BYTES / 2 } + 4 * want.values as u64 + 8 * want.edges as u64;
+    let per_vertex =
+        if normals { VERTEX_BYTES } else { VERTEX_BYTES / 2 } + 4 * want.values as u64 + 8 * want.edges as u64;
     // the slabs' buffers and the joined mesh are held together while it is joined
-    let needed = vertices.saturating_mul(2 * per_vertex).saturating_add((triangles as u64).saturating_mul(2 * TRIANGLE_BYTES));
+    let needed =
+        vertices.saturating_mul(2 * per_vertex).saturating_add((triangles as u64).saturating_mul(2 * TRIANGLE_BYTES));
     if needed > max_bytes {
         let [nx1, ny1, nz1] = eng.n;
         return Err(PolygonizeError::TooLarge { cells: [nz1 - 1, ny1 - 1, nx1 - 1], bytes: needed, limit: max_bytes });
@@ -934,7 +944,14 @@ fn assemble(eng: &Engine<'_>, mut slabs: Vec<Slab>, max_bytes: u64) -> Result<Ou
 /// Per slab, its piece of the edge vertices (the first `ev`) and of the interior vertices of
 /// `v`, when `on`.
 type Pieces<'a, T> = (Vec<Option<&'a mut [T]>>, Vec<Option<&'a mut [T]>>);
-fn split_two<'a, T>(v: &'a mut [T], on: bool, ev: usize, edge: &[usize], interior: &[usize], count: usize) -> Pieces<'a, T> {
+fn split_two<'a, T>(
+    v: &'a mut [T],
+    on: bool,
+    ev: usize,
+    edge: &[usize],
+    interior: &[usize],
+    count: usize,
+) -> Pieces<'a, T> {
     let (e, i) = v.split_at_mut(if on { ev } else { 0 });
     (pieces_if(on, e, edge.iter().copied(), count), pieces_if(on, i, interior.iter().copied(), count))
 }

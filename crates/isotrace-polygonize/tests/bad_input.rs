@@ -22,7 +22,10 @@ fn too_large_grids_are_refused_before_allocating() {
     assert!(s.contains("resolution 100000") && s.contains("lower the resolution") && s.contains("16.0 GiB"), "{s}");
     // absurd sizes saturate instead of overflowing
     let grid = GridSpec::new(Aabb::around(Point3::ZERO, 1.0), [usize::MAX, usize::MAX, 2]);
-    assert!(matches!(marching_cubes(&sphere(), &grid, &MeshOptions::default(), None), Err(PolygonizeError::TooLarge { .. })));
+    assert!(matches!(
+        marching_cubes(&sphere(), &grid, &MeshOptions::default(), None),
+        Err(PolygonizeError::TooLarge { .. })
+    ));
 }
 
 #[test]
@@ -37,7 +40,8 @@ fn the_limit_is_configurable_and_rechecked_with_the_exact_mesh() {
     // a field with a huge surface (many thin shells) passes the estimate but not the exact count
     let shells = (1..=14).fold(Field::shape(Shape::Sphere { radius: 0.05 }), |f, i| {
         let r = 0.08 * i as f64;
-        let shell = Field::shape(Shape::Sphere { radius: r + 0.02 }).difference(Field::shape(Shape::Sphere { radius: r }), 0.0);
+        let shell =
+            Field::shape(Shape::Sphere { radius: r + 0.02 }).difference(Field::shape(Shape::Sphere { radius: r }), 0.0);
         f.union(shell, 0.0)
     });
     let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 1.2), 200);

@@ -78,8 +78,9 @@ impl Scene {
     fn grid(&self, blobs: &Blobby) -> Option<GridSpec> {
         // outside the positive supports F ≤ 0 < τ: one cell of margin keeps the boundary outside
         let support = blobs.support_bounds();
-        (!support.is_empty())
-            .then(|| GridSpec::cubic(support.expanded(support.size().max_element() / self.resolution as f64), self.resolution))
+        (!support.is_empty()).then(|| {
+            GridSpec::cubic(support.expanded(support.size().max_element() / self.resolution as f64), self.resolution)
+        })
     }
 }
 

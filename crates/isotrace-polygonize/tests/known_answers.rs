@@ -35,14 +35,22 @@ fn check_sphere(field: &Field, center: Point3, radius: f64, constant: f64) {
             assert_eq!(mesh.euler_characteristic(), 2, "{}", method.name());
             let (ea, ev) = ((mesh.area() / area - 1.0).abs(), (mesh.volume() / volume - 1.0).abs());
             let bound = constant * (h / radius).powi(2);
-            assert!(ea < bound && ev < bound, "{} at h = {h}: area error {ea}, volume error {ev}, bound {bound}", method.name());
+            assert!(
+                ea < bound && ev < bound,
+                "{} at h = {h}: area error {ea}, volume error {ev}, bound {bound}",
+                method.name()
+            );
             hs.push(h);
             area_errors.push(ea);
             volume_errors.push(ev);
         }
         for (what, errors) in [("area", &area_errors), ("volume", &volume_errors)] {
             let order = convergence_order(&hs, errors);
-            assert!((1.6..2.6).contains(&order), "{}: the {what} error falls as h^{order:.2}: {errors:?}", method.name());
+            assert!(
+                (1.6..2.6).contains(&order),
+                "{}: the {what} error falls as h^{order:.2}: {errors:?}",
+                method.name()
+            );
         }
     }
 }

@@ -207,9 +207,21 @@ fn skipping_by_bounds_changes_nothing() {
     }
     blobs.add_segment(Point3::new(-0.8, 0.0, 0.0), Point3::new(0.8, 0.3, 0.1), 0.5, 1.0, Kernel::SoftObject);
     let field = Field::from(blobs)
-        .union(Field::shape(Shape::Torus { major: 0.9, minor: 0.15 }).rotated(isotrace_geom::Rotation::from_rotation_z(0.3)), 0.2)
+        .union(
+            Field::shape(Shape::Torus { major: 0.9, minor: 0.15 })
+                .rotated(isotrace_geom::Rotation::from_rotation_z(0.3)),
+            0.2,
+        )
         .difference(Field::shape(Shape::Box { half_extents: Vector3::new(0.3, 0.3, 2.0) }), 0.05)
-        .union(Field::shape(Shape::Capsule { start: Point3::new(0.0, -1.2, 0.0), end: Point3::new(0.0, 1.2, 0.0), radius: 0.1 }).scaled(1.1), 0.0);
+        .union(
+            Field::shape(Shape::Capsule {
+                start: Point3::new(0.0, -1.2, 0.0),
+                end: Point3::new(0.0, 1.2, 0.0),
+                radius: 0.1,
+            })
+            .scaled(1.1),
+            0.0,
+        );
     let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 1.8), 72);
     let a = marching_cubes(&field, &grid, &MeshOptions::default(), None).unwrap();
     let b = marching_cubes(&field, &grid, &MeshOptions::default().with_skip_by_bounds(false), None).unwrap();

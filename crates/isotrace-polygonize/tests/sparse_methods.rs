@@ -113,8 +113,11 @@ fn the_octree_gives_the_dense_mesh_of_shapes_and_csg() {
     let expected = dense(&part, &grid);
     assert_closed_outward(&expected, "dense");
     for (leaf, brick) in [(1, 64), (2, 64), (4, 64), (2, 8), (4, 4)] {
-        let mesh =
-            Octree::new().with_leaf_size(leaf).with_brick_size(brick).polygonize(&part, &grid, &MeshOptions::default()).unwrap();
+        let mesh = Octree::new()
+            .with_leaf_size(leaf)
+            .with_brick_size(brick)
+            .polygonize(&part, &grid, &MeshOptions::default())
+            .unwrap();
         assert_same_mesh(&mesh, &expected, &format!("octree, leaves of {leaf}, bricks of {brick}"));
     }
     let mesh = continuation(&part, &grid, &MeshOptions::default(), None).unwrap();
@@ -199,7 +202,9 @@ fn a_blob_thinner_than_a_coarse_cell_is_found_where_corner_signs_lose_it() {
 
     // the corner-sign octree finds the large blob and nothing of the small ones
     let naive = corner_sign_octree(&field, &grid, 8);
-    let near = |cell: &[usize; 3], center: Point3, reach: f64| (grid.point(cell[0], cell[1], cell[2]) - center).length() < reach;
+    let near = |cell: &[usize; 3], center: Point3, reach: f64| {
+        (grid.point(cell[0], cell[1], cell[2]) - center).length() < reach
+    };
     assert!(naive.iter().any(|c| near(c, Point3::new(-0.6, -0.4, -0.5), 2.0)));
     assert!(!naive.iter().any(|c| near(c, Point3::new(1.5, 1.5, 1.5), 0.6)), "the small ball was found");
     assert!(!naive.iter().any(|c| near(c, Point3::new(1.5, -1.5, 1.5), 0.6)), "the rod was found");
@@ -219,7 +224,9 @@ fn octree_and_continuation_do_not_depend_on_the_number_of_threads() {
     let grid = GridSpec::cubic(field.bounding_box().expanded(0.05), 96);
     let options = MeshOptions::default();
     let many = (octree(&field, &grid, &options, None).unwrap(), continuation(&field, &grid, &options, None).unwrap());
-    let one = one_thread(|| (octree(&field, &grid, &options, None).unwrap(), continuation(&field, &grid, &options, None).unwrap()));
+    let one = one_thread(|| {
+        (octree(&field, &grid, &options, None).unwrap(), continuation(&field, &grid, &options, None).unwrap())
+    });
     assert!(many.0 == one.0, "octree");
     assert!(many.1 == one.1, "continuation");
     assert_same_mesh(&many.0, &dense(&field, &grid), "octree");
@@ -230,8 +237,8 @@ fn octree_and_continuation_do_not_depend_on_the_number_of_threads() {
 /// corner pieces.
 #[test]
 fn continuation_falls_back_on_diagonal_rays() {
-    let field =
-        Field::shape(Shape::Box { half_extents: Vector3::splat(1.0) }).difference(Field::shape(Shape::Sphere { radius: 1.5 }), 0.0);
+    let field = Field::shape(Shape::Box { half_extents: Vector3::splat(1.0) })
+        .difference(Field::shape(Shape::Sphere { radius: 1.5 }), 0.0);
     let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 1.2), 48);
     let expected = dense(&field, &grid);
     assert_eq!(expected.connected_components(), 8);
@@ -282,12 +289,14 @@ fn sparse_methods_refuse_bad_input() {
     let nan = Field::shape(Shape::Sphere { radius: f64::NAN });
     let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 1.5), 16);
     let options = MeshOptions::default();
-    for e in [octree(&nan, &grid, &options, None).unwrap_err(), continuation(&nan, &grid, &options, None).unwrap_err()] {
+    for e in [octree(&nan, &grid, &options, None).unwrap_err(), continuation(&nan, &grid, &options, None).unwrap_err()]
+    {
         assert!(matches!(e, PolygonizeError::NonFinite { what: "the field", .. }), "{e:?}");
     }
     // more cells than the packed lattice keys hold
     let huge = GridSpec::new(Aabb::around(Point3::ZERO, 1.0), [1 << 20, 4, 4]);
-    for e in [octree(&sphere, &huge, &options, None).unwrap_err(), continuation(&sphere, &huge, &options, None).unwrap_err()]
+    for e in
+        [octree(&sphere, &huge, &options, None).unwrap_err(), continuation(&sphere, &huge, &options, None).unwrap_err()]
     {
         assert!(matches!(e, PolygonizeError::BadParameter { name: "cells per axis", .. }), "{e:?}");
         assert!(e.to_string().contains("1048575"), "{e}");
@@ -373,7 +382,8 @@ fn ambiguous_cells_interior_vertices_and_refinement_match_the_dense_mesh() {
         let expected = marching_cubes(&field, &grid, &options, None).unwrap();
         assert!(expected.is_watertight() && expected.is_manifold());
         for (leaf, brick) in [(1, 64), (2, 64), (4, 64), (1, 4), (2, 8)] {
-            let mesh = Octree::new().with_leaf_size(leaf).with_brick_size(brick).polygonize(&field, &grid, &options).unwrap();
+            let mesh =
+                Octree::new().with_leaf_size(leaf).with_brick_size(brick).polygonize(&field, &grid, &options).unwrap();
             assert_same_mesh(&mesh, &expected, &format!("octree, leaves of {leaf}, bricks of {brick}, {refine:?}"));
         }
         let mesh = continuation(&field, &grid, &options, None).unwrap();

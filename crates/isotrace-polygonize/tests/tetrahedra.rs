@@ -136,7 +136,8 @@ fn options_and_limits() {
         assert!(m.normals.is_empty());
         let with = mesh(&field, &grid, d);
         assert_eq!((&m.positions, &m.triangles), (&with.positions, &with.triangles));
-        let unskipped = marching_tetrahedra(&field, &grid, d, &MeshOptions::default().with_skip_by_bounds(false), None).unwrap();
+        let unskipped =
+            marching_tetrahedra(&field, &grid, d, &MeshOptions::default().with_skip_by_bounds(false), None).unwrap();
         assert_eq!(unskipped, with);
         // the estimate, then the exact count
         let e = marching_tetrahedra(&field, &grid, d, &MeshOptions::default().with_max_bytes(1000), None).unwrap_err();
@@ -151,7 +152,8 @@ fn options_and_limits() {
     // a surface far larger than the allowance passes the estimate but not the exact count
     let shells = (1..=14).fold(Field::shape(Shape::Sphere { radius: 0.05 }), |f, i| {
         let r = 0.08 * i as f64;
-        let shell = Field::shape(Shape::Sphere { radius: r + 0.02 }).difference(Field::shape(Shape::Sphere { radius: r }), 0.0);
+        let shell =
+            Field::shape(Shape::Sphere { radius: r + 0.02 }).difference(Field::shape(Shape::Sphere { radius: r }), 0.0);
         f.union(shell, 0.0)
     });
     let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 1.2), 120);
@@ -172,7 +174,13 @@ fn bad_input_is_refused() {
         let sphere = Field::shape(Shape::Sphere { radius: 1.0 });
         let e = marching_tetrahedra(&sphere, &GridSpec::cubic(Aabb::EMPTY, 8), d, &MeshOptions::default(), None);
         assert_eq!(e, Err(PolygonizeError::EmptyBounds));
-        let e = marching_tetrahedra(&sphere, &GridSpec::new(Aabb::around(Point3::ZERO, 1.0), [3, 0, 3]), d, &MeshOptions::default(), None);
+        let e = marching_tetrahedra(
+            &sphere,
+            &GridSpec::new(Aabb::around(Point3::ZERO, 1.0), [3, 0, 3]),
+            d,
+            &MeshOptions::default(),
+            None,
+        );
         assert!(matches!(e, Err(PolygonizeError::NoCells { .. })));
     }
 }

@@ -95,7 +95,9 @@ fn infinite_values_are_treated_as_very_large() {
 fn flat_plateaus_get_unit_normals() {
     // a step volume: central differences vanish along some edges; normals fall back and stay unit
     let dims = [8, 8, 8];
-    let v = volume(dims, [1.0; 3], [0.0; 3], |x, y, z| if (2.0..=5.0).contains(&x) && (2.0..=5.0).contains(&y) && (2.0..=5.0).contains(&z) { 1.0 } else { 0.0 });
+    let v = volume(dims, [1.0; 3], [0.0; 3], |x, y, z| {
+        if (2.0..=5.0).contains(&x) && (2.0..=5.0).contains(&y) && (2.0..=5.0).contains(&z) { 1.0 } else { 0.0 }
+    });
     let m = marching_cubes_volume(&v, dims, 0.5, [1.0; 3], [0.0; 3]).unwrap();
     assert!(m.is_watertight());
     // the level-½ surface of a 4 × 4 × 4 block of ones: a 4³ cube with chamfered edges and corners

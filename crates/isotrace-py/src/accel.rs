@@ -76,8 +76,9 @@ fn per_ray(obj: &Bound<'_, PyAny>, n: usize, name: &str) -> PyResult<PerRay> {
     }
     let np = obj.py().import("numpy")?;
     let a = np.call_method1("ascontiguousarray", (obj, "float32"))?;
-    let a: PyReadonlyArray1<'_, f32> =
-        a.extract().map_err(|_| PyValueError::new_err(format!("{name} must be a number or a 1-D array of one per ray")))?;
+    let a: PyReadonlyArray1<'_, f32> = a
+        .extract()
+        .map_err(|_| PyValueError::new_err(format!("{name} must be a number or a 1-D array of one per ray")))?;
     if a.len() != n {
         return Err(PyValueError::new_err(format!("{name} has {} entries for {n} rays", a.len())));
     }
@@ -126,7 +127,9 @@ impl RaySource<'_> {
     /// `(tmin, tmax)` when every ray has its own origin and direction row and all share one range.
     fn uniform_range(&self) -> Option<(f32, f32)> {
         match (&self.tmin, &self.tmax) {
-            (PerRay::All(lo), PerRay::All(hi)) if self.origins.len() == self.len && self.directions.len() == self.len => {
+            (PerRay::All(lo), PerRay::All(hi))
+                if self.origins.len() == self.len && self.directions.len() == self.len =>
+            {
                 Some((*lo, *hi))
             }
             _ => None,
@@ -180,10 +183,13 @@ impl Accel {
             "medium" => Quality::Medium,
             "high" => Quality::High,
             other => {
-                return Err(PyValueError::new_err(format!("quality must be \"fast\", \"medium\" or \"high\", got {other:?}")));
+                return Err(PyValueError::new_err(format!(
+                    "quality must be \"fast\", \"medium\" or \"high\", got {other:?}"
+                )));
             }
         };
-        let kind = structure.parse::<StructureKind>().map_err(|e| PyValueError::new_err(e.to_string()))?.with_quality(quality);
+        let kind =
+            structure.parse::<StructureKind>().map_err(|e| PyValueError::new_err(e.to_string()))?.with_quality(quality);
         // float32 (V, 3) vertices and int32 / uint32 (F, 3) faces in C order are read in place;
         // anything else is converted once
         let f32_vertices =
@@ -196,8 +202,10 @@ impl Accel {
                 &converted
             }
         };
-        let u32_faces = faces.extract::<PyReadonlyArray2<'_, u32>>().ok().filter(|a| a.shape()[1] == 3 && a.is_c_contiguous());
-        let i32_faces = faces.extract::<PyReadonlyArray2<'_, i32>>().ok().filter(|a| a.shape()[1] == 3 && a.is_c_contiguous());
+        let u32_faces =
+            faces.extract::<PyReadonlyArray2<'_, u32>>().ok().filter(|a| a.shape()[1] == 3 && a.is_c_contiguous());
+        let i32_faces =
+            faces.extract::<PyReadonlyArray2<'_, i32>>().ok().filter(|a| a.shape()[1] == 3 && a.is_c_contiguous());
         let converted_faces: Vec<[u32; 3]>;
         let triangles: &[[u32; 3]] = if let Some(a) = &u32_faces {
             bytemuck::cast_slice(a.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?)
@@ -208,7 +216,9 @@ impl Accel {
             converted_faces = faces_of(faces, positions.len())?;
             &converted_faces
         };
-        let inner = py.detach(|| MeshAccel::new(positions, triangles, kind)).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let inner = py
+            .detach(|| MeshAccel::new(positions, triangles, kind))
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(Self { inner })
     }
 
@@ -272,7 +282,12 @@ impl Accel {
             (t, prim, u, v)
         })?;
         let arr = |x: Vec<f32>| PyArray1::from_owned_array(py, Array1::from_vec(x)).unbind();
-        Ok(Hits { t: arr(t), prim: PyArray1::from_owned_array(py, Array1::from_vec(prim)).unbind(), u: arr(u), v: arr(v) })
+        Ok(Hits {
+            t: arr(t),
+            prim: PyArray1::from_owned_array(py, Array1::from_vec(prim)).unbind(),
+            u: arr(u),
+            v: arr(v),
+        })
     }
 
     /// Whether each ray hits anything with t in [tmin, tmax] (shadow rays): a bool array.
@@ -295,9 +310,11 @@ impl Accel {
                     let start = c * 256;
                     let (range, sink) = (start..start + chunk.len(), |i: usize, o| chunk[i - start] = o);
                     match rays.uniform_range() {
-                        Some((lo, hi)) => {
-                            inner.occluded_range(range, |i| Ray::with_range(rays.origins[i], rays.directions[i], lo, hi), sink)
-                        }
+                        Some((lo, hi)) => inner.occluded_range(
+                            range,
+                            |i| Ray::with_range(rays.origins[i], rays.directions[i], lo, hi),
+                            sink,
+                        ),
                         None => inner.occluded_range(range, |i| rays.at(i), sink),
                     }
                 })
@@ -348,7 +365,11 @@ impl Accel {
     /// Broad phase of collision: (K, 2) int64 pairs of triangles whose boxes overlap, within this
     /// mesh (`a < b`) or, with `other`, between this mesh's triangle `a` and `other`'s `b`; sorted.
     #[pyo3(signature = (other = None))]
-    fn overlapping_pairs<'py>(&self, py: Python<'py>, other: Option<PyRef<'py, Accel>>) -> PyResult<Bound<'py, PyArray2<i64>>> {
+    fn overlapping_pairs<'py>(
+        &self,
+        py: Python<'py>,
+        other: Option<PyRef<'py, Accel>>,
+    ) -> PyResult<Bound<'py, PyArray2<i64>>> {
         let pairs = match other {
             None => py.detach(|| self.inner.overlapping_pairs()),
             Some(other) => {
@@ -370,7 +391,12 @@ impl Accel {
     }
 
     fn __repr__(&self) -> String {
-        format!("Accel({} triangles, {}: {} nodes)", self.inner.len(), self.inner.structure().name(), self.inner.stats().nodes)
+        format!(
+            "Accel({} triangles, {}: {} nodes)",
+            self.inner.len(),
+            self.inner.structure().name(),
+            self.inner.stats().nodes
+        )
     }
 }
 
@@ -423,8 +449,9 @@ impl Frustum {
         }
         let mut out = Vec::with_capacity(6);
         for (i, row) in a.rows().into_iter().enumerate() {
-            let plane = Plane::new(glam::DVec3::new(row[0], row[1], row[2]), row[3])
-                .ok_or_else(|| PyValueError::new_err(format!("plane {i} has a zero or non-finite normal or a NaN offset")))?;
+            let plane = Plane::new(glam::DVec3::new(row[0], row[1], row[2]), row[3]).ok_or_else(|| {
+                PyValueError::new_err(format!("plane {i} has a zero or non-finite normal or a NaN offset"))
+            })?;
             out.push(plane);
         }
         let planes: [Plane; 6] = out.try_into().map_err(|_| PyValueError::new_err("six planes expected"))?;
@@ -458,7 +485,8 @@ impl Frustum {
     /// (6, 4) the planes as rows (nx, ny, nz, offset).
     #[getter]
     fn planes<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let flat: Vec<f64> = self.inner.planes.iter().flat_map(|p| [p.normal.x, p.normal.y, p.normal.z, p.offset]).collect();
+        let flat: Vec<f64> =
+            self.inner.planes.iter().flat_map(|p| [p.normal.x, p.normal.y, p.normal.z, p.offset]).collect();
         PyArray2::from_owned_array(py, Array2::from_shape_vec((6, 4), flat).expect("6 x 4"))
     }
 

@@ -38,7 +38,9 @@ pub(crate) fn points(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Points> {
         check_shape(a.shape(), name)?;
         let points = match a.as_slice().ok().filter(|_| a.is_c_contiguous()).ok_or(()) {
             Ok(flat) => flat.chunks_exact(3).map(|c| DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64)).collect(),
-            Err(_) => a.as_array().rows().into_iter().map(|r| DVec3::new(r[0] as f64, r[1] as f64, r[2] as f64)).collect(),
+            Err(_) => {
+                a.as_array().rows().into_iter().map(|r| DVec3::new(r[0] as f64, r[1] as f64, r[2] as f64)).collect()
+            }
         };
         return Ok(Points { points, single_precision: true });
     }
@@ -47,8 +49,11 @@ pub(crate) fn points(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Points> {
     let converted = np
         .call_method1("asarray", (obj, "float64"))
         .map_err(|_| PyTypeError::new_err(format!("{name} must be an (N, 3) array of numbers")))?;
-    let converted =
-        if converted.getattr("ndim")?.extract::<usize>()? == 1 { converted.call_method1("reshape", (1, -1))? } else { converted };
+    let converted = if converted.getattr("ndim")?.extract::<usize>()? == 1 {
+        converted.call_method1("reshape", (1, -1))?
+    } else {
+        converted
+    };
     let a = converted
         .extract::<PyReadonlyArray2<'_, f64>>()
         .map_err(|_| PyValueError::new_err(format!("{name} must be an (N, 3) array of numbers")))?;

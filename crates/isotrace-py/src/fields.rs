@@ -44,14 +44,22 @@ impl Blobby {
         if let Kernel::Blinn { blobbiness } = kernel
             && !(blobbiness.is_finite() && blobbiness > 0.0)
         {
-            return Err(PyValueError::new_err(format!("blobbiness must be a positive finite number, got {blobbiness}")));
+            return Err(PyValueError::new_err(format!(
+                "blobbiness must be a positive finite number, got {blobbiness}"
+            )));
         }
         Ok(Self { inner, kernel })
     }
 
     /// Adds a ball (a point primitive) and returns its index.
     #[pyo3(signature = (center, radius = 1.0, strength = 1.0, kernel = None))]
-    fn add_ball(&mut self, center: &Bound<'_, PyAny>, radius: f64, strength: f64, kernel: Option<&str>) -> PyResult<usize> {
+    fn add_ball(
+        &mut self,
+        center: &Bound<'_, PyAny>,
+        radius: f64,
+        strength: f64,
+        kernel: Option<&str>,
+    ) -> PyResult<usize> {
         let kernel = self.kernel_or_default(kernel)?;
         let p = Primitive::ball(arrays::vec3(center, "center")?, radius, strength, kernel);
         self.push(p)
@@ -164,10 +172,7 @@ pub(crate) fn field_of(obj: &Bound<'_, PyAny>) -> PyResult<RustField> {
     if let Ok(s) = obj.cast::<crate::scene::Scene>() {
         return Ok(s.get().inner.field.clone());
     }
-    Err(PyTypeError::new_err(format!(
-        "expected an isotrace Field, Blobby or Scene, got {}",
-        obj.get_type().name()?
-    )))
+    Err(PyTypeError::new_err(format!("expected an isotrace Field, Blobby or Scene, got {}", obj.get_type().name()?)))
 }
 
 fn shape(s: Shape) -> PyResult<Field> {
@@ -176,7 +181,11 @@ fn shape(s: Shape) -> PyResult<Field> {
 }
 
 fn smooth(k: f64) -> PyResult<f64> {
-    if k.is_finite() && k >= 0.0 { Ok(k) } else { Err(PyValueError::new_err(format!("smooth must be a finite number ≥ 0, got {k}"))) }
+    if k.is_finite() && k >= 0.0 {
+        Ok(k)
+    } else {
+        Err(PyValueError::new_err(format!("smooth must be a finite number ≥ 0, got {k}")))
+    }
 }
 
 #[pymethods]

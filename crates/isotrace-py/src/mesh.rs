@@ -2,8 +2,8 @@
 
 use crate::fields::field_of;
 use crate::scene::Scene;
-use isotrace_geom::Aabb;
 use isotrace_field::Field;
+use isotrace_geom::Aabb;
 use isotrace_polygonize::{GridSpec, MeshOptions, Method, Octree, PolygonizeError};
 use numpy::ndarray::ArrayView2;
 use numpy::{PyArray2, PyUntypedArrayMethods};
@@ -30,7 +30,12 @@ pub struct Mesh {
 impl Mesh {
     /// Wraps a mesh; its arrays are made on first access.
     pub(crate) fn new(inner: isotrace_mesh::Mesh) -> Self {
-        Self { inner: Arc::new(inner), vertices: PyOnceLock::new(), faces: PyOnceLock::new(), normals: PyOnceLock::new() }
+        Self {
+            inner: Arc::new(inner),
+            vertices: PyOnceLock::new(),
+            faces: PyOnceLock::new(),
+            normals: PyOnceLock::new(),
+        }
     }
 }
 
@@ -44,7 +49,10 @@ struct MeshMemory {
 /// The rows of `rows` as an (n, 3) view of their components: `T` is three `E` laid out one after
 /// another with no padding (checked below), as glam's `Vec3` (`#[repr(C)]` x, y, z) and `[u32; 3]` are.
 fn rows_view<T, E>(rows: &[T]) -> ArrayView2<'_, E> {
-    assert!(std::mem::size_of::<T>() == 3 * std::mem::size_of::<E>() && std::mem::align_of::<T>() == std::mem::align_of::<E>());
+    assert!(
+        std::mem::size_of::<T>() == 3 * std::mem::size_of::<E>()
+            && std::mem::align_of::<T>() == std::mem::align_of::<E>()
+    );
     // SAFETY: `T` is three `E` with nothing between them (the sizes and alignments agree, and
     // the types used here are `#[repr(C)]` structs or arrays of `E`), so `rows` is `3 · len`
     // contiguous, initialized `E`, borrowed for as long as `rows` is.
@@ -107,14 +115,19 @@ impl Mesh {
     /// `normals` (V, 3); for instance to check another library's mesh with `is_watertight()`.
     #[new]
     #[pyo3(signature = (vertices, faces, normals = None))]
-    fn py_new(vertices: &Bound<'_, PyAny>, faces: &Bound<'_, PyAny>, normals: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+    fn py_new(
+        vertices: &Bound<'_, PyAny>,
+        faces: &Bound<'_, PyAny>,
+        normals: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
         let positions: Vec<glam::Vec3> =
             crate::arrays::points(vertices, "vertices")?.points.iter().map(|p| p.as_vec3()).collect();
         let triangles = faces_of(faces, positions.len())?;
         let normals: Vec<glam::Vec3> = match normals {
             None => Vec::new(),
             Some(n) => {
-                let n: Vec<glam::Vec3> = crate::arrays::points(n, "normals")?.points.iter().map(|p| p.as_vec3()).collect();
+                let n: Vec<glam::Vec3> =
+                    crate::arrays::points(n, "normals")?.points.iter().map(|p| p.as_vec3()).collect();
                 if n.len() != positions.len() {
                     return Err(PyValueError::new_err(format!(
                         "normals must have one row per vertex: {} rows for {} vertices",
@@ -207,9 +220,9 @@ impl Mesh {
     /// nothing is merged or reordered). Raises ImportError when trimesh is not installed.
     fn to_trimesh<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
         let py = slf.py();
-        let trimesh = py.import("trimesh").map_err(|_| {
-            PyImportError::new_err("Mesh.to_trimesh() needs the trimesh package: pip install trimesh")
-        })?;
+        let trimesh = py
+            .import("trimesh")
+            .map_err(|_| PyImportError::new_err("Mesh.to_trimesh() needs the trimesh package: pip install trimesh"))?;
         let kwargs = PyDict::new(py);
         kwargs.set_item("vertices", Self::vertices(slf)?)?;
         kwargs.set_item("faces", Self::faces(slf)?)?;
@@ -231,9 +244,8 @@ impl Mesh {
 }
 
 fn parse_bounds(obj: &Bound<'_, PyAny>) -> PyResult<Aabb> {
-    let (lo, hi): (Bound<'_, PyAny>, Bound<'_, PyAny>) = obj
-        .extract()
-        .map_err(|_| PyValueError::new_err("bounds must be a pair (lo, hi) of three numbers each"))?;
+    let (lo, hi): (Bound<'_, PyAny>, Bound<'_, PyAny>) =
+        obj.extract().map_err(|_| PyValueError::new_err("bounds must be a pair (lo, hi) of three numbers each"))?;
     let (lo, hi) = (crate::arrays::vec3(&lo, "bounds lo")?, crate::arrays::vec3(&hi, "bounds hi")?);
     if !(lo.is_finite() && hi.is_finite() && lo.cmplt(hi).all()) {
         return Err(PyValueError::new_err(format!(
@@ -291,9 +303,7 @@ pub fn polygonize(
     let max_depth = isotrace_scene::MAX_RESOLUTION.ilog2();
     let resolution = match (resolution, depth) {
         (Some(_), Some(_)) => {
-            return Err(PyValueError::new_err(
-                "give resolution or depth, not both (depth D means resolution 2**D)",
-            ));
+            return Err(PyValueError::new_err("give resolution or depth, not both (depth D means resolution 2**D)"));
         }
         (None, Some(d)) if d > max_depth => {
             return Err(PyValueError::new_err(format!("depth must be between 0 and {max_depth}, got {d}")));

@@ -2,12 +2,12 @@
 //! into a float32 (H, W, 3) linear RGB array, row 0 at the top; `isotrace.raycast`: rays cast
 //! directly against a field's surface. Both on all cores without the GIL.
 
+use isotrace_render::{Counters, Implicit, Integrator, MarchCost, Marching, RenderSettings, render_counted};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use isotrace_render::{Counters, Implicit, Integrator, MarchCost, Marching, RenderSettings, render_counted};
-use rayon::prelude::*;
 use pyo3::types::PyDict;
+use rayon::prelude::*;
 use std::sync::atomic::Ordering;
 
 /// The renderable scene of `scene`: a built-in render scene's name, a path to a scene file with a
@@ -16,10 +16,15 @@ fn render_scene_of(scene: &Bound<'_, PyAny>) -> PyResult<isotrace_render::Scene>
     let setup = if let Ok(loaded) = scene.cast::<crate::scene::Scene>() {
         let loaded = loaded.borrow();
         loaded.inner.render.clone().ok_or_else(|| {
-            PyValueError::new_err(format!("the scene {:?} has no [render] section (a camera and objects)", loaded.inner.name))
+            PyValueError::new_err(format!(
+                "the scene {:?} has no [render] section (a camera and objects)",
+                loaded.inner.name
+            ))
         })?
     } else {
-        let name: String = scene.extract().map_err(|_| PyValueError::new_err("scene must be a built-in name, a path or an isotrace.Scene"))?;
+        let name: String = scene
+            .extract()
+            .map_err(|_| PyValueError::new_err("scene must be a built-in name, a path or an isotrace.Scene"))?;
         return isotrace_scene::load_render_scene(&name).map_err(|e| PyValueError::new_err(e.to_string()));
     };
     setup.scene().map_err(|e| PyValueError::new_err(e.to_string()))
@@ -51,7 +56,9 @@ pub fn render<'py>(
     let settings = RenderSettings { width, height, spp, max_depth, seed, integrator };
     let counters = Counters::default();
     let start = std::time::Instant::now();
-    let film = py.detach(|| render_counted(&built, &settings, Some(&counters))).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let film = py
+        .detach(|| render_counted(&built, &settings, Some(&counters)))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
     let seconds = start.elapsed().as_secs_f64();
     let image = PyArray1::from_vec(py, film.image()).reshape([height as usize, width as usize, 3])?.into_any();
     if !stats {
@@ -93,32 +100,39 @@ pub fn raycast<'py>(
     let marching = match marching {
         "segment" => Marching::Segment,
         "sphere" => Marching::Sphere,
-        other => return Err(PyValueError::new_err(format!("unknown marching {other:?}: use \"segment\" or \"sphere\""))),
+        other => {
+            return Err(PyValueError::new_err(format!("unknown marching {other:?}: use \"segment\" or \"sphere\"")));
+        }
     };
     let field = crate::fields::field_of(field)?;
-    let surface = py.detach(|| Implicit::new(field)).map_err(|e| PyValueError::new_err(e.to_string()))?.with_marching(marching);
+    let surface =
+        py.detach(|| Implicit::new(field)).map_err(|e| PyValueError::new_err(e.to_string()))?.with_marching(marching);
     let zero = 0.0f64.into_pyobject(py)?.into_any();
     let inf = f64::INFINITY.into_pyobject(py)?.into_any();
-    let (t, normals, costs) = crate::accel::with_rays(origins, directions, tmin.unwrap_or(&zero), tmax.unwrap_or(&inf), |rays| {
-        let n = rays.len;
-        let (mut t, mut normals, mut costs) = (vec![f64::INFINITY; n], vec![0.0f64; 3 * n], vec![MarchCost::default(); n]);
-        py.detach(|| {
-            const CHUNK: usize = 64;
-            t.par_chunks_mut(CHUNK).zip(normals.par_chunks_mut(3 * CHUNK)).zip(costs.par_chunks_mut(CHUNK)).enumerate().for_each(
-                |(c, ((t, normals), costs))| {
-                    for k in 0..t.len() {
-                        let (hit, cost) = surface.intersect(&rays.at(c * CHUNK + k));
-                        costs[k] = cost;
-                        if let Some(h) = hit {
-                            t[k] = h.t;
-                            normals[3 * k..3 * k + 3].copy_from_slice(&h.normal.to_array());
+    let (t, normals, costs) =
+        crate::accel::with_rays(origins, directions, tmin.unwrap_or(&zero), tmax.unwrap_or(&inf), |rays| {
+            let n = rays.len;
+            let (mut t, mut normals, mut costs) =
+                (vec![f64::INFINITY; n], vec![0.0f64; 3 * n], vec![MarchCost::default(); n]);
+            py.detach(|| {
+                const CHUNK: usize = 64;
+                t.par_chunks_mut(CHUNK)
+                    .zip(normals.par_chunks_mut(3 * CHUNK))
+                    .zip(costs.par_chunks_mut(CHUNK))
+                    .enumerate()
+                    .for_each(|(c, ((t, normals), costs))| {
+                        for k in 0..t.len() {
+                            let (hit, cost) = surface.intersect(&rays.at(c * CHUNK + k));
+                            costs[k] = cost;
+                            if let Some(h) = hit {
+                                t[k] = h.t;
+                                normals[3 * k..3 * k + 3].copy_from_slice(&h.normal.to_array());
+                            }
                         }
-                    }
-                },
-            )
-        });
-        (t, normals, costs)
-    })?;
+                    })
+            });
+            (t, normals, costs)
+        })?;
     let n = t.len();
     let t = PyArray1::from_vec(py, t).into_any();
     let normals = PyArray1::from_vec(py, normals).reshape([n, 3])?.into_any();

@@ -29,7 +29,8 @@ fn contiguous<'py>(obj: &Bound<'py, PyAny>, dtype: &str) -> PyResult<Bound<'py, 
 
 fn spacing_of(obj: &Bound<'_, PyAny>) -> PyResult<[f32; 3]> {
     let bad = || PyValueError::new_err("`spacing` must consist of three floats");
-    let v: Vec<f64> = obj.extract().or_else(|_| obj.call_method0("tolist").and_then(|l| l.extract())).map_err(|_| bad())?;
+    let v: Vec<f64> =
+        obj.extract().or_else(|_| obj.call_method0("tolist").and_then(|l| l.extract())).map_err(|_| bad())?;
     let s: [f64; 3] = v.try_into().map_err(|_| bad())?;
     Ok(s.map(|x| x as f32))
 }
@@ -98,7 +99,11 @@ pub fn marching_cubes<'py>(
                 "method \"lorensen\" is not supported by isotrace.marching_cubes; use the default, \"lewiner\"",
             ));
         }
-        other => return Err(PyValueError::new_err(format!("method should be either 'lewiner' or 'lorensen', got {other:?}"))),
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "method should be either 'lewiner' or 'lorensen', got {other:?}"
+            )));
+        }
     }
     // Like scikit-image, mesh in index units and multiply by the spacing with numpy afterwards, so
     // that the vertices' dtype follows numpy's promotion the same way (float64 for a tuple of floats).
@@ -111,7 +116,9 @@ pub fn marching_cubes<'py>(
         None => 1,
     };
     let level = match level {
-        Some(l) if !l.is_finite() => return Err(PyValueError::new_err(format!("level must be a finite number, got {l}"))),
+        Some(l) if !l.is_finite() => {
+            return Err(PyValueError::new_err(format!("level must be a finite number, got {l}")));
+        }
         Some(l) => Some(l),
         None => None,
     };

@@ -38,7 +38,13 @@ pub struct Camera {
 
 impl Camera {
     /// A camera at `eye` looking at `target`, `up` roughly up in the image (Mitsuba's `look_at`).
-    pub fn look_at(eye: Vec3, target: Vec3, up: Vec3, fov_degrees: f32, fov_axis: FovAxis) -> Result<Camera, RenderError> {
+    pub fn look_at(
+        eye: Vec3,
+        target: Vec3,
+        up: Vec3,
+        fov_degrees: f32,
+        fov_axis: FovAxis,
+    ) -> Result<Camera, RenderError> {
         let dir = (target - eye).normalize_or_zero();
         let left = up.cross(dir).normalize_or_zero();
         if dir == Vec3::ZERO || left == Vec3::ZERO || !eye.is_finite() || !target.is_finite() {
@@ -57,10 +63,16 @@ impl Camera {
     /// `to_world` that is not finite or not invertible.
     pub fn check(&self) -> Result<(), RenderError> {
         if !(self.fov_degrees > 0.0 && self.fov_degrees < 180.0) {
-            return Err(RenderError::Camera(format!("the field of view must be in (0, 180) degrees, got {}", self.fov_degrees)));
+            return Err(RenderError::Camera(format!(
+                "the field of view must be in (0, 180) degrees, got {}",
+                self.fov_degrees
+            )));
         }
         if !(self.near_clip >= 0.0 && self.near_clip.is_finite()) {
-            return Err(RenderError::Camera(format!("the near clip must be a finite distance >= 0, got {}", self.near_clip)));
+            return Err(RenderError::Camera(format!(
+                "the near clip must be a finite distance >= 0, got {}",
+                self.near_clip
+            )));
         }
         let det = self.to_world.matrix3.determinant();
         if !self.to_world.is_finite() || det == 0.0 || !det.is_finite() {
@@ -149,7 +161,8 @@ mod tests {
         let c = Camera::look_at(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, Vec3::Y, 30.0, FovAxis::Smaller).unwrap();
         // a wide image: the height spans 30 degrees
         let (w, h) = (200, 100);
-        let angle = c.ray(Vec2::new(100.0, 0.0), w, h).direction.angle_between(c.ray(Vec2::new(100.0, 100.0), w, h).direction);
+        let angle =
+            c.ray(Vec2::new(100.0, 0.0), w, h).direction.angle_between(c.ray(Vec2::new(100.0, 100.0), w, h).direction);
         assert!((angle.to_degrees() - 30.0).abs() < 1e-3);
     }
 

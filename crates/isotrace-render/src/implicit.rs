@@ -177,7 +177,8 @@ impl Implicit {
         // for the whole ray (a distance field, or plain sphere tracing)
         let local = self.marching == Marching::Segment && !self.distance_only;
         // φ is constant until the ray meets the support of some part of the field
-        let skip = |from: f64| self.field.support_entry(o, unit, from * speed, leave * speed).map(|s| (s / speed).max(from));
+        let skip =
+            |from: f64| self.field.support_entry(o, unit, from * speed, leave * speed).map(|s| (s / speed).max(from));
         if local {
             match skip(t) {
                 Some(entry) => t = entry,
@@ -386,8 +387,10 @@ mod tests {
             let surface = Implicit::new(field.clone()).unwrap().with_marching(marching);
             let bounds = surface.bounds();
             for _ in 0..150 {
-                let o = Vec3::new(rng.range(-3.0, 3.0) as f32, rng.range(-3.0, 3.0) as f32, rng.range(-3.0, 3.0) as f32);
-                let target = Vec3::new(rng.range(-1.2, 1.2) as f32, rng.range(-1.2, 1.2) as f32, rng.range(-1.2, 1.2) as f32);
+                let o =
+                    Vec3::new(rng.range(-3.0, 3.0) as f32, rng.range(-3.0, 3.0) as f32, rng.range(-3.0, 3.0) as f32);
+                let target =
+                    Vec3::new(rng.range(-1.2, 1.2) as f32, rng.range(-1.2, 1.2) as f32, rng.range(-1.2, 1.2) as f32);
                 let ray = Ray::new(o, target - o);
                 let want = dense(&field, &bounds, &ray, 20_000);
                 let (got, _) = surface.intersect(&ray);
@@ -395,7 +398,11 @@ mod tests {
                 match (want, got) {
                     (None, None) => {}
                     (Some(w), Some(g)) => {
-                        assert!((w - g.t).abs() <= 1e-5 * w.abs().max(1.0), "{marching:?}, scene {scene}: {w} vs {}", g.t);
+                        assert!(
+                            (w - g.t).abs() <= 1e-5 * w.abs().max(1.0),
+                            "{marching:?}, scene {scene}: {w} vs {}",
+                            g.t
+                        );
                         let p = ray.origin.as_dvec3() + g.t * ray.direction.as_dvec3();
                         assert!(field.value(p).abs() < 1e-6, "φ = {} at the hit", field.value(p));
                         hits += 1;
@@ -501,7 +508,8 @@ mod tests {
     fn csg_and_transformed_fields_and_rays_from_inside() {
         // a unit box minus a sphere of radius 1.2: from outside along z through the center the
         // ray meets nothing until the corners... aim at a corner region instead
-        let part = Field::shape(Shape::Box { half_extents: Vector3::splat(1.0) }).difference(Field::shape(Shape::Sphere { radius: 1.2 }), 0.0);
+        let part = Field::shape(Shape::Box { half_extents: Vector3::splat(1.0) })
+            .difference(Field::shape(Shape::Sphere { radius: 1.2 }), 0.0);
         let surface = Implicit::new(part.clone()).unwrap();
         let ray = Ray::new(Vec3::new(0.95, 0.95, 3.0), -Vec3::Z);
         let (hit, _) = surface.intersect(&ray);
@@ -509,8 +517,11 @@ mod tests {
         let through_middle = Ray::new(Vec3::new(0.0, 0.0, 3.0), -Vec3::Z);
         assert!(surface.intersect(&through_middle).0.is_none());
         // transformed: the same sphere moved and scaled
-        let moved = Field::shape(Shape::Sphere { radius: 1.0 })
-            .transformed(Transform { translation: Vector3::new(2.0, 0.0, 0.0), scale: 0.5, ..Transform::default() });
+        let moved = Field::shape(Shape::Sphere { radius: 1.0 }).transformed(Transform {
+            translation: Vector3::new(2.0, 0.0, 0.0),
+            scale: 0.5,
+            ..Transform::default()
+        });
         let s = Implicit::new(moved).unwrap();
         let (h, _) = s.intersect(&Ray::new(Vec3::new(2.0, 0.0, 5.0), -Vec3::Z));
         assert!((h.unwrap().t - 4.5).abs() < 1e-6);
@@ -543,7 +554,8 @@ mod tests {
         let mut hits = 0;
         for _ in 0..600 {
             let o = Vec3::new(rng.range(-3.0, 3.0) as f32, rng.range(-3.0, 3.0) as f32, rng.range(-3.0, 3.0) as f32);
-            let target = Vec3::new(rng.range(-1.1, 1.1) as f32, rng.range(-0.4, 0.4) as f32, rng.range(-0.9, 0.9) as f32);
+            let target =
+                Vec3::new(rng.range(-1.1, 1.1) as f32, rng.range(-0.4, 0.4) as f32, rng.range(-0.9, 0.9) as f32);
             let ray = Ray::new(o, target - o);
             let (got, _) = surface.intersect(&ray);
             match (dense(&field, &bounds, &ray, 20_000), got) {
@@ -560,7 +572,8 @@ mod tests {
 
     #[test]
     fn an_unbounded_or_empty_solid_is_refused() {
-        let everything = Field::shape(Shape::Sphere { radius: 1.0 }).difference(Field::shape(Shape::Sphere { radius: 2.0 }), 0.0);
+        let everything =
+            Field::shape(Shape::Sphere { radius: 1.0 }).difference(Field::shape(Shape::Sphere { radius: 2.0 }), 0.0);
         assert!(Implicit::new(everything).is_err());
     }
 }

@@ -72,7 +72,13 @@ pub const RR_DEPTH: u32 = 1;
 /// The radiance along `ray` by `integrator`, with at most `max_depth` segments (`None`: no limit
 /// but Russian roulette), and the number of rays traced for it (nearest-hit and shadow rays).
 #[inline(always)]
-pub fn radiance(scene: &Scene, ray: Ray, rng: &SampleRng, max_depth: Option<u32>, integrator: Integrator) -> (Vec3, u32) {
+pub fn radiance(
+    scene: &Scene,
+    ray: Ray,
+    rng: &SampleRng,
+    max_depth: Option<u32>,
+    integrator: Integrator,
+) -> (Vec3, u32) {
     match integrator {
         Integrator::Normals => (scene.intersect(&ray).map_or(Vec3::ZERO, |h| 0.5 + 0.5 * h.normal), 1),
         Integrator::Preview => preview(scene, ray, rng, max_depth),
@@ -128,7 +134,11 @@ fn path(scene: &Scene, mut ray: Ray, rng: &SampleRng, max_depth: Option<u32>, in
                 rays += 1;
                 scene.visible(hit.point, hit.normal, light.point, light.normal)
             } {
-                let weight = if use_bsdf { power_heuristic(light.pdf, material.pdf(wo, light.direction, hit.normal)) } else { 1.0 };
+                let weight = if use_bsdf {
+                    power_heuristic(light.pdf, material.pdf(wo, light.direction, hit.normal))
+                } else {
+                    1.0
+                };
                 result += throughput * f * light.radiance * (weight / light.pdf);
             }
         }
@@ -178,7 +188,8 @@ fn preview(scene: &Scene, mut ray: Ray, rng: &SampleRng, max_depth: Option<u32>)
                 if front && let Some(light) = scene.sample_light(hit.point, [pick, u, v, face]) {
                     rays += 1;
                     if scene.visible(hit.point, hit.normal, light.point, light.normal) {
-                        total += throughput * material.eval(wo, light.direction, hit.normal) * light.radiance / light.pdf;
+                        total +=
+                            throughput * material.eval(wo, light.direction, hit.normal) * light.radiance / light.pdf;
                     }
                 }
                 return (total, rays);

@@ -87,9 +87,9 @@ impl Material {
     /// The material's color for the preview (its albedo; white for glass).
     pub fn albedo(&self) -> Vec3 {
         match *self {
-            Material::Diffuse { reflectance } | Material::Mirror { reflectance } | Material::RoughConductor { reflectance, .. } => {
-                reflectance
-            }
+            Material::Diffuse { reflectance }
+            | Material::Mirror { reflectance }
+            | Material::RoughConductor { reflectance, .. } => reflectance,
             Material::Dielectric { .. } => Vec3::ONE,
         }
     }
@@ -181,7 +181,13 @@ impl Material {
                 if !(pdf > 0.0 && pdf.is_finite()) {
                     return None;
                 }
-                Some(BsdfSample { wi, weight: schlick(reflectance, wo.dot(h)) * ggx.g1(ci), pdf, specular: false, eta: 1.0 })
+                Some(BsdfSample {
+                    wi,
+                    weight: schlick(reflectance, wo.dot(h)) * ggx.g1(ci),
+                    pdf,
+                    specular: false,
+                    eta: 1.0,
+                })
             }
             Material::Dielectric { ior } => {
                 // the side the path is on: entering from the normal's side
@@ -193,7 +199,13 @@ impl Material {
                 } else {
                     // refraction: wi = -wo/η + (cos_i/η - cos_t) n
                     let wi = (-wo / eta + (cos_i / eta - cos_t) * n).normalize();
-                    Some(BsdfSample { wi, weight: Vec3::splat(1.0 / (eta * eta)), pdf: f32::INFINITY, specular: true, eta })
+                    Some(BsdfSample {
+                        wi,
+                        weight: Vec3::splat(1.0 / (eta * eta)),
+                        pdf: f32::INFINITY,
+                        specular: true,
+                        eta,
+                    })
                 }
             }
         }
@@ -302,7 +314,10 @@ mod tests {
                 let by_uniform = by_uniform / (m * m) as f32;
                 // narrow lobes are coarse on a uniform grid: looser for α = 0.05
                 let tolerance = if alpha < 0.1 { 0.06 } else { 0.01 };
-                assert!((by_sampling - by_uniform).abs().max_element() < tolerance, "α {alpha} θ {theta}: {by_sampling} vs {by_uniform}");
+                assert!(
+                    (by_sampling - by_uniform).abs().max_element() < tolerance,
+                    "α {alpha} θ {theta}: {by_sampling} vs {by_uniform}"
+                );
                 // energy: never above the reflectance at grazing-free incidence... at most 1
                 assert!(by_sampling.max_element() <= 1.0 + 1e-3);
             }
@@ -312,7 +327,8 @@ mod tests {
         let mut sum = Vec3::ZERO;
         for i in 0..100 {
             for j in 0..100 {
-                if let Some(s) = white.sample(n, n, Vec2::new((i as f32 + 0.5) / 100.0, (j as f32 + 0.5) / 100.0), 0.0) {
+                if let Some(s) = white.sample(n, n, Vec2::new((i as f32 + 0.5) / 100.0, (j as f32 + 0.5) / 100.0), 0.0)
+                {
                     sum += s.weight;
                 }
             }

@@ -56,12 +56,22 @@ pub fn write_image(path: &Path, film: &Film) -> Result<(), RenderError> {
     let linear = film.image();
     match extension.as_deref() {
         Some("png") => write_atomically(path, |tmp| {
-            image::save_buffer_with_format(tmp, &to_srgb8(&linear), w, h, image::ExtendedColorType::Rgb8, image::ImageFormat::Png)
-                .map_err(|e| io_error(path, e))
+            image::save_buffer_with_format(
+                tmp,
+                &to_srgb8(&linear),
+                w,
+                h,
+                image::ExtendedColorType::Rgb8,
+                image::ImageFormat::Png,
+            )
+            .map_err(|e| io_error(path, e))
         }),
         Some("exr") => write_atomically(path, |tmp| {
-            let buffer = image::Rgb32FImage::from_raw(w, h, linear).ok_or_else(|| io_error(path, "image size mismatch"))?;
-            image::DynamicImage::ImageRgb32F(buffer).save_with_format(tmp, image::ImageFormat::OpenExr).map_err(|e| io_error(path, e))
+            let buffer =
+                image::Rgb32FImage::from_raw(w, h, linear).ok_or_else(|| io_error(path, "image size mismatch"))?;
+            image::DynamicImage::ImageRgb32F(buffer)
+                .save_with_format(tmp, image::ImageFormat::OpenExr)
+                .map_err(|e| io_error(path, e))
         }),
         _ => Err(RenderError::Io(format!("{}: the image must be a .png or an .exr file", path.display()))),
     }
@@ -111,7 +121,11 @@ pub fn read_checkpoint(path: &Path, width: u32, height: u32, description: &str) 
     }
     let pixels = w as usize * h as usize;
     if bytes.len() != text_end + pixels * 24 {
-        return Err(bad(&format!("holds {} bytes of sums, not the {} of {pixels} pixels", bytes.len() - text_end, pixels * 24)));
+        return Err(bad(&format!(
+            "holds {} bytes of sums, not the {} of {pixels} pixels",
+            bytes.len() - text_end,
+            pixels * 24
+        )));
     }
     let sums = bytes[text_end..]
         .chunks_exact(24)
@@ -133,12 +147,18 @@ pub fn read_npy_rgb(path: &Path) -> Result<(usize, usize, Vec<f32>), RenderError
     } else {
         (u32::from_le_bytes(bytes[8..12].try_into().map_err(|_| bad("truncated"))?) as usize, 12)
     };
-    let header = std::str::from_utf8(bytes.get(start..start + header_len).ok_or_else(|| bad("truncated"))?).map_err(|_| bad("bad header"))?;
+    let header = std::str::from_utf8(bytes.get(start..start + header_len).ok_or_else(|| bad("truncated"))?)
+        .map_err(|_| bad("bad header"))?;
     if !header.contains("'<f4'") || header.contains("'fortran_order': True") {
         return Err(bad("expected little-endian float32 in C order"));
     }
-    let shape = header.split("'shape':").nth(1).and_then(|s| s.split(['(', ')']).nth(1)).ok_or_else(|| bad("no shape"))?;
-    let dims: Vec<usize> = shape.split(',').filter(|s| !s.trim().is_empty()).map(|s| s.trim().parse().map_err(|_| bad("bad shape"))).collect::<Result<_, _>>()?;
+    let shape =
+        header.split("'shape':").nth(1).and_then(|s| s.split(['(', ')']).nth(1)).ok_or_else(|| bad("no shape"))?;
+    let dims: Vec<usize> = shape
+        .split(',')
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| s.trim().parse().map_err(|_| bad("bad shape")))
+        .collect::<Result<_, _>>()?;
     let [h, w, 3] = dims[..] else { return Err(bad(&format!("expected shape (H, W, 3), got {dims:?}"))) };
     let data = &bytes[start + header_len..];
     if data.len() != h * w * 3 * 4 {
@@ -219,7 +239,8 @@ mod tests {
         write_image(&dir.join("a.png"), &film).unwrap();
         write_image(&dir.join("a.exr"), &film).unwrap();
         assert!(write_image(&dir.join("a.bmp"), &film).is_err());
-        let names: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+        let names: Vec<String> =
+            std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
         assert!(names.iter().all(|n| !n.contains("partial")), "{names:?}");
         std::fs::remove_dir_all(&dir).unwrap();
     }

@@ -169,7 +169,8 @@ mod lanes {
     fn sin_cos_quarter(x: F8) -> (F8, F8) {
         let x2 = x * x;
         let sin = x * (1.0 + x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362_880.0)))));
-        let cos = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40_320.0 + x2 * (-1.0 / 3_628_800.0)))));
+        let cos = 1.0
+            + x2 * (-0.5 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40_320.0 + x2 * (-1.0 / 3_628_800.0)))));
         (sin, cos)
     }
 
@@ -192,7 +193,10 @@ mod lanes {
         let sign = n.z.sign_one();
         let a = -1.0 / (sign + n.z);
         let b = n.x * n.y * a;
-        (V8 { x: 1.0 + sign * n.x * n.x * a, y: sign * b, z: -sign * n.x }, V8 { x: b, y: sign + n.y * n.y * a, z: -n.y })
+        (
+            V8 { x: 1.0 + sign * n.x * n.x * a, y: sign * b, z: -sign * n.x },
+            V8 { x: b, y: sign + n.y * n.y * a, z: -n.y },
+        )
     }
 
     impl<'a> Packets<'a> {
@@ -389,7 +393,9 @@ mod lanes {
                     let distance2 = to.dot(to);
                     let cos_light = -n.dot(to.over(distance2.sqrt()));
                     let area = F8::gather(&self.area, object);
-                    let pdf = cos_light.le(F8::splat(0.0)).select(F8::splat(0.0), distance2 / (cos_light * area * lights as f32));
+                    let pdf = cos_light
+                        .le(F8::splat(0.0))
+                        .select(F8::splat(0.0), distance2 / (cos_light * area * lights as f32));
                     has_from.select(power_heuristic(F8::load(&lanes.from_pdf), pdf), F8::splat(1.0))
                 };
                 let emitted = V8::gather(&self.emission, object);
@@ -480,7 +486,8 @@ mod lanes {
             }
             let mut u = [0.0f32; W];
             pick.store(&mut u);
-            let (mut center, mut e1, mut e2, mut normal, mut radiance) = ([[0.0; W]; 3], [[0.0; W]; 3], [[0.0; W]; 3], [[0.0; W]; 3], [[0.0; W]; 3]);
+            let (mut center, mut e1, mut e2, mut normal, mut radiance) =
+                ([[0.0; W]; 3], [[0.0; W]; 3], [[0.0; W]; 3], [[0.0; W]; 3], [[0.0; W]; 3]);
             let mut area = [0.0f32; W];
             for k in 0..W {
                 let l = &self.lights[((u[k] * count as f32) as usize).min(count - 1)];
@@ -518,7 +525,11 @@ mod lanes {
                     best.normal = V8::select(nearer, V8::splat_lane(&g.normal, j), best.normal);
                 }
                 let found = best.t.lt(inf);
-                hits = Hits { t: found.select(best.t, hits.t), object: U8::select(found, best.object, hits.object), normal: V8::select(found, best.normal, hits.normal) };
+                hits = Hits {
+                    t: found.select(best.t, hits.t),
+                    object: U8::select(found, best.object, hits.object),
+                    normal: V8::select(found, best.normal, hits.normal),
+                };
             }
             for &(g, used) in &self.boxes {
                 let mut best = Hits { t: inf, object: U8::splat(0), normal: V8::splat(Vec3::ZERO) };
@@ -530,7 +541,11 @@ mod lanes {
                     best.normal = V8::select(nearer, normal, best.normal);
                 }
                 let found = best.t.lt(inf);
-                hits = Hits { t: found.select(best.t, hits.t), object: U8::select(found, best.object, hits.object), normal: V8::select(found, best.normal, hits.normal) };
+                hits = Hits {
+                    t: found.select(best.t, hits.t),
+                    object: U8::select(found, best.object, hits.object),
+                    normal: V8::select(found, best.normal, hits.normal),
+                };
             }
             hits
         }
@@ -623,7 +638,8 @@ mod lanes {
         let (mut near, mut far, mut local) = ([F8::splat(0.0); 3], [F8::splat(0.0); 3], [F8::splat(0.0); 3]);
         for i in 0..3 {
             let m = &g.linear[i];
-            let lo = F8::splat(m[0][j]) * o.x + F8::splat(m[1][j]) * o.y + F8::splat(m[2][j]) * o.z + g.translation[i][j];
+            let lo =
+                F8::splat(m[0][j]) * o.x + F8::splat(m[1][j]) * o.y + F8::splat(m[2][j]) * o.z + g.translation[i][j];
             let ld = F8::splat(m[0][j]) * d.x + F8::splat(m[1][j]) * d.y + F8::splat(m[2][j]) * d.z;
             let inv = 1.0 / ld;
             let (a, b) = ((-1.0 - lo) * inv, (1.0 - lo) * inv);
@@ -665,12 +681,20 @@ mod tests {
 
     fn rectangle(center: Vec3, rotation: Quat, half: (f32, f32), material: Material, emission: Option<Vec3>) -> Object {
         let m = Mat3::from_quat(rotation) * Mat3::from_diagonal(Vec3::new(half.0, half.1, 1.0));
-        Object { shape: Shape::Rectangle(Rectangle::new(Affine3A::from_mat3_translation(m, center)).unwrap()), material, emission }
+        Object {
+            shape: Shape::Rectangle(Rectangle::new(Affine3A::from_mat3_translation(m, center)).unwrap()),
+            material,
+            emission,
+        }
     }
 
     fn cube(center: Vec3, rotation: Quat, half: Vec3, material: Material) -> Object {
         let m = Mat3::from_quat(rotation) * Mat3::from_diagonal(half);
-        Object { shape: Shape::Cuboid(Cuboid::new(Affine3A::from_mat3_translation(m, center)).unwrap()), material, emission: None }
+        Object {
+            shape: Shape::Cuboid(Cuboid::new(Affine3A::from_mat3_translation(m, center)).unwrap()),
+            material,
+            emission: None,
+        }
     }
 
     fn camera() -> Camera {
@@ -685,9 +709,27 @@ mod tests {
             rectangle(Vec3::new(0.0, -1.0, 0.0), Quat::from_rotation_x(-FRAC_PI_2), (1.0, 1.0), white, None),
             rectangle(Vec3::new(0.0, 1.0, 0.0), Quat::from_rotation_x(FRAC_PI_2), (1.0, 1.0), white, None),
             rectangle(Vec3::new(0.0, 0.0, -1.0), Quat::IDENTITY, (1.0, 1.0), white, None),
-            rectangle(Vec3::new(-1.0, 0.0, 0.0), Quat::from_rotation_y(FRAC_PI_2), (1.0, 1.0), diffuse(0.63, 0.06, 0.05), None),
-            rectangle(Vec3::new(1.0, 0.0, 0.0), Quat::from_rotation_y(-FRAC_PI_2), (1.0, 1.0), diffuse(0.14, 0.45, 0.09), None),
-            rectangle(Vec3::new(0.0, 0.99, 0.0), Quat::from_rotation_x(FRAC_PI_2), (0.23, 0.19), diffuse(0.0, 0.0, 0.0), Some(Vec3::new(18.4, 15.6, 8.0))),
+            rectangle(
+                Vec3::new(-1.0, 0.0, 0.0),
+                Quat::from_rotation_y(FRAC_PI_2),
+                (1.0, 1.0),
+                diffuse(0.63, 0.06, 0.05),
+                None,
+            ),
+            rectangle(
+                Vec3::new(1.0, 0.0, 0.0),
+                Quat::from_rotation_y(-FRAC_PI_2),
+                (1.0, 1.0),
+                diffuse(0.14, 0.45, 0.09),
+                None,
+            ),
+            rectangle(
+                Vec3::new(0.0, 0.99, 0.0),
+                Quat::from_rotation_x(FRAC_PI_2),
+                (0.23, 0.19),
+                diffuse(0.0, 0.0, 0.0),
+                Some(Vec3::new(18.4, 15.6, 8.0)),
+            ),
             cube(Vec3::new(0.33, -0.7, 0.37), Quat::from_rotation_y(-0.3), Vec3::new(0.3, 0.3, 0.3), white),
             cube(Vec3::new(-0.33, -0.4, -0.28), Quat::from_rotation_y(0.33), Vec3::new(0.3, 0.6, 0.3), white),
         ];
@@ -699,20 +741,59 @@ mod tests {
     /// cubes in two groups, some of them overlapping.
     fn two_light_scene() -> Scene {
         let objects = vec![
-            rectangle(Vec3::new(0.0, -1.0, 0.0), Quat::from_rotation_x(-1.5), (1.2, 1.2), diffuse(0.5, 0.6, 0.7), Some(Vec3::ZERO)),
-            rectangle(Vec3::new(-0.5, 0.9, 0.2), Quat::from_rotation_x(1.2) * Quat::from_rotation_y(0.4), (0.3, 0.2), diffuse(0.2, 0.2, 0.2), Some(Vec3::new(9.0, 6.0, 3.0))),
-            rectangle(Vec3::new(0.8, 0.2, -0.6), Quat::from_rotation_y(-0.9), (0.15, 0.4), diffuse(0.9, 0.9, 0.9), Some(Vec3::new(2.0, 5.0, 12.0))),
-            cube(Vec3::new(0.3, -0.6, 0.3), Quat::from_rotation_y(-0.3), Vec3::new(0.25, 0.3, 0.2), diffuse(0.8, 0.8, 0.8)),
-            cube(Vec3::new(-0.35, -0.5, -0.3), Quat::from_rotation_z(0.4) * Quat::from_rotation_y(0.3), Vec3::new(0.2, 0.4, 0.3), diffuse(0.7, 0.3, 0.3)),
-            cube(Vec3::new(-0.2, 0.1, 0.4), Quat::from_rotation_x(0.7), Vec3::new(0.1, 0.1, 0.3), diffuse(0.3, 0.7, 0.3)),
+            rectangle(
+                Vec3::new(0.0, -1.0, 0.0),
+                Quat::from_rotation_x(-1.5),
+                (1.2, 1.2),
+                diffuse(0.5, 0.6, 0.7),
+                Some(Vec3::ZERO),
+            ),
+            rectangle(
+                Vec3::new(-0.5, 0.9, 0.2),
+                Quat::from_rotation_x(1.2) * Quat::from_rotation_y(0.4),
+                (0.3, 0.2),
+                diffuse(0.2, 0.2, 0.2),
+                Some(Vec3::new(9.0, 6.0, 3.0)),
+            ),
+            rectangle(
+                Vec3::new(0.8, 0.2, -0.6),
+                Quat::from_rotation_y(-0.9),
+                (0.15, 0.4),
+                diffuse(0.9, 0.9, 0.9),
+                Some(Vec3::new(2.0, 5.0, 12.0)),
+            ),
+            cube(
+                Vec3::new(0.3, -0.6, 0.3),
+                Quat::from_rotation_y(-0.3),
+                Vec3::new(0.25, 0.3, 0.2),
+                diffuse(0.8, 0.8, 0.8),
+            ),
+            cube(
+                Vec3::new(-0.35, -0.5, -0.3),
+                Quat::from_rotation_z(0.4) * Quat::from_rotation_y(0.3),
+                Vec3::new(0.2, 0.4, 0.3),
+                diffuse(0.7, 0.3, 0.3),
+            ),
+            cube(
+                Vec3::new(-0.2, 0.1, 0.4),
+                Quat::from_rotation_x(0.7),
+                Vec3::new(0.1, 0.1, 0.3),
+                diffuse(0.3, 0.7, 0.3),
+            ),
             cube(Vec3::new(0.5, 0.4, 0.0), Quat::IDENTITY, Vec3::new(0.15, 0.15, 0.15), diffuse(0.3, 0.3, 0.7)),
-            cube(Vec3::new(0.45, 0.35, 0.1), Quat::from_rotation_z(0.8), Vec3::new(0.1, 0.25, 0.1), diffuse(0.95, 0.95, 0.2)),
+            cube(
+                Vec3::new(0.45, 0.35, 0.1),
+                Quat::from_rotation_z(0.8),
+                Vec3::new(0.1, 0.25, 0.1),
+                diffuse(0.95, 0.95, 0.2),
+            ),
         ];
         Scene::new(objects, camera()).unwrap()
     }
 
     fn render_both(scene: &Scene, settings: &RenderSettings, passes: &[u32]) -> ((Film, u64), (Film, u64)) {
-        let packets = Packets::new(scene, settings.integrator, settings.max_depth).expect("the scene is one for the lanes");
+        let packets =
+            Packets::new(scene, settings.integrator, settings.max_depth).expect("the scene is one for the lanes");
         let run = |lanes: Option<&Packets>| {
             let mut film = Film::new(settings.width, settings.height).unwrap();
             let counters = Counters::default();
@@ -747,7 +828,10 @@ mod tests {
                     assert_eq!(scalar.samples, lanes.samples);
                     assert!(scalar.sums.iter().flatten().any(|&v| v > 0.0), "{what}: a black image tests little");
                     for (k, (a, b)) in scalar.sums.iter().zip(&lanes.sums).enumerate() {
-                        assert!(a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()), "{what}: pixel {k}: {a:?} vs {b:?}");
+                        assert!(
+                            a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                            "{what}: pixel {k}: {a:?} vs {b:?}"
+                        );
                     }
                     assert_eq!(scalar_rays, lane_rays, "{what}");
                 }
@@ -763,7 +847,8 @@ mod tests {
             return;
         }
         let scene = box_scene();
-        let settings = RenderSettings { width: 3, height: 2, spp: 700, max_depth: None, seed: 9, integrator: Integrator::Path };
+        let settings =
+            RenderSettings { width: 3, height: 2, spp: 700, max_depth: None, seed: 9, integrator: Integrator::Path };
         let ((scalar, a), (lanes, b)) = render_both(&scene, &settings, &[700]);
         assert_eq!(scalar, lanes);
         assert_eq!(a, b);
@@ -778,7 +863,11 @@ mod tests {
         objects[2].material = Material::Mirror { reflectance: Vec3::ONE };
         assert!(Packets::new(&Scene::new(objects, camera()).unwrap(), Integrator::Path, Some(8)).is_none());
         let mut objects = scene.objects().to_vec();
-        objects[7] = Object { shape: Shape::Sphere(Sphere::new(Vec3::ZERO, 0.3).unwrap()), material: diffuse(0.5, 0.5, 0.5), emission: None };
+        objects[7] = Object {
+            shape: Shape::Sphere(Sphere::new(Vec3::ZERO, 0.3).unwrap()),
+            material: diffuse(0.5, 0.5, 0.5),
+            emission: None,
+        };
         assert!(Packets::new(&Scene::new(objects, camera()).unwrap(), Integrator::Path, Some(8)).is_none());
         let mut objects = scene.objects().to_vec();
         objects[6].emission = Some(Vec3::ONE);

@@ -54,7 +54,10 @@ impl RenderSettings {
     /// depth of 0.
     pub fn check(&self) -> Result<(), RenderError> {
         if self.width == 0 || self.height == 0 {
-            return Err(RenderError::Settings(format!("the image must have pixels, got {} × {}", self.width, self.height)));
+            return Err(RenderError::Settings(format!(
+                "the image must have pixels, got {} × {}",
+                self.width, self.height
+            )));
         }
         let pixels = u64::from(self.width) * u64::from(self.height);
         if pixels > MAX_PIXELS {
@@ -67,7 +70,9 @@ impl RenderSettings {
             return Err(RenderError::Settings("the sample count per pixel must be at least 1".into()));
         }
         if self.max_depth == Some(0) {
-            return Err(RenderError::Settings("the maximum depth must be at least 1 (1: only what emits light)".into()));
+            return Err(RenderError::Settings(
+                "the maximum depth must be at least 1 (1: only what emits light)".into(),
+            ));
         }
         Ok(())
     }
@@ -129,7 +134,14 @@ pub fn render_samples(
             film.width, film.height, settings.width, settings.height
         )));
     }
-    render_samples_with(scene, settings, film, count, counters, Packets::new(scene, settings.integrator, settings.max_depth).as_ref())
+    render_samples_with(
+        scene,
+        settings,
+        film,
+        count,
+        counters,
+        Packets::new(scene, settings.integrator, settings.max_depth).as_ref(),
+    )
 }
 
 /// [`render_samples`] with the lane-wise path tracer of [`crate::packet`] when `packets` is given
@@ -159,7 +171,14 @@ pub(crate) fn render_samples_with(
 /// Adds the samples `samples` of every pixel of row `y` to `row`; returns the rays traced. Compiled
 /// for AVX2 and FMA too, chosen at run time (Rust never fuses a multiply and an add by itself, so
 /// both compile to the same arithmetic and the same image).
-fn render_row(scene: &Scene, packets: Option<&Packets>, settings: &RenderSettings, y: u32, row: &mut [[f64; 3]], samples: std::ops::Range<u32>) -> u64 {
+fn render_row(
+    scene: &Scene,
+    packets: Option<&Packets>,
+    settings: &RenderSettings,
+    y: u32,
+    row: &mut [[f64; 3]],
+    samples: std::ops::Range<u32>,
+) -> u64 {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
         // SAFETY: the features were detected.
@@ -177,18 +196,33 @@ fn render_row(scene: &Scene, packets: Option<&Packets>, settings: &RenderSetting
 /// The CPU must support AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn render_row_avx2(scene: &Scene, packets: Option<&Packets>, settings: &RenderSettings, y: u32, row: &mut [[f64; 3]], samples: std::ops::Range<u32>) -> u64 {
+unsafe fn render_row_avx2(
+    scene: &Scene,
+    packets: Option<&Packets>,
+    settings: &RenderSettings,
+    y: u32,
+    row: &mut [[f64; 3]],
+    samples: std::ops::Range<u32>,
+) -> u64 {
     if let Some(p) = packets {
         let camera = scene.camera.film(settings.width, settings.height);
         // SAFETY: packets are made only where the CPU has AVX2 and FMA, and this function is
         // compiled for them.
-        return unsafe { p.render_row(&camera, &Strata::new(settings.spp), settings.seed, (y, settings.width), row, samples) };
+        return unsafe {
+            p.render_row(&camera, &Strata::new(settings.spp), settings.seed, (y, settings.width), row, samples)
+        };
     }
     render_row_with(scene, settings, y, row, samples)
 }
 
 #[inline(always)]
-fn render_row_with(scene: &Scene, settings: &RenderSettings, y: u32, row: &mut [[f64; 3]], samples: std::ops::Range<u32>) -> u64 {
+fn render_row_with(
+    scene: &Scene,
+    settings: &RenderSettings,
+    y: u32,
+    row: &mut [[f64; 3]],
+    samples: std::ops::Range<u32>,
+) -> u64 {
     let (width, height) = (settings.width, settings.height);
     let camera = scene.camera.film(width, height);
     let strata = Strata::new(settings.spp);
@@ -218,7 +252,11 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<Film, RenderEr
 }
 
 /// [`render`], adding each row's samples and rays to `counters` when given.
-pub fn render_counted(scene: &Scene, settings: &RenderSettings, counters: Option<&Counters>) -> Result<Film, RenderError> {
+pub fn render_counted(
+    scene: &Scene,
+    settings: &RenderSettings,
+    counters: Option<&Counters>,
+) -> Result<Film, RenderError> {
     settings.check()?;
     let mut film = Film::new(settings.width, settings.height)?;
     render_samples(scene, settings, &mut film, settings.spp, counters)?;

@@ -43,7 +43,8 @@ pub fn concentric_disk(u: Vec2) -> Vec2 {
 pub fn sin_cos_quarter(x: f32) -> (f32, f32) {
     let x2 = x * x;
     let sin = x * (1.0 + x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362_880.0)))));
-    let cos = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40_320.0 + x2 * (-1.0 / 3_628_800.0)))));
+    let cos =
+        1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40_320.0 + x2 * (-1.0 / 3_628_800.0)))));
     (sin, cos)
 }
 
@@ -183,7 +184,14 @@ mod tests {
 
     #[test]
     fn the_basis_is_orthonormal_and_right_handed() {
-        for &n in &[Vec3::X, Vec3::Y, Vec3::Z, -Vec3::Z, Vec3::new(1.0, -2.0, 0.5).normalize(), Vec3::new(0.0, 0.0, -1.0 + 1e-7).normalize()] {
+        for &n in &[
+            Vec3::X,
+            Vec3::Y,
+            Vec3::Z,
+            -Vec3::Z,
+            Vec3::new(1.0, -2.0, 0.5).normalize(),
+            Vec3::new(0.0, 0.0, -1.0 + 1e-7).normalize(),
+        ] {
             let (t, b) = basis(n);
             assert!((t.length() - 1.0).abs() < 1e-5 && (b.length() - 1.0).abs() < 1e-5);
             assert!(t.dot(n).abs() < 1e-5 && b.dot(n).abs() < 1e-5 && t.dot(b).abs() < 1e-5);

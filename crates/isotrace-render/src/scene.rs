@@ -154,8 +154,20 @@ impl BoxGroup {
             let (a, b) = ((-1.0 - lo) * inv, (1.0 - lo) * inv);
             // (NaN: the ray runs in the slab's plane)
             let clean = !a.is_nan() && !b.is_nan();
-            near[i] = if !clean { f32::NEG_INFINITY } else if a < b { a } else { b };
-            far[i] = if !clean { f32::INFINITY } else if a < b { b } else { a };
+            near[i] = if !clean {
+                f32::NEG_INFINITY
+            } else if a < b {
+                a
+            } else {
+                b
+            };
+            far[i] = if !clean {
+                f32::INFINITY
+            } else if a < b {
+                b
+            } else {
+                a
+            };
             local[i] = ld;
         }
         (near, far, local)
@@ -188,8 +200,20 @@ impl BoxGroup {
             let (planes, t) = if entering { (near, tn) } else { (far, tf) };
             out[k] = if tn <= tf && t > tmin && t <= tmax { t } else { f32::INFINITY };
             let (on_x, on_y) = (planes[0] == t, planes[1] == t);
-            let axis = if on_x { 0 } else if on_y { 1 } else { 2 };
-            let along = if on_x { local[0] } else if on_y { local[1] } else { local[2] };
+            let axis = if on_x {
+                0
+            } else if on_y {
+                1
+            } else {
+                2
+            };
+            let along = if on_x {
+                local[0]
+            } else if on_y {
+                local[1]
+            } else {
+                local[2]
+            };
             let plus = if entering { along < 0.0 } else { along > 0.0 };
             faces[k] = 2 * axis + u32::from(plus);
         }
@@ -341,12 +365,16 @@ impl Scene {
                 Material::RoughConductor { reflectance, alpha } => {
                     check_color(reflectance, "reflectance", k, Some(1.0))?;
                     if !(alpha > 0.0 && alpha <= 1.0) {
-                        return Err(RenderError::Material(format!("object {k}: the roughness must be in (0, 1], got {alpha}")));
+                        return Err(RenderError::Material(format!(
+                            "object {k}: the roughness must be in (0, 1], got {alpha}"
+                        )));
                     }
                 }
                 Material::Dielectric { ior } => {
                     if !(ior > 0.0 && ior.is_finite()) {
-                        return Err(RenderError::Material(format!("object {k}: the index of refraction must be > 0, got {ior}")));
+                        return Err(RenderError::Material(format!(
+                            "object {k}: the index of refraction must be > 0, got {ior}"
+                        )));
                     }
                 }
             }
@@ -359,11 +387,16 @@ impl Scene {
                 }
             }
         }
-        let lights = (0..objects.len() as u32).filter(|&k| objects[k as usize].emission.is_some_and(|e| e != Vec3::ZERO)).collect();
+        let lights = (0..objects.len() as u32)
+            .filter(|&k| objects[k as usize].emission.is_some_and(|e| e != Vec3::ZERO))
+            .collect();
         let bvh = if objects.len() > BVH_THRESHOLD {
             let bounds: Vec<Aabb> = objects.iter().map(|o| o.shape.bounds()).collect();
             let centroids: Vec<_> = bounds.iter().map(|b| b.center()).collect();
-            Some(WideBvh::build(&bounds, &centroids, Quality::Medium.into()).map_err(|e| RenderError::Shape(e.to_string()))?)
+            Some(
+                WideBvh::build(&bounds, &centroids, Quality::Medium.into())
+                    .map_err(|e| RenderError::Shape(e.to_string()))?,
+            )
         } else {
             None
         };
@@ -499,7 +532,14 @@ impl Scene {
             let to = point - from;
             let distance = to.length();
             let direction = to / distance;
-            return Some(LightSample { point, normal, direction, distance, radiance: object.emission?, pdf: cone.pdf() / count as f32 });
+            return Some(LightSample {
+                point,
+                normal,
+                direction,
+                distance,
+                radiance: object.emission?,
+                pdf: cone.pdf() / count as f32,
+            });
         }
         let p = object.shape.sample(Vec2::new(u[1], u[2]), u[3])?;
         let to = p.point - from;
@@ -611,11 +651,14 @@ mod tests {
 
     #[test]
     fn many_objects_go_under_a_bvh_and_answer_as_one_by_one() {
-        let camera = crate::Camera::look_at(Vec3::new(0.0, 0.0, 10.0), Vec3::ZERO, Vec3::Y, 40.0, crate::FovAxis::X).unwrap();
+        let camera =
+            crate::Camera::look_at(Vec3::new(0.0, 0.0, 10.0), Vec3::ZERO, Vec3::Y, 40.0, crate::FovAxis::X).unwrap();
         let white = Material::Diffuse { reflectance: Vec3::splat(0.5) };
         let objects: Vec<Object> = (0..30)
             .map(|i| Object {
-                shape: Shape::Sphere(Sphere::new(Vec3::new((i % 6) as f32 - 2.5, (i / 6) as f32 - 2.0, 0.0), 0.4).unwrap()),
+                shape: Shape::Sphere(
+                    Sphere::new(Vec3::new((i % 6) as f32 - 2.5, (i / 6) as f32 - 2.0, 0.0), 0.4).unwrap(),
+                ),
                 material: white,
                 emission: None,
             })
@@ -638,16 +681,35 @@ mod tests {
         // must be each shape's own
         use crate::shape::{Cuboid, Rectangle};
         use glam::{Affine3A, Mat3};
-        let camera = crate::Camera::look_at(Vec3::new(0.0, 0.0, 10.0), Vec3::ZERO, Vec3::Y, 40.0, crate::FovAxis::X).unwrap();
+        let camera =
+            crate::Camera::look_at(Vec3::new(0.0, 0.0, 10.0), Vec3::ZERO, Vec3::Y, 40.0, crate::FovAxis::X).unwrap();
         let white = Material::Diffuse { reflectance: Vec3::splat(0.5) };
         let shapes = vec![
-            Shape::Cuboid(Cuboid::new(Affine3A::from_mat3_translation(Mat3::from_rotation_y(0.3) * Mat3::from_diagonal(Vec3::new(0.3, 0.6, 0.3)), Vec3::new(-0.3, -0.4, -0.3))).unwrap()),
-            Shape::Cuboid(Cuboid::new(Affine3A::from_mat3_translation(Mat3::from_rotation_x(-0.5) * Mat3::from_rotation_z(0.2) * Mat3::from_diagonal(Vec3::new(0.2, 0.3, 0.4)), Vec3::new(0.4, 0.3, 0.2))).unwrap()),
+            Shape::Cuboid(
+                Cuboid::new(Affine3A::from_mat3_translation(
+                    Mat3::from_rotation_y(0.3) * Mat3::from_diagonal(Vec3::new(0.3, 0.6, 0.3)),
+                    Vec3::new(-0.3, -0.4, -0.3),
+                ))
+                .unwrap(),
+            ),
+            Shape::Cuboid(
+                Cuboid::new(Affine3A::from_mat3_translation(
+                    Mat3::from_rotation_x(-0.5)
+                        * Mat3::from_rotation_z(0.2)
+                        * Mat3::from_diagonal(Vec3::new(0.2, 0.3, 0.4)),
+                    Vec3::new(0.4, 0.3, 0.2),
+                ))
+                .unwrap(),
+            ),
             Shape::Rectangle(Rectangle::new(Affine3A::from_translation(Vec3::new(0.0, 0.0, -1.0))).unwrap()),
-            Shape::Rectangle(Rectangle::new(Affine3A::from_mat3_translation(Mat3::from_rotation_x(1.3), Vec3::new(0.0, -1.0, 0.0))).unwrap()),
+            Shape::Rectangle(
+                Rectangle::new(Affine3A::from_mat3_translation(Mat3::from_rotation_x(1.3), Vec3::new(0.0, -1.0, 0.0)))
+                    .unwrap(),
+            ),
             Shape::Sphere(Sphere::new(Vec3::new(0.5, -0.5, 0.5), 0.25).unwrap()),
         ];
-        let objects: Vec<Object> = shapes.into_iter().map(|shape| Object { shape, material: white, emission: None }).collect();
+        let objects: Vec<Object> =
+            shapes.into_iter().map(|shape| Object { shape, material: white, emission: None }).collect();
         let scene = Scene::new(objects.clone(), camera).unwrap();
         assert!(scene.bvh.is_none() && scene.flat.groups.len() == 1 && scene.flat.boxes.len() == 1);
         let mut state = 17u64;
@@ -691,14 +753,22 @@ mod tests {
     fn bad_materials_are_refused_with_the_object_named() {
         let camera = crate::Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, 40.0, crate::FovAxis::X).unwrap();
         let sphere = Shape::Sphere(Sphere::new(Vec3::ZERO, 1.0).unwrap());
-        let bad = Object { shape: sphere, material: Material::Diffuse { reflectance: Vec3::new(1.2, 0.0, 0.0) }, emission: None };
+        let bad = Object {
+            shape: sphere,
+            material: Material::Diffuse { reflectance: Vec3::new(1.2, 0.0, 0.0) },
+            emission: None,
+        };
         let ok = Object { material: Material::Diffuse { reflectance: Vec3::splat(0.5) }, ..bad.clone() };
         let err = Scene::new(vec![ok.clone(), bad], camera).unwrap_err().to_string();
         assert!(err.contains("object 1") && err.contains("reflectance"), "{err}");
         let nan = Object { emission: Some(Vec3::new(f32::NAN, 0.0, 0.0)), ..ok.clone() };
         assert!(Scene::new(vec![nan], camera).is_err());
         let field = isotrace_field::Field::shape(isotrace_field::Shape::Sphere { radius: 1.0 });
-        let glowing = Object { shape: Shape::Implicit(std::sync::Arc::new(crate::Implicit::new(field).unwrap())), emission: Some(Vec3::ONE), ..ok.clone() };
+        let glowing = Object {
+            shape: Shape::Implicit(std::sync::Arc::new(crate::Implicit::new(field).unwrap())),
+            emission: Some(Vec3::ONE),
+            ..ok.clone()
+        };
         assert!(Scene::new(vec![glowing], camera).unwrap_err().to_string().contains("area light"));
         let glass = Object { material: Material::Dielectric { ior: -1.0 }, ..ok };
         assert!(Scene::new(vec![glass], camera).is_err());

@@ -12,8 +12,8 @@
 
 use crate::RenderError;
 use crate::implicit::Implicit;
-use crate::trimesh::TriangleMesh;
 use crate::sampling::uniform_sphere;
+use crate::trimesh::TriangleMesh;
 use glam::{Affine3A, Mat3A, Vec2, Vec3, Vec3A};
 use isotrace_geom::{Aabb, Point3, Ray};
 
@@ -212,7 +212,13 @@ impl Cuboid {
         if t > ray.tmax {
             return None;
         }
-        let axis = if axis_of.x == t { 0 } else if axis_of.y == t { 1 } else { 2 };
+        let axis = if axis_of.x == t {
+            0
+        } else if axis_of.y == t {
+            1
+        } else {
+            2
+        };
         // entering: the face against the direction; leaving: the face along it
         let mut n = Vec3A::ZERO;
         n[axis] = sign * d[axis].signum();
@@ -268,7 +274,10 @@ impl Cuboid {
         p[(axis + 2) % 3] = 2.0 * u.y - 1.0;
         let mut n = Vec3A::ZERO;
         n[axis] = side;
-        SurfacePoint { point: self.to_world.transform_point3a(p).into(), normal: (self.normal_matrix * n).normalize().into() }
+        SurfacePoint {
+            point: self.to_world.transform_point3a(p).into(),
+            normal: (self.normal_matrix * n).normalize().into(),
+        }
     }
 
     fn bounds(&self) -> Aabb {
@@ -287,7 +296,9 @@ impl Sphere {
     /// A sphere of `radius > 0` about `center`.
     pub fn new(center: Vec3, radius: f32) -> Result<Self, RenderError> {
         if !(radius > 0.0 && radius.is_finite() && center.is_finite()) {
-            return Err(RenderError::Shape(format!("a sphere needs a finite center and a radius > 0, got {center} and {radius}")));
+            return Err(RenderError::Shape(format!(
+                "a sphere needs a finite center and a radius > 0, got {center} and {radius}"
+            )));
         }
         Ok(Self { center, radius })
     }
@@ -402,7 +413,8 @@ mod tests {
     #[test]
     fn a_rectangle_is_hit_inside_and_missed_outside() {
         // the Cornell box's light: normal down
-        let light = Rectangle::new(affine([[0.23, 0.0, 0.0, 0.0], [0.0, 0.0, -0.19, 0.99], [0.0, 0.19, 0.0, 0.01]])).unwrap();
+        let light =
+            Rectangle::new(affine([[0.23, 0.0, 0.0, 0.0], [0.0, 0.0, -0.19, 0.99], [0.0, 0.19, 0.0, 0.01]])).unwrap();
         assert!((light.normal() - -Vec3::Y).length() < 1e-6);
         assert!((light.area - 4.0 * 0.23 * 0.19).abs() < 1e-6);
         let shape = Shape::Rectangle(light);
@@ -446,7 +458,8 @@ mod tests {
         let hit = s.intersect(&Ray::new(Vec3::ZERO, Vec3::Z)).unwrap();
         assert!((hit.t - (1e4 - 0.01)).abs() < 2e-3, "{}", hit.t);
         assert!((hit.normal - -Vec3::Z).length() < 1e-3);
-        let inside = Shape::Sphere(Sphere::new(Vec3::ZERO, 2.0).unwrap()).intersect(&Ray::new(Vec3::ZERO, Vec3::X)).unwrap();
+        let inside =
+            Shape::Sphere(Sphere::new(Vec3::ZERO, 2.0).unwrap()).intersect(&Ray::new(Vec3::ZERO, Vec3::X)).unwrap();
         assert!((inside.t - 2.0).abs() < 1e-6 && (inside.normal - Vec3::X).length() < 1e-6);
         assert!(Sphere::new(Vec3::ZERO, 0.0).is_err());
     }

@@ -37,7 +37,8 @@ impl TriangleMesh {
         if faces.is_empty() {
             return Err(RenderError::Shape("a triangle mesh needs at least one face".into()));
         }
-        let accel = MeshAccel::new(vertices, faces, Quality::Medium).map_err(|e| RenderError::Shape(format!("triangle mesh: {e}")))?;
+        let accel = MeshAccel::new(vertices, faces, Quality::Medium)
+            .map_err(|e| RenderError::Shape(format!("triangle mesh: {e}")))?;
         let corners = |f: &[u32; 3]| f.map(|i| vertices[i as usize]);
         let normals = faces.iter().map(|f| {
             let [a, b, c] = corners(f);
@@ -110,7 +111,9 @@ mod tests {
     use super::*;
 
     fn cube() -> (Vec<Vec3>, Vec<[u32; 3]>) {
-        let v: Vec<Vec3> = (0..8).map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32) * 2.0 - 1.0).collect();
+        let v: Vec<Vec3> = (0..8)
+            .map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32) * 2.0 - 1.0)
+            .collect();
         // outward-wound faces of the cube [-1, 1]³
         let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
         let f = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
@@ -128,7 +131,9 @@ mod tests {
         // samples: on the surface, normals outward, faces in proportion to their area
         let mut per_face = [0u32; 6];
         for i in 0..6000 {
-            let p = mesh.sample(Vec2::new((i % 77) as f32 / 77.0, (i % 13) as f32 / 13.0), (i as f32 + 0.5) / 6000.0).unwrap();
+            let p = mesh
+                .sample(Vec2::new((i % 77) as f32 / 77.0, (i % 13) as f32 / 13.0), (i as f32 + 0.5) / 6000.0)
+                .unwrap();
             assert!((p.point.abs().max_element() - 1.0).abs() < 1e-5);
             let axis = p.normal.abs().max_position();
             assert!((p.point[axis] - p.normal[axis]).abs() < 1e-5, "outward");

@@ -3,7 +3,10 @@
 
 use glam::{Affine3A, Mat3, Vec3};
 use isotrace_render::output::{read_checkpoint, write_checkpoint};
-use isotrace_render::{Camera, Film, FovAxis, Integrator, Material, Object, Rectangle, RenderSettings, Scene, Shape, render, render_samples};
+use isotrace_render::{
+    Camera, Film, FovAxis, Integrator, Material, Object, Rectangle, RenderSettings, Scene, Shape, render,
+    render_samples,
+};
 
 /// A closed box [-1, 1]³ of six inward-facing rectangles, each diffuse with albedo `rho` and
 /// emitting `le`, seen from inside: every ray meets radiance `le · Σ_{k<D} rho^k` with at most
@@ -35,7 +38,8 @@ fn furnace(rho: f32, le: f32) -> Scene {
             });
         }
     }
-    let camera = Camera::look_at(Vec3::new(0.2, -0.1, 0.3), Vec3::new(0.5, 0.4, -1.0), Vec3::Y, 70.0, FovAxis::Smaller).unwrap();
+    let camera =
+        Camera::look_at(Vec3::new(0.2, -0.1, 0.3), Vec3::new(0.5, 0.4, -1.0), Vec3::Y, 70.0, FovAxis::Smaller).unwrap();
     Scene::new(objects, camera).unwrap()
 }
 
@@ -74,7 +78,10 @@ fn the_furnace_gives_its_known_radiance_at_every_depth_and_with_every_technique(
             // within 4 standard errors, and the error itself small (no hidden variance blow-up);
             // depth 1 sees only emission, exactly
             let tolerance = 4.0 * error + 1e-6;
-            assert!((mean - want).abs() <= tolerance, "{integrator:?} depth {max_depth:?}: {mean} vs {want} (± {error})");
+            assert!(
+                (mean - want).abs() <= tolerance,
+                "{integrator:?} depth {max_depth:?}: {mean} vs {want} (± {error})"
+            );
             assert!(error < 0.05 * want, "{integrator:?} depth {max_depth:?}: error {error}");
         }
     }
@@ -83,10 +90,17 @@ fn the_furnace_gives_its_known_radiance_at_every_depth_and_with_every_technique(
 #[test]
 fn the_image_is_the_same_for_any_thread_count() {
     let scene = furnace(0.5, 1.0);
-    let settings = RenderSettings { width: 20, height: 12, spp: 5, max_depth: Some(6), seed: 9, integrator: Integrator::Path };
+    let settings =
+        RenderSettings { width: 20, height: 12, spp: 5, max_depth: Some(6), seed: 9, integrator: Integrator::Path };
     let films: Vec<Film> = [1, 2, 3]
         .iter()
-        .map(|&threads| rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| render(&scene, &settings).unwrap()))
+        .map(|&threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| render(&scene, &settings).unwrap())
+        })
         .collect();
     assert_eq!(films[0], films[1]);
     assert_eq!(films[0], films[2]);
@@ -98,7 +112,8 @@ fn the_image_is_the_same_for_any_thread_count() {
 #[test]
 fn a_stopped_and_resumed_render_ends_with_the_uninterrupted_image() {
     let scene = furnace(0.7, 1.0);
-    let settings = RenderSettings { width: 16, height: 16, spp: 9, max_depth: None, seed: 1, integrator: Integrator::Path };
+    let settings =
+        RenderSettings { width: 16, height: 16, spp: 9, max_depth: None, seed: 1, integrator: Integrator::Path };
     let whole = render(&scene, &settings).unwrap();
     // four samples, a checkpoint to disk, then a fresh process's view of it: the rest
     let dir = std::env::temp_dir().join(format!("isotrace-resume-{}", std::process::id()));
@@ -137,21 +152,40 @@ fn a_mesh_light_and_a_mesh_object_render_as_the_shapes_they_replace() {
     use isotrace_render::{Cuboid, TriangleMesh};
     use std::sync::Arc;
     // the Cornell-like setup: a floor, a box on it, a square light above
-    let floor = Rectangle::new(Affine3A::from_mat3_translation(Mat3::from_cols(Vec3::X * 2.0, -Vec3::Z * 2.0, Vec3::Y), Vec3::ZERO)).unwrap();
-    let light_rows = Affine3A::from_mat3_translation(Mat3::from_cols(Vec3::X * 0.5, Vec3::Z * 0.5, -Vec3::Y), Vec3::new(0.0, 2.0, 0.0));
+    let floor = Rectangle::new(Affine3A::from_mat3_translation(
+        Mat3::from_cols(Vec3::X * 2.0, -Vec3::Z * 2.0, Vec3::Y),
+        Vec3::ZERO,
+    ))
+    .unwrap();
+    let light_rows = Affine3A::from_mat3_translation(
+        Mat3::from_cols(Vec3::X * 0.5, Vec3::Z * 0.5, -Vec3::Y),
+        Vec3::new(0.0, 2.0, 0.0),
+    );
     let light = Rectangle::new(light_rows).unwrap();
-    let box_map = Affine3A::from_mat3_translation(Mat3::from_rotation_y(0.4) * Mat3::from_diagonal(Vec3::new(0.4, 0.3, 0.4)), Vec3::new(0.3, 0.3, 0.0));
+    let box_map = Affine3A::from_mat3_translation(
+        Mat3::from_rotation_y(0.4) * Mat3::from_diagonal(Vec3::new(0.4, 0.3, 0.4)),
+        Vec3::new(0.3, 0.3, 0.0),
+    );
     let white = Material::Diffuse { reflectance: Vec3::splat(0.7) };
     // the same light and box as triangle meshes
     let corner = |a: f32, b: f32| light_rows.transform_point3(Vec3::new(a, b, 0.0));
-    let light_mesh = TriangleMesh::new(&[corner(-1.0, -1.0), corner(1.0, -1.0), corner(1.0, 1.0), corner(-1.0, 1.0)], &[[0, 1, 2], [0, 2, 3]]).unwrap();
+    let light_mesh = TriangleMesh::new(
+        &[corner(-1.0, -1.0), corner(1.0, -1.0), corner(1.0, 1.0), corner(-1.0, 1.0)],
+        &[[0, 1, 2], [0, 2, 3]],
+    )
+    .unwrap();
     assert!((light_mesh.area().unwrap() - 1.0).abs() < 1e-5);
-    let cube_points: Vec<Vec3> =
-        (0..8).map(|i| box_map.transform_point3(Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32) * 2.0 - 1.0)).collect();
+    let cube_points: Vec<Vec3> = (0..8)
+        .map(|i| {
+            box_map
+                .transform_point3(Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32) * 2.0 - 1.0)
+        })
+        .collect();
     let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
     let cube_faces: Vec<[u32; 3]> = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
     let box_mesh = TriangleMesh::new(&cube_points, &cube_faces).unwrap();
-    let camera = Camera::look_at(Vec3::new(0.0, 1.5, 4.0), Vec3::new(0.0, 0.4, 0.0), Vec3::Y, 45.0, FovAxis::Smaller).unwrap();
+    let camera =
+        Camera::look_at(Vec3::new(0.0, 1.5, 4.0), Vec3::new(0.0, 0.4, 0.0), Vec3::Y, 45.0, FovAxis::Smaller).unwrap();
     let analytic = Scene::new(
         vec![
             Object { shape: Shape::Rectangle(floor), material: white, emission: None },
@@ -170,16 +204,25 @@ fn a_mesh_light_and_a_mesh_object_render_as_the_shapes_they_replace() {
         camera,
     )
     .unwrap();
-    let settings = RenderSettings { width: 40, height: 40, spp: 32, max_depth: Some(5), seed: 2, integrator: Integrator::Path };
-    let (a, b) = (render(&analytic, &settings).unwrap().image(), render(&meshed, &RenderSettings { seed: 3, ..settings }).unwrap().image());
+    let settings =
+        RenderSettings { width: 40, height: 40, spp: 32, max_depth: Some(5), seed: 2, integrator: Integrator::Path };
+    let (a, b) = (
+        render(&analytic, &settings).unwrap().image(),
+        render(&meshed, &RenderSettings { seed: 3, ..settings }).unwrap().image(),
+    );
     let (mean, error) = mean_difference(&a, &b);
     assert!((mean / error).abs() < 4.0, "mean difference {mean} ± {error}");
     // and the images are lit: the floor is bright under the light
     assert!(a.iter().sum::<f32>() > 0.05 * a.len() as f32);
     // the normals integrator is deterministic: the same hits and normals wherever the surfaces agree
-    let normals = |s: &Scene| render(s, &RenderSettings { integrator: Integrator::Normals, spp: 1, ..settings }).unwrap().image();
+    let normals =
+        |s: &Scene| render(s, &RenderSettings { integrator: Integrator::Normals, spp: 1, ..settings }).unwrap().image();
     let (na, nb) = (normals(&analytic), normals(&meshed));
-    let same = na.chunks(3).zip(nb.chunks(3)).filter(|(p, q)| p.iter().zip(q.iter()).all(|(x, y)| (x - y).abs() < 1e-3)).count();
+    let same = na
+        .chunks(3)
+        .zip(nb.chunks(3))
+        .filter(|(p, q)| p.iter().zip(q.iter()).all(|(x, y)| (x - y).abs() < 1e-3))
+        .count();
     assert!(same as f64 > 0.97 * (40.0 * 40.0), "{same} of 1600 pixels see the same normal");
 }
 
@@ -187,7 +230,11 @@ fn a_mesh_light_and_a_mesh_object_render_as_the_shapes_they_replace() {
 fn a_sphere_light_and_a_rough_metal_agree_across_the_three_estimators() {
     use isotrace_render::Sphere;
     // a floor and a ball under a spherical light: light-only, BSDF-only and MIS must agree
-    let floor = Rectangle::new(Affine3A::from_mat3_translation(Mat3::from_cols(Vec3::X * 3.0, -Vec3::Z * 3.0, Vec3::Y), Vec3::ZERO)).unwrap();
+    let floor = Rectangle::new(Affine3A::from_mat3_translation(
+        Mat3::from_cols(Vec3::X * 3.0, -Vec3::Z * 3.0, Vec3::Y),
+        Vec3::ZERO,
+    ))
+    .unwrap();
     let white = Material::Diffuse { reflectance: Vec3::splat(0.7) };
     let objects = vec![
         Object { shape: Shape::Rectangle(floor), material: white, emission: None },
@@ -197,11 +244,17 @@ fn a_sphere_light_and_a_rough_metal_agree_across_the_three_estimators() {
             material: Material::RoughConductor { reflectance: Vec3::new(0.9, 0.7, 0.4), alpha: 0.25 },
             emission: None,
         },
-        Object { shape: Shape::Sphere(Sphere::new(Vec3::new(0.8, 2.5, 0.5), 0.4).unwrap()), material: white, emission: Some(Vec3::splat(6.0)) },
+        Object {
+            shape: Shape::Sphere(Sphere::new(Vec3::new(0.8, 2.5, 0.5), 0.4).unwrap()),
+            material: white,
+            emission: Some(Vec3::splat(6.0)),
+        },
     ];
-    let camera = Camera::look_at(Vec3::new(0.0, 1.8, 4.5), Vec3::new(0.0, 0.5, 0.0), Vec3::Y, 45.0, FovAxis::Smaller).unwrap();
+    let camera =
+        Camera::look_at(Vec3::new(0.0, 1.8, 4.5), Vec3::new(0.0, 0.5, 0.0), Vec3::Y, 45.0, FovAxis::Smaller).unwrap();
     let scene = Scene::new(objects, camera).unwrap();
-    let base = RenderSettings { width: 32, height: 32, spp: 64, max_depth: Some(3), seed: 1, integrator: Integrator::Path };
+    let base =
+        RenderSettings { width: 32, height: 32, spp: 64, max_depth: Some(3), seed: 1, integrator: Integrator::Path };
     let mis = render(&scene, &base).unwrap().image();
     for (k, integrator) in [Integrator::LightOnly, Integrator::BsdfOnly].into_iter().enumerate() {
         let other = render(&scene, &RenderSettings { integrator, seed: 2 + k as u32, ..base }).unwrap().image();

@@ -59,8 +59,8 @@ mod scene;
 
 pub use builtin::{DEFAULT_SCENE, builtin, builtin_names, builtin_source};
 pub use error::SceneError;
-pub use render_scenes::{RENDER_SCENES, load_render_scene, render_scene};
 pub use nodes::DEFAULT_THRESHOLD;
+pub use render_scenes::{RENDER_SCENES, load_render_scene, render_scene};
 pub use scene::{
     AnimationSettings, DEFAULT_FPS, DEFAULT_FRAMES, DEFAULT_RESOLUTION, MAX_FPS, MAX_FRAMES, MAX_RESOLUTION,
     MIN_RESOLUTION, MeshSettings, Scene, load, parse,

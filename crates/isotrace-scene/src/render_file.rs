@@ -57,7 +57,11 @@ const OBJECT_KEYS: [&str; 11] =
     ["shape", "material", "emission", "translate", "rotate", "scale", "to_world", "center", "radius", "node", "file"];
 
 /// Parses `[render]` (the reader of its table); `nodes` are the scene's nodes, for field objects.
-pub(crate) fn parse_render(src: &Source<'_>, r: &TableReader<'_, '_>, nodes: &[NodeDef<'_>]) -> Result<RenderSetup, SceneError> {
+pub(crate) fn parse_render(
+    src: &Source<'_>,
+    r: &TableReader<'_, '_>,
+    nodes: &[NodeDef<'_>],
+) -> Result<RenderSetup, SceneError> {
     let camera = r.required("camera", |v| camera(src, v))?;
     let Some(items) = r.optional_array("objects")? else {
         return Err(r.error("[render] has no objects; add [[render.objects]] tables with a shape"));
@@ -70,7 +74,13 @@ pub(crate) fn parse_render(src: &Source<'_>, r: &TableReader<'_, '_>, nodes: &[N
 }
 
 fn camera(src: &Source<'_>, value: &Value<'_>) -> Result<Camera, SceneError> {
-    let c = TableReader::new(src, table(src, "camera", value)?, value.span(), "the camera", &["eye", "target", "up", "fov"])?;
+    let c = TableReader::new(
+        src,
+        table(src, "camera", value)?,
+        value.span(),
+        "the camera",
+        &["eye", "target", "up", "fov"],
+    )?;
     let (eye, target) = (c.required_vec3("eye")?.as_vec3(), c.required_vec3("target")?.as_vec3());
     let up = c.get("up").map(|v| vec3(src, "up", v)).transpose()?.map_or(Vec3::Y, |u| u.as_vec3());
     let fov = c.optional_f64("fov")?.unwrap_or(40.0) as f32;
@@ -88,10 +98,19 @@ fn color(src: &Source<'_>, key: &str, value: &Value<'_>, upper: Option<f32>) -> 
 }
 
 fn material(src: &Source<'_>, value: &Value<'_>) -> Result<Material, SceneError> {
-    let m = TableReader::new(src, table(src, "material", value)?, value.span(), "the material", &["type", "reflectance", "ior", "roughness"])?;
+    let m = TableReader::new(
+        src,
+        table(src, "material", value)?,
+        value.span(),
+        "the material",
+        &["type", "reflectance", "ior", "roughness"],
+    )?;
     let (kind, span) = m.required_str("type")?;
     let reflectance = |default: f32| -> Result<Vec3, SceneError> {
-        m.get("reflectance").map(|v| color(src, "reflectance", v, Some(1.0))).transpose().map(|c| c.unwrap_or(Vec3::splat(default)))
+        m.get("reflectance")
+            .map(|v| color(src, "reflectance", v, Some(1.0)))
+            .transpose()
+            .map(|c| c.unwrap_or(Vec3::splat(default)))
     };
     let refuse = |key: &str| -> Result<(), SceneError> {
         match m.get(key) {
@@ -129,7 +148,10 @@ fn material(src: &Source<'_>, value: &Value<'_>) -> Result<Material, SceneError>
         }
         other => Err(src.error(
             span,
-            format!("unknown material type \"{other}\"{}; expected one of: diffuse, mirror, conductor, dielectric", crate::reader::did_you_mean(other, ["diffuse", "mirror", "conductor", "dielectric"])),
+            format!(
+                "unknown material type \"{other}\"{}; expected one of: diffuse, mirror, conductor, dielectric",
+                crate::reader::did_you_mean(other, ["diffuse", "mirror", "conductor", "dielectric"])
+            ),
         )),
     }
 }
@@ -139,7 +161,9 @@ fn placement(src: &Source<'_>, o: &TableReader<'_, '_>) -> Result<Affine3A, Scen
     if let Some(v) = o.get("to_world") {
         for key in ["translate", "rotate", "scale"] {
             if o.get(key).is_some() {
-                return Err(o.error_at(key, format!("give either to_world or {key} (and the other transform keys), not both")));
+                return Err(
+                    o.error_at(key, format!("give either to_world or {key} (and the other transform keys), not both"))
+                );
             }
         }
         let rows = array(src, "to_world", v)?;
@@ -159,7 +183,8 @@ fn placement(src: &Source<'_>, o: &TableReader<'_, '_>) -> Result<Affine3A, Scen
         }
         return Ok(crate::render_scenes::affine_from_rows(m));
     }
-    let translate = o.get("translate").map(|v| vec3(src, "translate", v)).transpose()?.map_or(Vec3::ZERO, |t| t.as_vec3());
+    let translate =
+        o.get("translate").map(|v| vec3(src, "translate", v)).transpose()?.map_or(Vec3::ZERO, |t| t.as_vec3());
     let rotate = o.get("rotate").map(|v| vec3(src, "rotate", v)).transpose()?.map_or(Vec3::ZERO, |r| r.as_vec3());
     let scale = match o.get("scale") {
         None => Vec3::ONE,
@@ -208,7 +233,8 @@ fn object(src: &Source<'_>, k: usize, item: &Value<'_>, nodes: &[NodeDef<'_>]) -
         "mesh" => {
             let (name, span) = o.required_str("file")?;
             // relative to the scene file's folder (to the working folder for text not from a file)
-            let base = std::path::Path::new(src.file).parent().filter(|p| src.file != "<string>" && !p.as_os_str().is_empty());
+            let base =
+                std::path::Path::new(src.file).parent().filter(|p| src.file != "<string>" && !p.as_os_str().is_empty());
             let path = base.map_or_else(|| std::path::PathBuf::from(name), |b| b.join(name));
             let mesh = isotrace_mesh::Mesh::load(&path).map_err(|e| src.error(span.clone(), format!("{what}: {e}")))?;
             let to_world = placement(src, &o)?;
@@ -223,10 +249,17 @@ fn object(src: &Source<'_>, k: usize, item: &Value<'_>, nodes: &[NodeDef<'_>]) -
             Shape::Implicit(Arc::new(Implicit::new(field).map_err(shape_error)?))
         }
     };
-    let material = o.get("material").map(|v| material(src, v)).transpose()?.unwrap_or(Material::Diffuse { reflectance: Vec3::splat(0.8) });
+    let material = o
+        .get("material")
+        .map(|v| material(src, v))
+        .transpose()?
+        .unwrap_or(Material::Diffuse { reflectance: Vec3::splat(0.8) });
     let emission = o.get("emission").map(|v| color(src, "emission", v, None)).transpose()?;
     if emission.is_some() && shape.area().is_none() {
-        return Err(o.error_at("emission", format!("{what}: an implicit surface cannot be an area light (it cannot be sampled by area)")));
+        return Err(o.error_at(
+            "emission",
+            format!("{what}: an implicit surface cannot be an area light (it cannot be sampled by area)"),
+        ));
     }
     Ok(Object { shape, material, emission })
 }
@@ -237,7 +270,8 @@ mod tests {
     use glam::Vec3;
     use isotrace_render::{Material, Shape};
 
-    const BASE: &str = "[nodes.ball]\ntype = \"sphere\"\nradius = 1\n\n[render]\ncamera = { eye = [0, 0, 5], target = [0, 0, 0] }\n";
+    const BASE: &str =
+        "[nodes.ball]\ntype = \"sphere\"\nradius = 1\n\n[render]\ncamera = { eye = [0, 0, 5], target = [0, 0, 0] }\n";
 
     fn with(objects: &str) -> String {
         format!("{BASE}{objects}")
@@ -287,7 +321,8 @@ mod tests {
         tetra.positions = vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z];
         tetra.triangles = vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
         tetra.save(dir.join("tetra.ply")).unwrap();
-        let text = with("[[render.objects]]\nshape = \"mesh\"\nfile = \"tetra.ply\"\ntranslate = [0, 0, 2]\nscale = 2\n");
+        let text =
+            with("[[render.objects]]\nshape = \"mesh\"\nfile = \"tetra.ply\"\ntranslate = [0, 0, 2]\nscale = 2\n");
         let path = dir.join("s.toml");
         std::fs::write(&path, &text).unwrap();
         let scene = crate::load(&path).unwrap();
@@ -309,22 +344,35 @@ mod tests {
             ("[[render.objects]]\nshape = \"feild\"\n", 8, "did you mean \"field\""),
             ("[[render.objects]]\nshape = \"sphere\"\ncenter = [0, 0, 0]\nradius = 0\n", 10, "radius"),
             ("[[render.objects]]\nshape = \"field\"\nemission = [1, 1, 1]\n", 9, "area light"),
-            ("[[render.objects]]\nshape = \"field\"\nmaterial = { type = \"diffuse\", reflectance = [1.5, 0, 0] }\n", 9, "in [0, 1]"),
+            (
+                "[[render.objects]]\nshape = \"field\"\nmaterial = { type = \"diffuse\", reflectance = [1.5, 0, 0] }\n",
+                9,
+                "in [0, 1]",
+            ),
             ("[[render.objects]]\nshape = \"field\"\nmaterial = { type = \"plastic\" }\n", 9, "unknown material type"),
             ("[[render.objects]]\nshape = \"cube\"\nto_world = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\n", 9, "3 × 4"),
-            ("[[render.objects]]\nshape = \"cube\"\nto_world = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]]\ntranslate = [1, 0, 0]\n", 10, "not both"),
+            (
+                "[[render.objects]]\nshape = \"cube\"\nto_world = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]]\ntranslate = [1, 0, 0]\n",
+                10,
+                "not both",
+            ),
             ("[[render.objects]]\nshape = \"cube\"\nscale = [1, 0, 1]\n", 7, "invertible"),
             ("[[render.objects]]\nshape = \"sphere\"\nnode = \"ball\"\n", 9, "has no node"),
             ("[[render.objects]]\nshape = \"field\"\nnode = \"nothing\"\n", 9, "nothing"),
             ("[[render.objects]]\nshape = \"field\"\ncolour = [1, 1, 1]\n", 9, "unknown key"),
-            ("[[render.objects]]\nshape = \"field\"\nmaterial = { type = \"conductor\", roughness = 2 }\n", 9, "roughness"),
+            (
+                "[[render.objects]]\nshape = \"field\"\nmaterial = { type = \"conductor\", roughness = 2 }\n",
+                9,
+                "roughness",
+            ),
         ] {
             let e = error(&with(objects));
             assert!(e.contains(&format!("s.toml:{line}:")) && e.contains(needle), "{objects:?}: {e}");
         }
         let no_objects = error(BASE);
         assert!(no_objects.contains("no objects"), "{no_objects}");
-        let no_camera = error("[nodes.ball]\ntype = \"sphere\"\nradius = 1\n[render]\n[[render.objects]]\nshape = \"field\"\n");
+        let no_camera =
+            error("[nodes.ball]\ntype = \"sphere\"\nradius = 1\n[render]\n[[render.objects]]\nshape = \"field\"\n");
         assert!(no_camera.contains("camera"), "{no_camera}");
     }
 }

@@ -13,10 +13,7 @@ use isotrace_render::{Camera, Cuboid, FovAxis, Material, Object, Rectangle, Rend
 /// (name, description) of the built-in render scenes.
 pub const RENDER_SCENES: [(&str, &str); 3] = [
     ("cornell", "Mitsuba 3's cornell_box(): red and green walls, two white boxes, a small area light at the ceiling"),
-    (
-        "cornell-blobs",
-        "the Cornell box holding the blob-cluster and csg-part scenes, ray cast directly (not meshed)",
-    ),
+    ("cornell-blobs", "the Cornell box holding the blob-cluster and csg-part scenes, ray cast directly (not meshed)"),
     ("two-metaballs", "the lecture's two Nishimura metaballs, ray cast directly, on a floor under a square light"),
 ];
 
@@ -44,10 +41,25 @@ pub const CORNELL_LIGHT: [f32; 3] = [18.387, 13.9873, 6.75357];
 pub const CORNELL_SHAPES: [(&str, &str, [[f32; 4]; 3], [f32; 3]); 8] = [
     ("light", "rectangle", [[0.23, 0.0, 0.0, 0.0], [0.0, -0.0, -0.19, 0.99], [0.0, 0.19, -0.0, 0.01]], CORNELL_WHITE),
     ("floor", "rectangle", [[0.9999999, 0.0, 0.0, 0.0], [0.0, -0.0, 1.0, -1.0], [0.0, -1.0, -0.0, 0.0]], CORNELL_WHITE),
-    ("ceiling", "rectangle", [[0.9999999, 0.0, 0.0, 0.0], [0.0, -0.0, -1.0, 1.0], [0.0, 1.0, -0.0, 0.0]], CORNELL_WHITE),
+    (
+        "ceiling",
+        "rectangle",
+        [[0.9999999, 0.0, 0.0, 0.0], [0.0, -0.0, -1.0, 1.0], [0.0, 1.0, -0.0, 0.0]],
+        CORNELL_WHITE,
+    ),
     ("back", "rectangle", [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, -1.0]], CORNELL_WHITE),
-    ("green-wall", "rectangle", [[-0.0, 0.0, -1.0, 1.0], [0.0, 0.9999999, 0.0, 0.0], [1.0, 0.0, -0.0, 0.0]], CORNELL_GREEN),
-    ("red-wall", "rectangle", [[-0.0, 0.0, 1.0, -1.0], [0.0, 0.9999999, 0.0, 0.0], [-1.0, 0.0, -0.0, 0.0]], CORNELL_RED),
+    (
+        "green-wall",
+        "rectangle",
+        [[-0.0, 0.0, -1.0, 1.0], [0.0, 0.9999999, 0.0, 0.0], [1.0, 0.0, -0.0, 0.0]],
+        CORNELL_GREEN,
+    ),
+    (
+        "red-wall",
+        "rectangle",
+        [[-0.0, 0.0, 1.0, -1.0], [0.0, 0.9999999, 0.0, 0.0], [-1.0, 0.0, -0.0, 0.0]],
+        CORNELL_RED,
+    ),
     (
         "small-box",
         "cube",
@@ -63,7 +75,8 @@ pub const CORNELL_SHAPES: [(&str, &str, [[f32; 4]; 3], [f32; 3]); 8] = [
 ];
 
 /// The camera's row-major to_world.
-pub const CORNELL_CAMERA: [[f32; 4]; 3] = [[-1.0, 0.0, 0.0, 0.0], [0.0, 0.9999999, 0.0, 0.0], [0.0, 0.0, -0.9999999, 3.9]];
+pub const CORNELL_CAMERA: [[f32; 4]; 3] =
+    [[-1.0, 0.0, 0.0, 0.0], [0.0, 0.9999999, 0.0, 0.0], [0.0, 0.0, -0.9999999, 3.9]];
 /// The camera's field of view across the smaller image side, in degrees.
 pub const CORNELL_FOV: f32 = 39.3077;
 
@@ -72,11 +85,20 @@ pub fn cornell() -> Result<Scene, RenderError> {
     let mut objects = Vec::new();
     for (name, kind, rows, reflectance) in CORNELL_SHAPES {
         let to_world = affine_from_rows(rows);
-        let shape = if kind == "cube" { Shape::Cuboid(Cuboid::new(to_world)?) } else { Shape::Rectangle(Rectangle::new(to_world)?) };
+        let shape = if kind == "cube" {
+            Shape::Cuboid(Cuboid::new(to_world)?)
+        } else {
+            Shape::Rectangle(Rectangle::new(to_world)?)
+        };
         let emission = (name == "light").then_some(Vec3::from(CORNELL_LIGHT));
         objects.push(Object { shape, material: Material::Diffuse { reflectance: Vec3::from(reflectance) }, emission });
     }
-    let camera = Camera { to_world: affine_from_rows(CORNELL_CAMERA), fov_degrees: CORNELL_FOV, fov_axis: FovAxis::Smaller, near_clip: 1e-3 };
+    let camera = Camera {
+        to_world: affine_from_rows(CORNELL_CAMERA),
+        fov_degrees: CORNELL_FOV,
+        fov_axis: FovAxis::Smaller,
+        near_clip: 1e-3,
+    };
     Scene::new(objects, camera)
 }
 
@@ -85,7 +107,10 @@ pub fn cornell() -> Result<Scene, RenderError> {
 fn placed(name: &str, base: Vec3, size: f64, turn: f64) -> Result<Shape, RenderError> {
     let scene = crate::builtin(name).ok_or_else(|| RenderError::Shape(format!("no built-in field scene {name:?}")))?;
     // the solid's own tight box (the scene's meshing box has a margin)
-    let bounds = scene.field.surface_bounds(4).ok_or_else(|| RenderError::Shape(format!("{name}: the solid is unbounded or empty")))?;
+    let bounds = scene
+        .field
+        .surface_bounds(4)
+        .ok_or_else(|| RenderError::Shape(format!("{name}: the solid is unbounded or empty")))?;
     let extent = bounds.size();
     let scale = size / extent.max_element();
     let center = bounds.center();
@@ -123,7 +148,8 @@ pub fn cornell_blobs() -> Result<Scene, RenderError> {
 /// The lecture's two metaballs on a floor under a light: the `[render]` section of the built-in
 /// field scene `two-metaballs` (`scenes/two-metaballs.toml`).
 pub fn two_metaballs() -> Result<Scene, RenderError> {
-    let scene = crate::builtin("two-metaballs").ok_or_else(|| RenderError::Shape("no built-in scene two-metaballs".into()))?;
+    let scene =
+        crate::builtin("two-metaballs").ok_or_else(|| RenderError::Shape("no built-in scene two-metaballs".into()))?;
     scene.render.ok_or_else(|| RenderError::Shape("two-metaballs has no [render] section".into()))?.scene()
 }
 
@@ -139,7 +165,10 @@ pub fn load_render_scene(name: &str) -> Result<Scene, crate::SceneError> {
         let names: Vec<&str> = RENDER_SCENES.iter().map(|(n, _)| *n).collect();
         return Err(crate::SceneError::unpositioned(
             name,
-            format!("no built-in render scene of this name and no such file (the built-in ones are: {})", names.join(", ")),
+            format!(
+                "no built-in render scene of this name and no such file (the built-in ones are: {})",
+                names.join(", ")
+            ),
         ));
     }
     let setup = crate::load(path)?.render.ok_or_else(|| {

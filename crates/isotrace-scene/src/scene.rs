@@ -213,7 +213,13 @@ pub fn parse(source: &str, file: &str) -> Result<Scene, SceneError> {
         }
         src.error(span, message)
     })?;
-    let top = TableReader::new(&src, doc.get_ref(), 0..0, "the top level", &["scene", "mesh", "animation", "nodes", "render"])?;
+    let top = TableReader::new(
+        &src,
+        doc.get_ref(),
+        0..0,
+        "the top level",
+        &["scene", "mesh", "animation", "nodes", "render"],
+    )?;
 
     let default_name = Path::new(file).file_stem().and_then(|s| s.to_str()).unwrap_or("scene").to_owned();
     let (mut name, mut description, mut root) = (default_name, String::new(), None);
@@ -249,9 +255,10 @@ pub fn parse(source: &str, file: &str) -> Result<Scene, SceneError> {
     let mut animation = AnimationSettings::default();
     if let Some(a) = &animation_table {
         if let Some(n) = a.optional_i64("frames")? {
-            animation.frames = u32::try_from(n).ok().filter(|n| (1..=MAX_FRAMES).contains(n)).ok_or_else(|| {
-                a.error_at("frames", format!("frames must be between 1 and {MAX_FRAMES}, got {n}"))
-            })?;
+            animation.frames = u32::try_from(n)
+                .ok()
+                .filter(|n| (1..=MAX_FRAMES).contains(n))
+                .ok_or_else(|| a.error_at("frames", format!("frames must be between 1 and {MAX_FRAMES}, got {n}")))?;
         }
         if let Some(fps) = a.optional_f64("fps")? {
             if !(fps > 0.0 && fps <= MAX_FPS) {
@@ -385,7 +392,10 @@ mod tests {
         let s = parse("nodes.ball.type = \"sphere\"\nnodes.ball.radius = 2\n", "d.toml").unwrap();
         assert!(s.field.value(Point3::new(1.5, 0.0, 0.0)) < 0.0);
         let e = parse("[nodes]\nball = { type = \"sphere\" }\n", "i.toml").unwrap_err();
-        assert_eq!((e.line, e.column, e.message.as_str()), (2, 8, "node \"ball\" (sphere) is missing the required key \"radius\""));
+        assert_eq!(
+            (e.line, e.column, e.message.as_str()),
+            (2, 8, "node \"ball\" (sphere) is missing the required key \"radius\"")
+        );
     }
 
     const MOVING: &str = "[animation]\nframes = 11\nfps = 24\n\
@@ -400,9 +410,9 @@ mod tests {
         // held before the first key, after the last, linear between
         let center_x = |t: f64| {
             let f = s.field_at(t);
-            (0..=400).map(|i| f64::from(i) / 100.0 - 0.5).min_by(|a, b| {
-                f.value(Point3::new(*a, 0.0, 0.0)).total_cmp(&f.value(Point3::new(*b, 0.0, 0.0)))
-            })
+            (0..=400)
+                .map(|i| f64::from(i) / 100.0 - 0.5)
+                .min_by(|a, b| f.value(Point3::new(*a, 0.0, 0.0)).total_cmp(&f.value(Point3::new(*b, 0.0, 0.0))))
         };
         assert_eq!(center_x(0.0), Some(0.0));
         assert_eq!(center_x(0.5), Some(1.5));

@@ -26,7 +26,9 @@ fn rows(value: &serde_json::Value) -> [[f32; 4]; 3] {
 fn the_built_in_cornell_box_is_mitsubas() {
     let Some(path) = shared("mitsuba_cornell_box.json") else { return };
     let dict: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    let close = |a: [[f32; 4]; 3], b: [[f32; 4]; 3]| a.iter().flatten().zip(b.iter().flatten()).all(|(x, y)| (x - y).abs() < 1e-6);
+    let close = |a: [[f32; 4]; 3], b: [[f32; 4]; 3]| {
+        a.iter().flatten().zip(b.iter().flatten()).all(|(x, y)| (x - y).abs() < 1e-6)
+    };
     let color = |v: &serde_json::Value| -> [f32; 3] { std::array::from_fn(|k| v["value"][k].as_f64().unwrap() as f32) };
     for (name, kind, matrix, reflectance) in CORNELL_SHAPES {
         let shape = &dict[name];
@@ -43,7 +45,8 @@ fn the_built_in_cornell_box_is_mitsubas() {
     assert_eq!(sensor["film"]["rfilter"]["type"], "box");
     assert_eq!(dict["integrator"]["max_depth"], 8);
     // every shape of the dictionary is here
-    let shapes = dict.as_object().unwrap().values().filter(|v| matches!(v["type"].as_str(), Some("rectangle" | "cube"))).count();
+    let shapes =
+        dict.as_object().unwrap().values().filter(|v| matches!(v["type"].as_str(), Some("rectangle" | "cube"))).count();
     assert_eq!(shapes, CORNELL_SHAPES.len());
 }
 
@@ -65,7 +68,8 @@ fn cornell_matches_mitsubas_reference_and_converges() {
     let reference = read_reference(&path);
     let scene = cornell().unwrap();
     let error = |spp: u32| {
-        let settings = RenderSettings { width: 256, height: 256, spp, max_depth: Some(8), seed: 0, integrator: Integrator::Path };
+        let settings =
+            RenderSettings { width: 256, height: 256, spp, max_depth: Some(8), seed: 0, integrator: Integrator::Path };
         rmse(&render(&scene, &settings).unwrap().image(), &reference)
     };
     let (e16, e64) = (error(16), error(64));
@@ -80,7 +84,8 @@ fn cornell_matches_mitsubas_reference_and_converges() {
 fn mis_light_only_and_bsdf_only_agree_on_the_cornell_box() {
     let scene = cornell().unwrap();
     let film = |integrator| -> Film {
-        render(&scene, &RenderSettings { width: 48, height: 48, spp: 64, max_depth: Some(8), seed: 5, integrator }).unwrap()
+        render(&scene, &RenderSettings { width: 48, height: 48, spp: 64, max_depth: Some(8), seed: 5, integrator })
+            .unwrap()
     };
     let (mis, light, bsdf) = (film(Integrator::Path), film(Integrator::LightOnly), film(Integrator::BsdfOnly));
     // per channel, the mean over the image of the per-pixel difference is zero within its error
@@ -96,8 +101,14 @@ fn mis_light_only_and_bsdf_only_agree_on_the_cornell_box() {
         }
     }
     // and MIS is the least noisy of the three (against a 4× longer MIS render)
-    let reference = render(&scene, &RenderSettings { width: 48, height: 48, spp: 256, max_depth: Some(8), seed: 6, integrator: Integrator::Path }).unwrap().image();
-    let (e_mis, e_light, e_bsdf) = (rmse(&mis.image(), &reference), rmse(&light.image(), &reference), rmse(&bsdf.image(), &reference));
+    let reference = render(
+        &scene,
+        &RenderSettings { width: 48, height: 48, spp: 256, max_depth: Some(8), seed: 6, integrator: Integrator::Path },
+    )
+    .unwrap()
+    .image();
+    let (e_mis, e_light, e_bsdf) =
+        (rmse(&mis.image(), &reference), rmse(&light.image(), &reference), rmse(&bsdf.image(), &reference));
     assert!(e_mis < e_bsdf && e_mis <= e_light * 1.05, "RMSE: MIS {e_mis}, light {e_light}, bsdf {e_bsdf}");
 }
 
@@ -107,7 +118,8 @@ fn the_blob_scenes_render_their_fields_directly() {
     for (name, fields) in [("cornell-blobs", 2), ("two-metaballs", 1)] {
         let scene = isotrace_scene::render_scene(name).unwrap().unwrap();
         assert_eq!(scene.objects().iter().filter(|o| matches!(o.shape, Shape::Implicit(_))).count(), fields, "{name}");
-        let settings = RenderSettings { width: 32, height: 32, spp: 2, max_depth: Some(4), seed: 0, integrator: Integrator::Path };
+        let settings =
+            RenderSettings { width: 32, height: 32, spp: 2, max_depth: Some(4), seed: 0, integrator: Integrator::Path };
         let image = render(&scene, &settings).unwrap().image();
         assert!(image.iter().all(|v| v.is_finite() && *v >= 0.0), "{name}");
         // the normals image shows the fields where they are: some pixel of each field's colour
@@ -117,7 +129,12 @@ fn the_blob_scenes_render_their_fields_directly() {
     // the blue blobs are left of the middle in the Cornell box, at the bottom (under the warm light
     // the white walls reflect more red than blue, the blobs more blue than red)
     let scene = isotrace_scene::render_scene("cornell-blobs").unwrap().unwrap();
-    let image = render(&scene, &RenderSettings { width: 64, height: 64, spp: 8, max_depth: Some(3), seed: 0, integrator: Integrator::Path }).unwrap().image();
+    let image = render(
+        &scene,
+        &RenderSettings { width: 64, height: 64, spp: 8, max_depth: Some(3), seed: 0, integrator: Integrator::Path },
+    )
+    .unwrap()
+    .image();
     let at = |x: usize, y: usize| &image[(y * 64 + x) * 3..(y * 64 + x) * 3 + 3];
     let blue = (40..56).flat_map(|y| (16..30).map(move |x| (x, y))).filter(|&(x, y)| at(x, y)[2] > at(x, y)[0]).count();
     assert!(blue > 20, "{blue} bluish pixels where the blobs are");

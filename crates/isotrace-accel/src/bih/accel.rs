@@ -115,8 +115,11 @@ impl Accelerator for LazyBih {
     /// The part built so far: nodes that exist, expanded leaves, the depth of the existing nodes,
     /// and the heap bytes held now (copies of the inputs included). Expands nothing.
     fn stats(&self) -> StructureStats {
-        let mut stats =
-            StructureStats { references: LazyBih::primitive_count(self), bytes: self.bytes(), ..StructureStats::default() };
+        let mut stats = StructureStats {
+            references: LazyBih::primitive_count(self),
+            bytes: self.bytes(),
+            ..StructureStats::default()
+        };
         let mut stack: Vec<_> = self.root_node().into_iter().map(|n| (n, 1usize)).collect();
         while let Some((node, depth)) = stack.pop() {
             stats.nodes += 1;

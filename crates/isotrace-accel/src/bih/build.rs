@@ -188,9 +188,10 @@ fn empty_space_cut(region: &Region, count: usize, fraction: f64) -> Option<Decis
         }
         let lower_plane = round_down(objects.min[axis]);
         let upper_plane = round_up(objects.max[axis]);
-        for (gap, upper, plane) in
-            [(objects.min[axis] - path.min[axis], false, lower_plane), (path.max[axis] - objects.max[axis], true, upper_plane)]
-        {
+        for (gap, upper, plane) in [
+            (objects.min[axis] - path.min[axis], false, lower_plane),
+            (path.max[axis] - objects.max[axis], true, upper_plane),
+        ] {
             // the cut must shrink the region in `f32` (else rounding could repeat it forever)
             let shrinks = if upper { f64::from(plane) < path.max[axis] } else { f64::from(plane) > path.min[axis] };
             let share = gap / extent;
@@ -286,7 +287,13 @@ pub(super) fn decide(
 
 /// The fallback split at the median centroid along the centroids' longest axis (the candidate
 /// space's when the centroids coincide); both children keep the candidate space.
-fn median_split(primitives: &mut [u32], region: &Region, space: &Aabb, bounds: &[Aabb], centroids: &[Point3]) -> Decision {
+fn median_split(
+    primitives: &mut [u32],
+    region: &Region,
+    space: &Aabb,
+    bounds: &[Aabb],
+    centroids: &[Point3],
+) -> Decision {
     let extent = region.centroids.size();
     let axis = if extent == glam::DVec3::ZERO { longest(space.size()) } else { longest(extent) };
     let mid = primitives.len() / 2;
@@ -295,8 +302,9 @@ fn median_split(primitives: &mut [u32], region: &Region, space: &Aabb, bounds: &
     });
     let (lower, upper) = primitives.split_at(mid);
     let side = |half: &[u32]| {
-        half.iter()
-            .fold((Aabb::EMPTY, Aabb::EMPTY), |(c, o), &p| (c.including(centroids[p as usize]), o.union(&bounds[p as usize])))
+        half.iter().fold((Aabb::EMPTY, Aabb::EMPTY), |(c, o), &p| {
+            (c.including(centroids[p as usize]), o.union(&bounds[p as usize]))
+        })
     };
     let sides = [side(lower), side(upper)];
     let clip = [round_up(sides[0].1.max[axis]), round_down(sides[1].1.min[axis])];
@@ -329,7 +337,8 @@ impl Bih {
         let mut indices: Vec<u32> = (0..bounds.len() as u32).collect();
         let mut nodes = Vec::with_capacity(2 * bounds.len().div_ceil(options.max_leaf_size));
         nodes.push(BihNode::default());
-        let mut work = vec![Work { node: 0, start: 0, end: bounds.len(), region: Region::root(bounds, centroids), depth: 1 }];
+        let mut work =
+            vec![Work { node: 0, start: 0, end: bounds.len(), region: Region::root(bounds, centroids), depth: 1 }];
         while let Some(Work { node, start, end, region, depth }) = work.pop() {
             match decide(&mut indices[start..end], &region, depth, bounds, centroids, &options) {
                 Decision::Leaf => nodes[node] = BihNode::leaf(start as u32, (end - start) as u32),

@@ -176,8 +176,10 @@ impl LazyBih {
                 let right_primitives = primitives[left_count..].to_vec();
                 primitives.truncate(left_count);
                 primitives.shrink_to_fit();
-                let children =
-                    Box::new([LazyNode::pending(primitives, left, depth), LazyNode::pending(right_primitives, right, depth)]);
+                let children = Box::new([
+                    LazyNode::pending(primitives, left, depth),
+                    LazyNode::pending(right_primitives, right, depth),
+                ]);
                 Expansion::Interior { clip, left_count: left_count as u32, axis: axis as u8, children }
             }
         }

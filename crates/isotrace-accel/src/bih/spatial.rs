@@ -123,11 +123,9 @@ pub(super) fn cull<T: Tree>(tree: &T, bounds: &[Aabb], frustum: &Frustum, visibl
                 Visibility::Intersecting => false,
             };
         match tree.view(node) {
-            View::Leaf(primitives) => {
-                visible.extend(primitives.iter().copied().filter(|&p| {
-                    inside || bounds.get(p as usize).is_some_and(|b| may_be_visible(frustum, hull.as_ref(), b))
-                }))
-            }
+            View::Leaf(primitives) => visible.extend(primitives.iter().copied().filter(|&p| {
+                inside || bounds.get(p as usize).is_some_and(|b| may_be_visible(frustum, hull.as_ref(), b))
+            })),
             View::Interior { axis, clip, left, right } => {
                 let (left_box, right_box) = split_box(&node_box, axis, clip);
                 stack.push((right, right_box, inside));

@@ -6,8 +6,8 @@ use super::*;
 use crate::Accelerator;
 use crate::Ray;
 use crate::structure::Hit;
-use isotrace_geom::test_random::SplitMix as Rng;
 use glam::{DVec3, Vec3};
+use isotrace_geom::test_random::SplitMix as Rng;
 use isotrace_geom::{Aabb, Point3};
 
 fn random_boxes(seed: u64, n: usize) -> Vec<Aabb> {
@@ -104,13 +104,19 @@ fn bad_input_and_options_are_errors() {
     let inverted = Aabb::new(Point3::ONE, Point3::ZERO);
     let options = BihOptions::default();
     for bad in [nan, inverted] {
-        assert!(matches!(Bih::build(&[good, bad], &[Point3::ZERO; 2], options), Err(BuildError::InvalidBounds { index: 1, .. })));
+        assert!(matches!(
+            Bih::build(&[good, bad], &[Point3::ZERO; 2], options),
+            Err(BuildError::InvalidBounds { index: 1, .. })
+        ));
         assert!(matches!(
             LazyBih::build(&[good, bad], &[Point3::ZERO; 2], options),
             Err(BuildError::InvalidBounds { index: 1, .. })
         ));
     }
-    assert!(matches!(Bih::build(&[good], &[Point3::splat(f64::INFINITY)], options), Err(BuildError::InvalidCentroid { .. })));
+    assert!(matches!(
+        Bih::build(&[good], &[Point3::splat(f64::INFINITY)], options),
+        Err(BuildError::InvalidCentroid { .. })
+    ));
     assert!(matches!(Bih::build(&[good, good], &[Point3::ZERO], options), Err(BuildError::LengthMismatch { .. })));
     for broken in [
         options.with_max_leaf_size(0),
@@ -167,8 +173,9 @@ fn degenerate_inputs_build_shallow_valid_trees() {
         .collect();
     // nearly equal centroids a few ulps apart, far from the origin
     let ulps: Vec<Aabb> = (0..300).map(|i| Aabb::around(Point3::splat(1e12 + i as f64 * 1e-4), 1.0)).collect();
-    for (bounds, options) in
-        [equal, huge, flat, ulps].into_iter().flat_map(|b| [(b.clone(), BihOptions::default()), (b, BihOptions::paper())])
+    for (bounds, options) in [equal, huge, flat, ulps]
+        .into_iter()
+        .flat_map(|b| [(b.clone(), BihOptions::default()), (b, BihOptions::paper())])
     {
         let centroids = centers(&bounds);
         let bih = Bih::build(&bounds, &centroids, options).unwrap();
@@ -190,8 +197,10 @@ fn degenerate_inputs_build_shallow_valid_trees() {
 #[test]
 fn axis_parallel_grazing_and_inside_rays() {
     // a row of unit boxes touching face to face, and a gap
-    let bounds: Vec<Aabb> =
-        [0.0, 1.0, 2.0, 5.0, 6.0].iter().map(|&x| Aabb::new(Point3::new(x, 0.0, 0.0), Point3::new(x + 1.0, 1.0, 1.0))).collect();
+    let bounds: Vec<Aabb> = [0.0, 1.0, 2.0, 5.0, 6.0]
+        .iter()
+        .map(|&x| Aabb::new(Point3::new(x, 0.0, 0.0), Point3::new(x + 1.0, 1.0, 1.0)))
+        .collect();
     let bih = Bih::build(&bounds, &centers(&bounds), BihOptions::default().with_max_leaf_size(1)).unwrap();
     let cases = [
         // along the top face plane, both signs of zero
@@ -232,7 +241,8 @@ fn tiny_direction_components_do_not_lose_hits() {
     let mut rng = Rng(6);
     let rays: Vec<Ray> = (0..500)
         .map(|k| {
-            let mut d = Vec3::new(rng.range(-1.0, 1.0) as f32, rng.range(-1.0, 1.0) as f32, rng.range(-1.0, 1.0) as f32);
+            let mut d =
+                Vec3::new(rng.range(-1.0, 1.0) as f32, rng.range(-1.0, 1.0) as f32, rng.range(-1.0, 1.0) as f32);
             // a subnormal component whose reciprocal overflows
             d[k % 3] = if k % 2 == 0 { 1e-45 } else { -1e-40 };
             Ray::new(rng.point(-12.0, 12.0).as_vec3(), d)
@@ -304,7 +314,8 @@ fn refit_keeps_topology_and_stays_exact() {
     assert_eq!(topology, bih.nodes.iter().map(|n| (n.index, n.count_or_axis)).collect::<Vec<_>>());
     assert_agrees(&bih, &bounds, &rays_for(&bounds, 10, 1500));
     // the lazy BIH starts over
-    let mut lazy = LazyBih::build(&random_boxes(8, 1000), &centers(&random_boxes(8, 1000)), BihOptions::default()).unwrap();
+    let mut lazy =
+        LazyBih::build(&random_boxes(8, 1000), &centers(&random_boxes(8, 1000)), BihOptions::default()).unwrap();
     lazy.expand_all();
     Accelerator::refit(&mut lazy, &bounds, &centers(&bounds)).unwrap();
     assert_eq!(lazy.lazy_stats().expanded, 0);
@@ -326,8 +337,10 @@ fn lazy_bih_under_many_threads_matches_the_eager_bih() {
         let (got, got_any) = pool.install(|| {
             use rayon::prelude::*;
             // small batches so that threads meet at the same unexpanded nodes
-            let got: Vec<Option<Hit>> = rays.par_iter().with_max_len(16).map(|r| lazy.closest_hit(r, box_hit(&bounds))).collect();
-            let any: Vec<Option<Hit>> = rays.par_iter().with_max_len(16).map(|r| lazy.any_hit(r, box_hit(&bounds))).collect();
+            let got: Vec<Option<Hit>> =
+                rays.par_iter().with_max_len(16).map(|r| lazy.closest_hit(r, box_hit(&bounds))).collect();
+            let any: Vec<Option<Hit>> =
+                rays.par_iter().with_max_len(16).map(|r| lazy.any_hit(r, box_hit(&bounds))).collect();
             (got, any)
         });
         assert_eq!(got, want, "closest hits differ");
@@ -362,7 +375,10 @@ fn box_queries_and_nearest_expand_the_lazy_tree_as_needed() {
     let best = bounds.iter().map(|b| b.distance_squared_to(p).sqrt()).min_by(f64::total_cmp).unwrap();
     assert_eq!(nearest.distance, best);
     let stats = lazy.lazy_stats();
-    assert!(stats.pending > 0 && stats.expanded < stats.nodes, "a local query should leave most of the tree unbuilt: {stats:?}");
+    assert!(
+        stats.pending > 0 && stats.expanded < stats.nodes,
+        "a local query should leave most of the tree unbuilt: {stats:?}"
+    );
 }
 
 #[test]

@@ -60,7 +60,8 @@ pub(super) fn traverse<T: Tree>(
     }
     let inv_vec = ray.direction.recip();
     let (scene_min, scene_max) = tree.scene();
-    let (t0, t1) = ray_box_interval(scene_min, scene_max, Vec3A::from(ray.origin), Vec3A::from(inv_vec), ray.tmin, ray.tmax)?;
+    let (t0, t1) =
+        ray_box_interval(scene_min, scene_max, Vec3A::from(ray.origin), Vec3A::from(inv_vec), ray.tmin, ray.tmax)?;
     let origin = ray.origin.to_array();
     let inv = inv_vec.to_array();
     let parallel: [bool; 3] = ray.direction.cmpeq(glam::Vec3::ZERO).into();

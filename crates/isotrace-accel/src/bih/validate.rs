@@ -168,8 +168,11 @@ impl Bih {
         }
         let mut seen = vec![false; count];
         for (entry, &primitive) in self.primitive_indices.iter().enumerate() {
-            let slot =
-                seen.get_mut(primitive as usize).ok_or(ValidationError::PrimitiveOutOfRange { entry, primitive, count })?;
+            let slot = seen.get_mut(primitive as usize).ok_or(ValidationError::PrimitiveOutOfRange {
+                entry,
+                primitive,
+                count,
+            })?;
             if *slot {
                 return Err(ValidationError::PrimitiveRepeated { primitive });
             }
@@ -230,7 +233,11 @@ impl LazyBih {
             return Err(ValidationError::PrimitiveCountMismatch { indexed: count, given: bounds.len() });
         }
         let Some(root) = self.root_node() else {
-            return if count == 0 { Ok(()) } else { Err(ValidationError::EmptyMismatch { nodes: 0, primitives: count }) };
+            return if count == 0 {
+                Ok(())
+            } else {
+                Err(ValidationError::EmptyMismatch { nodes: 0, primitives: count })
+            };
         };
         let (scene_min, scene_max) = self.scene();
         let mut seen = vec![false; count];

@@ -31,7 +31,9 @@ impl BspOptions {
         }
         let costs_ok = |c: f64| c.is_finite() && c >= 0.0;
         if !costs_ok(self.traversal_cost) || !costs_ok(self.intersection_cost) || self.intersection_cost == 0.0 {
-            return Err(BuildError::InvalidOptions("bsp costs must be finite, non-negative, the intersection cost positive"));
+            return Err(BuildError::InvalidOptions(
+                "bsp costs must be finite, non-negative, the intersection cost positive",
+            ));
         }
         Ok(())
     }
@@ -114,7 +116,8 @@ impl BspTree {
         check_inputs(bounds, centroids, u32::MAX as usize - 1)?;
         let n = bounds.len();
         let built = (n > 0).then(|| {
-            let context = BoxBuild { bounds, centroids, options, max_depth: options.max_depth.unwrap_or_else(|| auto_depth(n)) };
+            let context =
+                BoxBuild { bounds, centroids, options, max_depth: options.max_depth.unwrap_or_else(|| auto_depth(n)) };
             context.node((0..n as u32).collect(), Aabb::EVERYTHING, 0)
         });
         Ok(Self::assemble(built, options, n, Source::Boxes))
@@ -183,7 +186,8 @@ impl BoxBuild<'_> {
         let (ct, ci) = (self.options.traversal_cost, self.options.intersection_cost);
         let mut best: Option<(f64, usize, f64)> = None;
         // small nodes try every primitive's planes (exact surface area heuristic near the leaves)
-        let sample = if n <= 4 * self.options.candidates { n } else { self.options.candidates.max((n as f64).sqrt() as usize) };
+        let sample =
+            if n <= 4 * self.options.candidates { n } else { self.options.candidates.max((n as f64).sqrt() as usize) };
         let stride = n / sample;
         for axis in 0..3 {
             let mut positions: Vec<f64> = Vec::with_capacity(3 * sample);
@@ -250,8 +254,11 @@ mod tests {
         let bounds: Vec<Aabb> = (0..n)
             .map(|i| {
                 let f = i as f64;
-                let c =
-                    DVec3::new((f * 0.37).sin() * 10.0, (f * 0.71).cos() * 10.0, if flat { 0.0 } else { (f * 1.3).sin() * 10.0 });
+                let c = DVec3::new(
+                    (f * 0.37).sin() * 10.0,
+                    (f * 0.71).cos() * 10.0,
+                    if flat { 0.0 } else { (f * 1.3).sin() * 10.0 },
+                );
                 Aabb::new(
                     c - DVec3::new(0.3, 0.2, if flat { 0.0 } else { 0.4 }),
                     c + DVec3::new(0.3, 0.2, if flat { 0.0 } else { 0.4 }),

@@ -230,7 +230,8 @@ mod tests {
         };
         let tree = BspTree::assemble(Some(built), BspOptions::default(), 2, Source::Boxes);
         tree.validate(&[top, below]).unwrap();
-        let ray = Ray::new(Vec3::new(0.0072402954, 7.373311, 52.231487), Vec3::new(-0.24836925, -0.15423268, -0.95630807));
+        let ray =
+            Ray::new(Vec3::new(0.0072402954, 7.373311, 52.231487), Vec3::new(-0.24836925, -0.15423268, -0.95630807));
         // "intersection": the slab's middle plane (inside its box), the lower box's top
         let hit = tree.closest_hit(&ray, |p, r| {
             let z = if p == 0 { 0.5 * (top.min.z + top.max.z) } else { below.max.z };

@@ -84,7 +84,9 @@ pub enum BspValidationError {
         what: String,
     },
     /// A node lists other primitives than the classification from the root puts there.
-    #[error("node {node} lists {listed} primitives where the classification puts {expected} (first difference: {primitive})")]
+    #[error(
+        "node {node} lists {listed} primitives where the classification puts {expected} (first difference: {primitive})"
+    )]
     Misplaced {
         /// The node.
         node: usize,
@@ -112,7 +114,8 @@ impl BspTree {
             *r = true;
         }
         let mut referenced = vec![false; count];
-        let holds = |outer: &Aabb, inner: &Aabb| (0..3).all(|a| outer.min[a] <= inner.min[a] && inner.max[a] <= outer.max[a]);
+        let holds =
+            |outer: &Aabb, inner: &Aabb| (0..3).all(|a| outer.min[a] <= inner.min[a] && inner.max[a] <= outer.max[a]);
         for (i, node) in self.nodes.iter().enumerate() {
             if !reached[i] {
                 return Err(BspValidationError::BadLink { node: i });
@@ -127,7 +130,10 @@ impl BspTree {
                 };
                 *seen = true;
                 if !holds(&self.node_box(i), &boxes[primitive as usize]) {
-                    return Err(BspValidationError::BoxTooSmall { node: i, what: format!("primitive {primitive}'s box") });
+                    return Err(BspValidationError::BoxTooSmall {
+                        node: i,
+                        what: format!("primitive {primitive}'s box"),
+                    });
                 }
             }
             if node.front != LEAF {

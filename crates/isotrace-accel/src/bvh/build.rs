@@ -213,7 +213,12 @@ enum Decision {
 impl Inputs<'_> {
     /// The box (rounded outward) of `range`, and whether it becomes a leaf or how it splits
     /// (reordering `range` so the left child's primitives come first).
-    fn decide(&self, range: &mut [u32], bins: &mut [Bin], right_sweep: &mut [(f64, usize)]) -> ([f32; 3], [f32; 3], Decision) {
+    fn decide(
+        &self,
+        range: &mut [u32],
+        bins: &mut [Bin],
+        right_sweep: &mut [(f64, usize)],
+    ) -> ([f32; 3], [f32; 3], Decision) {
         let node_bounds = range.iter().fold(Aabb::EMPTY, |acc, &i| acc.union(&self.bounds[i as usize]));
         let (min, max) = round_outward(&node_bounds);
         let count = range.len();
@@ -367,7 +372,8 @@ fn best_split(
                 continue;
             }
             let block = options.leaf_block;
-            let cost = half_area(&left) * left_count.div_ceil(block) as f64 + right_area * right_count.div_ceil(block) as f64;
+            let cost =
+                half_area(&left) * left_count.div_ceil(block) as f64 + right_area * right_count.div_ceil(block) as f64;
             if best.as_ref().is_none_or(|b| cost < b.cost) {
                 best = Some(Split { axis, bin: k, cost });
             }

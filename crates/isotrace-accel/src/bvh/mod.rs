@@ -27,13 +27,13 @@ mod traverse;
 mod validate;
 mod wide;
 
-pub use build::{BuildError, BuildOptions, Quality};
 pub use crate::structure::{Hit, Nearest, TraversalStats};
+pub use build::{BuildError, BuildOptions, Quality};
 pub use node::{BvhNode, INTERIOR_FLAG, MAX_PRIMITIVES, round_down, round_outward, round_up};
 pub use validate::ValidationError;
-pub use wide::{EMPTY_LANE, LEAF_BIT, PAD, WIDTH, WideBvh, WideNode, WideValidationError};
 #[cfg(target_arch = "x86_64")]
 pub(crate) use wide::lane_mask;
+pub use wide::{EMPTY_LANE, LEAF_BIT, PAD, WIDTH, WideBvh, WideNode, WideValidationError};
 
 /// A built BVH: the node array (root at 0) and the primitive index array its leaves point into.
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -38,7 +38,12 @@ impl Bvh {
     /// The primitive nearest to `point` closer than `max_distance`, by `distance(primitive)`
     /// (NaN distances are ignored); `None` when the BVH is empty, `point` is not finite, or nothing
     /// is closer than `max_distance`.
-    pub(super) fn nearest_impl(&self, point: Point3, max_distance: f64, mut distance: impl FnMut(u32) -> f64) -> Option<Nearest> {
+    pub(super) fn nearest_impl(
+        &self,
+        point: Point3,
+        max_distance: f64,
+        mut distance: impl FnMut(u32) -> f64,
+    ) -> Option<Nearest> {
         if self.nodes.is_empty() || !point.is_finite() || max_distance.is_nan() {
             return None;
         }

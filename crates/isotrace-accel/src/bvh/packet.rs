@@ -139,7 +139,10 @@ impl Packet {
             let d0 = [0, 1, 2].map(|a| _mm256_set1_ps(direction[a][first]));
             let o0 = [0, 1, 2].map(|a| _mm256_set1_ps(origin[a][first]));
             let dot3 = |a: &[__m256; 3], b: &[__m256; 3]| {
-                _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(a[0], b[0]), _mm256_mul_ps(a[1], b[1])), _mm256_mul_ps(a[2], b[2]))
+                _mm256_add_ps(
+                    _mm256_add_ps(_mm256_mul_ps(a[0], b[0]), _mm256_mul_ps(a[1], b[1])),
+                    _mm256_mul_ps(a[2], b[2]),
+                )
             };
             let dot = dot3(&d, &d0);
             let cone = _mm256_cmp_ps::<_CMP_GE_OQ>(
@@ -365,7 +368,11 @@ impl ShearedPacket {
             Some(Self {
                 k,
                 origin: k.map(|a| _mm256_loadu_ps(rays.origin[a].as_ptr())),
-                shear: [_mm256_div_ps(d[kx], d[kz]), _mm256_div_ps(d[ky], d[kz]), _mm256_div_ps(_mm256_set1_ps(1.0), d[kz])],
+                shear: [
+                    _mm256_div_ps(d[kx], d[kz]),
+                    _mm256_div_ps(d[ky], d[kz]),
+                    _mm256_div_ps(_mm256_set1_ps(1.0), d[kz]),
+                ],
                 tmin: _mm256_loadu_ps(rays.tmin.as_ptr()),
             })
         }
@@ -378,7 +385,13 @@ impl ShearedPacket {
     /// The CPU must support AVX2.
     #[target_feature(enable = "avx2")]
     #[inline]
-    pub(crate) unsafe fn intersect(&self, a: [f32; 3], b: [f32; 3], c: [f32; 3], tmax: __m256) -> (u32, __m256, __m256, __m256) {
+    pub(crate) unsafe fn intersect(
+        &self,
+        a: [f32; 3],
+        b: [f32; 3],
+        c: [f32; 3],
+        tmax: __m256,
+    ) -> (u32, __m256, __m256, __m256) {
         let [kx, ky, kz] = self.k;
         let rel = |p: [f32; 3], i: usize, axis: usize| _mm256_sub_ps(_mm256_set1_ps(p[axis]), self.origin[i]);
         let (akz, bkz, ckz) = (rel(a, 2, kz), rel(b, 2, kz), rel(c, 2, kz));
@@ -408,14 +421,22 @@ impl ShearedPacket {
             let (ax, ay, bx, by, cx, cy) = (store(ax), store(ay), store(bx), store(by), store(cx), store(cy));
             let (mut uu, mut vv, mut ww) = (store(u), store(v), store(w));
             for lane in (0..WIDTH).filter(|l| exact_zero & (1 << l) != 0) {
-                let (ax, ay, bx, by, cx, cy) =
-                    (ax[lane] as f64, ay[lane] as f64, bx[lane] as f64, by[lane] as f64, cx[lane] as f64, cy[lane] as f64);
+                let (ax, ay, bx, by, cx, cy) = (
+                    ax[lane] as f64,
+                    ay[lane] as f64,
+                    bx[lane] as f64,
+                    by[lane] as f64,
+                    cx[lane] as f64,
+                    cy[lane] as f64,
+                );
                 uu[lane] = (cx * by - cy * bx) as f32;
                 vv[lane] = (ax * cy - ay * cx) as f32;
                 ww[lane] = (bx * ay - by * ax) as f32;
             }
             // SAFETY: 8 f32 arrays, unaligned loads.
-            unsafe { (u, v, w) = (_mm256_loadu_ps(uu.as_ptr()), _mm256_loadu_ps(vv.as_ptr()), _mm256_loadu_ps(ww.as_ptr())) };
+            unsafe {
+                (u, v, w) = (_mm256_loadu_ps(uu.as_ptr()), _mm256_loadu_ps(vv.as_ptr()), _mm256_loadu_ps(ww.as_ptr()))
+            };
         }
         let lt = |x| _mm256_cmp_ps::<_CMP_LT_OQ>(x, zero);
         let gt = |x| _mm256_cmp_ps::<_CMP_GT_OQ>(x, zero);
@@ -488,8 +509,9 @@ mod tests {
         rays[6] = Ray::new(o, Vec3::new(-0.0, 0.2, -1.0));
         assert!(unsafe { Packet::new(&rays8(&rays), 1.0) }.is_none());
         // one octant but another dominant axis: a packet (given a cone wide enough), not a sheared one
-        let axes: Vec<Ray> =
-            (0..8).map(|k| Ray::new(o, Vec3::new(1.0 + 0.001 * k as f32, 0.2, if k % 2 == 0 { -1.01 } else { -0.99 }))).collect();
+        let axes: Vec<Ray> = (0..8)
+            .map(|k| Ray::new(o, Vec3::new(1.0 + 0.001 * k as f32, 0.2, if k % 2 == 0 { -1.01 } else { -0.99 })))
+            .collect();
         let packet = unsafe { Packet::new(&rays8(&axes), 1.0) }.unwrap();
         assert!(unsafe { ShearedPacket::new(&rays8(&axes), packet.valid) }.is_none());
         // rays that part ways are no packet: directions beyond the cone, origins beyond the spread
@@ -497,7 +519,8 @@ mod tests {
         assert!(unsafe { Packet::new(&rays8(&fan), 1.0) }.is_some());
         let wide: Vec<Ray> = (0..8).map(|k| Ray::new(o, Vec3::new(0.2 * k as f32 + 0.05, 0.2, -1.0))).collect();
         assert!(unsafe { Packet::new(&rays8(&wide), 1.0) }.is_none());
-        let spread: Vec<Ray> = (0..8).map(|k| Ray::new(o + Vec3::X * 0.2 * k as f32, Vec3::new(0.05, 0.2, -1.0))).collect();
+        let spread: Vec<Ray> =
+            (0..8).map(|k| Ray::new(o + Vec3::X * 0.2 * k as f32, Vec3::new(0.05, 0.2, -1.0))).collect();
         assert!(unsafe { Packet::new(&rays8(&spread), 2.0) }.is_some());
         assert!(unsafe { Packet::new(&rays8(&spread), 1.0) }.is_none());
         // nothing valid: no packet
@@ -512,7 +535,8 @@ mod tests {
         }
         let mut s = Rng(5);
         // a coarse lattice often (rays through vertices and along edges), random otherwise
-        let coordinate = |s: &mut Rng| if unit(s) < 0.5 { (unit(s) * 8.0).floor() * 0.5 - 2.0 } else { unit(s) * 4.0 - 2.0 };
+        let coordinate =
+            |s: &mut Rng| if unit(s) < 0.5 { (unit(s) * 8.0).floor() * 0.5 - 2.0 } else { unit(s) * 4.0 - 2.0 };
         let mut tested = 0;
         for case in 0..4000 {
             let mut p = || Vec3::new(coordinate(&mut s), coordinate(&mut s), coordinate(&mut s));
@@ -557,7 +581,11 @@ mod tests {
             for (lane, ray) in rays.iter().enumerate() {
                 let want = triangle.intersect(&ShearedRay::new(ray));
                 let got = (mask & (1 << lane) != 0).then(|| (t[lane].to_bits(), u[lane].to_bits(), v[lane].to_bits()));
-                assert_eq!(got, want.map(|h| (h.t.to_bits(), h.u.to_bits(), h.v.to_bits())), "case {case} lane {lane}: {ray:?}");
+                assert_eq!(
+                    got,
+                    want.map(|h| (h.t.to_bits(), h.u.to_bits(), h.v.to_bits())),
+                    "case {case} lane {lane}: {ray:?}"
+                );
                 tested += want.is_some() as usize;
             }
         }

@@ -19,9 +19,9 @@
 //! assert_eq!(bvh.nodes[0].max[1], 7.5);
 //! ```
 
-use crate::error::{BuildError, check_bounds};
-use super::node::round_outward;
 use super::Bvh;
+use super::node::round_outward;
+use crate::error::{BuildError, check_bounds};
 use isotrace_geom::Aabb;
 
 impl Bvh {

@@ -161,8 +161,10 @@ where
             }
         };
         let Children { axis, left, right, left_allowance, right_allowance } = split;
-        let (left, right) =
-            rayon::join(|| self.subtree(left, left_allowance, depth + 1), || self.subtree(right, right_allowance, depth + 1));
+        let (left, right) = rayon::join(
+            || self.subtree(left, left_allowance, depth + 1),
+            || self.subtree(right, right_allowance, depth + 1),
+        );
         let (left_len, right_len, shift) = (left.nodes.len(), right.nodes.len(), left.indices.len() as u32);
         let place_left = |j: u32| if j == 0 { 1 } else { 2 + j };
         let place_right = move |j: u32| if j == 0 { 2 } else { 2 + (left_len as u32 - 1) + j };
@@ -205,23 +207,31 @@ where
 
     /// The node's box (rounded outward) and its decision: a leaf (`Err`, its references given back)
     /// or the two sides.
-    fn decide(&self, mut refs: Vec<Ref>, allowance: usize, depth: usize) -> ([f32; 3], [f32; 3], Result<Children, Vec<Ref>>) {
+    fn decide(
+        &self,
+        mut refs: Vec<Ref>,
+        allowance: usize,
+        depth: usize,
+    ) -> ([f32; 3], [f32; 3], Result<Children, Vec<Ref>>) {
         let options = self.options;
         // the node's box and the box of its references' centers, in one pass
-        let (node_bounds, centers) =
-            refs.iter().fold((Aabb::EMPTY, Aabb::EMPTY), |(b, c), r| (b.union(&r.bounds), c.including(r.bounds.center())));
+        let (node_bounds, centers) = refs
+            .iter()
+            .fold((Aabb::EMPTY, Aabb::EMPTY), |(b, c), r| (b.union(&r.bounds), c.including(r.bounds.center())));
         let (min, max) = round_outward(&node_bounds);
         let count = refs.len();
         if count == 1 {
             return (min, max, Err(refs));
         }
         let object = self.object_split(&refs, &centers);
-        let spatial =
-            if depth < MAX_SPLIT_DEPTH && allowance > 0 && object.as_ref().is_none_or(|o| o.overlap > self.overlap_threshold) {
-                self.spatial_split(&refs, &node_bounds, allowance)
-            } else {
-                None
-            };
+        let spatial = if depth < MAX_SPLIT_DEPTH
+            && allowance > 0
+            && object.as_ref().is_none_or(|o| o.overlap > self.overlap_threshold)
+        {
+            self.spatial_split(&refs, &node_bounds, allowance)
+        } else {
+            None
+        };
         let best_cost = match (&object, &spatial) {
             (Some(o), Some(s)) => o.cost.min(s.cost),
             (Some(o), None) => o.cost,
@@ -273,13 +283,17 @@ where
         let mut best: Option<ObjectSplit> = None;
         for &axis in &live {
             let (lo, scale) = (lo[axis], scale[axis]);
-            sweep(&bins[axis * nbins..(axis + 1) * nbins], &mut right_sweep, |k, left, left_count, right, right_count| {
-                let cost = self.sah(left, left_count, right, right_count);
-                if best.as_ref().is_none_or(|b| cost < b.cost) {
-                    let overlap = half_area(&left.intersection(right));
-                    best = Some(ObjectSplit { axis, lo, scale, bins: nbins, bin: k, cost, overlap });
-                }
-            });
+            sweep(
+                &bins[axis * nbins..(axis + 1) * nbins],
+                &mut right_sweep,
+                |k, left, left_count, right, right_count| {
+                    let cost = self.sah(left, left_count, right, right_count);
+                    if best.as_ref().is_none_or(|b| cost < b.cost) {
+                        let overlap = half_area(&left.intersection(right));
+                        best = Some(ObjectSplit { axis, lo, scale, bins: nbins, bin: k, cost, overlap });
+                    }
+                },
+            );
         }
         best
     }
@@ -367,8 +381,10 @@ where
                     continue;
                 }
                 let split = la * blocks(nl) + ra * blocks(nr);
-                let whole_left = half_area(&s.left_bounds.union(&r.bounds)) * blocks(nl) + ra * blocks(nr.saturating_sub(1));
-                let whole_right = la * blocks(nl.saturating_sub(1)) + half_area(&s.right_bounds.union(&r.bounds)) * blocks(nr);
+                let whole_left =
+                    half_area(&s.left_bounds.union(&r.bounds)) * blocks(nl) + ra * blocks(nr.saturating_sub(1));
+                let whole_right =
+                    la * blocks(nl.saturating_sub(1)) + half_area(&s.right_bounds.union(&r.bounds)) * blocks(nr);
                 if whole_left < split && whole_left <= whole_right {
                     left.push(*r);
                 } else if whole_right < split {
@@ -452,7 +468,9 @@ fn median(refs: &mut [Ref]) -> (usize, usize) {
     let centers = refs.iter().fold(Aabb::EMPTY, |acc, r| acc.including(r.bounds.center()));
     let axis = widest_axis(&centers);
     let mid = refs.len() / 2;
-    refs.select_nth_unstable_by(mid, |a, b| a.centroid(axis).total_cmp(&b.centroid(axis)).then(a.primitive.cmp(&b.primitive)));
+    refs.select_nth_unstable_by(mid, |a, b| {
+        a.centroid(axis).total_cmp(&b.centroid(axis)).then(a.primitive.cmp(&b.primitive))
+    });
     (axis, mid)
 }
 
@@ -505,7 +523,10 @@ mod tests {
             let bvh = Bvh::build_spatial(&bounds, options, &clip_box).unwrap();
             let references = bvh.primitive_indices.len();
             assert!(references > bounds.len(), "budget {budget}: nothing split");
-            assert!(references <= bounds.len() + (budget * bounds.len() as f64) as usize, "budget {budget}: {references}");
+            assert!(
+                references <= bounds.len() + (budget * bounds.len() as f64) as usize,
+                "budget {budget}: {references}"
+            );
             let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
             assert_eq!(one.install(|| Bvh::build_spatial(&bounds, options, &clip_box).unwrap()), bvh);
         }
@@ -516,7 +537,10 @@ mod tests {
         let options = BuildOptions::from(Quality::Medium);
         assert_eq!(Bvh::build_spatial(&[], options, &clip_box).unwrap(), Bvh::default());
         let bad = [Aabb::new(Point3::ZERO, Point3::ONE), Aabb::new(Point3::splat(f64::NAN), Point3::ONE)];
-        assert!(matches!(Bvh::build_spatial(&bad, options, &clip_box), Err(BuildError::InvalidBounds { index: 1, .. })));
+        assert!(matches!(
+            Bvh::build_spatial(&bad, options, &clip_box),
+            Err(BuildError::InvalidBounds { index: 1, .. })
+        ));
         let good = bars(1, 10);
         for options in
             [options.with_spatial_splits(-1.0, 1e-5), options.with_spatial_splits(f64::NAN, 1e-5), options.with_bins(1)]

@@ -79,7 +79,8 @@ impl Bvh {
                 let b = ray_box(&self.nodes[left as usize + 1], origin, inv, ray.tmin, tmax);
                 match (a, b) {
                     (Some(ta), Some(tb)) => {
-                        let (near, far) = if ta <= tb { ((left, ta), (left + 1, tb)) } else { ((left + 1, tb), (left, ta)) };
+                        let (near, far) =
+                            if ta <= tb { ((left, ta), (left + 1, tb)) } else { ((left + 1, tb), (left, ta)) };
                         stack.push(far);
                         stack.push(near);
                     }

@@ -131,9 +131,11 @@ impl Bvh {
         }
         let mut seen = vec![false; count];
         for (entry, &primitive) in self.primitive_indices.iter().enumerate() {
-            let slot = seen
-                .get_mut(primitive as usize)
-                .ok_or(ValidationError::PrimitiveOutOfRange { entry, primitive, count })?;
+            let slot = seen.get_mut(primitive as usize).ok_or(ValidationError::PrimitiveOutOfRange {
+                entry,
+                primitive,
+                count,
+            })?;
             if *slot {
                 return Err(ValidationError::PrimitiveRepeated { primitive });
             }

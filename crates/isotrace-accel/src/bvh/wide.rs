@@ -169,7 +169,8 @@ impl WideBvh {
 
     /// Collapses a binary BVH (see the module page).
     pub fn from_binary(bvh: &Bvh) -> Self {
-        let mut wide = WideBvh { nodes: Vec::new(), primitive_indices: bvh.primitive_indices.clone(), ..WideBvh::default() };
+        let mut wide =
+            WideBvh { nodes: Vec::new(), primitive_indices: bvh.primitive_indices.clone(), ..WideBvh::default() };
         if bvh.nodes.is_empty() {
             return wide;
         }
@@ -211,7 +212,13 @@ impl WideBvh {
             for (lane, &c) in children.iter().enumerate() {
                 let child = &bvh.nodes[c as usize];
                 if child.is_leaf() {
-                    out.set_lane(lane, child.min, child.max, LEAF_BIT | child.first_primitive(), child.primitive_count());
+                    out.set_lane(
+                        lane,
+                        child.min,
+                        child.max,
+                        LEAF_BIT | child.first_primitive(),
+                        child.primitive_count(),
+                    );
                 } else {
                     let index = wide.nodes.len();
                     wide.nodes.push(WideNode::EMPTY);
@@ -690,8 +697,9 @@ impl LaneRay {
             hi = _mm256_min_ps(tf, hi);
         }
         // SAFETY: AVX2 is enabled for this function.
-        let (lo, entered) =
-            unsafe { if self.nonnegative { (lo, enter(lo, hi)) } else { widen_and_enter(lo, hi, tmin, _mm256_set1_ps(tmax)) } };
+        let (lo, entered) = unsafe {
+            if self.nonnegative { (lo, enter(lo, hi)) } else { widen_and_enter(lo, hi, tmin, _mm256_set1_ps(tmax)) }
+        };
         // SAFETY: `near` is 8 f32; unaligned store.
         unsafe { _mm256_storeu_ps(near.as_mut_ptr(), lo) };
         _mm256_movemask_ps(entered) as u32
@@ -748,7 +756,8 @@ impl Accelerator for WideBvh {
     }
 
     fn stats(&self) -> StructureStats {
-        let leaves = self.nodes.iter().map(|n| n.child.iter().filter(|&&c| c != EMPTY_LANE && c & LEAF_BIT != 0).count()).sum();
+        let leaves =
+            self.nodes.iter().map(|n| n.child.iter().filter(|&&c| c != EMPTY_LANE && c & LEAF_BIT != 0).count()).sum();
         StructureStats {
             nodes: self.nodes.len(),
             leaves,
@@ -786,7 +795,12 @@ impl WideBvh {
     /// Branch and bound over the lanes' boxes, nearest first (a repeated entry of a split tree
     /// costs a second distance, never a wrong answer: the part holding the nearest point is in some
     /// leaf whose box is no farther).
-    fn nearest_entry<F: FnMut(u32) -> f64>(&self, point: Point3, max_distance: f64, mut distance: F) -> Option<Nearest> {
+    fn nearest_entry<F: FnMut(u32) -> f64>(
+        &self,
+        point: Point3,
+        max_distance: f64,
+        mut distance: F,
+    ) -> Option<Nearest> {
         if self.nodes.is_empty() || !point.is_finite() || max_distance.is_nan() {
             return None;
         }
@@ -839,7 +853,10 @@ impl WideBvh {
                 }
                 let (min, max) = if child & LEAF_BIT != 0 {
                     round_outward(
-                        &self.leaf(child, node.count[lane]).iter().fold(Aabb::EMPTY, |acc, &p| acc.union(&bounds[p as usize])),
+                        &self
+                            .leaf(child, node.count[lane])
+                            .iter()
+                            .fold(Aabb::EMPTY, |acc, &p| acc.union(&bounds[p as usize])),
                     )
                 } else {
                     let c = &self.nodes[child as usize];
@@ -1131,8 +1148,9 @@ mod tests {
 
     #[test]
     fn collapse_keeps_every_leaf_and_fills_lanes() {
-        let bounds: Vec<Aabb> =
-            (0..1000).map(|i| Aabb::around(Point3::new((i % 10) as f64, (i / 10 % 10) as f64, (i / 100) as f64), 0.4)).collect();
+        let bounds: Vec<Aabb> = (0..1000)
+            .map(|i| Aabb::around(Point3::new((i % 10) as f64, (i / 10 % 10) as f64, (i / 100) as f64), 0.4))
+            .collect();
         let centroids: Vec<Point3> = bounds.iter().map(Aabb::center).collect();
         let binary = Bvh::build(&bounds, &centroids, BuildOptions::default()).unwrap();
         let wide = WideBvh::from_binary(&binary);

@@ -139,7 +139,8 @@ impl UniformGrid {
         let reference_cap = options.max_references.min(u32::MAX as usize) as u64;
         let ranges = loop {
             grid.set_resolution(resolution, extent, magnitude);
-            let ranges: Vec<([u32; 3], [u32; 3])> = bounds.par_iter().with_min_len(1024).map(|b| grid.cell_range(b)).collect();
+            let ranges: Vec<([u32; 3], [u32; 3])> =
+                bounds.par_iter().with_min_len(1024).map(|b| grid.cell_range(b)).collect();
             let total: u64 =
                 ranges.par_iter().map(|&(lo, hi)| (0..3).map(|a| u64::from(hi[a] - lo[a] + 1)).product::<u64>()).sum();
             if total <= reference_cap || resolution == [1, 1, 1] {

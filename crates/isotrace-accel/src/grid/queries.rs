@@ -51,7 +51,12 @@ impl UniformGrid {
         bound.map(|b| (b - self.slack.max_element()).max(0.0))
     }
 
-    pub(super) fn nearest_impl(&self, point: Point3, max_distance: f64, mut distance: impl FnMut(u32) -> f64) -> Option<Nearest> {
+    pub(super) fn nearest_impl(
+        &self,
+        point: Point3,
+        max_distance: f64,
+        mut distance: impl FnMut(u32) -> f64,
+    ) -> Option<Nearest> {
         if self.primitive_count == 0 || !point.is_finite() || max_distance.is_nan() {
             return None;
         }
@@ -79,7 +84,8 @@ impl UniformGrid {
                 if !on_shell || self.offsets[c] == self.offsets[c + 1] {
                     return;
                 }
-                let cell_distance = self.cell_box(cell).expanded(self.slack.max_element()).distance_squared_to(point).sqrt();
+                let cell_distance =
+                    self.cell_box(cell).expanded(self.slack.max_element()).distance_squared_to(point).sqrt();
                 if cell_distance * (1.0 - 1e-12) >= bound {
                     return;
                 }

@@ -130,7 +130,11 @@ impl UniformGrid {
         for (p, &(lo, hi)) in ranges.iter().enumerate().filter(|_| !self.refined) {
             let overlapped: u64 = (0..3).map(|a| u64::from(hi[a] - lo[a] + 1)).product();
             if listed[p] != overlapped {
-                return Err(GridValidationError::MissingFromCell { primitive: p as u32, listed: listed[p], overlapped });
+                return Err(GridValidationError::MissingFromCell {
+                    primitive: p as u32,
+                    listed: listed[p],
+                    overlapped,
+                });
             }
         }
         Ok(())

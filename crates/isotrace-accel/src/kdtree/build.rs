@@ -221,7 +221,8 @@ pub(super) fn find_split(events: &[Event], n: usize, voxel: &Voxel, o: &KdOption
             if voxel.min[a] < pos && pos < voxel.max[a] {
                 // the children's areas are linear in the plane's position
                 let x = finite(pos);
-                let (pl, pr) = ((cross + (x - low) * perimeter) * inverse_area, (cross + (high - x) * perimeter) * inverse_area);
+                let (pl, pr) =
+                    ((cross + (x - low) * perimeter) * inverse_area, (cross + (high - x) * perimeter) * inverse_area);
                 let left = split_cost(o, pl, pr, nl + planars, nr);
                 let right = split_cost(o, pl, pr, nl, nr + planars);
                 let (cost, planar_left, counts) =
@@ -247,7 +248,11 @@ const BOTH: u8 = 3;
 /// only on the split axis, where it now ends (left) or starts (right) at the plane: its other events
 /// are the parent's, in the parent's order, and the moved ones all sit at the plane. So the children's
 /// lists are merges of sorted runs, with no sorting at all.
-pub(super) fn split_events(events: Vec<Event>, split: &Split, side: &mut [u8]) -> (Vec<Event>, usize, Vec<Event>, usize) {
+pub(super) fn split_events(
+    events: Vec<Event>,
+    split: &Split,
+    side: &mut [u8],
+) -> (Vec<Event>, usize, Vec<Event>, usize) {
     let (axis, s) = (split.axis as u8, split.pos);
     let first = events.partition_point(|e| e.axis < axis);
     let last = events.partition_point(|e| e.axis <= axis);
@@ -360,18 +365,25 @@ impl Out {
 /// Builds the subtree of a node at `level` (0 for the root) with `n` primitives into `out`.
 fn build_node(ctx: &Context, events: Vec<Event>, n: usize, voxel: Voxel, level: usize, out: &mut Out) {
     out.depth = out.depth.max(level + 1);
-    let split =
-        if n > ctx.options.max_leaf_size && level < ctx.max_depth { find_split(&events, n, &voxel, &ctx.options) } else { None };
+    let split = if n > ctx.options.max_leaf_size && level < ctx.max_depth {
+        find_split(&events, n, &voxel, &ctx.options)
+    } else {
+        None
+    };
     // a split worth making, if the reference budget pays for its duplicates
     let split = split.filter(|s| {
         let extra = (s.counts.0 + s.counts.1).saturating_sub(n);
         s.cost < ctx.options.intersection_cost * n as f64
-            && ctx.budget.fetch_update(AtomicOrdering::Relaxed, AtomicOrdering::Relaxed, |left| left.checked_sub(extra)).is_ok()
+            && ctx
+                .budget
+                .fetch_update(AtomicOrdering::Relaxed, AtomicOrdering::Relaxed, |left| left.checked_sub(extra))
+                .is_ok()
     });
     let Some(split) = split else {
         // a leaf: every primitive has one start or planar event on each axis; take axis 0's
         let first = out.references.len() as u32;
-        out.references.extend(events.iter().take_while(|e| e.axis == 0).filter(|e| e.kind != EventKind::End).map(|e| e.prim));
+        out.references
+            .extend(events.iter().take_while(|e| e.axis == 0).filter(|e| e.kind != EventKind::End).map(|e| e.prim));
         out.nodes.push(KdNode::leaf(first, out.references.len() as u32 - first));
         return;
     };
@@ -590,8 +602,9 @@ mod tests {
             let mut side = vec![0; boxes.len()];
             let (left, nl, right, nr) = split_events(events_of(&boxes, &voxel), &split, &mut side);
             assert_eq!((nl, nr), if planar_left { (20, 10) } else { (10, 20) });
-            let prims =
-                |e: &[Event]| e.iter().filter(|e| e.axis == 0 && e.kind != EventKind::End).map(|e| e.prim).collect::<Vec<_>>();
+            let prims = |e: &[Event]| {
+                e.iter().filter(|e| e.axis == 0 && e.kind != EventKind::End).map(|e| e.prim).collect::<Vec<_>>()
+            };
             let (l, r) = (prims(&left), prims(&right));
             for p in 0..boxes.len() as u32 {
                 let flat = p % 3 == 1;

@@ -153,7 +153,9 @@ impl KdTree {
             return Ok(());
         }
         let root = self.root().to_aabb();
-        if let Some(p) = (0..count).find(|&p| !(root.min.cmple(bounds[p].min).all() && root.max.cmpge(bounds[p].max).all())) {
+        if let Some(p) =
+            (0..count).find(|&p| !(root.min.cmple(bounds[p].min).all() && root.max.cmpge(bounds[p].max).all()))
+        {
             return Err(KdValidationError::OutsideRoot { primitive: p as u32 });
         }
         // structure, walked from the root with the voxels
@@ -169,7 +171,12 @@ impl KdTree {
             if node.is_leaf() {
                 let (first, n) = (node.first_reference() as usize, node.reference_count() as usize);
                 if first + n > self.references.len() {
-                    return Err(KdValidationError::BadLeafRange { node: index, first, count: n, len: self.references.len() });
+                    return Err(KdValidationError::BadLeafRange {
+                        node: index,
+                        first,
+                        count: n,
+                        len: self.references.len(),
+                    });
                 }
                 let start = sorted.len();
                 for &primitive in &self.references[first..first + n] {
@@ -223,7 +230,13 @@ impl KdTree {
 
     /// Whether the subtree of `node` covers the box `b` (clipped to its voxel) of `primitive`;
     /// otherwise the first leaf found missing it.
-    fn covered<'a>(&self, node: usize, b: Aabb, primitive: u32, references: &impl Fn(usize) -> &'a [u32]) -> Result<(), usize> {
+    fn covered<'a>(
+        &self,
+        node: usize,
+        b: Aabb,
+        primitive: u32,
+        references: &impl Fn(usize) -> &'a [u32],
+    ) -> Result<(), usize> {
         let n = &self.nodes[node];
         if n.is_leaf() {
             return if references(node).binary_search(&primitive).is_ok() { Ok(()) } else { Err(node) };
@@ -256,11 +269,12 @@ mod tests {
 
     /// A scene with straddling boxes: a row of small cubes and long bars across them.
     fn scene() -> Vec<Aabb> {
-        let mut bounds: Vec<Aabb> =
-            (0..60).map(|i| Aabb::around(Point3::new((i % 10) as f64 * 2.0, (i / 10) as f64 * 2.0, 0.0), 0.5)).collect();
-        bounds.extend(
-            (0..6).map(|j| Aabb::new(Point3::new(-0.5, j as f64 * 2.0 - 0.2, 0.6), Point3::new(18.5, j as f64 * 2.0 + 0.2, 0.9))),
-        );
+        let mut bounds: Vec<Aabb> = (0..60)
+            .map(|i| Aabb::around(Point3::new((i % 10) as f64 * 2.0, (i / 10) as f64 * 2.0, 0.0), 0.5))
+            .collect();
+        bounds.extend((0..6).map(|j| {
+            Aabb::new(Point3::new(-0.5, j as f64 * 2.0 - 0.2, 0.6), Point3::new(18.5, j as f64 * 2.0 + 0.2, 0.9))
+        }));
         bounds
     }
 
@@ -337,7 +351,10 @@ mod tests {
         for split in [1e6, -1e6, f32::NAN, good.root_min[node.axis()]] {
             let mut broken = good.clone();
             broken.nodes[interior] = KdNode::interior(node.axis(), split, node.above_child());
-            assert!(matches!(broken.validate(&bounds), Err(KdValidationError::SplitOutsideVoxel { .. })), "split {split}");
+            assert!(
+                matches!(broken.validate(&bounds), Err(KdValidationError::SplitOutsideVoxel { .. })),
+                "split {split}"
+            );
         }
 
         let leaf = first_leaf_with_references(&good);

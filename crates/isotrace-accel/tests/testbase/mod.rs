@@ -269,8 +269,11 @@ impl Scene {
         let axes = [DVec3::X, DVec3::Y, DVec3::Z];
         while rays.len() < count {
             let kind = rng.below(6);
-            let b =
-                if self.bounds.is_empty() { Aabb::around(DVec3::ZERO, 1.0) } else { self.bounds[rng.below(self.bounds.len())] };
+            let b = if self.bounds.is_empty() {
+                Aabb::around(DVec3::ZERO, 1.0)
+            } else {
+                self.bounds[rng.below(self.bounds.len())]
+            };
             let (o, d, tmin, tmax) = match kind {
                 // Random rays from around the scene.
                 0 => (rng.point(15.0), rng.direction(), 0.0, f64::INFINITY),
@@ -342,9 +345,19 @@ pub fn invalid_rays() -> Vec<Ray> {
 /// structures sit in one list. Every `Accelerator` is one.
 pub trait UnderTest {
     fn closest(&self, ray: &Ray, intersect: &dyn Fn(u32, &Ray) -> Option<f32>) -> Option<Hit>;
-    fn closest_stats(&self, ray: &Ray, stats: &mut TraversalStats, intersect: &dyn Fn(u32, &Ray) -> Option<f32>) -> Option<Hit>;
+    fn closest_stats(
+        &self,
+        ray: &Ray,
+        stats: &mut TraversalStats,
+        intersect: &dyn Fn(u32, &Ray) -> Option<f32>,
+    ) -> Option<Hit>;
     fn any(&self, ray: &Ray, intersect: &dyn Fn(u32, &Ray) -> Option<f32>) -> Option<Hit>;
-    fn closest_batch(&self, rays: &[Ray], out: &mut [Option<Hit>], intersect: &(dyn Fn(u32, &Ray) -> Option<f32> + Sync));
+    fn closest_batch(
+        &self,
+        rays: &[Ray],
+        out: &mut [Option<Hit>],
+        intersect: &(dyn Fn(u32, &Ray) -> Option<f32> + Sync),
+    );
     fn any_batch(&self, rays: &[Ray], out: &mut [bool], intersect: &(dyn Fn(u32, &Ray) -> Option<f32> + Sync));
     fn refit(&mut self, bounds: &[Aabb], centroids: &[Point3]) -> Result<(), String>;
     fn overlapping_pairs(&self, bounds: &[Aabb]) -> Vec<(u32, u32)>;
@@ -360,13 +373,23 @@ impl<T: Accelerator> UnderTest for T {
     fn closest(&self, ray: &Ray, intersect: &dyn Fn(u32, &Ray) -> Option<f32>) -> Option<Hit> {
         self.closest_hit(ray, intersect)
     }
-    fn closest_stats(&self, ray: &Ray, stats: &mut TraversalStats, intersect: &dyn Fn(u32, &Ray) -> Option<f32>) -> Option<Hit> {
+    fn closest_stats(
+        &self,
+        ray: &Ray,
+        stats: &mut TraversalStats,
+        intersect: &dyn Fn(u32, &Ray) -> Option<f32>,
+    ) -> Option<Hit> {
         self.closest_hit_with_stats(ray, stats, intersect)
     }
     fn any(&self, ray: &Ray, intersect: &dyn Fn(u32, &Ray) -> Option<f32>) -> Option<Hit> {
         self.any_hit(ray, intersect)
     }
-    fn closest_batch(&self, rays: &[Ray], out: &mut [Option<Hit>], intersect: &(dyn Fn(u32, &Ray) -> Option<f32> + Sync)) {
+    fn closest_batch(
+        &self,
+        rays: &[Ray],
+        out: &mut [Option<Hit>],
+        intersect: &(dyn Fn(u32, &Ray) -> Option<f32> + Sync),
+    ) {
         self.closest_hits(rays, out, intersect)
     }
     fn any_batch(&self, rays: &[Ray], out: &mut [bool], intersect: &(dyn Fn(u32, &Ray) -> Option<f32> + Sync)) {
@@ -420,7 +443,10 @@ pub fn all_structures() -> Vec<(String, Builder)> {
         .iter()
         .map(|&name| {
             let kind: StructureKind = name.parse().expect("every listed name parses");
-            (name.to_owned(), Box::new(move |b: &[Aabb], c: &[Point3]| boxed(AnyStructure::build(kind, b, c))) as Builder)
+            (
+                name.to_owned(),
+                Box::new(move |b: &[Aabb], c: &[Point3]| boxed(AnyStructure::build(kind, b, c))) as Builder,
+            )
         })
         .collect();
     let presets: [(&str, Builder); 11] = [
@@ -503,7 +529,10 @@ pub fn check_agreement(structure: &dyn UnderTest, scene: &Scene, rays: &[Ray]) -
     for (k, ray) in rays.iter().enumerate() {
         let single = structure.closest(ray, &intersect);
         if batch[k] != single || batch_any[k] != structure.any(ray, &intersect).is_some() {
-            return Err(format!("ray {k} {ray:?}: batch {:?} / {} differs from single {single:?}", batch[k], batch_any[k]));
+            return Err(format!(
+                "ray {k} {ray:?}: batch {:?} / {} differs from single {single:?}",
+                batch[k], batch_any[k]
+            ));
         }
     }
     Ok(())
@@ -526,9 +555,14 @@ pub fn check_spatial_queries(structure: &dyn UnderTest, scene: &Scene, seed: u64
         let reported = got.len();
         got.sort_unstable();
         got.dedup();
-        let want: Vec<u32> = (0..scene.bounds.len() as u32).filter(|&p| scene.bounds[p as usize].overlaps(&query)).collect();
+        let want: Vec<u32> =
+            (0..scene.bounds.len() as u32).filter(|&p| scene.bounds[p as usize].overlaps(&query)).collect();
         if got != want || reported != want.len() {
-            return Err(format!("box query {query:?}: {reported} reported, {} distinct, brute force {}", got.len(), want.len()));
+            return Err(format!(
+                "box query {query:?}: {reported} reported, {} distinct, brute force {}",
+                got.len(),
+                want.len()
+            ));
         }
     }
     // Frustum culling: never drops a box the frustum holds a point of; never keeps one it is sure is out.
@@ -576,7 +610,8 @@ pub fn check_spatial_queries(structure: &dyn UnderTest, scene: &Scene, seed: u64
 /// pushed onto the sphere of `radius` about `center`; shared vertices are shared indices.
 pub fn sphere_mesh(levels: u32, center: Vec3, radius: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
     let mut vertices = vec![Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z];
-    let mut faces: Vec<[u32; 3]> = vec![[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
+    let mut faces: Vec<[u32; 3]> =
+        vec![[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
     for _ in 0..levels {
         let mut middle: HashMap<(u32, u32), u32> = HashMap::new();
         let mut mid = |a: u32, b: u32, vertices: &mut Vec<Vec3>| {

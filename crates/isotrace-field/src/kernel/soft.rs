@@ -5,21 +5,13 @@
 /// The kernel at q = (r/R)², unit strength.
 #[inline]
 pub(crate) fn value(q: f64) -> f64 {
-    if q < 1.0 {
-        1.0 + q * (-22.0 / 9.0 + q * (17.0 / 9.0 - q * 4.0 / 9.0))
-    } else {
-        0.0
-    }
+    if q < 1.0 { 1.0 + q * (-22.0 / 9.0 + q * (17.0 / 9.0 - q * 4.0 / 9.0)) } else { 0.0 }
 }
 
 /// dk/dq at q.
 #[inline]
 pub(crate) fn derivative(q: f64) -> f64 {
-    if q < 1.0 {
-        -22.0 / 9.0 + q * (34.0 / 9.0 - q * 4.0 / 3.0)
-    } else {
-        0.0
-    }
+    if q < 1.0 { -22.0 / 9.0 + q * (34.0 / 9.0 - q * 4.0 / 3.0) } else { 0.0 }
 }
 
 /// Where |dk/dx| = |2x k'(x²)| peaks: the root of −60x⁴ + 102x² − 22 = 0 in (0, 1),

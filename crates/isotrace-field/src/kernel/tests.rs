@@ -22,9 +22,7 @@ fn formula(kernel: Kernel, r: f64, big_r: f64) -> f64 {
                 1.5 * (1.0 - r / big_r).powi(2)
             }
         }
-        Kernel::SoftObject => {
-            1.0 - 4.0 / 9.0 * x.powi(6) + 17.0 / 9.0 * x.powi(4) - 22.0 / 9.0 * x.powi(2)
-        }
+        Kernel::SoftObject => 1.0 - 4.0 / 9.0 * x.powi(6) + 17.0 / 9.0 * x.powi(4) - 22.0 / 9.0 * x.powi(2),
         Kernel::Murakami => (1.0 - x * x).powi(2),
         Kernel::Cubic => (1.0 - x * x).powi(3),
     }
@@ -120,7 +118,8 @@ fn numeric_max_slope(k: Kernel, r0: f64, r1: f64, big_r: f64) -> f64 {
 
 #[test]
 fn slope_bound_holds_and_is_tight() {
-    let published = [(Kernel::Metaball, 2.0), (Kernel::Murakami, 1.5396), (Kernel::SoftObject, 1.5834), (Kernel::Cubic, 1.7173)];
+    let published =
+        [(Kernel::Metaball, 2.0), (Kernel::Murakami, 1.5396), (Kernel::SoftObject, 1.5834), (Kernel::Cubic, 1.7173)];
     for (k, value) in published {
         assert!((k.max_slope(1.0) - value).abs() < 1e-4, "{k:?}: {}", k.max_slope(1.0));
     }

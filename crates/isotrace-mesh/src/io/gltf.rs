@@ -192,7 +192,9 @@ fn chunks(bytes: &[u8]) -> Result<(Value, &[u8]), String> {
 fn whole(v: &Value, key: &str, what: &str) -> Result<Option<usize>, String> {
     match v.get(key) {
         None => Ok(None),
-        Some(x) => x.as_u64().map(|n| Some(n as usize)).ok_or_else(|| format!("{what}: {key} is not a whole number: {x}")),
+        Some(x) => {
+            x.as_u64().map(|n| Some(n as usize)).ok_or_else(|| format!("{what}: {key} is not a whole number: {x}"))
+        }
     }
 }
 
@@ -221,7 +223,9 @@ fn accessor<'a>(
     let component = a.get("componentType").and_then(Value::as_u64).unwrap_or(0);
     let size = match component {
         c if !components.contains(&c) => {
-            return Err(format!("{what}: component type {component} is not supported here (expected one of {components:?})"));
+            return Err(format!(
+                "{what}: component type {component} is not supported here (expected one of {components:?})"
+            ));
         }
         UNSIGNED_BYTE => 1,
         UNSIGNED_SHORT => 2,
@@ -245,20 +249,27 @@ fn accessor<'a>(
     if stride < width {
         return Err(format!("{vwhat}: byteStride {stride} is less than the element size {width}"));
     }
-    let data = view_offset
-        .checked_add(view_length)
-        .and_then(|end| bin.get(view_offset..end))
-        .ok_or_else(|| format!("{vwhat}: bytes {view_offset}..+{view_length} lie outside the BIN chunk of {} bytes", bin.len()))?;
+    let data = view_offset.checked_add(view_length).and_then(|end| bin.get(view_offset..end)).ok_or_else(|| {
+        format!("{vwhat}: bytes {view_offset}..+{view_length} lie outside the BIN chunk of {} bytes", bin.len())
+    })?;
     let offset = whole(a, "byteOffset", &what)?.unwrap_or(0);
     if count > 0 && offset + stride * (count - 1) + width > data.len() {
-        return Err(format!("{what}: {count} elements from byte {offset} do not fit in {vwhat} ({} bytes)", data.len()));
+        return Err(format!(
+            "{what}: {count} elements from byte {offset} do not fit in {vwhat} ({} bytes)",
+            data.len()
+        ));
     }
     Ok(((0..count).map(|e| &data[offset + e * stride..offset + e * stride + width]).collect(), component))
 }
 
 /// Little-endian f32 VEC3s.
 fn vec3s(elements: &[&[u8]]) -> Vec<Vec3> {
-    elements.iter().map(|e| Vec3::from_array(std::array::from_fn(|c| f32::from_le_bytes(e[4 * c..4 * c + 4].try_into().expect("4"))))).collect()
+    elements
+        .iter()
+        .map(|e| {
+            Vec3::from_array(std::array::from_fn(|c| f32::from_le_bytes(e[4 * c..4 * c + 4].try_into().expect("4"))))
+        })
+        .collect()
 }
 
 /// Parses a GLB file: every triangle-list and point-list primitive, appended in order.
@@ -266,7 +277,10 @@ pub(super) fn read(bytes: &[u8]) -> Result<Mesh, String> {
     let (doc, bin) = chunks(bytes)?;
     let version = doc.get("asset").and_then(|a| a.get("version")).and_then(Value::as_str);
     if !version.is_some_and(|v| v.starts_with("2.")) {
-        return Err(format!("asset.version is {}, expected \"2.x\"", version.map_or("missing".into(), |v| format!("{v:?}"))));
+        return Err(format!(
+            "asset.version is {}, expected \"2.x\"",
+            version.map_or("missing".into(), |v| format!("{v:?}"))
+        ));
     }
     let mut mesh = Mesh::new();
     let meshes = doc.get("meshes").and_then(Value::as_array).map_or(&[][..], |m| m.as_slice());
@@ -276,10 +290,13 @@ pub(super) fn read(bytes: &[u8]) -> Result<Mesh, String> {
             let what = format!("mesh {m} primitive {p}");
             let mode = whole(prim, "mode", &what)?.unwrap_or(4);
             if mode != 4 && mode != 0 {
-                return Err(format!("{what}: mode {mode} is not supported (only triangle lists, mode 4, and points, mode 0)"));
+                return Err(format!(
+                    "{what}: mode {mode} is not supported (only triangle lists, mode 4, and points, mode 0)"
+                ));
             }
             let attributes = prim.get("attributes").ok_or_else(|| format!("{what}: no attributes"))?;
-            let position = whole(attributes, "POSITION", &what)?.ok_or_else(|| format!("{what}: no POSITION attribute"))?;
+            let position =
+                whole(attributes, "POSITION", &what)?.ok_or_else(|| format!("{what}: no POSITION attribute"))?;
             let positions = vec3s(&accessor(&doc, bin, position, "VEC3", &[FLOAT])?.0);
             let normals = match whole(attributes, "NORMAL", &what)? {
                 Some(n) => vec3s(&accessor(&doc, bin, n, "VEC3", &[FLOAT])?.0),
@@ -292,7 +309,8 @@ pub(super) fn read(bytes: &[u8]) -> Result<Mesh, String> {
             if mode == 4 {
                 let indices: Vec<u32> = match whole(prim, "indices", &what)? {
                     Some(i) => {
-                        let (elements, component) = accessor(&doc, bin, i, "SCALAR", &[UNSIGNED_BYTE, UNSIGNED_SHORT, UNSIGNED_INT])?;
+                        let (elements, component) =
+                            accessor(&doc, bin, i, "SCALAR", &[UNSIGNED_BYTE, UNSIGNED_SHORT, UNSIGNED_INT])?;
                         elements
                             .iter()
                             .map(|e| match component {

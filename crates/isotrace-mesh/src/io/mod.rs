@@ -68,9 +68,10 @@ impl Format {
     /// extension and the supported ones.
     pub fn from_path(path: &Path) -> Result<Format, MeshError> {
         let ext = path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default();
-        Format::ALL.into_iter().find(|f| ext.eq_ignore_ascii_case(f.extension())).ok_or_else(|| {
-            MeshError::UnsupportedFormat { path: path.to_path_buf(), extension: ext }
-        })
+        Format::ALL
+            .into_iter()
+            .find(|f| ext.eq_ignore_ascii_case(f.extension()))
+            .ok_or_else(|| MeshError::UnsupportedFormat { path: path.to_path_buf(), extension: ext })
     }
 }
 
@@ -88,10 +89,18 @@ impl Mesh {
         let path = path.as_ref();
         self.validate()?;
         if format == Format::Stl && u32::try_from(self.triangles.len()).is_err() {
-            return Err(MeshError::TooLargeForFormat { format: "binary STL", count: self.triangles.len(), what: "triangles" });
+            return Err(MeshError::TooLargeForFormat {
+                format: "binary STL",
+                count: self.triangles.len(),
+                what: "triangles",
+            });
         }
         if format == Format::Glb && u32::try_from(gltf::file_size(self)).is_err() {
-            return Err(MeshError::TooLargeForFormat { format: "glTF binary (4 GiB)", count: self.triangles.len(), what: "triangles" });
+            return Err(MeshError::TooLargeForFormat {
+                format: "glTF binary (4 GiB)",
+                count: self.triangles.len(),
+                what: "triangles",
+            });
         }
         write_atomically(path, |w| match format {
             Format::Ply => self.write_ply(w),
@@ -106,7 +115,8 @@ impl Mesh {
     pub fn load(path: impl AsRef<Path>) -> Result<Mesh, MeshError> {
         let path = path.as_ref();
         let format = Format::from_path(path)?;
-        let bytes = fs::read(path).map_err(|source| MeshError::Io { action: "read", path: path.to_path_buf(), source })?;
+        let bytes =
+            fs::read(path).map_err(|source| MeshError::Io { action: "read", path: path.to_path_buf(), source })?;
         Mesh::from_bytes(&bytes, format, path)
     }
 
@@ -178,9 +188,9 @@ pub(crate) fn write_atomically(
 ) -> Result<(), MeshError> {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let io_err = |action: &'static str| move |source| MeshError::Io { action, path: path.to_path_buf(), source };
-    let name = path.file_name().ok_or_else(|| {
-        io_err("write")(io::Error::new(io::ErrorKind::InvalidInput, "the path does not name a file"))
-    })?;
+    let name = path
+        .file_name()
+        .ok_or_else(|| io_err("write")(io::Error::new(io::ErrorKind::InvalidInput, "the path does not name a file")))?;
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),

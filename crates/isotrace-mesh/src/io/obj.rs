@@ -42,10 +42,16 @@ pub(super) fn read(bytes: &[u8]) -> Result<Mesh, String> {
         let line_no = no + 1;
         let mut words = line.split_whitespace();
         let floats = |words: std::str::SplitWhitespace<'_>| -> Result<Vec3, String> {
-            let v: Vec<f32> = words.take(3).map(|w| w.parse::<f32>()).collect::<Result<_, _>>().map_err(|_| {
-                format!("line {line_no}: {line:?} does not hold three numbers")
-            })?;
-            if v.len() == 3 { Ok(Vec3::new(v[0], v[1], v[2])) } else { Err(format!("line {line_no}: {line:?} does not hold three numbers")) }
+            let v: Vec<f32> = words
+                .take(3)
+                .map(|w| w.parse::<f32>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| format!("line {line_no}: {line:?} does not hold three numbers"))?;
+            if v.len() == 3 {
+                Ok(Vec3::new(v[0], v[1], v[2]))
+            } else {
+                Err(format!("line {line_no}: {line:?} does not hold three numbers"))
+            }
         };
         match words.next() {
             Some("v") => mesh.positions.push(floats(words)?),
@@ -59,7 +65,9 @@ pub(super) fn read(bytes: &[u8]) -> Result<Mesh, String> {
                         let i: i64 = s.parse().map_err(|_| format!("line {line_no}: bad {what} index {s:?}"))?;
                         let i = if i < 0 { n as i64 + i } else { i - 1 };
                         if i < 0 || i >= n as i64 {
-                            return Err(format!("line {line_no}: {what} index {s} is out of range (there are {n} so far)"));
+                            return Err(format!(
+                                "line {line_no}: {what} index {s} is out of range (there are {n} so far)"
+                            ));
                         }
                         Ok(Some(i as u32))
                     };

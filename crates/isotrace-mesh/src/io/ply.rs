@@ -11,7 +11,8 @@ use std::io::{self, Write};
 pub(super) fn write(mesh: &Mesh, mut w: impl Write) -> io::Result<()> {
     let normals = mesh.has_normals();
     let mut header = String::from("ply\nformat binary_little_endian 1.0\ncomment written by isotrace\n");
-    header += &format!("element vertex {}\nproperty float x\nproperty float y\nproperty float z\n", mesh.positions.len());
+    header +=
+        &format!("element vertex {}\nproperty float x\nproperty float y\nproperty float z\n", mesh.positions.len());
     if normals {
         header += "property float nx\nproperty float ny\nproperty float nz\n";
     }

@@ -57,7 +57,8 @@ pub(super) fn read(bytes: &[u8]) -> Result<Mesh, String> {
     for (no, line) in text.lines().enumerate() {
         let mut w = line.split_whitespace();
         if w.next() == Some("vertex") {
-            let v: Vec<f32> = w.map(str::parse).collect::<Result<_, _>>().map_err(|_| format!("line {}: bad vertex", no + 1))?;
+            let v: Vec<f32> =
+                w.map(str::parse).collect::<Result<_, _>>().map_err(|_| format!("line {}: bad vertex", no + 1))?;
             if v.len() != 3 {
                 return Err(format!("line {}: a vertex needs three numbers", no + 1));
             }

@@ -93,9 +93,15 @@ fn every_tetrahedron_case_is_oriented_outward() {
 
 #[test]
 fn decompositions_tile_the_cube() {
-    for (config, (cube, tets, edges)) in CUBES.iter().zip([(6, 19), (5, 18), (5, 18)]).map(|(c, (t, e))| (c, t, e)).enumerate() {
+    for (config, (cube, tets, edges)) in
+        CUBES.iter().zip([(6, 19), (5, 18), (5, 18)]).map(|(c, (t, e))| (c, t, e)).enumerate()
+    {
         assert_eq!(cube.tetrahedra.len(), tets, "config {config}");
-        assert_eq!(cube.edges.len(), edges, "config {config}: 12 lattice edges, 6 face diagonals (and one body diagonal)");
+        assert_eq!(
+            cube.edges.len(),
+            edges,
+            "config {config}: 12 lattice edges, 6 face diagonals (and one body diagonal)"
+        );
         let mut volume = 0.0;
         for t in &cube.tetrahedra {
             let [a, b, c, d] = t.map(corner);
@@ -145,7 +151,9 @@ fn neighbouring_cubes_share_face_diagonals() {
         }
     }
     // the two parities really are different splits: their central tetrahedra share no corner
-    let central = |c: &Cube| c.tetrahedra.iter().find(|t| t.iter().all(|&x| x.count_ones() % 2 == t[0].count_ones() % 2)).copied();
+    let central = |c: &Cube| {
+        c.tetrahedra.iter().find(|t| t.iter().all(|&x| x.count_ones() % 2 == t[0].count_ones() % 2)).copied()
+    };
     let (even, odd) = (central(&CUBES[1]).unwrap(), central(&CUBES[2]).unwrap());
     assert!(even.iter().all(|c| !odd.contains(c)), "{even:?} vs {odd:?}");
 }
@@ -278,7 +286,8 @@ fn one_vertex_per_crossed_edge_against_brute_force() {
             }
             assert_eq!(m.vertex_count(), edges.len(), "{d:?} trial {trial}");
             assert_eq!(m.triangle_count(), triangles, "{d:?} trial {trial}");
-            let mut expected: Vec<[u32; 3]> = edges.values().map(|p| p.as_vec3().to_array().map(f32::to_bits)).collect();
+            let mut expected: Vec<[u32; 3]> =
+                edges.values().map(|p| p.as_vec3().to_array().map(f32::to_bits)).collect();
             let mut got: Vec<[u32; 3]> = m.positions.iter().map(|p| p.to_array().map(f32::to_bits)).collect();
             expected.sort_unstable();
             got.sort_unstable();

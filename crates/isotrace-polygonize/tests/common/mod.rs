@@ -91,7 +91,12 @@ pub fn assert_same_mesh(a: &Mesh, b: &Mesh, what: &str) {
 /// The connected components of the lattice points of `grid` on one side of the surface, as
 /// marching cubes classifies them (inside: f32 φ ≤ 0), under 6-connectivity (neighbours across a
 /// lattice edge) or 26-connectivity (the whole 3 × 3 × 3 neighbourhood).
-pub fn lattice_components(field: &Field, grid: &isotrace_polygonize::GridSpec, inside: bool, connectivity: u32) -> usize {
+pub fn lattice_components(
+    field: &Field,
+    grid: &isotrace_polygonize::GridSpec,
+    inside: bool,
+    connectivity: u32,
+) -> usize {
     assert!(connectivity == 6 || connectivity == 26);
     let n = grid.samples();
     let index = |i: usize, j: usize, k: usize| i + n[0] * (j + n[1] * k);
@@ -273,9 +278,13 @@ impl PrimitiveSpec {
         let a = Point3::from_array(self.a);
         match self.offset {
             None => isotrace_field::Primitive::ball(a, self.radius, self.strength, self.kernel()),
-            Some(d) => {
-                isotrace_field::Primitive::segment(a, a + Point3::from_array(d), self.radius, self.strength, self.kernel())
-            }
+            Some(d) => isotrace_field::Primitive::segment(
+                a,
+                a + Point3::from_array(d),
+                self.radius,
+                self.strength,
+                self.kernel(),
+            ),
         }
     }
 }
@@ -299,13 +308,15 @@ pub fn primitive_specs(
         0usize..5,
         2.0..12.0f64,
     )
-        .prop_map(|(a, offset, radius, strength, is_negative, negative_strength, kernel, blobbiness)| PrimitiveSpec {
-            a,
-            offset,
-            radius,
-            strength: if is_negative { negative_strength } else { strength },
-            kernel,
-            blobbiness,
+        .prop_map(|(a, offset, radius, strength, is_negative, negative_strength, kernel, blobbiness)| {
+            PrimitiveSpec {
+                a,
+                offset,
+                radius,
+                strength: if is_negative { negative_strength } else { strength },
+                kernel,
+                blobbiness,
+            }
         });
     prop::collection::vec(one, count)
 }

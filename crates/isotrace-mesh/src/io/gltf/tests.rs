@@ -71,12 +71,18 @@ fn the_file_follows_the_glb_layout() {
         }
         let accessor = |i: &Value| &doc["accessors"][i.as_u64().unwrap() as usize];
         let pos = accessor(&prim["attributes"]["POSITION"]);
-        assert_eq!((pos["count"].as_u64(), pos["componentType"].as_u64(), pos["type"].as_str()), (Some(8), Some(FLOAT), Some("VEC3")));
+        assert_eq!(
+            (pos["count"].as_u64(), pos["componentType"].as_u64(), pos["type"].as_str()),
+            (Some(8), Some(FLOAT), Some("VEC3"))
+        );
         assert_eq!(pos["min"], json!([0.0, 0.0, 0.0]));
         assert_eq!(pos["max"], json!([1.0, 1.0, 1.0]));
         assert_eq!(views[pos["bufferView"].as_u64().unwrap() as usize]["target"], ARRAY_BUFFER);
         let idx = accessor(&prim["indices"]);
-        assert_eq!((idx["count"].as_u64(), idx["componentType"].as_u64(), idx["type"].as_str()), (Some(36), Some(UNSIGNED_INT), Some("SCALAR")));
+        assert_eq!(
+            (idx["count"].as_u64(), idx["componentType"].as_u64(), idx["type"].as_str()),
+            (Some(36), Some(UNSIGNED_INT), Some("SCALAR"))
+        );
         let index_view = &views[idx["bufferView"].as_u64().unwrap() as usize];
         assert_eq!(index_view["target"], ELEMENT_ARRAY_BUFFER);
         assert_eq!(index_view["byteLength"], 36 * 4);
