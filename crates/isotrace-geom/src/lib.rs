@@ -8,7 +8,9 @@
 //! - bounding volumes [`BoundingSphere`] (Welzl and Ritter fits) and [`BoundingCylinder`] (principal
 //!   axis fit), each with fits to points and triangles, union and a ray interval test;
 //! - overlap tests between any two of box, sphere and cylinder ([`BoundingVolume`], GJK);
-//! - [`Frustum`] culling of boxes and spheres.
+//! - [`Frustum`] culling of boxes and spheres;
+//! - [`cpu::Avx2`], the token that the eight-lane (AVX2) paths of every crate take, made only after
+//!   the CPU was asked, once.
 //!
 //! Fields are evaluated in `f64` (so that value bounds and gradients can be tested tightly);
 //! meshes store `f32` positions. The aliases below say which is which.
@@ -22,6 +24,7 @@
 
 mod aabb;
 mod compact_aabb;
+pub mod cpu;
 mod cylinder;
 mod eigen;
 mod frustum;
