@@ -34,6 +34,7 @@ pub use validate::ValidationError;
 #[cfg(target_arch = "x86_64")]
 pub(crate) use wide::lane_mask;
 pub use wide::{EMPTY_LANE, LEAF_BIT, PAD, WIDTH, WideBvh, WideNode, WideValidationError};
+pub(crate) use wide::{LaneTest, ScalarLanes};
 
 /// A built BVH: the node array (root at 0) and the primitive index array its leaves point into.
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -26,6 +26,7 @@
 use super::wide::{DOWN, EMPTY_LANE, LEAF_BIT, UP, WIDTH, WideBvh, enter, lane_mask, widen_and_enter};
 use crate::Ray;
 use crate::slab::InlineStack;
+use isotrace_geom::cpu::Avx2;
 use std::arch::x86_64::*;
 
 /// The squared cosine of the widest angle a packet's directions may make with its first ray's: 4°.
@@ -90,11 +91,9 @@ impl Packet {
     /// within `spread` of its origin (or no ray is valid). A packet of rays that part ways costs more
     /// than its rays one by one (a box test per child for eight lanes of which few still care).
     ///
-    /// # Safety
-    /// The CPU must support AVX2.
     #[target_feature(enable = "avx2")]
     #[inline]
-    pub(crate) unsafe fn new(rays: &Rays8, spread: f32) -> Option<Self> {
+    pub(crate) fn new(_avx2: Avx2, rays: &Rays8, spread: f32) -> Option<Self> {
         let Rays8 { origin, direction, tmin, tmax } = *rays;
         // SAFETY (all loads and stores): 8 f32 arrays, unaligned access.
         unsafe {
@@ -181,11 +180,10 @@ impl WideBvh {
     /// it finds and returns the lanes it found a hit for. Returns the lanes that hit; `tmax` holds
     /// their distances. `tmax` comes in as the rays' range ends.
     ///
-    /// # Safety
-    /// The CPU must support AVX2.
     #[target_feature(enable = "avx2")]
-    pub(crate) unsafe fn traverse_packet<L: FnMut(u32, u32, u32, &mut [f32; WIDTH]) -> u32>(
+    pub(crate) fn traverse_packet<L: FnMut(u32, u32, u32, &mut [f32; WIDTH]) -> u32>(
         &self,
+        avx2: Avx2,
         packet: &Packet,
         any: bool,
         tmax: &mut [f32; WIDTH],
@@ -219,7 +217,7 @@ impl WideBvh {
                 } else {
                     let node = &self.nodes[child as usize];
                     // SAFETY: AVX2 is enabled for this function.
-                    let (masks, near, nearest) = unsafe { packet_node_test(packet, node, lanes, tmax) };
+                    let (masks, near, nearest) = packet_node_test(avx2, packet, node, lanes, tmax);
                     // children entered, ordered by their nearest lane's entry (far first)
                     let mut order = [(0f32, 0usize); WIDTH];
                     let mut n = 0;
@@ -257,11 +255,10 @@ impl WideBvh {
 /// For every child of `node`: the lanes of `lanes` whose rays enter it within `[tmin, tmax]`, their
 /// entry distances (each bit for bit the single-ray lane test's) and the nearest of them.
 ///
-/// # Safety
-/// The CPU must support AVX2.
 #[target_feature(enable = "avx2")]
 #[inline]
-unsafe fn packet_node_test(
+fn packet_node_test(
+    avx2: Avx2,
     packet: &Packet,
     node: &super::WideNode,
     lanes: u32,
@@ -280,7 +277,7 @@ unsafe fn packet_node_test(
     let mut nearest = [f32::INFINITY; WIDTH];
     // the lanes asked for, as a vector mask
     // SAFETY: AVX2 is enabled for this function.
-    let lane_mask = _mm256_castsi256_ps(unsafe { lane_mask(lanes) });
+    let lane_mask = _mm256_castsi256_ps(lane_mask(avx2, lanes));
     for c in 0..WIDTH {
         if node.child[c] == EMPTY_LANE {
             continue;
@@ -299,7 +296,7 @@ unsafe fn packet_node_test(
         }
         // SAFETY: AVX2 is enabled for this function.
         let (lo, entered) =
-            unsafe { if packet.nonnegative { (lo, enter(lo, hi)) } else { widen_and_enter(lo, hi, tmin, tmax_v) } };
+            if packet.nonnegative { (lo, enter(avx2, lo, hi)) } else { widen_and_enter(avx2, lo, hi, tmin, tmax_v) };
         let inside = _mm256_and_ps(entered, lane_mask);
         masks[c] = _mm256_movemask_ps(inside) as u32;
         if masks[c] != 0 {
@@ -333,10 +330,8 @@ pub(crate) struct ShearedPacket {
 impl ShearedPacket {
     /// The sheared form of the valid lanes `valid` of `rays`, or `None` when their permutations differ.
     ///
-    /// # Safety
-    /// The CPU must support AVX2.
     #[target_feature(enable = "avx2")]
-    pub(crate) unsafe fn new(rays: &Rays8, valid: u32) -> Option<Self> {
+    pub(crate) fn new(_avx2: Avx2, rays: &Rays8, valid: u32) -> Option<Self> {
         // SAFETY (all loads): 8 f32 arrays, unaligned.
         unsafe {
             let d = [0, 1, 2].map(|a| _mm256_loadu_ps(rays.direction[a].as_ptr()));
@@ -381,11 +376,9 @@ impl ShearedPacket {
     /// The triangle `(a, b, c)` against every lane: the lanes it hits within `[tmin, tmax]` and
     /// their `t`, `u`, `v` (meaningful in hit lanes only).
     ///
-    /// # Safety
-    /// The CPU must support AVX2.
     #[target_feature(enable = "avx2")]
     #[inline]
-    pub(crate) unsafe fn intersect(
+    pub(crate) fn intersect(
         &self,
         a: [f32; 3],
         b: [f32; 3],
@@ -489,50 +482,52 @@ mod tests {
 
     #[test]
     fn packets_form_only_from_one_octant_and_ignore_invalid_lanes() {
-        if !std::arch::is_x86_feature_detected!("avx2") {
+        let Some(avx2) = Avx2::get() else {
+            eprintln!("skipped: this CPU has no AVX2, so there are no packets to test");
             return;
-        }
+        };
         let o = Vec3::new(0.5, -1.0, 2.0);
         let mut rays: Vec<Ray> = (0..8).map(|k| Ray::new(o, Vec3::new(0.01 * k as f32 + 0.05, 0.2, -1.0))).collect();
-        // SAFETY: AVX2 detected above (for every unsafe call below).
-        let packet = unsafe { Packet::new(&rays8(&rays), 1.0) }.unwrap();
+        // SAFETY: the token proves AVX2 (for every unsafe call below).
+        let packet = unsafe { Packet::new(avx2, &rays8(&rays), 1.0) }.unwrap();
         assert_eq!(packet.valid, 0xff);
-        assert!(unsafe { ShearedPacket::new(&rays8(&rays), packet.valid) }.is_some());
+        assert!(unsafe { ShearedPacket::new(avx2, &rays8(&rays), packet.valid) }.is_some());
         // an invalid lane leaves the packet, whatever its direction
         rays[3] = Ray::new(Vec3::splat(f32::NAN), -Vec3::ONE);
         rays[5] = Ray::new(o, Vec3::ZERO);
-        let packet = unsafe { Packet::new(&rays8(&rays), 1.0) }.unwrap();
+        let packet = unsafe { Packet::new(avx2, &rays8(&rays), 1.0) }.unwrap();
         assert_eq!(packet.valid, 0xff & !(1 << 3) & !(1 << 5));
         // another octant (and -0.0 counts as negative, as the lane test reads it)
         rays[6] = Ray::new(o, Vec3::new(-0.01, 0.2, -1.0));
-        assert!(unsafe { Packet::new(&rays8(&rays), 1.0) }.is_none());
+        assert!(unsafe { Packet::new(avx2, &rays8(&rays), 1.0) }.is_none());
         rays[6] = Ray::new(o, Vec3::new(-0.0, 0.2, -1.0));
-        assert!(unsafe { Packet::new(&rays8(&rays), 1.0) }.is_none());
+        assert!(unsafe { Packet::new(avx2, &rays8(&rays), 1.0) }.is_none());
         // one octant but another dominant axis: a packet (given a cone wide enough), not a sheared one
         let axes: Vec<Ray> = (0..8)
             .map(|k| Ray::new(o, Vec3::new(1.0 + 0.001 * k as f32, 0.2, if k % 2 == 0 { -1.01 } else { -0.99 })))
             .collect();
-        let packet = unsafe { Packet::new(&rays8(&axes), 1.0) }.unwrap();
-        assert!(unsafe { ShearedPacket::new(&rays8(&axes), packet.valid) }.is_none());
+        let packet = unsafe { Packet::new(avx2, &rays8(&axes), 1.0) }.unwrap();
+        assert!(unsafe { ShearedPacket::new(avx2, &rays8(&axes), packet.valid) }.is_none());
         // rays that part ways are no packet: directions beyond the cone, origins beyond the spread
         let fan: Vec<Ray> = (0..8).map(|k| Ray::new(o, Vec3::new(0.005 * k as f32 + 0.05, 0.2, -1.0))).collect();
-        assert!(unsafe { Packet::new(&rays8(&fan), 1.0) }.is_some());
+        assert!(unsafe { Packet::new(avx2, &rays8(&fan), 1.0) }.is_some());
         let wide: Vec<Ray> = (0..8).map(|k| Ray::new(o, Vec3::new(0.2 * k as f32 + 0.05, 0.2, -1.0))).collect();
-        assert!(unsafe { Packet::new(&rays8(&wide), 1.0) }.is_none());
+        assert!(unsafe { Packet::new(avx2, &rays8(&wide), 1.0) }.is_none());
         let spread: Vec<Ray> =
             (0..8).map(|k| Ray::new(o + Vec3::X * 0.2 * k as f32, Vec3::new(0.05, 0.2, -1.0))).collect();
-        assert!(unsafe { Packet::new(&rays8(&spread), 2.0) }.is_some());
-        assert!(unsafe { Packet::new(&rays8(&spread), 1.0) }.is_none());
+        assert!(unsafe { Packet::new(avx2, &rays8(&spread), 2.0) }.is_some());
+        assert!(unsafe { Packet::new(avx2, &rays8(&spread), 1.0) }.is_none());
         // nothing valid: no packet
         let none = [Ray::new(o, Vec3::ZERO); 8];
-        assert!(unsafe { Packet::new(&rays8(&none), 1.0) }.is_none());
+        assert!(unsafe { Packet::new(avx2, &rays8(&none), 1.0) }.is_none());
     }
 
     #[test]
     fn every_lane_of_the_packet_triangle_test_is_the_scalar_test_bit_for_bit() {
-        if !std::arch::is_x86_feature_detected!("avx2") {
+        let Some(avx2) = Avx2::get() else {
+            eprintln!("skipped: this CPU has no AVX2, so there are no packets to test");
             return;
-        }
+        };
         let mut s = Rng(5);
         // a coarse lattice often (rays through vertices and along edges), random otherwise
         let coordinate =
@@ -568,8 +563,8 @@ mod tests {
                 .collect();
             let soa = rays8(&rays);
             // (every lane valid; the rays aim at different points, so no coherence test here)
-            // SAFETY: AVX2 detected above.
-            let sheared = unsafe { ShearedPacket::new(&soa, 0xff) }.expect("one octant and axis");
+            // SAFETY: the token proves AVX2 (for every unsafe call below).
+            let sheared = unsafe { ShearedPacket::new(avx2, &soa, 0xff) }.expect("one octant and axis");
             let tmax = unsafe { _mm256_loadu_ps(soa.tmax.as_ptr()) };
             let (mask, t, u, v) = unsafe { sheared.intersect(a.to_array(), b.to_array(), c.to_array(), tmax) };
             let store = |x: __m256| {
