@@ -1,5 +1,5 @@
 """Field evaluation, isotrace against numpy in the same run: the soft-object `blob_set(N)` workloads
-of BENCHMARKS.md (centers uniform in [-0.6, 0.6]^3 from numpy's default_rng(7), R = 0.45 (32/N)^(1/3),
+of bench/README.md (centers uniform in [-0.6, 0.6]^3 from numpy's default_rng(7), R = 0.45 (32/N)^(1/3),
 threshold 0.5), evaluated at 2^20 points uniform in [-1, 1]^3.
 
 Run with the package installed (bash scripts/test.sh installs it into .venv):

@@ -1,5 +1,6 @@
-"""isotrace's benchmark harness: every standard workload of BENCHMARKS.md, isotrace and the anchors
-in the same run, as a table of seconds and ratios (these machines are noisy: compare ratios).
+"""isotrace's benchmark harness: every standard workload (bench/README.md describes them and their
+goals), isotrace and the anchors in the same run, as a table of seconds and ratios (these machines
+are noisy: compare ratios).
 
     .venv/bin/python bench/run.py                 # every workload
     .venv/bin/python bench/run.py volume512 animate
@@ -198,7 +199,7 @@ def rays_table(w, v, f, structures=None):
 
 
 def rays(name):
-    """rays:<mesh>: rays_table on a mesh of ../shared/data."""
+    """rays:<mesh>: rays_table on the mesh <mesh>.obj of the data folder SHARED_DATA (not in the repository)."""
     path = os.path.join(SHARED_DATA, f"{name}.obj")
     if not os.path.exists(path):
         print(f"  rays:{name}: {path} is not there (the team's shared data sits beside the clone); skipped")
@@ -222,8 +223,9 @@ def rays_blobs(n):
 def cornell(res=256, spp=64):
     """cornell256@64: isotrace.render("cornell") (Mitsuba 3's cornell_box(), box filter, max depth 8)
     and Mitsuba 3 scalar_rgb on the same scene when installed: seconds, samples/s and the RMSE
-    against the 8192-sample reference of ../shared/data; then the tera-ray projection (the seed's
-    2048² image of 317² samples a pixel, and 10¹² rays, at this run's rates)."""
+    against the 8192-sample reference in SHARED_DATA (Mitsuba's own render); then the tera-ray
+    projection (the original demo's 2048² image of 317² samples a pixel, and 10¹² rays, at this
+    run's rates)."""
     name = f"cornell{res}@{spp}"
     ref_path = os.path.join(SHARED_DATA, "cornell_ref_256_box_8192spp.npy")
     ref = np.load(ref_path) if res == 256 and os.path.exists(ref_path) else None

@@ -1,6 +1,6 @@
-"""The standard workloads of isotrace's benchmarks (BENCHMARKS.md), defined here once for the
-project's harness: same seeds, sizes and formulas as the team's reference definitions, so that
-isotrace and the anchors run exactly the same work. Plain numpy; nothing here imports isotrace.
+"""The standard workloads of isotrace's benchmarks (bench/README.md), defined here once for the
+project's harness: fixed seeds, sizes and formulas, so that isotrace and the anchors run exactly
+the same work. Plain numpy; nothing here imports isotrace.
 """
 
 import numpy as np
@@ -35,7 +35,7 @@ def metaball_volume(n, balls=32, seed=7):
 
 
 def two_metaballs(frame, frames=120):
-    """The lecture's animation: two Nishimura metaballs (a = 1, R = 3) orbiting; centers (2, 3)."""
+    """The Further Graphics course's animation: two Nishimura metaballs (a = 1, R = 3) orbiting; centers (2, 3)."""
     th = 2 * np.pi * frame / frames
     c = np.array([1.5 * np.cos(th), 0.75 * np.sin(th), 0.0], np.float32)
     return np.stack([c, -c])
