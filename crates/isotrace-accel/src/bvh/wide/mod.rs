@@ -129,10 +129,10 @@ pub struct WideBvh {
     /// Built with spatial splits: a primitive may appear in several leaves (never twice in one), and
     /// a leaf's box holds the part of each of its primitives that lies inside it, not necessarily the
     /// primitive's whole box. Ray queries are exact either way. Box queries
-    /// ([`Accelerator::for_each_overlapping`] and those built on it) then report, once each, the
+    /// ([`crate::Accelerator::for_each_overlapping`] and those built on it) then report, once each, the
     /// primitives whose box overlaps the query *and* one of whose parts' leaf boxes does: a primitive
     /// whose box meets the query only where none of its parts are may be left out (a
-    /// [`crate::MeshAccel`] answers box queries from a tree without splits). [`Accelerator::refit`]
+    /// [`crate::MeshAccel`] answers box queries from a tree without splits). [`crate::Accelerator::refit`]
     /// bounds whole primitives again, so that box queries are complete after it.
     pub split: bool,
 }
