@@ -8,7 +8,7 @@
 //! read from that file instead (n³ little-endian float32 in C order, as numpy's
 //! `metaball_volume(n).tofile(path)` of bench/workloads.py writes it).
 
-use isotrace_polygonize::{VolumeOptions, marching_cubes_volume_ext};
+use isotrace_polygonize::{VolumeOptions, marching_cubes_volume};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -67,12 +67,12 @@ fn main() {
             }
         }
     });
-    let options = VolumeOptions { level: Some(0.5), ..VolumeOptions::skimage() };
+    let options = VolumeOptions::skimage().with_level(0.5);
     let (mut best, mut best_cpu) = (f64::INFINITY, f64::INFINITY);
     let mut size = (0, 0);
     for _ in 0..runs {
         let (t, cpu) = (Instant::now(), process_cpu_seconds());
-        let out = marching_cubes_volume_ext(&volume, [n; 3], &options).expect("a valid volume");
+        let out = marching_cubes_volume(&volume, [n; 3], &options).expect("a valid volume");
         best = best.min(t.elapsed().as_secs_f64());
         if let (Some(a), Some(b)) = (cpu, process_cpu_seconds()) {
             best_cpu = best_cpu.min(b - a);

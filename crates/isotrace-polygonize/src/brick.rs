@@ -21,8 +21,9 @@
 //! a face shared by two bricks are sampled by both (the same value: the evaluation is
 //! deterministic), which costs a few percent of the samples.
 
+use crate::cell::{cell_case, place_interior};
+use crate::field_vertex::{field_vertex, to_f32};
 use crate::lattice_map::point_key;
-use crate::marching_cubes::{cell_case, field_vertex, place_interior, to_f32};
 use crate::octree::{List, Walk};
 use crate::table::{CORNERS, EDGES};
 use crate::{PolygonizeError, Refinement};

@@ -52,8 +52,9 @@
 //! # Ok::<(), isotrace_polygonize::PolygonizeError>(())
 //! ```
 
+use crate::field_vertex::to_f32;
 use crate::lattice_map::{LatticeMap, point_key};
-use crate::marching_cubes::{Progress, Reporter, to_f32};
+use crate::progress::{Progress, Reporter};
 use crate::sparse::{SparseMesher, check_grid};
 use crate::table::{CORNERS, face_corners};
 use crate::{GridSpec, MeshOptions, PolygonizeError};

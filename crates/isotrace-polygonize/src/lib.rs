@@ -31,29 +31,35 @@
 //! ```
 
 mod brick;
+mod buffers;
+mod cell;
 pub mod continuation;
 pub mod decider;
+mod edge_ids;
 mod error;
+mod field_vertex;
 mod grid;
 mod lattice_map;
 mod marching_cubes;
+mod normals;
 pub mod octree;
+mod progress;
 mod refine;
 mod sparse;
 pub mod table;
 mod tetrahedra;
 mod triangulate;
 mod volume;
-mod volume_core;
 
 pub use continuation::{Continuation, ContinuationStats, continuation, seed_points};
 pub use decider::{CellTriangulation, cell_triangles};
 pub use error::{PolygonizeError, human_bytes};
 pub use grid::{GridSpec, estimate_memory};
-pub use marching_cubes::{Progress, marching_cubes, marching_cubes_volume, marching_cubes_volume_with};
+pub use marching_cubes::marching_cubes;
 pub use octree::{DEFAULT_BRICK_SIZE, DEFAULT_LEAF_SIZE, Octree, OctreeStats, octree};
+pub use progress::Progress;
 pub use tetrahedra::{Decomposition, estimate_tetrahedra_memory, marching_tetrahedra};
-pub use volume::{Facing, VolumeMesh, VolumeNormals, VolumeOptions, marching_cubes_volume_ext};
+pub use volume::{Facing, VolumeMesh, VolumeNormals, VolumeOptions, marching_cubes_volume};
 
 use isotrace_field::Field;
 use isotrace_mesh::Mesh;

@@ -56,8 +56,10 @@
 //! ```
 
 use crate::brick::{BrickOut, Ctx, FOREIGN, Scratch, mesh_brick};
+use crate::field_vertex::{field_vertex, to_f32};
 use crate::lattice_map::{LatticeMap, point_key};
-use crate::marching_cubes::{Progress, Reporter, field_vertex, fix_normals, to_f32};
+use crate::normals::fix_normals;
+use crate::progress::{Progress, Reporter};
 use crate::sparse::check_grid;
 use crate::{GridSpec, MeshOptions, PolygonizeError};
 use glam::{DVec3, Vec3};

@@ -18,8 +18,10 @@
 //! vertices and the order of triangles differ): every property of the dense mesh (closed where the
 //! cells cover the surface, manifold, outward) carries over. A corner is inside when its f32 φ ≤ 0.
 
+use crate::cell::{cell_case, place_interior};
+use crate::field_vertex::{field_vertex, to_f32};
 use crate::lattice_map::{MAX_COORD, PointIndex};
-use crate::marching_cubes::{cell_case, field_vertex, fix_normals, place_interior, to_f32};
+use crate::normals::fix_normals;
 use crate::table::{CORNERS, EDGES, InteriorVertex};
 use crate::{GridSpec, PolygonizeError, Refinement};
 use glam::{DVec3, Vec3};

@@ -44,8 +44,11 @@
 //! # Ok::<(), isotrace_polygonize::PolygonizeError>(())
 //! ```
 
+use crate::buffers::{split_lengths, try_zeroed};
 use crate::grid::{SAMPLE_BYTES, TRIANGLE_BYTES, VERTEX_BYTES, mesh_allowance};
-use crate::marching_cubes::{Progress, Reporter, Row, fix_normals, sample_field, split_lengths, try_zeroed};
+use crate::marching_cubes::{Row, sample_field};
+use crate::normals::fix_normals;
+use crate::progress::{Progress, Reporter};
 use crate::{GridSpec, MeshOptions, PolygonizeError};
 use glam::{DVec3, Vec3};
 use isotrace_field::Field;

@@ -2,7 +2,10 @@
 //! tunnels are everywhere), at random levels and spacings, mesh to closed, manifold, outward
 //! surfaces, with exactly the triangles the cell API gives each cell.
 
-use isotrace_polygonize::{cell_triangles, marching_cubes_volume};
+mod common;
+
+use common::volume_mesh;
+use isotrace_polygonize::cell_triangles;
 use proptest::prelude::*;
 
 proptest! {
@@ -25,7 +28,7 @@ proptest! {
                 }
             }
         }
-        let mesh = marching_cubes_volume(&v, [d; 3], level, [spacing.0, spacing.1, spacing.2], [0.0; 3]).unwrap();
+        let mesh = volume_mesh(&v, [d; 3], level, [spacing.0, spacing.1, spacing.2], [0.0; 3]).unwrap();
         let report = mesh.edge_report();
         prop_assert!(report.is_watertight(), "{:?}", report);
         prop_assert_eq!(report.inconsistent, 0);
@@ -104,7 +107,7 @@ proptest! {
                 }
             }
         }
-        let mesh = marching_cubes_volume(&v, dims, level, [1.0; 3], [0.0; 3]).unwrap();
+        let mesh = volume_mesh(&v, dims, level, [1.0; 3], [0.0; 3]).unwrap();
         let report = mesh.edge_report();
         prop_assert!(report.is_watertight(), "{:?}", report);
         prop_assert_eq!(report.inconsistent, 0);

@@ -1,10 +1,11 @@
 //! Bad input is refused with clear errors, never a panic.
 
+mod common;
+
+use common::volume_mesh;
 use isotrace_field::{Field, Shape};
 use isotrace_geom::{Aabb, Point3, Vector3};
-use isotrace_polygonize::{
-    GridSpec, MeshOptions, PolygonizeError, estimate_memory, marching_cubes, marching_cubes_volume,
-};
+use isotrace_polygonize::{GridSpec, MeshOptions, PolygonizeError, estimate_memory, marching_cubes};
 
 fn sphere() -> Field {
     Field::shape(Shape::Sphere { radius: 1.0 })
@@ -79,24 +80,24 @@ fn bad_grids_are_refused() {
 #[test]
 fn bad_volumes_are_refused() {
     let ok = vec![0.0f32; 27];
-    let e = marching_cubes_volume(&ok, [3, 3, 2], 0.5, [1.0; 3], [0.0; 3]).unwrap_err();
+    let e = volume_mesh(&ok, [3, 3, 2], 0.5, [1.0; 3], [0.0; 3]).unwrap_err();
     assert!(matches!(e, PolygonizeError::BadDims { dims: [3, 3, 2], len: 27, .. }), "{e}");
     assert!(e.to_string().contains("product"), "{e}");
-    let e = marching_cubes_volume(&ok[..9], [1, 3, 3], 0.5, [1.0; 3], [0.0; 3]).unwrap_err();
+    let e = volume_mesh(&ok[..9], [1, 3, 3], 0.5, [1.0; 3], [0.0; 3]).unwrap_err();
     assert!(e.to_string().contains("at least 2"), "{e}");
-    let e = marching_cubes_volume(&ok, [usize::MAX, 3, 3], 0.5, [1.0; 3], [0.0; 3]).unwrap_err();
+    let e = volume_mesh(&ok, [usize::MAX, 3, 3], 0.5, [1.0; 3], [0.0; 3]).unwrap_err();
     assert!(matches!(e, PolygonizeError::BadDims { .. }));
-    let e = marching_cubes_volume(&ok, [3, 3, 3], f32::NAN, [1.0; 3], [0.0; 3]).unwrap_err();
+    let e = volume_mesh(&ok, [3, 3, 3], f32::NAN, [1.0; 3], [0.0; 3]).unwrap_err();
     assert!(e.to_string().contains("level"), "{e}");
-    let e = marching_cubes_volume(&ok, [3, 3, 3], 0.5, [1.0, 0.0, 1.0], [0.0; 3]).unwrap_err();
+    let e = volume_mesh(&ok, [3, 3, 3], 0.5, [1.0, 0.0, 1.0], [0.0; 3]).unwrap_err();
     assert!(e.to_string().contains("spacing"), "{e}");
-    let e = marching_cubes_volume(&ok, [3, 3, 3], 0.5, [1.0; 3], [0.0, f32::INFINITY, 0.0]).unwrap_err();
+    let e = volume_mesh(&ok, [3, 3, 3], 0.5, [1.0; 3], [0.0, f32::INFINITY, 0.0]).unwrap_err();
     assert!(e.to_string().contains("origin"), "{e}");
     // the first NaN in C order, by its [i, j, k] index
     let mut v = vec![0.0f32; 2 * 3 * 4];
     let at = |i: usize, j: usize, k: usize| (i * 3 + j) * 4 + k;
     v[at(1, 2, 1)] = f32::NAN;
     v[at(1, 2, 3)] = f32::NAN;
-    let e = marching_cubes_volume(&v, [2, 3, 4], 0.5, [0.5, 1.0, 2.0], [1.0, 0.0, 0.0]).unwrap_err();
+    let e = volume_mesh(&v, [2, 3, 4], 0.5, [0.5, 1.0, 2.0], [1.0, 0.0, 0.0]).unwrap_err();
     assert_eq!(e, PolygonizeError::NonFinite { what: "the volume", index: [1, 2, 1], position: [1.5, 2.0, 2.0] });
 }

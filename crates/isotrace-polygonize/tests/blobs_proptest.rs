@@ -21,11 +21,12 @@ mod common;
 
 use common::{ExpectedComponents, PrimitiveSpec, boundary_is_outside, primitive_specs};
 use isotrace_field::{Blobby, Field};
-use isotrace_geom::{Point3, Vec3f, Vector3};
+use isotrace_geom::{Point3, Vector3};
+use isotrace_mesh::check_closed;
 use isotrace_polygonize::{GridSpec, MeshOptions, Method, polygonize, seed_points};
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
-use proptest::test_runner::TestRunner;
+use proptest::test_runner::{TestCaseError, TestRunner};
 
 /// A random scene: primitives, the threshold, the resolution, and a partner for the first
 /// positive ball at `gap` (relative) beyond touching, in direction `direction`.
@@ -84,58 +85,139 @@ impl Scene {
     }
 }
 
+/// Checks every method on one scene (the property below, and the fixed cases after it).
+fn check_scene(scene: &Scene) -> Result<(), TestCaseError> {
+    let blobs = scene.field();
+    let Some(grid) = scene.grid(&blobs) else { return Ok(()) };
+    let field = Field::from(blobs);
+    prop_assert!(boundary_is_outside(&field, &grid));
+    let expected = ExpectedComponents::of(&field, &grid);
+    // continuation meshes the surfaces its seeds reach (its module page): all of them when
+    // every inside component holds a seed's lattice point and the outside is one piece; else
+    // some whole components of the dense mesh
+    let seeded = common::seeds_reach_every_surface(&field, &grid, &seed_points(&field));
+    let dense = polygonize(&field, &grid, Method::MarchingCubes, &MeshOptions::default(), None).unwrap();
+    for &method in Method::ALL {
+        let mesh = polygonize(&field, &grid, method, &MeshOptions::default(), None).unwrap();
+        // skipping space by the field's bounds must not change a thing
+        let unskipped =
+            polygonize(&field, &grid, method, &MeshOptions::default().with_skip_by_bounds(false), None).unwrap();
+        prop_assert!(mesh == unskipped, "{:?}: skipping by bounds changed the mesh", method);
+        if let Err(problem) = check_closed(&mesh) {
+            return Err(TestCaseError::fail(format!("{method:?}: {problem}")));
+        }
+        prop_assert_eq!(mesh.euler_characteristic() % 2, 0);
+        let components = mesh.connected_components();
+        if method == Method::Continuation && !seeded {
+            let (all, some) = (common::canonical_triangles(&dense), common::canonical_triangles(&mesh));
+            prop_assert!(
+                some.iter().all(|t| all.binary_search(t).is_ok()),
+                "continuation: triangles the dense mesh lacks"
+            );
+            prop_assert!(components <= dense.connected_components(), "continuation: {} components", components);
+        } else {
+            prop_assert!(
+                expected.admits(components),
+                "{:?}: {} components, expected {:?}",
+                method,
+                components,
+                expected
+            );
+        }
+        if !mesh.is_empty() {
+            prop_assert!(mesh.volume() > 0.0, "{:?}: volume {}", method, mesh.volume());
+            // only where the grid resolves the surface can a triangle follow the gradient (see
+            // `resolved_orientation_agreement`): components thinner than two cells, such as a
+            // segment whose strength barely exceeds the threshold, are checked by the closedness
+            // and volume above
+            let (agree, min_cos) =
+                common::resolved_orientation_agreement(&mesh, &field, grid.cell_size().max_element());
+            prop_assert!(agree > 0.95, "{:?}: {} of the resolved area agrees with the gradient", method, agree);
+            prop_assert!(min_cos > 0.0, "{:?}: a vertex normal points inward ({})", method, min_cos);
+        }
+    }
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
 
     #[test]
     fn every_method_meshes_random_blobs_closed_outward_with_the_right_components(scene in scene()) {
+        check_scene(&scene)?;
+    }
+}
+
+/// One segment whose strength barely exceeds the threshold, on a diagonal: a closed tube about a
+/// fifth of a cell thick whose axis-aligned extent spans the grid. Its triangles cannot follow
+/// the gradient (about 0.8 of the area agrees, by method), which the check used to demand of any
+/// mesh wider than four cells, so about one run in eleven failed; it is now exempt by its
+/// thickness, and checked for being closed, manifold and of positive volume.
+#[test]
+fn a_thin_diagonal_sliver_is_checked_for_closedness_not_orientation() {
+    let sliver = |offset: [f64; 3], strength: f64, threshold: f64| Scene {
+        primitives: vec![PrimitiveSpec {
+            a: [0.0; 3],
+            offset: Some(offset),
+            radius: 0.4,
+            strength,
+            kernel: 0,
+            blobbiness: 2.0,
+        }],
+        threshold,
+        resolution: 24,
+        gap: -0.05,
+        direction: [0.0; 3],
+    };
+    // the case of the issue, and the one a random run shrank to
+    for scene in [
+        sliver([-0.8, -0.56, 0.32], 0.6330, 0.6275),
+        sliver([0.6633825872103257, -0.6616694783844738, -0.5640825909903311], 0.6968264616654475, 0.6870345338427211),
+    ] {
         let blobs = scene.field();
-        let Some(grid) = scene.grid(&blobs) else { return Ok(()) };
+        let grid = scene.grid(&blobs).unwrap();
         let field = Field::from(blobs);
-        prop_assert!(boundary_is_outside(&field, &grid));
-        let expected = ExpectedComponents::of(&field, &grid);
-        // continuation meshes the surfaces its seeds reach (its module page): all of them when
-        // every inside component holds a seed's lattice point and the outside is one piece; else
-        // some whole components of the dense mesh
-        let seeded = common::seeds_reach_every_surface(&field, &grid, &seed_points(&field));
-        let dense = polygonize(&field, &grid, Method::MarchingCubes, &MeshOptions::default(), None).unwrap();
-        for &method in Method::ALL {
-            let mesh = polygonize(&field, &grid, method, &MeshOptions::default(), None).unwrap();
-            // skipping space by the field's bounds must not change a thing
-            let unskipped =
-                polygonize(&field, &grid, method, &MeshOptions::default().with_skip_by_bounds(false), None).unwrap();
-            prop_assert!(mesh == unskipped, "{:?}: skipping by bounds changed the mesh", method);
-            let report = mesh.edge_report();
-            prop_assert!(report.is_watertight(), "{:?}: {:?}", method, report);
-            prop_assert!(mesh.is_manifold(), "{:?}", method);
-            prop_assert_eq!(mesh.euler_characteristic() % 2, 0);
-            let components = mesh.connected_components();
-            if method == Method::Continuation && !seeded {
-                let (all, some) = (common::canonical_triangles(&dense), common::canonical_triangles(&mesh));
-                prop_assert!(some.iter().all(|t| all.binary_search(t).is_ok()), "continuation: triangles the dense mesh lacks");
-                prop_assert!(components <= dense.connected_components(), "continuation: {} components", components);
-            } else {
-                prop_assert!(
-                    expected.admits(components),
-                    "{:?}: {} components, expected {:?}", method, components, expected
-                );
-            }
-            if !mesh.is_empty() {
-                prop_assert!(mesh.volume() > 0.0, "{:?}: volume {}", method, mesh.volume());
-                let (agree, min_cos) = common::orientation_agreement(&mesh, &field);
-                // a blob only a cell or two across (on a coarse grid, or a strength barely above
-                // the threshold) has triangles that only roughly follow the gradient (saved cases:
-                // 58% by area at resolution 8; 92% for a sliver of a segment at resolution 27,
-                // closed and of positive volume): the volume's sign above is the check there
-                let (lo, hi) = mesh.positions.iter().fold((Vec3f::INFINITY, Vec3f::NEG_INFINITY), |(a, b), &p| (a.min(p), b.max(p)));
-                let resolved = (hi - lo).min_element() as f64 >= 4.0 * grid.cell_size().max_element();
-                if scene.resolution >= 24 && resolved {
-                    prop_assert!(agree > 0.95, "{:?}: {} of the area agrees with the gradient", method, agree);
-                }
-                prop_assert!(min_cos > 0.0, "{:?}: a vertex normal points inward ({})", method, min_cos);
-            }
+        let mesh = polygonize(&field, &grid, Method::MarchingCubes, &MeshOptions::default(), None).unwrap();
+        // a real sliver: closed, and its triangles do not follow the gradient
+        assert!(!mesh.is_empty());
+        check_closed(&mesh).unwrap();
+        let (whole, _) = common::orientation_agreement(&mesh, &field);
+        assert!(whole < 0.95, "{whole}");
+        let thickness = 3.0 * mesh.volume() / mesh.area();
+        assert!(thickness < grid.cell_size().max_element(), "{thickness}");
+        check_scene(&scene).unwrap();
+    }
+}
+
+/// The orientation check is a real one: on most random scenes at resolution 24 and above, some
+/// component is resolved, and a mesh with its triangles reversed on it fails.
+#[test]
+fn the_resolved_orientation_check_sees_most_scenes() {
+    let mut runner = TestRunner::deterministic();
+    let strategy = scene();
+    let (mut meshed, mut checked) = (0, 0);
+    for _ in 0..64 {
+        let scene = strategy.new_tree(&mut runner).unwrap().current();
+        let blobs = scene.field();
+        let Some(grid) = scene.grid(&blobs) else { continue };
+        if scene.resolution < 24 {
+            continue;
+        }
+        let field = Field::from(blobs);
+        let mut mesh = polygonize(&field, &grid, Method::MarchingCubes, &MeshOptions::default(), None).unwrap();
+        if mesh.is_empty() {
+            continue;
+        }
+        meshed += 1;
+        let cell = grid.cell_size().max_element();
+        let resolved = mesh.components().iter().any(|c| 3.0 * c.volume.abs() >= 2.0 * cell * c.area);
+        if resolved {
+            checked += 1;
+            mesh.reverse_orientation();
+            assert!(common::resolved_orientation_agreement(&mesh, &field, cell).0 < 0.05);
         }
     }
+    assert!(meshed >= 10 && checked * 4 >= meshed * 3, "{checked} of {meshed} meshes have a resolved component");
 }
 
 /// The component check above is exact only for scenes of robust topology: make sure those are

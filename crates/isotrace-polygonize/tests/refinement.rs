@@ -8,9 +8,7 @@ use common::radial_error;
 use isotrace_field::{Blobby, Field, Kernel, Shape};
 use isotrace_geom::{Aabb, Point3};
 use isotrace_mesh::Mesh;
-use isotrace_polygonize::{
-    GridSpec, MeshOptions, PolygonizeError, Refinement, marching_cubes, marching_cubes_volume_with,
-};
+use isotrace_polygonize::{GridSpec, MeshOptions, PolygonizeError, Refinement, marching_cubes};
 
 /// The largest distance f32 rounding can add to a point whose coordinates are below `extent`
 /// in magnitude: half an f32 step on each axis.
@@ -92,22 +90,4 @@ fn bad_refinements_are_refused() {
     }
     assert_eq!(MeshOptions::default().refine, None);
     assert_eq!(MeshOptions::default().with_refinement(None).refine, None);
-}
-
-/// A volume has no field between its samples: refinement leaves its mesh as it is.
-#[test]
-fn volumes_ignore_refinement() {
-    let n = 12usize;
-    let v: Vec<f32> = (0..n * n * n)
-        .map(|p| {
-            let (i, j, k) = (p / (n * n), (p / n) % n, p % n);
-            let [x, y, z] = [i, j, k].map(|c| c as f32 / (n - 1) as f32 * 2.0 - 1.0);
-            1.0 - (x * x + y * y + z * z).sqrt()
-        })
-        .collect();
-    let spacing = [2.0 / (n - 1) as f32; 3];
-    let plain = marching_cubes_volume_with(&v, [n; 3], 0.3, spacing, [-1.0; 3], &MeshOptions::default()).unwrap();
-    let options = MeshOptions::default().with_refinement(Refinement::default());
-    let refined = marching_cubes_volume_with(&v, [n; 3], 0.3, spacing, [-1.0; 3], &options).unwrap();
-    assert_eq!(plain, refined);
 }

@@ -4,9 +4,8 @@
 
 mod common;
 
-use common::radial_error;
+use common::{radial_error, volume_mesh};
 use isotrace_geom::Point3;
-use isotrace_polygonize::marching_cubes_volume;
 use std::f64::consts::PI;
 
 /// A volume of `f(x, y, z)` sampled at origin + (i, j, k) · spacing, in C order.
@@ -28,7 +27,7 @@ fn sphere_density_volume() {
     // like numpy: r = sqrt(x² + y² + z²) on a grid; the object is 1 − r ≥ 0.2, the ball of radius 0.8
     let (dims, spacing, origin) = ([41, 41, 41], [0.05f32; 3], [-1.0f32; 3]);
     let v = volume(dims, spacing, origin, |x, y, z| 1.0 - (x * x + y * y + z * z).sqrt());
-    let m = marching_cubes_volume(&v, dims, 0.2, spacing, origin).unwrap();
+    let m = volume_mesh(&v, dims, 0.2, spacing, origin).unwrap();
     assert!(m.is_watertight() && m.is_manifold());
     assert_eq!(m.euler_characteristic(), 2);
     assert!(radial_error(&m, Point3::ZERO, 0.8) < 0.5 * 0.05);
@@ -44,7 +43,7 @@ fn distance_volume_faces_decreasing_values() {
     // a plain distance volume: "the object" (values ≥ level) is the outside, so the mesh faces the center
     let (dims, spacing, origin) = ([30, 30, 30], [0.07f32; 3], [-1.0f32; 3]);
     let v = volume(dims, spacing, origin, |x, y, z| (x * x + y * y + z * z).sqrt());
-    let m = marching_cubes_volume(&v, dims, 0.7, spacing, origin).unwrap();
+    let m = volume_mesh(&v, dims, 0.7, spacing, origin).unwrap();
     assert!(m.is_watertight());
     assert!(m.volume() < 0.0);
     for (p, n) in m.positions.iter().zip(&m.normals) {
@@ -63,7 +62,7 @@ fn anisotropic_ellipsoid_lands_where_it_should() {
         1.0 - q
     };
     let v = volume(dims, spacing, origin, f);
-    let m = marching_cubes_volume(&v, dims, 0.0, spacing, origin).unwrap();
+    let m = volume_mesh(&v, dims, 0.0, spacing, origin).unwrap();
     assert!(m.is_watertight() && m.is_manifold());
     let b = m.bounds();
     for d in 0..3 {
@@ -85,7 +84,7 @@ fn infinite_values_are_treated_as_very_large() {
     let center = (6 * 12 + 6) * 12 + 6;
     v[center] = f32::INFINITY;
     v[0] = f32::NEG_INFINITY;
-    let m = marching_cubes_volume(&v, dims, 0.0, spacing, origin).unwrap();
+    let m = volume_mesh(&v, dims, 0.0, spacing, origin).unwrap();
     assert!(m.is_watertight());
     assert!(m.positions.iter().all(|p| p.is_finite()));
     assert!(m.normals.iter().all(|n| n.is_finite() && (n.length() - 1.0).abs() < 1e-4));
@@ -98,7 +97,7 @@ fn flat_plateaus_get_unit_normals() {
     let v = volume(dims, [1.0; 3], [0.0; 3], |x, y, z| {
         if (2.0..=5.0).contains(&x) && (2.0..=5.0).contains(&y) && (2.0..=5.0).contains(&z) { 1.0 } else { 0.0 }
     });
-    let m = marching_cubes_volume(&v, dims, 0.5, [1.0; 3], [0.0; 3]).unwrap();
+    let m = volume_mesh(&v, dims, 0.5, [1.0; 3], [0.0; 3]).unwrap();
     assert!(m.is_watertight());
     // the level-½ surface of a 4 × 4 × 4 block of ones: a 4³ cube with chamfered edges and corners
     assert!((m.volume() - 176.0 / 3.0).abs() < 1e-4, "{}", m.volume());
@@ -111,7 +110,7 @@ fn flat_plateaus_get_unit_normals() {
 fn zero_gradients_fall_back_to_triangle_normals() {
     let dims = [7, 4, 5];
     let v = volume(dims, [1.0; 3], [0.0; 3], |x, _, _| (x as i64 % 2) as f64);
-    let m = marching_cubes_volume(&v, dims, 0.5, [1.0; 3], [0.0; 3]).unwrap();
+    let m = volume_mesh(&v, dims, 0.5, [1.0; 3], [0.0; 3]).unwrap();
     assert!(!m.is_empty());
     let mut by_faces = m.clone();
     by_faces.compute_normals();

@@ -2,7 +2,7 @@
 //! "lewiner"), meshing a numpy volume in Rust on all cores without the GIL.
 
 use glam::Vec3;
-use isotrace_polygonize::{Facing, PolygonizeError, VolumeOptions, marching_cubes_volume_ext};
+use isotrace_polygonize::{Facing, PolygonizeError, VolumeOptions, marching_cubes_volume};
 use numpy::ndarray::{Array1, Array2};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyMemoryError, PyRuntimeError, PyValueError};
@@ -146,15 +146,13 @@ pub fn marching_cubes<'py>(
         None => None,
     };
     debug_assert_eq!(values.len(), flat.len());
-    let options = VolumeOptions {
-        level,
-        step,
-        mask: mask_flat,
-        facing,
-        drop_degenerate: !allow_degenerate,
-        ..VolumeOptions::skimage()
-    };
-    let out = py.detach(|| marching_cubes_volume_ext(flat, dims, &options)).map_err(polygonize_error)?;
+    let options = VolumeOptions::skimage()
+        .with_level(level)
+        .with_step(step)
+        .with_mask(mask_flat)
+        .with_facing(facing)
+        .with_drop_degenerate(!allow_degenerate);
+    let out = py.detach(|| marching_cubes_volume(flat, dims, &options)).map_err(polygonize_error)?;
     if out.mesh.triangles.is_empty() {
         return Err(PyRuntimeError::new_err("No surface found at the given iso value."));
     }

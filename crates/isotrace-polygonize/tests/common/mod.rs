@@ -4,6 +4,25 @@
 use isotrace_field::Field;
 use isotrace_geom::{Point3, Vector3};
 use isotrace_mesh::Mesh;
+use isotrace_polygonize::{PolygonizeError, VolumeOptions, marching_cubes_volume};
+
+/// The mesh of a C-order volume at `level` with this crate's volume conventions (the object is
+/// `value ≥ level`, triangles and gradient normals facing decreasing values), a level outside the
+/// data's range allowed (it meshes to nothing).
+pub fn volume_mesh(
+    values: &[f32],
+    dims: [usize; 3],
+    level: f32,
+    spacing: [f32; 3],
+    origin: [f32; 3],
+) -> Result<Mesh, PolygonizeError> {
+    let options = VolumeOptions::default()
+        .with_level(level as f64)
+        .with_spacing(spacing)
+        .with_origin(origin)
+        .with_allow_level_outside_range(true);
+    marching_cubes_volume(values, dims, &options).map(|out| out.mesh)
+}
 
 /// Asserts the mesh is closed, consistently oriented, manifold and encloses positive volume.
 pub fn assert_closed_outward(mesh: &Mesh, what: &str) {
@@ -15,16 +34,40 @@ pub fn assert_closed_outward(mesh: &Mesh, what: &str) {
 }
 
 /// The fraction of the mesh's area whose triangle normal agrees with the field's gradient at
-/// the triangle's centroid, where the gradient is not zero (by area, so that slivers of coarse grids, which can lean either way,
-/// count for little), and the smallest cosine between vertex normals and the gradient at the vertex.
+/// the triangle's centroid, where the gradient is not zero (by area, so that slivers of coarse
+/// grids, which can lean either way, count for little), and the smallest cosine between vertex
+/// normals and the gradient at the vertex.
 pub fn orientation_agreement(mesh: &Mesh, field: &Field) -> (f64, f64) {
+    orientation_of(mesh, field, |_| true)
+}
+
+/// [`orientation_agreement`] over the connected components of the mesh that a grid of cell size
+/// `cell` resolves: those whose mean thickness 3 · |volume| / area is at least two cells (a ball
+/// of radius R has 3V/A = R, a tube of radius r has 1.5 r; 1 when no component qualifies).
+///
+/// Why: a triangle follows the surface only where the surface is flat at the scale of a cell.
+/// In a tube, sheet or blob thinner than a cell or two (a segment whose strength barely exceeds
+/// the threshold), the vertices sit on lattice edges up to a cell from the thin surface, a
+/// triangle can span the tube's axis, and its centroid can lie where the gradient points the other
+/// way, whatever the mesher does; such a component is checked by the closedness, orientation
+/// consistency and volume of the mesh instead. The axis-aligned extent of a component does not
+/// tell that (a thin diagonal tube spans the whole grid); its thickness does. A flipped triangle
+/// on a resolved component still disagrees with the gradient and shows.
+pub fn resolved_orientation_agreement(mesh: &Mesh, field: &Field, cell: f64) -> (f64, f64) {
+    let (labels, _) = mesh.component_labels();
+    let resolved: Vec<bool> = mesh.components().iter().map(|c| 3.0 * c.volume.abs() >= 2.0 * cell * c.area).collect();
+    orientation_of(mesh, field, |t| resolved[labels[mesh.triangles[t][0] as usize] as usize])
+}
+
+/// The area-weighted agreement over the triangles `keep` accepts, and the vertex normals' check.
+fn orientation_of(mesh: &Mesh, field: &Field, keep: impl Fn(usize) -> bool) -> (f64, f64) {
     let mut agree = 0.0;
     let mut total = 0.0;
     for t in 0..mesh.triangle_count() {
         let [a, b, c] = mesh.triangle_corners(t);
         let n = (b - a).cross(c - a);
         let area = n.length();
-        if area < 1e-12 {
+        if area < 1e-12 || !keep(t) {
             continue;
         }
         let g = field.gradient((a + b + c) / 3.0);
