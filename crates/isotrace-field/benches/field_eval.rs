@@ -2,7 +2,7 @@
 #![allow(missing_docs)]
 
 //! Field evaluation throughput: points per second for the `blob_set(32)` and `blob_set(1024)`
-//! soft-object workloads of BENCHMARKS.md (centers uniform in [-0.6, 0.6]³, R = 0.45 (32/N)^⅓,
+//! soft-object workloads of bench/workloads.py (centers uniform in [-0.6, 0.6]³, R = 0.45 (32/N)^⅓,
 //! τ = 0.5), at points uniform in [-1, 1]³, on one thread and on all threads.
 //!
 //! Run: `cargo bench -p isotrace-field --bench field_eval`. Criterion prints "thrpt" in elements/s:

@@ -1,5 +1,5 @@
 //! A uniform grid over the primitives' supports, so that a field evaluation visits only the
-//! primitives whose support may contain the point (the "spatial index over supports" of DESIGN.md).
+//! primitives whose support may contain the point.
 //!
 //! The grid is the acceleration crate's [`UniformGrid`] (Cleary and Wyvill 1988), built over the
 //! support boxes with cubes of half the median support radius and refined

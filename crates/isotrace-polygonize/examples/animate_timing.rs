@@ -1,4 +1,5 @@
-//! Times the `animate` workload of BENCHMARKS.md with the adaptive octree, on one thread.
+//! Times the `animate` workload (two metaballs meshed frame after frame, see bench/workloads.py)
+//! with the adaptive octree, on one thread.
 //!
 //! `cargo run --release -p isotrace-polygonize --example animate_timing -- [rounds] [depth] [leaf]`
 //! (defaults 20, 5, [`isotrace_polygonize::DEFAULT_LEAF_SIZE`]): two Nishimura metaballs (strength 1, R = 3, threshold 0.5) orbiting, centers

@@ -1,4 +1,5 @@
-//! Times the adaptive octree on the `blobs1024@1024` workload of BENCHMARKS.md (or any blob set).
+//! Times the adaptive octree on the `blobs1024@1024` workload (1024 soft-object blobs on a 1024³
+//! lattice, see bench/workloads.py) or any blob set.
 //!
 //! `cargo run --release -p isotrace-polygonize --example octree_timing -- CENTERS [resolution] [runs] [leaf] [brick]`
 //! (defaults 1023, 3, and the octree's default leaf and brick sizes). `CENTERS` is a text file: the common support radius on the first line, then

@@ -354,18 +354,7 @@ pub(crate) static HOT: LazyLock<Vec<HotCase>> = LazyLock::new(|| {
 mod tests {
     use super::*;
     use crate::table::FIRST_INTERIOR;
-
-    /// A small deterministic generator (xorshift), uniform in [0, 1).
-    struct Rng(u64);
-
-    impl Rng {
-        fn next(&mut self) -> f64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    use isotrace_geom::test_random::SplitMix;
 
     fn trilinear(v: &[f32; 8], p: [f64; 3]) -> f64 {
         (0..8)
@@ -455,7 +444,7 @@ mod tests {
     /// Whether the cell's regions stay the same under small perturbations of its values (2% of
     /// the largest magnitude), so that a finite sampling can resolve them: thin tunnels and
     /// near-touching sheets are left out of the comparisons with flood fill.
-    fn stable(rng: &mut Rng, v: &[f32; 8]) -> bool {
+    fn stable(rng: &mut SplitMix, v: &[f32; 8]) -> bool {
         let scale = v.iter().fold(0f32, |m, x| m.max(x.abs()));
         let regions = |v: &[f32; 8]| {
             let cell = triangulate_cell(v);
@@ -464,24 +453,24 @@ mod tests {
         };
         let here = regions(v);
         (0..8).all(|_| {
-            let w: [f32; 8] = std::array::from_fn(|c| v[c] + 0.02 * scale * (rng.next() as f32 * 2.0 - 1.0));
+            let w: [f32; 8] = std::array::from_fn(|c| v[c] + 0.02 * scale * (rng.unit() as f32 * 2.0 - 1.0));
             regions(&w) == here
         })
     }
 
     /// Random values with the signs of `case`, magnitudes spread toward 0.
-    fn values_of_case(rng: &mut Rng, case: u8) -> [f32; 8] {
+    fn values_of_case(rng: &mut SplitMix, case: u8) -> [f32; 8] {
         std::array::from_fn(|c| {
-            let m = (rng.next() * rng.next()).max(1e-6) as f32;
+            let m = (rng.unit() * rng.unit()).max(1e-6) as f32;
             if (case >> c) & 1 == 1 { -m } else { m }
         })
     }
 
     #[test]
     fn the_face_rule_is_the_saddle_test() {
-        let mut rng = Rng(7);
+        let mut rng = SplitMix(7);
         for _ in 0..10_000 {
-            let v = [0, 1, 2, 3].map(|_| (rng.next() * 2.0 - 1.0) as f32);
+            let v = [0, 1, 2, 3].map(|_| (rng.unit() * 2.0 - 1.0) as f32);
             let ins = v.map(|x| x <= 0.0);
             if !(ins[0] == ins[2] && ins[1] == ins[3] && ins[0] != ins[1]) {
                 continue;
@@ -504,13 +493,13 @@ mod tests {
     /// Two cells sharing a face, each with its own other corners, decide that face alike.
     #[test]
     fn cells_sharing_a_face_decide_it_alike() {
-        let mut rng = Rng(11);
+        let mut rng = SplitMix(11);
         for axis in 0..3 {
             for _ in 0..2000 {
-                let lower: [f32; 8] = std::array::from_fn(|_| (rng.next() * 2.0 - 1.0) as f32);
+                let lower: [f32; 8] = std::array::from_fn(|_| (rng.unit() * 2.0 - 1.0) as f32);
                 // the upper neighbour's side-0 corners are the lower cell's side-1 corners
                 let upper: [f32; 8] = std::array::from_fn(|c| {
-                    if (c >> axis) & 1 == 0 { lower[c | (1 << axis)] } else { (rng.next() * 2.0 - 1.0) as f32 }
+                    if (c >> axis) & 1 == 0 { lower[c | (1 << axis)] } else { (rng.unit() * 2.0 - 1.0) as f32 }
                 });
                 let (a, b) = (face_decisions(&lower), face_decisions(&upper));
                 assert_eq!((a >> (2 * axis + 1)) & 1, (b >> (2 * axis)) & 1, "axis {axis}: {lower:?} / {upper:?}");
@@ -523,10 +512,10 @@ mod tests {
     /// and the cell's surface has one component fewer than the cell has regions.
     #[test]
     fn the_interior_test_matches_a_fine_sampling_of_the_trilinear_interpolant() {
-        let mut rng = Rng(12345);
+        let mut rng = SplitMix(12345);
         let (mut compared, mut tubes, mut candidates) = (0, 0, 0);
         while candidates < 150 {
-            let v: [f32; 8] = std::array::from_fn(|_| (rng.next() * 2.0 - 1.0) as f32);
+            let v: [f32; 8] = std::array::from_fn(|_| (rng.unit() * 2.0 - 1.0) as f32);
             let cell = triangulate_cell(&v);
             let config = table().cases[cell.case as usize].configuration(cell.decisions);
             if config.variants.len() == 1 {
@@ -561,7 +550,7 @@ mod tests {
             ("12.1.2: an L of three corners and a fourth", 0b0110_1010, 0),
             ("13.5.2: the checkerboard, three faces each way", 0b0110_1001, 0b01_0110),
         ];
-        let mut rng = Rng(99);
+        let mut rng = SplitMix(99);
         for (name, case, decisions) in known {
             let config = table().cases[case as usize].configuration(decisions);
             assert!(config.variants.len() > 1, "{name}");
@@ -623,10 +612,10 @@ mod tests {
     /// Interior vertices sit at the weighted mean of the edge vertices, strictly inside the cell.
     #[test]
     fn interior_vertices_lie_inside_the_cell() {
-        let mut rng = Rng(5);
+        let mut rng = SplitMix(5);
         let mut found = 0;
         for _ in 0..20_000 {
-            let v: [f32; 8] = std::array::from_fn(|_| (rng.next() * 2.0 - 1.0) as f32);
+            let v: [f32; 8] = std::array::from_fn(|_| (rng.unit() * 2.0 - 1.0) as f32);
             let cell = triangulate_cell(&v);
             if cell.interior.is_empty() {
                 continue;

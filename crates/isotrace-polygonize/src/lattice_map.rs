@@ -212,16 +212,17 @@ impl PointIndex {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use isotrace_geom::test_random::SplitMix;
     use std::collections::HashMap;
 
     #[test]
     fn agrees_with_the_standard_map_through_growth_and_clearing() {
         let mut map = LatticeMap::default();
         let mut reference = HashMap::new();
-        let mut state = 1u64;
+        let mut rng = SplitMix(1);
         for round in 0..3 {
             for n in 0..5000u32 {
-                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                let state = rng.next_u64();
                 let p = [(state >> 20) as u32 & 63, (state >> 30) as u32 & 63, (state >> 40) as u32 & 63];
                 let key = point_key(p);
                 let expected = *reference.entry(key).or_insert(n);

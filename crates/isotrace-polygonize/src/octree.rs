@@ -13,7 +13,8 @@
 //! octant). A leaf-sized octant of a blobby field whose kernels all have Lipschitz gradients
 //! (every kernel but Blinn's, [`Kernel::gradient_lipschitz_normalized`]) is bounded instead by
 //! Taylor's theorem about its center, F(m) ± (Σₐ |∂ₐF(m)| hₐ + ½ L |h|²): also sound, and on
-//! boxes of a few cells tighter than the sum of ranges (17% fewer leaves on `blobs1024@1024`).
+//! boxes of a few cells tighter than the sum of ranges where several primitives overlap (fewer
+//! leaves are sampled).
 //! Subdivision stops at leaves of 2 × 2 × 2 lattice cells by default (1 or 4 with
 //! [`Octree::with_leaf_size`]); each surviving leaf is meshed as soon as the walk reaches it, with
 //! the dense driver's per-cell triangulation and interpolation, classifying each cell by its corners
@@ -88,11 +89,11 @@ pub struct OctreeStats {
     pub vertices: u64,
 }
 
-/// The default [`Octree::with_leaf_size`]: 2. On `blobs1024@1024` (about 8 primitives reaching
-/// each leaf) it measured 1.23 s against 1.38 s with leaves of 4 and 2.15 s with leaves of 1 (which
-/// sample 13.6M points, not 23.3M, but test 25.9M octants, not 6.5M). With only two primitives
-/// (`animate`) an octant test costs more than the samples it saves, and leaves of 4 are faster
-/// (0.333 ms a frame against 0.367 ms; leaves of 1: 0.63 ms).
+/// The default [`Octree::with_leaf_size`]: 2. Smaller leaves sample fewer points but test many
+/// more octants against the field's bounds; larger ones test fewer octants but sample more points.
+/// With many primitives reaching each leaf the octant tests cost more than the samples they save
+/// at leaves of 1, and 2 balances the two; with only a few primitives in all, an octant test is
+/// cheap relative to its samples only up to larger leaves (4 can then be faster).
 pub const DEFAULT_LEAF_SIZE: u32 = 2;
 
 /// The default [`Octree::with_brick_size`]: 64 cells a side.
@@ -101,9 +102,7 @@ pub const DEFAULT_BRICK_SIZE: u32 = 64;
 /// Leaves whose parent's list holds at least this many primitives are bounded by Taylor's theorem
 /// ([`Walk::leaf_may_cross`]), others by the sum of ranges: where several primitives overlap,
 /// their ranges' extremes lie at different corners and the sum is loose, while their gradients
-/// partly cancel; one or two are bounded nearly exactly by the sum. (On the `animate` workload,
-/// two metaballs, the sum of ranges keeps 488 leaves a frame against Taylor's 728; on
-/// `blobs1024@1024`, about 8 primitives a leaf, Taylor keeps 17% fewer.)
+/// partly cancel; one or two are bounded nearly exactly by the sum, more tightly than by Taylor.
 const TAYLOR_MIN_PRIMITIVES: usize = 4;
 
 /// Meshes whose brick buffers exceed this many bytes do not keep them for the next mesh.
@@ -741,18 +740,7 @@ pub fn octree(
 mod tests {
     use super::*;
     use isotrace_geom::Point3;
-
-    /// A small deterministic generator (xorshift), uniform in [0, 1).
-    struct Rng(u64);
-
-    impl Rng {
-        fn next(&mut self) -> f64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    use isotrace_geom::test_random::SplitMix;
 
     /// The Taylor test of leaves never discards a leaf with a sign change: on random blobby fields
     /// (balls and segments, both signs, every kernel with a Lipschitz gradient) and random leaves
@@ -760,18 +748,18 @@ mod tests {
     /// leaf's box has one sign (in f32, as the mesher classifies it), and agrees with the bounds.
     #[test]
     fn the_taylor_leaf_test_is_sound() {
-        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let mut rng = SplitMix(0x9e37_79b9_7f4a_7c15);
         let kernels = [Kernel::Metaball, Kernel::SoftObject, Kernel::Murakami, Kernel::Cubic];
         let (mut discarded, mut kept) = (0, 0);
         for round in 0..60 {
-            let mut blobs = Blobby::new(0.2 + 0.6 * rng.next());
-            for _ in 0..1 + (rng.next() * 8.0) as usize {
-                let c = Point3::new(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5);
-                let radius = 0.2 + 0.6 * rng.next();
-                let strength = if rng.next() < 0.25 { -0.5 } else { 0.5 + rng.next() };
-                let kernel = kernels[(rng.next() * 4.0) as usize];
-                if rng.next() < 0.3 {
-                    let d = Point3::new(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5) * 0.6;
+            let mut blobs = Blobby::new(0.2 + 0.6 * rng.unit());
+            for _ in 0..1 + (rng.unit() * 8.0) as usize {
+                let c = Point3::new(rng.unit() - 0.5, rng.unit() - 0.5, rng.unit() - 0.5);
+                let radius = 0.2 + 0.6 * rng.unit();
+                let strength = if rng.unit() < 0.25 { -0.5 } else { 0.5 + rng.unit() };
+                let kernel = kernels[(rng.unit() * 4.0) as usize];
+                if rng.unit() < 0.3 {
+                    let d = Point3::new(rng.unit() - 0.5, rng.unit() - 0.5, rng.unit() - 0.5) * 0.6;
                     blobs.add_segment(c, c + d, radius, strength, kernel);
                 } else {
                     blobs.add_ball(c, radius, strength, kernel);
@@ -779,7 +767,7 @@ mod tests {
             }
             let field = Field::from(blobs);
             let Field::Blobby(b) = &field else { unreachable!() };
-            let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 1.0), 8 + (rng.next() * 40.0) as usize);
+            let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 1.0), 8 + (rng.unit() * 40.0) as usize);
             let reach: Vec<Reach> = b.primitives().iter().map(Reach::new).collect();
             let cells = grid.cells.map(|c| c as u32);
             let walk = Walk {
@@ -794,8 +782,8 @@ mod tests {
             let arena: Vec<u32> = (0..b.primitives().len() as u32).collect();
             let all = List { start: 0, end: arena.len() };
             for _ in 0..1500 {
-                let size = [1u32, 2, 4][(rng.next() * 3.0) as usize];
-                let origin = cells.map(|c| (rng.next() * c as f64) as u32);
+                let size = [1u32, 2, 4][(rng.unit() * 3.0) as usize];
+                let origin = cells.map(|c| (rng.unit() * c as f64) as u32);
                 let crosses = walk.leaf_may_cross(origin, size, all, &arena);
                 if crosses {
                     kept += 1;
@@ -806,7 +794,7 @@ mod tests {
                 let sign = |p: Point3| to_f32(field.value(p)) <= 0.0;
                 let first = sign(b.min);
                 for _ in 0..100 {
-                    let p = b.min + (b.max - b.min) * Point3::new(rng.next(), rng.next(), rng.next());
+                    let p = b.min + (b.max - b.min) * Point3::new(rng.unit(), rng.unit(), rng.unit());
                     assert_eq!(sign(p), first, "round {round}: a sign change in a discarded leaf at {p}");
                 }
                 for p in b.corners() {

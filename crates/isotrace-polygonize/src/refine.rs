@@ -1,7 +1,8 @@
 //! Refinement of an edge vertex on the true field: the root of φ along a lattice edge, found by
 //! Newton's method safeguarded by bisection (the hybrid of Numerical Recipes' `rtsafe`; Press et
 //! al. 2007, §9.4), started from the linear interpolation of marching cubes (Lorensen and Cline
-//! 1987), as DESIGN.md asks of edge vertices.
+//! 1987), so that a vertex lies on the surface to a chosen tolerance rather than where the
+//! straight line between two samples crosses zero.
 //!
 //! The sign change is bracketed by [lo, hi] ⊂ [0, 1], the end at t = 0 carrying the sign of the
 //! edge's first lattice point (as sampled, so the bracket agrees with the mesh's topology). Every

@@ -529,5 +529,4 @@ pub fn table() -> &'static CaseTable {
 }
 
 #[cfg(test)]
-#[path = "table_tests.rs"]
 mod tests;

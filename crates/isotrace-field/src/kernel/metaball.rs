@@ -1,6 +1,6 @@
 //! Nishimura et al.'s piecewise-quadratic "metaball" kernel (1985), as a function of q = x², x = r/R:
 //! `1 − 3q` for x < 1/3, `3/2 (1 − x)²` for 1/3 ≤ x < 1, 0 beyond.
-//! (The lecture's seed code calls this kernel "Blinn's"; it is Nishimura's.)
+//! (Some course code calls this kernel "Blinn's"; it is Nishimura's.)
 
 /// The kernel at q = (r/R)², unit strength.
 #[inline]

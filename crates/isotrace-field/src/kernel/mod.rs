@@ -60,7 +60,8 @@ impl fmt::Display for Kernel {
 }
 
 impl Kernel {
-    /// Every kernel, Blinn's with the default blobbiness, in the order of the lecture's chart.
+    /// Every kernel, Blinn's with the default blobbiness: Blinn, metaball, soft object, Murakami,
+    /// cubic.
     pub const ALL: [Kernel; 5] = [
         Kernel::Blinn { blobbiness: DEFAULT_BLOBBINESS },
         Kernel::Metaball,

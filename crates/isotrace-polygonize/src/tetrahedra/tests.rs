@@ -2,21 +2,10 @@
 //! of the five-tetrahedron split, and the driver against brute force on raw lattices.
 
 use super::*;
+use isotrace_geom::test_random::SplitMix;
 use std::collections::{HashMap, HashSet};
 
 const BOTH: [Decomposition; 2] = [Decomposition::Six, Decomposition::Five];
-
-/// A tiny deterministic generator (xorshift) for sample values.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 /// Meshes raw lattice values (x fastest) with lattice coordinates as positions, no normals.
 fn mesh_lattice(values: &[f32], n: [usize; 3], d: Decomposition) -> Mesh {
@@ -60,14 +49,14 @@ fn tetrahedron_cases_have_the_expected_shapes() {
 #[test]
 fn every_tetrahedron_case_is_oriented_outward() {
     let cases = tetrahedron_cases();
-    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let mut rng = SplitMix(0x9e37_79b9_7f4a_7c15);
     for (config, cube) in CUBES.iter().enumerate() {
         for t in &cube.tetrahedra {
             let v = t.map(corner);
             for (case, triangles) in cases.iter().enumerate() {
                 for _ in 0..20 {
                     let phi: [f64; 4] = std::array::from_fn(|u| {
-                        let m = 0.01 + rng.next();
+                        let m = 0.01 + rng.unit();
                         if (case >> u) & 1 == 1 { -m } else { m }
                     });
                     // ∇ of the linear interpolant: solve [v_u − v_0] · g = φ_u − φ_0
@@ -249,7 +238,7 @@ fn all_tetrahedra(n: [usize; 3], d: Decomposition) -> Vec<[[usize; 3]; 4]> {
 #[test]
 fn one_vertex_per_crossed_edge_against_brute_force() {
     let cases = tetrahedron_cases();
-    let mut rng = Rng(12345);
+    let mut rng = SplitMix(12345);
     for trial in 0..40 {
         let n = [3 + trial % 7, 2 + trial % 5, 2 + trial % 4];
         let runs = trial % 2 == 1;
@@ -258,10 +247,10 @@ fn one_vertex_per_crossed_edge_against_brute_force() {
         for (idx, v) in values.iter_mut().enumerate() {
             let p = [idx % n[0], (idx / n[0]) % n[1], idx / (n[0] * n[1])];
             let border = (0..3).any(|a| p[a] == 0 || p[a] == n[a] - 1);
-            if !runs || rng.next() < 0.15 {
-                state = if rng.next() < 0.5 { -1.0 } else { 1.0 };
+            if !runs || rng.unit() < 0.15 {
+                state = if rng.unit() < 0.5 { -1.0 } else { 1.0 };
             }
-            let magnitude = 0.05 + rng.next() as f32;
+            let magnitude = 0.05 + rng.unit() as f32;
             *v = if border && trial % 4 < 2 { magnitude } else { state as f32 * magnitude };
         }
         for d in BOTH {
