@@ -12,7 +12,7 @@
 use isotrace_field::{Blobby, Field, Kernel, Primitive};
 use isotrace_geom::{Aabb, Point3};
 use isotrace_mesh::Mesh;
-use isotrace_polygonize::{GridSpec, MeshOptions, Octree, OctreeStats, marching_cubes};
+use isotrace_polygonize::{GridSpec, MeshOptions, Octree, OctreeStats, Polygonizer, marching_cubes};
 use std::time::Instant;
 
 const FRAMES: usize = 120;

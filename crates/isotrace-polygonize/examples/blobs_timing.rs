@@ -6,7 +6,7 @@
 
 use isotrace_field::{Blobby, Field, Kernel};
 use isotrace_geom::Point3;
-use isotrace_polygonize::{Continuation, GridSpec, MeshOptions, Octree, marching_cubes};
+use isotrace_polygonize::{Continuation, GridSpec, MeshOptions, Octree, Polygonizer, marching_cubes};
 use std::time::Instant;
 
 /// A small deterministic generator (SplitMix64), so every run meshes the same scene.

@@ -19,7 +19,7 @@
 use isotrace_field::{Blobby, Field, Kernel};
 use isotrace_geom::{Aabb, Point3};
 use isotrace_mesh::Mesh;
-use isotrace_polygonize::{GridSpec, MeshOptions, Octree};
+use isotrace_polygonize::{GridSpec, MeshOptions, Octree, Polygonizer};
 use std::time::Instant;
 
 /// The process's user and system time so far, in seconds, from Linux's `/proc/self/stat`.

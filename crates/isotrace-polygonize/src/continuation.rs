@@ -1,61 +1,10 @@
-//! Continuation (Bloomenthal, "Polygonization of implicit surfaces", CAGD 5(4), 1988): find a
-//! surface cell from each primitive, then grow from cell to cell across the faces the surface
-//! crosses, so that only cells on the surface are ever sampled; mesh them with the sparse
-//! marching cubes mesher that the adaptive octree uses too (the dense driver's per-cell
-//! triangulation and interpolation).
-//!
-//! **Seeds.** Every primitive of every blobby leaf (a ball's center; a segment's ends and
-//! midpoint) and every shape (its center, or points on its core: a capsule's segment, a torus's
-//! tube), mapped to world coordinates through the tree's transforms ([`seed_points`]), plus any
-//! points given with [`Continuation::with_seeds`]. From the lattice point nearest a seed point a
-//! ray is marched along each of the six lattice axes, one lattice point at a time, and every sign
-//! change on it gives a seed cell (not only the first: a hollow shell has an inner and an outer
-//! surface), until [`Field::value_bounds`] over the rest of the ray proves it of one sign; if
-//! none of the six finds a sign change, the twenty diagonals of the 3 × 3 × 3 neighbourhood are
-//! marched too. Marching on lattice points means a sign change is found exactly where marching
-//! cubes sees it, on a crossed lattice edge: Bloomenthal's root finding (bisection between the two
-//! samples) would locate the surface point on that edge, but the seed needs only the cell holding
-//! the edge, so no root is solved for; the vertex on the edge is later placed by the same linear
-//! interpolation as the dense driver's.
-//!
-//! **Growth.** Breadth first from each seed cell not yet visited: a cell's neighbour across a face
-//! is visited when the face's four corners do not all have one sign (only there can the surface
-//! pass from one cell to the next; every visited cell holds triangles). The corner samples of a
-//! whole frontier are evaluated together, in parallel when it is large.
-//!
-//! **What it finds.** The mesh is the union of whole surface components of the dense marching
-//! cubes mesh on the same grid: exactly those whose cells a seed reaches (every cell of a
-//! component is connected to the others through crossed faces). A ray from a seed's lattice point
-//! to the grid's boundary crosses every surface that separates that point from the boundary, so
-//! (when the grid's boundary is outside, as it should be) **every surface that encloses a seed's
-//! lattice point is found**: the outer surface of the component holding it, and every shell around
-//! that; so is every other surface the rays cross. When every component holds a seed's lattice
-//! point (as with blobs whose strength exceeds the threshold, their centers inside, and larger
-//! than a cell), nothing is lost and the mesh is the dense one, vertex for vertex (only the
-//! numbering differs). A surface that encloses no seed's lattice point and that no ray crosses (a component
-//! smaller than a cell at a center, or a sliver left between positive and negative primitives, off
-//! their axes) is missed; give a point in it with [`Continuation::with_seeds`].
-//! The output is deterministic: the same for any number of threads.
-//!
-//! ```
-//! use isotrace_field::{Blobby, Field, Kernel};
-//! use isotrace_geom::{Aabb, Point3};
-//! use isotrace_polygonize::{Continuation, GridSpec, MeshOptions};
-//! let mut blobs = Blobby::new(0.5);
-//! blobs.add_ball(Point3::new(-1.0, 0.0, 0.0), 0.8, 1.0, Kernel::SoftObject);
-//! blobs.add_ball(Point3::new(1.0, 0.0, 0.0), 0.8, 1.0, Kernel::SoftObject);
-//! let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 2.0), 40);
-//! let mut continuation = Continuation::new();
-//! let mesh = continuation.polygonize(&Field::from(blobs), &grid, &MeshOptions::default())?;
-//! assert_eq!(mesh.connected_components(), 2);
-//! assert_eq!(continuation.stats().components_seeded, 2);
-//! # Ok::<(), isotrace_polygonize::PolygonizeError>(())
-//! ```
+//! The continuation polygonizer: see [`Continuation`].
 
+use crate::driver::{Polygonizer, begin, mesh_once};
 use crate::field_vertex::to_f32;
 use crate::lattice_map::{LatticeMap, point_key};
-use crate::progress::{Progress, Reporter};
-use crate::sparse::{SparseMesher, check_grid};
+use crate::progress::Progress;
+use crate::sparse::SparseMesher;
 use crate::table::{CORNERS, face_corners};
 use crate::{GridSpec, MeshOptions, PolygonizeError};
 use glam::DVec3;
@@ -147,6 +96,60 @@ pub fn seed_points(field: &Field) -> Vec<Point3> {
     out
 }
 
+/// Continuation (Bloomenthal, "Polygonization of implicit surfaces", CAGD 5(4), 1988): find a
+/// surface cell from each primitive, then grow from cell to cell across the faces the surface
+/// crosses, so that only cells on the surface are ever sampled; mesh them with the sparse
+/// marching cubes mesher that the adaptive octree uses too (the dense driver's per-cell
+/// triangulation and interpolation).
+///
+/// **Seeds.** Every primitive of every blobby leaf (a ball's center; a segment's ends and
+/// midpoint) and every shape (its center, or points on its core: a capsule's segment, a torus's
+/// tube), mapped to world coordinates through the tree's transforms ([`seed_points`]), plus any
+/// points given with [`Continuation::with_seeds`]. From the lattice point nearest a seed point a
+/// ray is marched along each of the six lattice axes, one lattice point at a time, and every sign
+/// change on it gives a seed cell (not only the first: a hollow shell has an inner and an outer
+/// surface), until [`Field::value_bounds`] over the rest of the ray proves it of one sign; if
+/// none of the six finds a sign change, the twenty diagonals of the 3 × 3 × 3 neighbourhood are
+/// marched too. Marching on lattice points means a sign change is found exactly where marching
+/// cubes sees it, on a crossed lattice edge: Bloomenthal's root finding (bisection between the two
+/// samples) would locate the surface point on that edge, but the seed needs only the cell holding
+/// the edge, so no root is solved for; the vertex on the edge is later placed by the same linear
+/// interpolation as the dense driver's.
+///
+/// **Growth.** Breadth first from each seed cell not yet visited: a cell's neighbour across a face
+/// is visited when the face's four corners do not all have one sign (only there can the surface
+/// pass from one cell to the next; every visited cell holds triangles). The corner samples of a
+/// whole frontier are evaluated together, in parallel when it is large.
+///
+/// **What it finds.** The mesh is the union of whole surface components of the dense marching
+/// cubes mesh on the same grid: exactly those whose cells a seed reaches (every cell of a
+/// component is connected to the others through crossed faces). A ray from a seed's lattice point
+/// to the grid's boundary crosses every surface that separates that point from the boundary, so
+/// (when the grid's boundary is outside, as it should be) **every surface that encloses a seed's
+/// lattice point is found**: the outer surface of the component holding it, and every shell around
+/// that; so is every other surface the rays cross. When every component holds a seed's lattice
+/// point (as with blobs whose strength exceeds the threshold, their centers inside, and larger
+/// than a cell), nothing is lost and the mesh is the dense one, vertex for vertex (only the
+/// numbering differs). A surface that encloses no seed's lattice point and that no ray crosses (a component
+/// smaller than a cell at a center, or a sliver left between positive and negative primitives, off
+/// their axes) is missed; give a point in it with [`Continuation::with_seeds`].
+/// The output is deterministic: the same for any number of threads.
+///
+/// ```
+/// use isotrace_field::{Blobby, Field, Kernel};
+/// use isotrace_geom::{Aabb, Point3};
+/// use isotrace_polygonize::{Continuation, GridSpec, MeshOptions, Polygonizer};
+/// let mut blobs = Blobby::new(0.5);
+/// blobs.add_ball(Point3::new(-1.0, 0.0, 0.0), 0.8, 1.0, Kernel::SoftObject);
+/// blobs.add_ball(Point3::new(1.0, 0.0, 0.0), 0.8, 1.0, Kernel::SoftObject);
+/// let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 2.0), 40);
+/// let mut continuation = Continuation::new();
+/// let mesh = continuation.polygonize(&Field::from(blobs), &grid, &MeshOptions::default())?;
+/// assert_eq!(mesh.connected_components(), 2);
+/// assert_eq!(continuation.stats().components_seeded, 2);
+/// # Ok::<(), isotrace_polygonize::PolygonizeError>(())
+/// ```
+///
 /// A continuation polygonizer that keeps its buffers from one mesh to the next.
 #[derive(Debug, Default)]
 pub struct Continuation {
@@ -171,94 +174,6 @@ impl Continuation {
     pub fn with_seeds(mut self, points: impl IntoIterator<Item = Point3>) -> Self {
         self.extra_seeds.extend(points);
         self
-    }
-
-    /// What the last polygonization did.
-    pub fn stats(&self) -> ContinuationStats {
-        self.stats
-    }
-
-    /// Meshes the surface components of `field` that the seeds reach, over the lattice of `grid`.
-    pub fn polygonize(
-        &mut self,
-        field: &Field,
-        grid: &GridSpec,
-        options: &MeshOptions,
-    ) -> Result<Mesh, PolygonizeError> {
-        let mut mesh = Mesh::default();
-        self.polygonize_into(field, grid, options, None, &mut mesh)?;
-        Ok(mesh)
-    }
-
-    /// [`Continuation::polygonize`] into `mesh` (its contents replaced, its memory reused),
-    /// reporting progress (units: 1 for the seeds, 1 for the growth, 1 for the meshing).
-    /// [`MeshOptions::skip_by_bounds`] does not apply (continuation never samples empty space).
-    pub fn polygonize_into(
-        &mut self,
-        field: &Field,
-        grid: &GridSpec,
-        options: &MeshOptions,
-        progress: Progress<'_>,
-        mesh: &mut Mesh,
-    ) -> Result<ContinuationStats, PolygonizeError> {
-        check_grid(grid)?;
-        if let Some(r) = &options.refine {
-            r.validate()?;
-        }
-        let reporter = Reporter::new(progress, 3);
-        field.prepare();
-        self.stats = ContinuationStats::default();
-        self.mesher.clear(grid);
-        self.visited.clear();
-        self.cells.clear();
-        self.seed_cells.clear();
-        let cells = grid.cells.map(|c| c as u32);
-
-        let mut points = seed_points(field);
-        points.extend_from_slice(&self.extra_seeds);
-        self.stats.seed_points = points.len() as u64;
-        for &p in &points {
-            self.seed_from(field, grid, cells, p)?;
-        }
-        reporter.add(1);
-
-        // every visited cell's index, corners and vertices, about
-        let bytes_per_cell = 12 + 32 + 3 * 16 + 2 * 24;
-        let seeds = std::mem::take(&mut self.seed_cells);
-        for &seed in &seeds {
-            if !self.visited.get_or_insert(point_key(seed), 0).1 {
-                continue;
-            }
-            self.stats.components_seeded += 1;
-            self.frontier.clear();
-            self.frontier.push(seed);
-            while !self.frontier.is_empty() {
-                self.grow(field, grid, cells)?;
-                let bytes = self.cells.len() as u64 * bytes_per_cell + self.mesher.bytes() as u64;
-                if bytes > options.max_bytes {
-                    return Err(PolygonizeError::TooLarge { cells: grid.cells, bytes, limit: options.max_bytes });
-                }
-            }
-        }
-        self.seed_cells = seeds;
-        reporter.add(1);
-
-        let counts = self.mesher.mesh(
-            field,
-            grid,
-            &self.cells,
-            1,
-            options.normals,
-            options.refine.as_ref(),
-            options.max_bytes,
-            mesh,
-        )?;
-        debug_assert_eq!(counts.surface_cells, self.cells.len() as u64);
-        reporter.finish();
-        self.stats.cells_visited = self.cells.len() as u64;
-        self.stats.evaluations = self.mesher.points.len() as u64;
-        self.stats.vertices = mesh.positions.len() as u64;
-        Ok(self.stats)
     }
 
     /// Visits the frontier: samples its cells' corners, keeps the cells, and makes the next
@@ -398,6 +313,79 @@ impl Continuation {
     }
 }
 
+impl Polygonizer for Continuation {
+    type Stats = ContinuationStats;
+
+    /// Meshes the surface components of `field` that the seeds reach (see [`Continuation`]), reporting progress (units: 1 for the seeds, 1 for the growth, 1 for the meshing).
+    /// [`MeshOptions::skip_by_bounds`] does not apply (continuation never samples empty space).
+    fn polygonize_into(
+        &mut self,
+        field: &Field,
+        grid: &GridSpec,
+        options: &MeshOptions,
+        progress: Progress<'_>,
+        mesh: &mut Mesh,
+    ) -> Result<ContinuationStats, PolygonizeError> {
+        let reporter = begin(field, grid, options, progress, 3)?;
+        self.stats = ContinuationStats::default();
+        self.mesher.clear(grid);
+        self.visited.clear();
+        self.cells.clear();
+        self.seed_cells.clear();
+        let cells = grid.cells.map(|c| c as u32);
+
+        let mut points = seed_points(field);
+        points.extend_from_slice(&self.extra_seeds);
+        self.stats.seed_points = points.len() as u64;
+        for &p in &points {
+            self.seed_from(field, grid, cells, p)?;
+        }
+        reporter.add(1);
+
+        // every visited cell's index, corners and vertices, about
+        let bytes_per_cell = 12 + 32 + 3 * 16 + 2 * 24;
+        let seeds = std::mem::take(&mut self.seed_cells);
+        for &seed in &seeds {
+            if !self.visited.get_or_insert(point_key(seed), 0).1 {
+                continue;
+            }
+            self.stats.components_seeded += 1;
+            self.frontier.clear();
+            self.frontier.push(seed);
+            while !self.frontier.is_empty() {
+                self.grow(field, grid, cells)?;
+                let bytes = self.cells.len() as u64 * bytes_per_cell + self.mesher.bytes() as u64;
+                if bytes > options.max_bytes {
+                    return Err(PolygonizeError::TooLarge { cells: grid.cells, bytes, limit: options.max_bytes });
+                }
+            }
+        }
+        self.seed_cells = seeds;
+        reporter.add(1);
+
+        let counts = self.mesher.mesh(
+            field,
+            grid,
+            &self.cells,
+            1,
+            options.normals,
+            options.refine.as_ref(),
+            options.max_bytes,
+            mesh,
+        )?;
+        debug_assert_eq!(counts.surface_cells, self.cells.len() as u64);
+        reporter.finish();
+        self.stats.cells_visited = self.cells.len() as u64;
+        self.stats.evaluations = self.mesher.points.len() as u64;
+        self.stats.vertices = mesh.positions.len() as u64;
+        Ok(self.stats)
+    }
+
+    fn stats(&self) -> ContinuationStats {
+        self.stats
+    }
+}
+
 /// Meshes the surface components of `field` that start from its primitives, over the lattice of
 /// `grid`, by continuation (see [`Continuation`]).
 ///
@@ -409,9 +397,7 @@ pub fn continuation(
     options: &MeshOptions,
     progress: Progress<'_>,
 ) -> Result<Mesh, PolygonizeError> {
-    let mut mesh = Mesh::default();
-    Continuation::new().polygonize_into(field, grid, options, progress, &mut mesh)?;
-    Ok(mesh)
+    mesh_once::<Continuation>(field, grid, options, progress)
 }
 
 #[cfg(test)]

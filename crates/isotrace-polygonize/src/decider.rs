@@ -55,14 +55,15 @@ use std::sync::LazyLock;
 /// Whether the inside corners of an ambiguous face are joined across it (the asymptotic decider):
 /// `inside` are the φ values of the face's two inside corners, `outside` those of the others.
 #[inline]
-pub fn joined_across(inside: [f32; 2], outside: [f32; 2]) -> bool {
+pub(crate) fn joined_across(inside: [f32; 2], outside: [f32; 2]) -> bool {
     // exact: a product of two f32 values fits an f64
     (inside[0] as f64) * (inside[1] as f64) >= (outside[0] as f64) * (outside[1] as f64)
 }
 
 /// The decision mask of a cell: bit f set where face f is ambiguous and its inside corners are
 /// joined across it.
-pub fn face_decisions(phi: &[f32; 8]) -> u8 {
+#[cfg(test)]
+pub(crate) fn face_decisions(phi: &[f32; 8]) -> u8 {
     let mut mask = 0;
     for (f, c) in FACE_CORNERS.iter().enumerate() {
         let v = c.map(|c| phi[c as usize]);
@@ -133,7 +134,7 @@ fn quadratic_roots<const N: usize>(alpha: f64, beta: f64, gamma: f64, out: &mut 
 /// interior adds is the diagonal a plane joins where its corners alternate in sign; its two ends
 /// belong to the patches of those columns' ends of that sign. So the sweep samples one plane
 /// between consecutive events and joins, in each ambiguous plane, the joined diagonal's corners.
-pub fn interior_regions(phi: &[f32; 8], patches: &Partition) -> Partition {
+pub(crate) fn interior_regions(phi: &[f32; 8], patches: &Partition) -> Partition {
     let v = phi.map(f64::from);
     // a canonical partition is its own union-find forest: every label labels itself
     let mut parent = *patches;
@@ -190,7 +191,7 @@ pub fn interior_regions(phi: &[f32; 8], patches: &Partition) -> Partition {
 
 /// The variant of a configuration the trilinear interpolant of `phi` has: its index in
 /// [`Configuration::variants`] (0, the disks, unless a tube's partition matches).
-pub fn interior_variant(phi: &[f32; 8], config: &Configuration) -> usize {
+pub(crate) fn interior_variant(phi: &[f32; 8], config: &Configuration) -> usize {
     if config.variants.len() == 1 {
         return 0;
     }
@@ -204,9 +205,10 @@ pub struct CellTriangulation {
     /// The corner mask: bit i set where corner i (at `(i & 1, (i >> 1) & 1, (i >> 2) & 1)`) is
     /// inside.
     pub case: u8,
-    /// The face decisions ([`face_decisions`]).
+    /// The decisions on the case's ambiguous faces, a bit a face: set where the asymptotic decider
+    /// joins the face's inside corners.
     pub decisions: u8,
-    /// The crossed edges, a 12-bit mask (edge numbering of [`crate::table::EDGES`]).
+    /// The crossed edges, a 12-bit mask (edge numbering of [`EDGES`](crate::EDGES)).
     pub crossed: u16,
     /// The two loops joined by a tunnel, if any (indices into the configuration's loops).
     pub tube: Option<[u8; 2]>,
@@ -219,6 +221,12 @@ pub struct CellTriangulation {
 }
 
 impl CellTriangulation {
+    /// The case's ambiguous faces, a bit a face: those with two diagonally opposite corners inside
+    /// and the other two outside, where the face decisions apply.
+    pub fn ambiguous_faces(&self) -> u8 {
+        table().cases[self.case as usize].ambiguous
+    }
+
     /// The position of interior vertex `k` (triangle index `12 + k`) from the cell's edge vertex
     /// positions (only crossed edges are read). The dense driver computes it exactly so.
     pub fn interior_position(&self, k: usize, edge_positions: &[[f32; 3]; 12]) -> [f32; 3] {

@@ -1,7 +1,7 @@
 //! Polygonization of implicit fields and sampled volumes into indexed triangle meshes.
 //!
 //! Today: [marching cubes](marching_cubes()) (Lorensen and Cline 1987) with a case table generated
-//! in code ([`table`]) and a Flying Edges style parallel driver (Schroeder, Maynard and Geveci
+//! in code and a Flying Edges style parallel driver (Schroeder, Maynard and Geveci
 //! 2015): one vertex per crossed lattice edge, no hash map, no merging pass; the adaptive
 //! [octree](octree()) that skips space by the field's bounds and meshes at one level; and
 //! [continuation](continuation()) from the primitives (Bloomenthal 1988). The last two mesh a
@@ -12,7 +12,7 @@
 //! (alternating) tetrahedra a cube, on the same driver.
 //!
 //! Ambiguities are resolved by one rule, the topology of the trilinear interpolant of each cell
-//! ([`decider`]): faces by the asymptotic decider (Nielson and Hamann 1991), interiors by MC33's
+//! ([`cell_triangles`]): faces by the asymptotic decider (Nielson and Hamann 1991), interiors by MC33's
 //! tunnels (Chernyaev 1995) under a plane-sweep interior test. [`cell_triangles`] gives any
 //! polygonizer exactly the triangles the dense driver makes for a cell. Edge vertices can be
 //! refined onto the true field ([`Refinement`], [`MeshOptions::with_refinement`]).
@@ -33,8 +33,9 @@
 mod brick;
 mod buffers;
 mod cell;
-pub mod continuation;
-pub mod decider;
+mod continuation;
+mod decider;
+mod driver;
 mod edge_ids;
 mod error;
 mod field_vertex;
@@ -42,22 +43,28 @@ mod grid;
 mod lattice_map;
 mod marching_cubes;
 mod normals;
-pub mod octree;
+mod octree;
 mod progress;
 mod refine;
 mod sparse;
-pub mod table;
+mod table;
 mod tetrahedra;
 mod triangulate;
 mod volume;
 
+#[doc(inline)]
 pub use continuation::{Continuation, ContinuationStats, continuation, seed_points};
+#[doc(inline)]
 pub use decider::{CellTriangulation, cell_triangles};
+pub use driver::Polygonizer;
 pub use error::{PolygonizeError, human_bytes};
 pub use grid::{GridSpec, estimate_memory};
 pub use marching_cubes::marching_cubes;
+#[doc(inline)]
 pub use octree::{DEFAULT_BRICK_SIZE, DEFAULT_LEAF_SIZE, Octree, OctreeStats, octree};
 pub use progress::Progress;
+#[doc(inline)]
+pub use table::{CORNERS, EDGES, InteriorVertex};
 pub use tetrahedra::{Decomposition, estimate_tetrahedra_memory, marching_tetrahedra};
 pub use volume::{Facing, VolumeMesh, VolumeNormals, VolumeOptions, marching_cubes_volume};
 

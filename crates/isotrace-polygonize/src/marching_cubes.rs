@@ -159,7 +159,7 @@ pub(crate) fn sample_field(
 /// lattice rows: (ny+1)(nz+1) sampled, then as many emitted, then ny·nz rows of cells.
 ///
 /// Ambiguous faces and cell interiors follow the trilinear interpolant of the samples
-/// ([`crate::decider`]). With `options.refine`, every edge vertex is moved onto the field's
+/// ([`crate::cell_triangles`]). With `options.refine`, every edge vertex is moved onto the field's
 /// surface along its edge, to the refinement's tolerance ([`crate::Refinement`]); the triangles
 /// stay the same (interior vertices follow their cell's refined edge vertices).
 ///

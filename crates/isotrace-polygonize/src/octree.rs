@@ -1,67 +1,11 @@
-//! The adaptive octree: marching cubes that skips empty space adaptively and meshes at one level.
-//!
-//! Following the octree polygonizers surveyed by Bloomenthal ("Polygonization of implicit
-//! surfaces", 1988; Bloomenthal et al., *Introduction to Implicit Surfaces*, 1997, ch. 4) and
-//! the interval subdivision of Snyder ("Interval analysis for computer graphics", 1992), the root
-//! cube (the smallest power-of-two block of lattice cells covering the grid, clipped to the grid)
-//! is split recursively into octants; an octant is **discarded when [`Field::value_bounds`] over
-//! its box (grown by a thousandth of a cell, against rounding) proves it all inside or all
-//! outside**. Bounds, not corner signs: a blob or a thin sheet that misses every corner of a coarse
-//! octant is still inside its bounds, so it is never lost (corner signs would drop it). For a
-//! blobby field the bound is the same sum of each primitive's exact range, over a list of the
-//! primitives reaching the parent octant that is handed down the tree (so no index is searched per
-//! octant). A leaf-sized octant of a blobby field whose kernels all have Lipschitz gradients
-//! (every kernel but Blinn's, [`Kernel::gradient_lipschitz_normalized`]) is bounded instead by
-//! Taylor's theorem about its center, F(m) ± (Σₐ |∂ₐF(m)| hₐ + ½ L |h|²): also sound, and on
-//! boxes of a few cells tighter than the sum of ranges where several primitives overlap (fewer
-//! leaves are sampled).
-//! Subdivision stops at leaves of 2 × 2 × 2 lattice cells by default (1 or 4 with
-//! [`Octree::with_leaf_size`]); each surviving leaf is meshed as soon as the walk reaches it, with
-//! the dense driver's per-cell triangulation and interpolation, classifying each cell by its corners
-//! exactly as the dense driver does. A leaf of a blobby field is sampled over the primitives of its
-//! list (which keeps every primitive whose support meets the octant, so the values are the dense
-//! driver's to the bit), again with no index searched per point.
-//!
-//! **Bricks.** The tree is cut at octants of 64 cells a side ([`Octree::with_brick_size`]); each
-//! brick is walked down and meshed by one rayon task with dense per-point tables of its own (no
-//! hash map anywhere), and the bricks' meshes are then joined: an edge on a face between two bricks
-//! is given its vertex by the brick above, which the brick below refers to (see `brick.rs`), and
-//! the bricks' vertices and triangles are copied into the output in parallel.
-//!
-//! **Meshes at one level; skips empty space adaptively.** Every cell meshed is one lattice cell of
-//! the grid, so there are no cells of different sizes to crack apart: the mesh is watertight and
-//! manifold by construction, and it is *the same mesh as dense [`marching_cubes`](crate::marching_cubes())
-//! on the same grid* (the same vertices and triangles; only their numbering differs), because a
-//! discarded octant's lattice points all have one sign and its cells hold no triangle either way.
-//! What adapts is the work: the field is sampled only at the lattice points of surviving leaves.
-//!
-//! Depth D means 2^D cells along the grid's longest axis ([`GridSpec::for_depth`]); any grid
-//! works (the root block is clipped to it). The output does not depend on the number of threads
-//! (bricks are numbered in the walk's order). An [`Octree`] keeps its buffers from mesh to mesh,
-//! for animation (up to 64 MiB of them: a larger mesh's are freed).
-//!
-//! ```
-//! use isotrace_field::{Blobby, Field, Kernel};
-//! use isotrace_geom::{Aabb, Point3};
-//! use isotrace_polygonize::{GridSpec, MeshOptions, Octree};
-//! let mut blobs = Blobby::new(0.5);
-//! blobs.add_ball(Point3::new(-0.5, 0.0, 0.0), 1.0, 1.0, Kernel::Metaball);
-//! blobs.add_ball(Point3::new(0.5, 0.0, 0.0), 1.0, 1.0, Kernel::Metaball);
-//! let grid = GridSpec::for_depth(Aabb::around(Point3::ZERO, 1.6), 5)?;
-//! let mut octree = Octree::new();
-//! let mesh = octree.polygonize(&Field::from(blobs), &grid, &MeshOptions::default())?;
-//! assert!(mesh.is_watertight() && mesh.volume() > 0.0);
-//! let stats = octree.stats();
-//! assert!(stats.evaluations < grid.sample_count() / 4); // far fewer samples than dense
-//! # Ok::<(), isotrace_polygonize::PolygonizeError>(())
-//! ```
+//! The adaptive octree polygonizer: see [`Octree`].
 
 use crate::brick::{BrickOut, Ctx, FOREIGN, Scratch, mesh_brick};
+use crate::driver::{Polygonizer, begin, mesh_once};
 use crate::field_vertex::{field_vertex, to_f32};
 use crate::lattice_map::{LatticeMap, point_key};
 use crate::normals::fix_normals;
-use crate::progress::{Progress, Reporter};
-use crate::sparse::check_grid;
+use crate::progress::Progress;
 use crate::{GridSpec, MeshOptions, PolygonizeError};
 use glam::{DVec3, Vec3};
 use isotrace_field::{Blobby, Field, Interval, Kernel, Primitive, Skeleton};
@@ -108,6 +52,64 @@ const TAYLOR_MIN_PRIMITIVES: usize = 4;
 /// Meshes whose brick buffers exceed this many bytes do not keep them for the next mesh.
 const KEEP_BYTES: usize = 64 << 20;
 
+/// The adaptive octree: marching cubes that skips empty space adaptively and meshes at one level.
+///
+/// Following the octree polygonizers surveyed by Bloomenthal ("Polygonization of implicit
+/// surfaces", 1988; Bloomenthal et al., *Introduction to Implicit Surfaces*, 1997, ch. 4) and
+/// the interval subdivision of Snyder ("Interval analysis for computer graphics", 1992), the root
+/// cube (the smallest power-of-two block of lattice cells covering the grid, clipped to the grid)
+/// is split recursively into octants; an octant is **discarded when [`Field::value_bounds`] over
+/// its box (grown by a thousandth of a cell, against rounding) proves it all inside or all
+/// outside**. Bounds, not corner signs: a blob or a thin sheet that misses every corner of a coarse
+/// octant is still inside its bounds, so it is never lost (corner signs would drop it). For a
+/// blobby field the bound is the same sum of each primitive's exact range, over a list of the
+/// primitives reaching the parent octant that is handed down the tree (so no index is searched per
+/// octant). A leaf-sized octant of a blobby field whose kernels all have Lipschitz gradients
+/// (every kernel but Blinn's, [`Kernel::gradient_lipschitz_normalized`]) is bounded instead by
+/// Taylor's theorem about its center, F(m) ± (Σₐ |∂ₐF(m)| hₐ + ½ L |h|²): also sound, and on
+/// boxes of a few cells tighter than the sum of ranges where several primitives overlap (fewer
+/// leaves are sampled).
+/// Subdivision stops at leaves of 2 × 2 × 2 lattice cells by default (1 or 4 with
+/// [`Octree::with_leaf_size`]); each surviving leaf is meshed as soon as the walk reaches it, with
+/// the dense driver's per-cell triangulation and interpolation, classifying each cell by its corners
+/// exactly as the dense driver does. A leaf of a blobby field is sampled over the primitives of its
+/// list (which keeps every primitive whose support meets the octant, so the values are the dense
+/// driver's to the bit), again with no index searched per point.
+///
+/// **Bricks.** The tree is cut at octants of 64 cells a side ([`Octree::with_brick_size`]); each
+/// brick is walked down and meshed by one rayon task with dense per-point tables of its own (no
+/// hash map anywhere), and the bricks' meshes are then joined: an edge on a face between two bricks
+/// is given its vertex by the brick above, which the brick below refers to (see `brick.rs`), and
+/// the bricks' vertices and triangles are copied into the output in parallel.
+///
+/// **Meshes at one level; skips empty space adaptively.** Every cell meshed is one lattice cell of
+/// the grid, so there are no cells of different sizes to crack apart: the mesh is watertight and
+/// manifold by construction, and it is *the same mesh as dense [`marching_cubes`](crate::marching_cubes())
+/// on the same grid* (the same vertices and triangles; only their numbering differs), because a
+/// discarded octant's lattice points all have one sign and its cells hold no triangle either way.
+/// What adapts is the work: the field is sampled only at the lattice points of surviving leaves.
+///
+/// Depth D means 2^D cells along the grid's longest axis ([`GridSpec::for_depth`]); any grid
+/// works (the root block is clipped to it). The output does not depend on the number of threads
+/// (bricks are numbered in the walk's order). An [`Octree`] keeps its buffers from mesh to mesh,
+/// for animation (up to 64 MiB of them: a larger mesh's are freed).
+///
+/// ```
+/// use isotrace_field::{Blobby, Field, Kernel};
+/// use isotrace_geom::{Aabb, Point3};
+/// use isotrace_polygonize::{GridSpec, MeshOptions, Octree, Polygonizer};
+/// let mut blobs = Blobby::new(0.5);
+/// blobs.add_ball(Point3::new(-0.5, 0.0, 0.0), 1.0, 1.0, Kernel::Metaball);
+/// blobs.add_ball(Point3::new(0.5, 0.0, 0.0), 1.0, 1.0, Kernel::Metaball);
+/// let grid = GridSpec::for_depth(Aabb::around(Point3::ZERO, 1.6), 5)?;
+/// let mut octree = Octree::new();
+/// let mesh = octree.polygonize(&Field::from(blobs), &grid, &MeshOptions::default())?;
+/// assert!(mesh.is_watertight() && mesh.volume() > 0.0);
+/// let stats = octree.stats();
+/// assert!(stats.evaluations < grid.sample_count() / 4); // far fewer samples than dense
+/// # Ok::<(), isotrace_polygonize::PolygonizeError>(())
+/// ```
+///
 /// An octree polygonizer that keeps its buffers from one mesh to the next (for animation: once
 /// the buffers have grown, meshing a frame allocates nothing but the output, and
 /// [`Octree::polygonize_into`] reuses that too).
@@ -439,28 +441,16 @@ impl Octree {
         self.brick_size = cells;
         self
     }
+}
 
-    /// What the last polygonization did.
-    pub fn stats(&self) -> OctreeStats {
-        self.stats
-    }
+impl Polygonizer for Octree {
+    type Stats = OctreeStats;
 
-    /// Meshes `field` over the lattice of `grid` (see the [module](self) page); the mesh is that of
-    /// dense marching cubes on the same grid.
-    pub fn polygonize(
-        &mut self,
-        field: &Field,
-        grid: &GridSpec,
-        options: &MeshOptions,
-    ) -> Result<Mesh, PolygonizeError> {
-        let mut mesh = Mesh::default();
-        self.polygonize_into(field, grid, options, None, &mut mesh)?;
-        Ok(mesh)
-    }
-
-    /// [`Octree::polygonize`] into `mesh` (its contents replaced, its memory reused), reporting
-    /// progress (units: 1 for the subdivision, 1 for the meshing).
-    pub fn polygonize_into(
+    /// Meshes `field` over the lattice of `grid` (see the [`Octree`] page; the mesh is that of
+    /// dense marching cubes on the same grid), reporting progress (units: 1 for the subdivision, 1
+    /// for the meshing). Also refuses leaf and brick sizes other than those
+    /// [`Octree::with_leaf_size`] and [`Octree::with_brick_size`] allow.
+    fn polygonize_into(
         &mut self,
         field: &Field,
         grid: &GridSpec,
@@ -468,10 +458,7 @@ impl Octree {
         progress: Progress<'_>,
         mesh: &mut Mesh,
     ) -> Result<OctreeStats, PolygonizeError> {
-        check_grid(grid)?;
-        if let Some(r) = &options.refine {
-            r.validate()?;
-        }
+        let reporter = begin(field, grid, options, progress, 2)?;
         if !matches!(self.leaf_size, 1 | 2 | 4) {
             return Err(PolygonizeError::BadParameter {
                 name: "octree leaf size",
@@ -510,8 +497,6 @@ impl Octree {
                 limit: options.max_bytes,
             });
         }
-        let reporter = Reporter::new(progress, 2);
-        field.prepare();
         self.arena.clear();
         let (bounder, blobby) = match field {
             Field::Blobby(b) => {
@@ -718,6 +703,10 @@ impl Octree {
         self.stats = stats;
         Ok(stats)
     }
+
+    fn stats(&self) -> OctreeStats {
+        self.stats
+    }
 }
 
 /// Meshes `field` over the lattice of `grid` with the adaptive octree (see [`Octree`]): the mesh
@@ -731,9 +720,7 @@ pub fn octree(
     options: &MeshOptions,
     progress: Progress<'_>,
 ) -> Result<Mesh, PolygonizeError> {
-    let mut mesh = Mesh::default();
-    Octree::new().polygonize_into(field, grid, options, progress, &mut mesh)?;
-    Ok(mesh)
+    mesh_once::<Octree>(field, grid, options, progress)
 }
 
 #[cfg(test)]

@@ -84,7 +84,7 @@ pub const EDGES: [[u8; 2]; 12] = {
 
 /// The four corners of each face `2 · axis + side`, in cyclic order: corners 0 and 2 of the list
 /// are one diagonal, 1 and 3 the other.
-pub const FACE_CORNERS: [[u8; 4]; 6] = {
+pub(crate) const FACE_CORNERS: [[u8; 4]; 6] = {
     let mut f = [[0u8; 4]; 6];
     let mut face = 0;
     while face < 6 {
@@ -107,19 +107,19 @@ pub const FACE_CORNERS: [[u8; 4]; 6] = {
 
 /// The first index that stands for an interior vertex in [`Variant::triangles`] (edges are
 /// 0..12). Interior vertices belong to their cell alone, so no neighbour can disagree about them.
-pub const FIRST_INTERIOR: u8 = 12;
+pub(crate) const FIRST_INTERIOR: u8 = 12;
 
 /// An interior vertex: the weights (summing to 1) of the 12 edge vertices whose weighted mean it
 /// is; only crossed edges have weight.
 pub type InteriorVertex = [f32; 12];
 
 /// The axis an edge runs along.
-pub const fn edge_axis(edge: usize) -> usize {
+pub(crate) const fn edge_axis(edge: usize) -> usize {
     edge / 4
 }
 
 /// The two faces (`2 · axis + side`) that contain an edge.
-pub fn edge_faces(edge: usize) -> [usize; 2] {
+pub(crate) fn edge_faces(edge: usize) -> [usize; 2] {
     let a = edge_axis(edge);
     let c = EDGES[edge][0] as usize;
     let mut out = [0; 2];
@@ -134,7 +134,7 @@ pub fn edge_faces(edge: usize) -> [usize; 2] {
 }
 
 /// The four corners of face `2 · axis + side`, in cyclic order.
-pub fn face_corners(face: usize) -> [usize; 4] {
+pub(crate) fn face_corners(face: usize) -> [usize; 4] {
     FACE_CORNERS[face].map(usize::from)
 }
 
@@ -149,14 +149,14 @@ pub(crate) fn inside(case: u8, corner: usize) -> bool {
 }
 
 /// The 12-bit mask of the edges a case crosses (signs differ at the ends).
-pub fn crossed_edges(case: u8) -> u16 {
+pub(crate) fn crossed_edges(case: u8) -> u16 {
     (0..12)
         .filter(|&e| inside(case, EDGES[e][0] as usize) != inside(case, EDGES[e][1] as usize))
         .fold(0, |m, e| m | (1 << e))
 }
 
 /// The 6-bit mask of a case's ambiguous faces: those whose corners alternate in sign.
-pub fn ambiguous_faces(case: u8) -> u8 {
+pub(crate) fn ambiguous_faces(case: u8) -> u8 {
     (0..6).filter(|&f| is_ambiguous(case, f)).fold(0, |m, f| m | (1 << f))
 }
 
@@ -190,7 +190,7 @@ pub(crate) fn dot(a: [i32; 3], b: [i32; 3]) -> i32 {
 
 /// The directed iso-segments (tail edge, head edge) of a case on one face; `joined` says, for an
 /// ambiguous face, whether the inside corners are joined across it (it is ignored otherwise).
-pub fn face_segments(case: u8, face: usize, joined: bool) -> Vec<(u8, u8)> {
+pub(crate) fn face_segments(case: u8, face: usize, joined: bool) -> Vec<(u8, u8)> {
     let corners = face_corners(face);
     let ins = corners.map(|c| inside(case, c));
     let (axis, side) = (face / 2, face % 2);
@@ -246,13 +246,13 @@ pub fn face_segments(case: u8, face: usize, joined: bool) -> Vec<(u8, u8)> {
 }
 
 /// Whether two edges lie on a common cube face.
-pub fn share_a_face(a: usize, b: usize) -> bool {
+pub(crate) fn share_a_face(a: usize, b: usize) -> bool {
     let (fa, fb) = (edge_faces(a), edge_faces(b));
     fa.iter().any(|f| fb.contains(f))
 }
 
 /// A partition of the 8 corners: each corner's label is the smallest corner of its class.
-pub type Partition = [u8; 8];
+pub(crate) type Partition = [u8; 8];
 
 /// The partition of the corners by a union-find's classes, labelled canonically.
 pub(crate) fn canonical(parent: &mut [u8; 8]) -> Partition {
@@ -290,57 +290,59 @@ pub(crate) fn union(parent: &mut [u8; 8], a: u8, b: u8) {
 
 /// One way the surface inside a cell can run, given its boundary loops.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Variant {
+pub(crate) struct Variant {
     /// The two loops (indices into [`Configuration::loops`]) joined by a tube, or `None` when
     /// every loop bounds its own disk.
-    pub tube: Option<[u8; 2]>,
+    pub(crate) tube: Option<[u8; 2]>,
     /// The partition of the corners into the connected regions of the cell this surface leaves
     /// (inside and outside regions alike).
-    pub regions: Partition,
+    pub(crate) regions: Partition,
     /// The triangles, counter-clockwise seen from outside (φ > 0): indices below
     /// [`FIRST_INTERIOR`] are edges, the others the interior vertices
     /// `interior[index - FIRST_INTERIOR]`.
-    pub triangles: Vec<[u8; 3]>,
+    pub(crate) triangles: Vec<[u8; 3]>,
     /// The cell's own vertices, each a fixed weighted mean of its edge vertices.
-    pub interior: Vec<InteriorVertex>,
+    pub(crate) interior: Vec<InteriorVertex>,
 }
 
 /// A case together with the decisions on its ambiguous faces.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Configuration {
+pub(crate) struct Configuration {
     /// The decision mask: bit f set where the inside corners are joined across face f (only the
     /// case's ambiguous faces have bits).
-    pub decisions: u8,
+    pub(crate) decisions: u8,
     /// The closed loops of crossed edges, each in the direction of its surface's boundary.
-    pub loops: Vec<Vec<u8>>,
+    pub(crate) loops: Vec<Vec<u8>>,
     /// The partition of the corners into the patches the loops cut the cell's boundary into.
-    pub patches: Partition,
+    pub(crate) patches: Partition,
     /// The variants: first the disks, then one tube for each pair of loops that border a common
     /// patch and can be joined (see [`Variant`]).
-    pub variants: Vec<Variant>,
+    pub(crate) variants: Vec<Variant>,
 }
 
 /// One case of the table: a corner mask, with every combination of decisions on its ambiguous
 /// faces.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Case {
+pub(crate) struct Case {
     /// The 12-bit mask of the crossed edges.
-    pub crossed: u16,
+    pub(crate) crossed: u16,
     /// The 6-bit mask of the ambiguous faces.
-    pub ambiguous: u8,
+    pub(crate) ambiguous: u8,
     /// The configurations, indexed by the decision bits of the ambiguous faces packed in face
     /// order ([`Case::configuration`] does the packing).
-    pub configurations: Vec<Configuration>,
+    pub(crate) configurations: Vec<Configuration>,
 }
 
 impl Case {
     /// The configuration of a decision mask (bits of faces that are not ambiguous are ignored).
-    pub fn configuration(&self, decisions: u8) -> &Configuration {
+    #[cfg(test)]
+    pub(crate) fn configuration(&self, decisions: u8) -> &Configuration {
         &self.configurations[pack(decisions, self.ambiguous)]
     }
 }
 
 /// The bits of `decisions` at the set bits of `ambiguous`, packed to the low bits in face order.
+#[cfg(test)]
 pub(crate) fn pack(decisions: u8, ambiguous: u8) -> usize {
     let mut out = 0;
     let mut k = 0;
@@ -368,9 +370,9 @@ fn unpack(index: usize, ambiguous: u8) -> u8 {
 
 /// The generated table: one [`Case`] per corner mask.
 #[derive(Debug)]
-pub struct CaseTable {
+pub(crate) struct CaseTable {
     /// Indexed by the mask of inside corners.
-    pub cases: Vec<Case>,
+    pub(crate) cases: Vec<Case>,
 }
 
 /// The loops of a case under a decision mask.
@@ -405,7 +407,7 @@ fn build_loops(case: u8, decisions: u8) -> Vec<Vec<u8>> {
 
 /// The patches of a case under a decision mask: corners joined along uncrossed edges and across
 /// ambiguous faces on the side the decision joins.
-pub fn patches(case: u8, decisions: u8) -> Partition {
+pub(crate) fn patches(case: u8, decisions: u8) -> Partition {
     let mut parent = [0, 1, 2, 3, 4, 5, 6, 7];
     for [a, b] in EDGES {
         if inside(case, a as usize) == inside(case, b as usize) {
@@ -444,7 +446,7 @@ fn merged(partition: &Partition, x: u8, y: u8) -> Partition {
 }
 
 /// Builds the configuration of a case under a decision mask (see the module page).
-pub fn build_configuration(case: u8, decisions: u8) -> Configuration {
+pub(crate) fn build_configuration(case: u8, decisions: u8) -> Configuration {
     let decisions = decisions & ambiguous_faces(case);
     let loops = build_loops(case, decisions);
     let patches = patches(case, decisions);
@@ -514,7 +516,7 @@ fn variant(loops: &[Vec<u8>], tube: Option<[usize; 2]>, regions: Partition) -> V
 }
 
 /// Builds one case with all its configurations.
-pub fn build_case(case: u8) -> Case {
+pub(crate) fn build_case(case: u8) -> Case {
     let ambiguous = ambiguous_faces(case);
     let count = 1usize << ambiguous.count_ones();
     let configurations = (0..count).map(|index| build_configuration(case, unpack(index, ambiguous))).collect();
@@ -524,7 +526,7 @@ pub fn build_case(case: u8) -> Case {
 static TABLE: LazyLock<CaseTable> = LazyLock::new(|| CaseTable { cases: (0..=255u8).map(build_case).collect() });
 
 /// The table, built on first use.
-pub fn table() -> &'static CaseTable {
+pub(crate) fn table() -> &'static CaseTable {
     &TABLE
 }
 

@@ -1,40 +1,4 @@
-//! Marching cubes of sampled volumes with every option of scikit-image's
-//! `measure.marching_cubes` ([`marching_cubes_volume`]), so that `isotrace.marching_cubes` can
-//! stand in for it: an iso level defaulting to the middle of the data's range, sub-sampling by a
-//! step, a mask of the cells to mesh, removal of degenerate triangles, a choice of which way the
-//! triangles face, per-vertex values, and scikit-image's normals.
-//!
-//! The meshing itself is the engine's (`volume/engine.rs`: (Lorensen and Cline 1987 in the Flying Edges
-//! form of Schroeder, Maynard and Geveci 2015, on bit masks of the inside samples, one read of the
-//! volume), with the per-cell triangulation every polygonizer of this crate shares (the case
-//! table of [`crate::table`], ambiguities by [`crate::decider`]); scikit-image's default method follows Lewiner, Lopes, Vieira and Tavares
-//! 2003 ("Efficient implementation of Marching Cubes' cases with topological guarantees"), whose
-//! asymptotic decider and interior tests are close to ours ([`crate::decider`]) but split some
-//! ambiguous cells differently and place tunnel vertices elsewhere (cell centres, where ours are
-//! weighted means of the edge vertices). Where no cell is ambiguous the two give the same
-//! triangles; on white noise the counts differ by 0.5 to 1.6 % (the Python tests measure it).
-//!
-//! What scikit-image's documentation and behaviour define, and this module reproduces:
-//! - **Coordinates**: a vertex is at `origin + (i, j, k) · spacing` in the array's index order.
-//! - **Inside**: with [`VolumeOptions::at_level_inside`] false, a sample equal to the level is
-//!   outside (the object is `value > level`), as in scikit-image.
-//! - **Step**: `step = s` meshes the samples `volume[::s, ::s, ::s]` with `spacing · s`.
-//! - **Mask**: cell `(i, j, k)` (its lowest sample at `(i, j, k)`) is meshed when the mask is true
-//!   at its highest sample, `(i + 1, j + 1, k + 1)` (with a step, `(i + s, j + s, k + s)`).
-//!   Vertices that no meshed cell uses are dropped.
-//! - **Values**: a vertex's value is the largest range (max − min of its eight samples) among the
-//!   meshed cells around its edge.
-//! - **Normals** ([`VolumeNormals::Skimage`]): every triangle adds, at each of its vertices, the
-//!   gradient of its own cell interpolated along the vertex's edge, `(1 − t) g(a) + t g(b)`, in index
-//!   units (the spacing does not enter), each corner's gradient taken by differences between the
-//!   cell's own samples; the sum, negated (toward decreasing values) and normalized, is the normal.
-//!   scikit-image reads the gradient of a corner `(x, 1, z)` of a cell (cell-local, in index
-//!   order) at the corner `(x, 1, 1 − z)`; that is reproduced as well, since the point is to give
-//!   the same normals. A vertex where our table and Lewiner's triangulate a cell differently
-//!   weighs that cell's gradient differently, so its normal differs slightly.
-//! - **Degenerate triangles**: a sample exactly at the level puts the vertices of its edges on
-//!   it; [`VolumeOptions::drop_degenerate`] merges those vertices and removes the triangles that
-//!   collapse, which keeps the mesh closed.
+//! Marching cubes of sampled volumes: see [`marching_cubes_volume`] and [`VolumeOptions`].
 
 mod assemble;
 mod classify;
@@ -72,10 +36,48 @@ pub enum VolumeNormals {
     /// along the edge.
     #[default]
     Gradient,
-    /// scikit-image's normals (see the [module documentation](self)), in index units.
+    /// scikit-image's normals (see [`VolumeOptions`]), in index units.
     Skimage,
 }
 
+/// Marching cubes of sampled volumes with every option of scikit-image's
+/// `measure.marching_cubes` ([`marching_cubes_volume`]), so that `isotrace.marching_cubes` can
+/// stand in for it: an iso level defaulting to the middle of the data's range, sub-sampling by a
+/// step, a mask of the cells to mesh, removal of degenerate triangles, a choice of which way the
+/// triangles face, per-vertex values, and scikit-image's normals.
+///
+/// The meshing itself is the engine's (`volume/engine.rs`: (Lorensen and Cline 1987 in the Flying Edges
+/// form of Schroeder, Maynard and Geveci 2015, on bit masks of the inside samples, one read of the
+/// volume), with the per-cell triangulation every polygonizer of this crate shares (the case
+/// table, ambiguities decided as by [`crate::cell_triangles`]); scikit-image's default method follows Lewiner, Lopes, Vieira and Tavares
+/// 2003 ("Efficient implementation of Marching Cubes' cases with topological guarantees"), whose
+/// asymptotic decider and interior tests are close to ours ([`crate::cell_triangles`]) but split some
+/// ambiguous cells differently and place tunnel vertices elsewhere (cell centres, where ours are
+/// weighted means of the edge vertices). Where no cell is ambiguous the two give the same
+/// triangles; on white noise the counts differ by 0.5 to 1.6 % (the Python tests measure it).
+///
+/// What scikit-image's documentation and behaviour define, and this module reproduces:
+/// - **Coordinates**: a vertex is at `origin + (i, j, k) · spacing` in the array's index order.
+/// - **Inside**: with [`VolumeOptions::at_level_inside`] false, a sample equal to the level is
+///   outside (the object is `value > level`), as in scikit-image.
+/// - **Step**: `step = s` meshes the samples `volume[::s, ::s, ::s]` with `spacing · s`.
+/// - **Mask**: cell `(i, j, k)` (its lowest sample at `(i, j, k)`) is meshed when the mask is true
+///   at its highest sample, `(i + 1, j + 1, k + 1)` (with a step, `(i + s, j + s, k + s)`).
+///   Vertices that no meshed cell uses are dropped.
+/// - **Values**: a vertex's value is the largest range (max − min of its eight samples) among the
+///   meshed cells around its edge.
+/// - **Normals** ([`VolumeNormals::Skimage`]): every triangle adds, at each of its vertices, the
+///   gradient of its own cell interpolated along the vertex's edge, `(1 − t) g(a) + t g(b)`, in index
+///   units (the spacing does not enter), each corner's gradient taken by differences between the
+///   cell's own samples; the sum, negated (toward decreasing values) and normalized, is the normal.
+///   scikit-image reads the gradient of a corner `(x, 1, z)` of a cell (cell-local, in index
+///   order) at the corner `(x, 1, 1 − z)`; that is reproduced as well, since the point is to give
+///   the same normals. A vertex where our table and Lewiner's triangulate a cell differently
+///   weighs that cell's gradient differently, so its normal differs slightly.
+/// - **Degenerate triangles**: a sample exactly at the level puts the vertices of its edges on
+///   it; [`VolumeOptions::drop_degenerate`] merges those vertices and removes the triangles that
+///   collapse, which keeps the mesh closed.
+///
 /// The options of [`marching_cubes_volume`]: start from [`VolumeOptions::default`] (the object is
 /// `value ≥ level`, triangles and gradient normals face decreasing values) or
 /// [`VolumeOptions::skimage`] (scikit-image's conventions) and change what differs with the `with_`
@@ -240,7 +242,7 @@ pub struct VolumeMesh {
 }
 
 /// Meshes the isosurface of a sampled volume: the one entry point for volumes, with the options of
-/// scikit-image's `measure.marching_cubes` (see the [module documentation](self) for what each
+/// scikit-image's `measure.marching_cubes` (see [`VolumeOptions`] for what each
 /// means; [`VolumeOptions::default`] for this crate's conventions, [`VolumeOptions::skimage`] for
 /// scikit-image's).
 ///

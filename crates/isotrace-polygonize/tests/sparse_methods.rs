@@ -8,7 +8,7 @@ use isotrace_field::{Blobby, Field, Kernel, Shape};
 use isotrace_geom::{Aabb, Point3, Rotation, Vector3};
 use isotrace_mesh::Mesh;
 use isotrace_polygonize::{
-    Continuation, GridSpec, MeshOptions, Octree, PolygonizeError, continuation, marching_cubes, octree,
+    Continuation, GridSpec, MeshOptions, Octree, PolygonizeError, Polygonizer, continuation, marching_cubes, octree,
 };
 use proptest::prelude::*;
 
@@ -371,7 +371,7 @@ fn ambiguous_cells_interior_vertices_and_refinement_match_the_dense_mesh() {
                     field.value(grid.point(i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2))) as f32
                 });
                 let cell = isotrace_polygonize::cell_triangles(&phi, 0.0).unwrap();
-                ambiguous += (isotrace_polygonize::table::table().cases[cell.case as usize].ambiguous != 0) as usize;
+                ambiguous += (cell.ambiguous_faces() != 0) as usize;
                 interior += cell.interior.len();
             }
         }

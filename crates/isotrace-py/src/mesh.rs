@@ -4,7 +4,7 @@ use crate::fields::field_of;
 use crate::scene::Scene;
 use isotrace_field::Field;
 use isotrace_geom::Aabb;
-use isotrace_polygonize::{GridSpec, MeshOptions, Method, Octree, PolygonizeError};
+use isotrace_polygonize::{GridSpec, MeshOptions, Method, Octree, PolygonizeError, Polygonizer};
 use numpy::ndarray::ArrayView2;
 use numpy::{PyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyImportError, PyOSError, PyValueError};
