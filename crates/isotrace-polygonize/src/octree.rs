@@ -1,64 +1,11 @@
-//! The adaptive octree: marching cubes that skips empty space adaptively and meshes at one level.
-//!
-//! Following the octree polygonizers surveyed by Bloomenthal ("Polygonization of implicit
-//! surfaces", 1988; Bloomenthal et al., *Introduction to Implicit Surfaces*, 1997, ch. 4) and
-//! the interval subdivision of Snyder ("Interval analysis for computer graphics", 1992), the root
-//! cube (the smallest power-of-two block of lattice cells covering the grid, clipped to the grid)
-//! is split recursively into octants; an octant is **discarded when [`Field::value_bounds`] over
-//! its box (grown by a thousandth of a cell, against rounding) proves it all inside or all
-//! outside**. Bounds, not corner signs: a blob or a thin sheet that misses every corner of a coarse
-//! octant is still inside its bounds, so it is never lost (corner signs would drop it). For a
-//! blobby field the bound is the same sum of each primitive's exact range, over a list of the
-//! primitives reaching the parent octant that is handed down the tree (so no index is searched per
-//! octant). A leaf-sized octant of a blobby field whose kernels all have Lipschitz gradients
-//! (every kernel but Blinn's, [`Kernel::gradient_lipschitz_normalized`]) is bounded instead by
-//! Taylor's theorem about its center, F(m) ± (Σₐ |∂ₐF(m)| hₐ + ½ L |h|²): also sound, and on
-//! boxes of a few cells tighter than the sum of ranges (17% fewer leaves on `blobs1024@1024`).
-//! Subdivision stops at leaves of 2 × 2 × 2 lattice cells by default (1 or 4 with
-//! [`Octree::with_leaf_size`]); each surviving leaf is meshed as soon as the walk reaches it, with
-//! the dense driver's per-cell triangulation and interpolation, classifying each cell by its corners
-//! exactly as the dense driver does. A leaf of a blobby field is sampled over the primitives of its
-//! list (which keeps every primitive whose support meets the octant, so the values are the dense
-//! driver's to the bit), again with no index searched per point.
-//!
-//! **Bricks.** The tree is cut at octants of 64 cells a side ([`Octree::with_brick_size`]); each
-//! brick is walked down and meshed by one rayon task with dense per-point tables of its own (no
-//! hash map anywhere), and the bricks' meshes are then joined: an edge on a face between two bricks
-//! is given its vertex by the brick above, which the brick below refers to (see `brick.rs`), and
-//! the bricks' vertices and triangles are copied into the output in parallel.
-//!
-//! **Meshes at one level; skips empty space adaptively.** Every cell meshed is one lattice cell of
-//! the grid, so there are no cells of different sizes to crack apart: the mesh is watertight and
-//! manifold by construction, and it is *the same mesh as dense [`marching_cubes`](crate::marching_cubes())
-//! on the same grid* (the same vertices and triangles; only their numbering differs), because a
-//! discarded octant's lattice points all have one sign and its cells hold no triangle either way.
-//! What adapts is the work: the field is sampled only at the lattice points of surviving leaves.
-//!
-//! Depth D means 2^D cells along the grid's longest axis ([`GridSpec::for_depth`]); any grid
-//! works (the root block is clipped to it). The output does not depend on the number of threads
-//! (bricks are numbered in the walk's order). An [`Octree`] keeps its buffers from mesh to mesh,
-//! for animation (up to 64 MiB of them: a larger mesh's are freed).
-//!
-//! ```
-//! use isotrace_field::{Blobby, Field, Kernel};
-//! use isotrace_geom::{Aabb, Point3};
-//! use isotrace_polygonize::{GridSpec, MeshOptions, Octree};
-//! let mut blobs = Blobby::new(0.5);
-//! blobs.add_ball(Point3::new(-0.5, 0.0, 0.0), 1.0, 1.0, Kernel::Metaball);
-//! blobs.add_ball(Point3::new(0.5, 0.0, 0.0), 1.0, 1.0, Kernel::Metaball);
-//! let grid = GridSpec::for_depth(Aabb::around(Point3::ZERO, 1.6), 5)?;
-//! let mut octree = Octree::new();
-//! let mesh = octree.polygonize(&Field::from(blobs), &grid, &MeshOptions::default())?;
-//! assert!(mesh.is_watertight() && mesh.volume() > 0.0);
-//! let stats = octree.stats();
-//! assert!(stats.evaluations < grid.sample_count() / 4); // far fewer samples than dense
-//! # Ok::<(), isotrace_polygonize::PolygonizeError>(())
-//! ```
+//! The adaptive octree polygonizer: see [`Octree`].
 
 use crate::brick::{BrickOut, Ctx, FOREIGN, Scratch, mesh_brick};
+use crate::driver::{Polygonizer, begin, mesh_once};
+use crate::field_vertex::{field_vertex, to_f32};
 use crate::lattice_map::{LatticeMap, point_key};
-use crate::marching_cubes::{Progress, Reporter, field_vertex, fix_normals, to_f32};
-use crate::sparse::check_grid;
+use crate::normals::fix_normals;
+use crate::progress::Progress;
 use crate::{GridSpec, MeshOptions, PolygonizeError};
 use glam::{DVec3, Vec3};
 use isotrace_field::{Blobby, Field, Interval, Kernel, Primitive, Skeleton};
@@ -86,11 +33,11 @@ pub struct OctreeStats {
     pub vertices: u64,
 }
 
-/// The default [`Octree::with_leaf_size`]: 2. On `blobs1024@1024` (about 8 primitives reaching
-/// each leaf) it measured 1.23 s against 1.38 s with leaves of 4 and 2.15 s with leaves of 1 (which
-/// sample 13.6M points, not 23.3M, but test 25.9M octants, not 6.5M). With only two primitives
-/// (`animate`) an octant test costs more than the samples it saves, and leaves of 4 are faster
-/// (0.333 ms a frame against 0.367 ms; leaves of 1: 0.63 ms).
+/// The default [`Octree::with_leaf_size`]: 2. Smaller leaves sample fewer points but test many
+/// more octants against the field's bounds; larger ones test fewer octants but sample more points.
+/// With many primitives reaching each leaf the octant tests cost more than the samples they save
+/// at leaves of 1, and 2 balances the two; with only a few primitives in all, an octant test is
+/// cheap relative to its samples only up to larger leaves (4 can then be faster).
 pub const DEFAULT_LEAF_SIZE: u32 = 2;
 
 /// The default [`Octree::with_brick_size`]: 64 cells a side.
@@ -99,14 +46,70 @@ pub const DEFAULT_BRICK_SIZE: u32 = 64;
 /// Leaves whose parent's list holds at least this many primitives are bounded by Taylor's theorem
 /// ([`Walk::leaf_may_cross`]), others by the sum of ranges: where several primitives overlap,
 /// their ranges' extremes lie at different corners and the sum is loose, while their gradients
-/// partly cancel; one or two are bounded nearly exactly by the sum. (On the `animate` workload,
-/// two metaballs, the sum of ranges keeps 488 leaves a frame against Taylor's 728; on
-/// `blobs1024@1024`, about 8 primitives a leaf, Taylor keeps 17% fewer.)
+/// partly cancel; one or two are bounded nearly exactly by the sum, more tightly than by Taylor.
 const TAYLOR_MIN_PRIMITIVES: usize = 4;
 
 /// Meshes whose brick buffers exceed this many bytes do not keep them for the next mesh.
 const KEEP_BYTES: usize = 64 << 20;
 
+/// The adaptive octree: marching cubes that skips empty space adaptively and meshes at one level.
+///
+/// Following the octree polygonizers surveyed by Bloomenthal ("Polygonization of implicit
+/// surfaces", 1988; Bloomenthal et al., *Introduction to Implicit Surfaces*, 1997, ch. 4) and
+/// the interval subdivision of Snyder ("Interval analysis for computer graphics", 1992), the root
+/// cube (the smallest power-of-two block of lattice cells covering the grid, clipped to the grid)
+/// is split recursively into octants; an octant is **discarded when [`Field::value_bounds`] over
+/// its box (grown by a thousandth of a cell, against rounding) proves it all inside or all
+/// outside**. Bounds, not corner signs: a blob or a thin sheet that misses every corner of a coarse
+/// octant is still inside its bounds, so it is never lost (corner signs would drop it). For a
+/// blobby field the bound is the same sum of each primitive's exact range, over a list of the
+/// primitives reaching the parent octant that is handed down the tree (so no index is searched per
+/// octant). A leaf-sized octant of a blobby field whose kernels all have Lipschitz gradients
+/// (every kernel but Blinn's, [`Kernel::gradient_lipschitz_normalized`]) is bounded instead by
+/// Taylor's theorem about its center, F(m) ± (Σₐ |∂ₐF(m)| hₐ + ½ L |h|²): also sound, and on
+/// boxes of a few cells tighter than the sum of ranges where several primitives overlap (fewer
+/// leaves are sampled).
+/// Subdivision stops at leaves of 2 × 2 × 2 lattice cells by default (1 or 4 with
+/// [`Octree::with_leaf_size`]); each surviving leaf is meshed as soon as the walk reaches it, with
+/// the dense driver's per-cell triangulation and interpolation, classifying each cell by its corners
+/// exactly as the dense driver does. A leaf of a blobby field is sampled over the primitives of its
+/// list (which keeps every primitive whose support meets the octant, so the values are the dense
+/// driver's to the bit), again with no index searched per point.
+///
+/// **Bricks.** The tree is cut at octants of 64 cells a side ([`Octree::with_brick_size`]); each
+/// brick is walked down and meshed by one rayon task with dense per-point tables of its own (no
+/// hash map anywhere), and the bricks' meshes are then joined: an edge on a face between two bricks
+/// is given its vertex by the brick above, which the brick below refers to (see `brick.rs`), and
+/// the bricks' vertices and triangles are copied into the output in parallel.
+///
+/// **Meshes at one level; skips empty space adaptively.** Every cell meshed is one lattice cell of
+/// the grid, so there are no cells of different sizes to crack apart: the mesh is watertight and
+/// manifold by construction, and it is *the same mesh as dense [`marching_cubes`](crate::marching_cubes())
+/// on the same grid* (the same vertices and triangles; only their numbering differs), because a
+/// discarded octant's lattice points all have one sign and its cells hold no triangle either way.
+/// What adapts is the work: the field is sampled only at the lattice points of surviving leaves.
+///
+/// Depth D means 2^D cells along the grid's longest axis ([`GridSpec::for_depth`]); any grid
+/// works (the root block is clipped to it). The output does not depend on the number of threads
+/// (bricks are numbered in the walk's order). An [`Octree`] keeps its buffers from mesh to mesh,
+/// for animation (up to 64 MiB of them: a larger mesh's are freed).
+///
+/// ```
+/// use isotrace_field::{Blobby, Field, Kernel};
+/// use isotrace_geom::{Aabb, Point3};
+/// use isotrace_polygonize::{GridSpec, MeshOptions, Octree, Polygonizer};
+/// let mut blobs = Blobby::new(0.5);
+/// blobs.add_ball(Point3::new(-0.5, 0.0, 0.0), 1.0, 1.0, Kernel::Metaball);
+/// blobs.add_ball(Point3::new(0.5, 0.0, 0.0), 1.0, 1.0, Kernel::Metaball);
+/// let grid = GridSpec::for_depth(Aabb::around(Point3::ZERO, 1.6), 5)?;
+/// let mut octree = Octree::new();
+/// let mesh = octree.polygonize(&Field::from(blobs), &grid, &MeshOptions::default())?;
+/// assert!(mesh.is_watertight() && mesh.volume() > 0.0);
+/// let stats = octree.stats();
+/// assert!(stats.evaluations < grid.sample_count() / 4); // far fewer samples than dense
+/// # Ok::<(), isotrace_polygonize::PolygonizeError>(())
+/// ```
+///
 /// An octree polygonizer that keeps its buffers from one mesh to the next (for animation: once
 /// the buffers have grown, meshing a frame allocates nothing but the output, and
 /// [`Octree::polygonize_into`] reuses that too).
@@ -438,28 +441,16 @@ impl Octree {
         self.brick_size = cells;
         self
     }
+}
 
-    /// What the last polygonization did.
-    pub fn stats(&self) -> OctreeStats {
-        self.stats
-    }
+impl Polygonizer for Octree {
+    type Stats = OctreeStats;
 
-    /// Meshes `field` over the lattice of `grid` (see the [module](self) page); the mesh is that of
-    /// dense marching cubes on the same grid.
-    pub fn polygonize(
-        &mut self,
-        field: &Field,
-        grid: &GridSpec,
-        options: &MeshOptions,
-    ) -> Result<Mesh, PolygonizeError> {
-        let mut mesh = Mesh::default();
-        self.polygonize_into(field, grid, options, None, &mut mesh)?;
-        Ok(mesh)
-    }
-
-    /// [`Octree::polygonize`] into `mesh` (its contents replaced, its memory reused), reporting
-    /// progress (units: 1 for the subdivision, 1 for the meshing).
-    pub fn polygonize_into(
+    /// Meshes `field` over the lattice of `grid` (see the [`Octree`] page; the mesh is that of
+    /// dense marching cubes on the same grid), reporting progress (units: 1 for the subdivision, 1
+    /// for the meshing). Also refuses leaf and brick sizes other than those
+    /// [`Octree::with_leaf_size`] and [`Octree::with_brick_size`] allow.
+    fn polygonize_into(
         &mut self,
         field: &Field,
         grid: &GridSpec,
@@ -467,10 +458,7 @@ impl Octree {
         progress: Progress<'_>,
         mesh: &mut Mesh,
     ) -> Result<OctreeStats, PolygonizeError> {
-        check_grid(grid)?;
-        if let Some(r) = &options.refine {
-            r.validate()?;
-        }
+        let reporter = begin(field, grid, options, progress, 2)?;
         if !matches!(self.leaf_size, 1 | 2 | 4) {
             return Err(PolygonizeError::BadParameter {
                 name: "octree leaf size",
@@ -509,8 +497,6 @@ impl Octree {
                 limit: options.max_bytes,
             });
         }
-        let reporter = Reporter::new(progress, 2);
-        field.prepare();
         self.arena.clear();
         let (bounder, blobby) = match field {
             Field::Blobby(b) => {
@@ -717,6 +703,10 @@ impl Octree {
         self.stats = stats;
         Ok(stats)
     }
+
+    fn stats(&self) -> OctreeStats {
+        self.stats
+    }
 }
 
 /// Meshes `field` over the lattice of `grid` with the adaptive octree (see [`Octree`]): the mesh
@@ -730,27 +720,14 @@ pub fn octree(
     options: &MeshOptions,
     progress: Progress<'_>,
 ) -> Result<Mesh, PolygonizeError> {
-    let mut mesh = Mesh::default();
-    Octree::new().polygonize_into(field, grid, options, progress, &mut mesh)?;
-    Ok(mesh)
+    mesh_once::<Octree>(field, grid, options, progress)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use isotrace_geom::Point3;
-
-    /// A small deterministic generator (xorshift), uniform in [0, 1).
-    struct Rng(u64);
-
-    impl Rng {
-        fn next(&mut self) -> f64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    use isotrace_geom::test_random::SplitMix;
 
     /// The Taylor test of leaves never discards a leaf with a sign change: on random blobby fields
     /// (balls and segments, both signs, every kernel with a Lipschitz gradient) and random leaves
@@ -758,18 +735,18 @@ mod tests {
     /// leaf's box has one sign (in f32, as the mesher classifies it), and agrees with the bounds.
     #[test]
     fn the_taylor_leaf_test_is_sound() {
-        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let mut rng = SplitMix(0x9e37_79b9_7f4a_7c15);
         let kernels = [Kernel::Metaball, Kernel::SoftObject, Kernel::Murakami, Kernel::Cubic];
         let (mut discarded, mut kept) = (0, 0);
         for round in 0..60 {
-            let mut blobs = Blobby::new(0.2 + 0.6 * rng.next());
-            for _ in 0..1 + (rng.next() * 8.0) as usize {
-                let c = Point3::new(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5);
-                let radius = 0.2 + 0.6 * rng.next();
-                let strength = if rng.next() < 0.25 { -0.5 } else { 0.5 + rng.next() };
-                let kernel = kernels[(rng.next() * 4.0) as usize];
-                if rng.next() < 0.3 {
-                    let d = Point3::new(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5) * 0.6;
+            let mut blobs = Blobby::new(0.2 + 0.6 * rng.unit());
+            for _ in 0..1 + (rng.unit() * 8.0) as usize {
+                let c = Point3::new(rng.unit() - 0.5, rng.unit() - 0.5, rng.unit() - 0.5);
+                let radius = 0.2 + 0.6 * rng.unit();
+                let strength = if rng.unit() < 0.25 { -0.5 } else { 0.5 + rng.unit() };
+                let kernel = kernels[(rng.unit() * 4.0) as usize];
+                if rng.unit() < 0.3 {
+                    let d = Point3::new(rng.unit() - 0.5, rng.unit() - 0.5, rng.unit() - 0.5) * 0.6;
                     blobs.add_segment(c, c + d, radius, strength, kernel);
                 } else {
                     blobs.add_ball(c, radius, strength, kernel);
@@ -777,7 +754,7 @@ mod tests {
             }
             let field = Field::from(blobs);
             let Field::Blobby(b) = &field else { unreachable!() };
-            let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 1.0), 8 + (rng.next() * 40.0) as usize);
+            let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 1.0), 8 + (rng.unit() * 40.0) as usize);
             let reach: Vec<Reach> = b.primitives().iter().map(Reach::new).collect();
             let cells = grid.cells.map(|c| c as u32);
             let walk = Walk {
@@ -792,8 +769,8 @@ mod tests {
             let arena: Vec<u32> = (0..b.primitives().len() as u32).collect();
             let all = List { start: 0, end: arena.len() };
             for _ in 0..1500 {
-                let size = [1u32, 2, 4][(rng.next() * 3.0) as usize];
-                let origin = cells.map(|c| (rng.next() * c as f64) as u32);
+                let size = [1u32, 2, 4][(rng.unit() * 3.0) as usize];
+                let origin = cells.map(|c| (rng.unit() * c as f64) as u32);
                 let crosses = walk.leaf_may_cross(origin, size, all, &arena);
                 if crosses {
                     kept += 1;
@@ -804,7 +781,7 @@ mod tests {
                 let sign = |p: Point3| to_f32(field.value(p)) <= 0.0;
                 let first = sign(b.min);
                 for _ in 0..100 {
-                    let p = b.min + (b.max - b.min) * Point3::new(rng.next(), rng.next(), rng.next());
+                    let p = b.min + (b.max - b.min) * Point3::new(rng.unit(), rng.unit(), rng.unit());
                     assert_eq!(sign(p), first, "round {round}: a sign change in a discarded leaf at {p}");
                 }
                 for p in b.corners() {
