@@ -18,8 +18,7 @@
 //! the scalar test's operations (bit for bit, tested); otherwise the caller tests each lane alone.
 //! [`crate::MeshAccel`]'s batches trace eight rays at a time this way when they share an octant:
 //! coherent rays (pixels of a pinhole camera, shadow rays to an area light) almost always do,
-//! incoherent ones rarely, and take the single-ray path. On Sponza's primary rays from Python this
-//! made the BVH 1.5× faster (36.5 to 55.9 Mrays/s closest hit).
+//! incoherent ones rarely, and take the single-ray path.
 
 #![cfg(target_arch = "x86_64")]
 

@@ -47,9 +47,9 @@ const PARALLEL_MIN: usize = 16_384;
 /// Below this depth spatial splits are no longer tried (object splits always make progress).
 const MAX_SPLIT_DEPTH: usize = 48;
 
-/// Slabs of a spatial split search, on the node's widest axis only: on Sponza, 16 slabs on one
-/// axis made trees as fast to trace as 32 on all three (Stich et al.'s search) at 0.6 of the build
-/// time.
+/// Slabs of a spatial split search, on the node's widest axis only (Stich et al. search 32 on all
+/// three axes): a narrower search finds trees about as good to trace at a fraction of the build
+/// cost.
 const SPATIAL_BINS: usize = 16;
 
 /// A subtree: its nodes (root first, child indices relative to this vector) and its part of the

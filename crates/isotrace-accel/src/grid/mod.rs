@@ -7,8 +7,7 @@
 //!   in every cell its box overlaps, in a compressed sparse row layout: `offsets` (one `u32` per cell
 //!   plus one) into one `references` array, filled in two passes (count, then fill). The cell range of
 //!   every primitive is computed on all cores (rayon); the two passes are sequential, in primitive
-//!   order, so each cell's list is ascending and the build deterministic (8 ms for Sponza's 66k
-//!   triangles on two cores, a tenth of the BVH's build).
+//!   order, so each cell's list is ascending and the build deterministic.
 //! - traversal: the ray is clipped to the grid box by the shared robust slab test, then walks the
 //!   cells it crosses by the 3D-DDA of Amanatides and Woo 1987 ("A fast voxel traversal algorithm for
 //!   ray tracing"), in `f64`. Empty cells cost two loads (`offsets[c] == offsets[c + 1]`); there is

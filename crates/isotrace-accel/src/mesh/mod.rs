@@ -225,12 +225,11 @@ impl MeshAccel {
                     triangles.iter().map(|t| [t.a.as_dvec3(), t.b.as_dvec3(), t.c.as_dvec3()]).collect();
                 AnyStructure::build_for_triangles(kind, &corners, &bounds, &centroids)?
             }
-            // leaves are tested four triangles at a time; counting leaf costs in pairs of triangles
-            // (blocks of four made Sponza's primary rays 14% slower, one by one left blocks half
-            // empty) keeps the speed of one-by-one costs with 35-40% less memory (Sponza, blobs256)
-            // spatial splits cut the references of large triangles (the Sponza's floor and walls) at
-            // the planes where they cross: Sponza's incoherent closest hits 1.23x faster, its shadow
-            // rays 0.9x (see the quality presets)
+            // leaves are tested four triangles at a time; the build counts leaf costs in pairs of
+            // triangles, between one by one (which leaves blocks of four half empty) and blocks of
+            // four (which makes leaves too large for primary rays), for less memory at the same
+            // speed; spatial splits cut the references of large triangles (floors, walls) at the
+            // planes where they cross (see the quality presets for when they pay)
             StructureKind::Bvh(q) => {
                 let clip = |p: u32, axis: usize, position: f64, part: &Aabb| {
                     triangles[p as usize].split_bounds(axis, position, part)

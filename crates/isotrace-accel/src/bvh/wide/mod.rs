@@ -25,8 +25,8 @@
 //! - **Lane order**: the collapse puts each node's leaves in its first lanes, then its interior
 //!   children by decreasing box area. An any-hit walk (a shadow ray) visits entered lanes in that
 //!   order instead of by distance, since the first hit found ends it: a leaf entered may end it at
-//!   once, and a larger box holds more to hit. On Sponza's incoherent rays this visits 3.9 instead of
-//!   6.5 nodes a ray and is 1.56× faster. Closest-hit walks break ties in entry distance (common for
+//!   once, and a larger box holds more to hit, so fewer nodes are visited before the first hit.
+//!   Closest-hit walks break ties in entry distance (common for
 //!   axis-aligned geometry seen along an axis) by the same order.
 //! - **Spatial splits** ([`WideBvh::build_spatial`]): the collapse of a spatial-split binary tree
 //!   (Stich et al. 2009, see `spatial.rs`), where a primitive may be referenced from several

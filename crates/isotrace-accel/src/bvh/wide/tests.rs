@@ -3,8 +3,8 @@
 
 use super::traverse::{LaneRay, LaneTest};
 use super::*;
-use crate::{Accelerator, Ray};
 use crate::bvh::{BuildOptions, Bvh};
+use crate::{Accelerator, Ray};
 use glam::{Vec3, Vec3A};
 #[cfg(target_arch = "x86_64")]
 use isotrace_geom::cpu::Avx2;
