@@ -23,7 +23,7 @@ use crate::Ray;
 use crate::bih::{Bih, BihOptions, LazyBih};
 use crate::bsp::{BspOptions, BspTree};
 use crate::bvh::{Bvh, Quality, WideBvh};
-use crate::error::BuildError;
+use crate::error::{BuildError, ValidationError};
 use crate::grid::{GridOptions, UniformGrid};
 use crate::kdtree::{KdOptions, KdTree};
 use crate::structure::{Accelerator, Hit, Nearest, StructureStats, TraversalStats};
@@ -176,19 +176,7 @@ macro_rules! each {
     };
 }
 
-/// What [`AnyStructure`]'s `validate` reports: the held structure's name and error.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("{structure}: {message}")]
-pub struct AnyInvalid {
-    /// The structure's name.
-    pub structure: &'static str,
-    /// Its validation error, displayed.
-    pub message: String,
-}
-
 impl Accelerator for AnyStructure {
-    type Invalid = AnyInvalid;
-
     fn name(&self) -> &'static str {
         each!(self, s => s.name())
     }
@@ -219,8 +207,8 @@ impl Accelerator for AnyStructure {
         each!(self, s => Accelerator::refit(s, bounds, centroids))
     }
 
-    fn validate(&self, bounds: &[Aabb]) -> Result<(), AnyInvalid> {
-        each!(self, s => Accelerator::validate(s, bounds).map_err(|e| AnyInvalid { structure: s.name(), message: e.to_string() }))
+    fn validate(&self, bounds: &[Aabb]) -> Result<(), ValidationError> {
+        each!(self, s => s.validate(bounds))
     }
 
     fn stats(&self) -> StructureStats {

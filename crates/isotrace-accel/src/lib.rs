@@ -55,8 +55,8 @@ mod mesh;
 mod slab;
 pub mod structure;
 
-pub use any::{AnyInvalid, AnyStructure, StructureKind, UnknownStructure};
-pub use error::BuildError;
+pub use any::{AnyStructure, StructureKind, UnknownStructure};
+pub use error::{BuildError, Invariant, ValidationError};
 pub use instance::{Group, GroupError, GroupHit, Traceable, Traced};
 pub use mesh::{MeshAccel, MeshAccelError, MeshHit, MeshNearest};
 pub use structure::{Accelerator, Hit, Nearest, StructureStats, TraversalStats};

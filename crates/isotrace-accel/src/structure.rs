@@ -40,7 +40,7 @@
 //! ```
 
 use crate::Ray;
-use crate::error::BuildError;
+use crate::error::{BuildError, ValidationError};
 use isotrace_geom::{Aabb, Frustum, Point3, Visibility};
 use rayon::prelude::*;
 
@@ -97,9 +97,6 @@ pub struct StructureStats {
 
 /// The interface of every acceleration structure (see the module page).
 pub trait Accelerator: Send + Sync {
-    /// What [`Accelerator::validate`] reports.
-    type Invalid: std::error::Error + Send + Sync + 'static;
-
     /// The structure's short name, as [`crate::StructureKind`] parses it: `"bvh"` (8-wide), `"bvh2"`
     /// (binary), `"kdtree"`, `"bih"`, `"bsp"`, `"grid"`.
     fn name(&self) -> &'static str;
@@ -131,8 +128,9 @@ pub trait Accelerator: Send + Sync {
     /// whose cells are fixed in space rebuild. On error the structure is left unchanged.
     fn refit(&mut self, bounds: &[Aabb], centroids: &[Point3]) -> Result<(), BuildError>;
 
-    /// Checks every structural invariant against the primitives' `bounds`; reports the first broken.
-    fn validate(&self, bounds: &[Aabb]) -> Result<(), Self::Invalid>;
+    /// Checks every structural invariant against the primitives' `bounds`; reports the first broken,
+    /// naming the structure.
+    fn validate(&self, bounds: &[Aabb]) -> Result<(), ValidationError>;
 
     /// Node count, depth, references and bytes.
     fn stats(&self) -> StructureStats;

@@ -4,16 +4,13 @@
 
 use super::lazy::{Expansion, LazyBih};
 use super::node::BihNode;
-use super::validate::ValidationError;
 use super::{Bih, spatial, traverse};
 use crate::Ray;
-use crate::error::BuildError;
+use crate::error::{BuildError, ValidationError};
 use crate::structure::{Accelerator, Hit, Nearest, StructureStats, TraversalStats};
 use isotrace_geom::{Aabb, Frustum, Point3};
 
 impl Accelerator for Bih {
-    type Invalid = ValidationError;
-
     fn name(&self) -> &'static str {
         "bih"
     }
@@ -48,7 +45,7 @@ impl Accelerator for Bih {
     }
 
     fn validate(&self, bounds: &[Aabb]) -> Result<(), ValidationError> {
-        Bih::validate(self, bounds)
+        self.check(bounds).map_err(|problem| problem.of(self.name()))
     }
 
     fn cull(&self, bounds: &[Aabb], frustum: &Frustum, visible: &mut Vec<u32>) {
@@ -69,8 +66,6 @@ impl Accelerator for Bih {
 }
 
 impl Accelerator for LazyBih {
-    type Invalid = ValidationError;
-
     fn name(&self) -> &'static str {
         "lazy-bih"
     }
@@ -103,7 +98,7 @@ impl Accelerator for LazyBih {
     }
 
     fn validate(&self, bounds: &[Aabb]) -> Result<(), ValidationError> {
-        LazyBih::validate(self, bounds)
+        self.check(bounds).map_err(|problem| problem.of(self.name()))
     }
 
     fn cull(&self, bounds: &[Aabb], frustum: &Frustum, visible: &mut Vec<u32>) {

@@ -34,7 +34,7 @@
 //! makes exactly the tree [`Bih::build`] makes.
 //!
 //! ```
-//! use isotrace_accel::bih::{Bih, BihOptions};
+//! use isotrace_accel::{Accelerator, bih::{Bih, BihOptions}};
 //! use isotrace_geom::{Aabb, Point3};
 //! let bounds: Vec<Aabb> = (0..100).map(|i| Aabb::around(Point3::new(i as f64, 0.0, 0.0), 0.4)).collect();
 //! let centroids: Vec<Point3> = bounds.iter().map(|b| b.center()).collect();

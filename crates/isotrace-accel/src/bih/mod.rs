@@ -55,7 +55,6 @@ pub use crate::error::BuildError;
 pub use build::{BihOptions, MAX_DEPTH};
 pub use lazy::{LazyBih, LazyStats};
 pub use node::BihNode;
-pub use validate::ValidationError;
 
 /// A built BIH: nodes (root at 0), the primitive index array its leaves point into, and the
 /// scene box rays are clipped to.

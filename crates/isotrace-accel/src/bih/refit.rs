@@ -7,7 +7,7 @@
 //! motion the tree may be slower than a rebuild, never wrong. The scene box is recomputed too.
 //!
 //! ```
-//! use isotrace_accel::bih::{Bih, BihOptions};
+//! use isotrace_accel::{Accelerator, bih::{Bih, BihOptions}};
 //! use isotrace_geom::{Aabb, Point3};
 //! let mut bounds: Vec<Aabb> = (0..10).map(|i| Aabb::around(Point3::new(i as f64, 0.0, 0.0), 0.5)).collect();
 //! let centroids: Vec<Point3> = bounds.iter().map(|b| b.center()).collect();

@@ -3,9 +3,9 @@
 
 use super::lazy::Expansion;
 use super::*;
-use crate::Accelerator;
 use crate::Ray;
 use crate::structure::Hit;
+use crate::{Accelerator, Invariant};
 use glam::{DVec3, Vec3};
 use isotrace_geom::test_random::SplitMix as Rng;
 use isotrace_geom::{Aabb, Point3};
@@ -288,13 +288,15 @@ fn validate_catches_broken_trees() {
     let lazy = LazyBih::build(&bounds, &centers(&bounds), BihOptions::default()).unwrap();
     lazy.validate(&bounds).unwrap();
     lazy.root_node().unwrap().pending.lock().unwrap().as_mut().unwrap().primitives.pop();
-    assert!(matches!(lazy.validate(&bounds), Err(ValidationError::EntryCoverage { .. })));
+    assert!(matches!(lazy.validate(&bounds).unwrap_err().problem, Invariant::Unreferenced { .. }));
     let mut lazy = LazyBih::build(&bounds, &centers(&bounds), BihOptions::default()).unwrap();
     lazy.expand_all();
     if let Some(Expansion::Interior { clip, .. }) = lazy.root.as_mut().unwrap().expansion.get_mut() {
         clip[0] = f32::NEG_INFINITY;
     }
-    assert!(matches!(lazy.validate(&bounds), Err(ValidationError::PrimitiveOutsideClip { .. })));
+    let error = lazy.validate(&bounds).unwrap_err();
+    assert!(matches!(error.problem, Invariant::PrimitiveOutsideClip { .. }));
+    assert_eq!(error.structure, "lazy-bih");
 }
 
 #[test]

@@ -71,8 +71,6 @@ mod traverse;
 mod triangles;
 mod validate;
 
-pub use validate::BspValidationError;
-
 use glam::{DVec3, Vec3};
 use isotrace_geom::Aabb;
 

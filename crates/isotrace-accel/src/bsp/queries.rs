@@ -2,10 +2,9 @@
 //! and culling by the node boxes (each primitive reported once), nearest by branch and bound on the
 //! node boxes.
 
-use super::validate::BspValidationError;
 use super::{BspTree, Source};
 use crate::Ray;
-use crate::error::BuildError;
+use crate::error::{BuildError, ValidationError};
 use crate::structure::{Accelerator, Hit, Nearest, StructureStats, TraversalStats};
 use isotrace_geom::{Aabb, Point3};
 
@@ -53,8 +52,6 @@ impl BspTree {
 }
 
 impl Accelerator for BspTree {
-    type Invalid = BspValidationError;
-
     fn name(&self) -> &'static str {
         "bsp"
     }
@@ -107,14 +104,12 @@ impl Accelerator for BspTree {
         Ok(())
     }
 
-    fn validate(&self, bounds: &[Aabb]) -> Result<(), BspValidationError> {
+    fn validate(&self, bounds: &[Aabb]) -> Result<(), ValidationError> {
         match &self.source {
             Source::Boxes => self.validate_boxes(bounds),
-            Source::Triangles(triangles) => {
-                self.validate_triangles(triangles)?;
-                self.validate_bounds(bounds)
-            }
+            Source::Triangles(triangles) => self.check_triangles(triangles).and_then(|()| self.validate_bounds(bounds)),
         }
+        .map_err(|problem| problem.of(self.name()))
     }
 
     fn stats(&self) -> StructureStats {

@@ -25,131 +25,61 @@
 use super::build::classify_box;
 use super::triangles::{MAX_AT_NODE, classify_triangle, merge, triangle_box};
 use super::{BspTree, LEAF};
+use crate::error::{Invariant, ValidationError};
 use glam::DVec3;
 use isotrace_geom::Aabb;
 
-/// The first broken invariant a BSP tree's `validate` found.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum BspValidationError {
-    /// The tree was built over a different number of primitives.
-    #[error("the tree indexes {indexed} primitives but {given} were given")]
-    PrimitiveCountMismatch {
-        /// Primitives built over.
-        indexed: usize,
-        /// Primitives given.
-        given: usize,
-    },
-    /// Nodes without primitives or primitives without nodes.
-    #[error("{nodes} nodes for {primitives} primitives")]
-    EmptyMismatch {
-        /// Nodes.
-        nodes: usize,
-        /// Primitives.
-        primitives: usize,
-    },
-    /// A child index is out of range, not after its parent, or reached twice; or a node is unreachable.
-    #[error("node {node}'s links are broken")]
-    BadLink {
-        /// The node.
-        node: usize,
-    },
-    /// A reference range lies outside the reference array.
-    #[error("node {node}'s reference range is outside the array")]
-    BadRange {
-        /// The node.
-        node: usize,
-    },
-    /// A reference names a primitive that does not exist.
-    #[error("node {node} references primitive {primitive}, beyond {count}")]
-    PrimitiveOutOfRange {
-        /// The node.
-        node: usize,
-        /// The reference.
-        primitive: u32,
-        /// Number of primitives.
-        count: usize,
-    },
-    /// A primitive is referenced nowhere.
-    #[error("primitive {primitive} is referenced by no node")]
-    Unreferenced {
-        /// The primitive.
-        primitive: u32,
-    },
-    /// A node's box does not hold a primitive stored at it or a child's box.
-    #[error("node {node}'s box does not hold {what}")]
-    BoxTooSmall {
-        /// The node.
-        node: usize,
-        /// What pokes out.
-        what: String,
-    },
-    /// A node lists other primitives than the classification from the root puts there.
-    #[error(
-        "node {node} lists {listed} primitives where the classification puts {expected} (first difference: {primitive})"
-    )]
-    Misplaced {
-        /// The node.
-        node: usize,
-        /// How many it lists.
-        listed: usize,
-        /// How many the classification puts there.
-        expected: usize,
-        /// A primitive in one set and not the other.
-        primitive: u32,
-    },
-}
-
 impl BspTree {
     /// Links, ranges, references and boxes (against `boxes`, one per primitive).
-    fn validate_structure(&self, boxes: &[Aabb]) -> Result<(), BspValidationError> {
-        let count = self.primitive_count;
-        if boxes.len() != count {
-            return Err(BspValidationError::PrimitiveCountMismatch { indexed: count, given: boxes.len() });
+    fn validate_structure(&self, boxes: &[Aabb]) -> Result<(), Invariant> {
+        let primitives = self.primitive_count;
+        if boxes.len() != primitives {
+            return Err(Invariant::PrimitiveCountMismatch { indexed: primitives, given: boxes.len() });
         }
-        if self.nodes.is_empty() != (count == 0) || self.boxes.len() != self.nodes.len() {
-            return Err(BspValidationError::EmptyMismatch { nodes: self.nodes.len(), primitives: count });
+        if self.nodes.is_empty() != (primitives == 0) || self.boxes.len() != self.nodes.len() {
+            return Err(Invariant::EmptyMismatch { nodes: self.nodes.len(), primitives });
         }
         let mut reached = vec![false; self.nodes.len()];
         if let Some(r) = reached.first_mut() {
             *r = true;
         }
-        let mut referenced = vec![false; count];
+        let mut referenced = vec![false; primitives];
         let holds =
             |outer: &Aabb, inner: &Aabb| (0..3).all(|a| outer.min[a] <= inner.min[a] && inner.max[a] <= outer.max[a]);
         for (i, node) in self.nodes.iter().enumerate() {
             if !reached[i] {
-                return Err(BspValidationError::BadLink { node: i });
+                return Err(Invariant::NodeUnreachable { node: i });
             }
-            let end = node.first as usize + node.count as usize;
-            if end > self.references.len() {
-                return Err(BspValidationError::BadRange { node: i });
+            let (first, count) = (node.first as usize, node.count as usize);
+            if first + count > self.references.len() {
+                return Err(Invariant::BadLeafRange { node: i, first, count, len: self.references.len() });
             }
             for &primitive in self.node_primitives(node) {
                 let Some(seen) = referenced.get_mut(primitive as usize) else {
-                    return Err(BspValidationError::PrimitiveOutOfRange { node: i, primitive, count });
+                    return Err(Invariant::ReferenceOutOfRange { node: i, primitive, count: primitives });
                 };
                 *seen = true;
                 if !holds(&self.node_box(i), &boxes[primitive as usize]) {
-                    return Err(BspValidationError::BoxTooSmall {
-                        node: i,
-                        what: format!("primitive {primitive}'s box"),
-                    });
+                    return Err(Invariant::PrimitiveOutsideNode { node: i, primitive });
                 }
             }
             if node.front != LEAF {
                 for child in [node.front as usize, node.back as usize] {
-                    if child <= i || child >= self.nodes.len() || reached[child] {
-                        return Err(BspValidationError::BadLink { node: i });
+                    if child <= i || child >= self.nodes.len() {
+                        return Err(Invariant::BadChild { node: i, child, nodes: self.nodes.len() });
+                    }
+                    if reached[child] {
+                        return Err(Invariant::NodeShared { node: child });
                     }
                     reached[child] = true;
                     if !holds(&self.node_box(i), &self.node_box(child)) && !self.node_box(child).is_empty() {
-                        return Err(BspValidationError::BoxTooSmall { node: i, what: format!("child {child}'s box") });
+                        return Err(Invariant::ChildOutsideParent { parent: i, child });
                     }
                 }
             }
         }
         if let Some(p) = referenced.iter().position(|&r| !r) {
-            return Err(BspValidationError::Unreferenced { primitive: p as u32 });
+            return Err(Invariant::Unreferenced { primitive: p as u32 });
         }
         Ok(())
     }
@@ -159,7 +89,7 @@ impl BspTree {
     fn validate_placement(
         &self,
         classify: impl Fn(&super::BspNode, u32) -> (bool, bool, bool),
-    ) -> Result<(), BspValidationError> {
+    ) -> Result<(), Invariant> {
         let compare = |node: usize, listed: &[u32], expected: &[u32]| {
             let mut listed = listed.to_vec();
             listed.sort_unstable();
@@ -172,7 +102,7 @@ impl BspTree {
                 .or_else(|| expected.iter().find(|p| listed.binary_search(p).is_err()))
                 .copied()
                 .unwrap_or(u32::MAX);
-            Err(BspValidationError::Misplaced { node, listed: listed.len(), expected: expected.len(), primitive })
+            Err(Invariant::Misplaced { node, listed: listed.len(), expected: expected.len(), primitive })
         };
         let mut stack: Vec<(u32, Vec<u32>)> = vec![(0, (0..self.primitive_count as u32).collect())];
         while let Some((index, candidates)) = stack.pop() {
@@ -208,7 +138,7 @@ impl BspTree {
     }
 
     /// Validates a box-built tree against the primitives' `bounds`.
-    pub(super) fn validate_boxes(&self, bounds: &[Aabb]) -> Result<(), BspValidationError> {
+    pub(super) fn validate_boxes(&self, bounds: &[Aabb]) -> Result<(), Invariant> {
         self.validate_structure(bounds)?;
         if self.nodes.is_empty() {
             return Ok(());
@@ -234,7 +164,12 @@ impl BspTree {
     ///
     /// # Errors
     /// The first broken invariant (see the module page).
-    pub fn validate_triangles(&self, triangles: &[[DVec3; 3]]) -> Result<(), BspValidationError> {
+    pub fn validate_triangles(&self, triangles: &[[DVec3; 3]]) -> Result<(), ValidationError> {
+        self.check_triangles(triangles).map_err(|problem| problem.of("bsp"))
+    }
+
+    /// [`BspTree::validate_triangles`], the problem alone.
+    pub(super) fn check_triangles(&self, triangles: &[[DVec3; 3]]) -> Result<(), Invariant> {
         let boxes: Vec<Aabb> = triangles.iter().map(triangle_box).collect();
         self.validate_structure(&boxes)?;
         if self.nodes.is_empty() {
@@ -252,8 +187,8 @@ impl BspTree {
     }
 
     /// For a triangle tree given boxes through the [`crate::Accelerator`] interface: the structure
-    /// against those boxes (the triangles' own were checked by [`BspTree::validate_triangles`]).
-    pub(super) fn validate_bounds(&self, bounds: &[Aabb]) -> Result<(), BspValidationError> {
+    /// against those boxes (the triangles' own were checked by `check_triangles`).
+    pub(super) fn validate_bounds(&self, bounds: &[Aabb]) -> Result<(), Invariant> {
         self.validate_structure(bounds)
     }
 }

@@ -13,7 +13,7 @@
 //! mismatched lengths are a [`BuildError`], never a panic.
 //!
 //! ```
-//! use isotrace_accel::bvh::{Bvh, BuildOptions, Quality};
+//! use isotrace_accel::{Accelerator, bvh::{Bvh, BuildOptions, Quality}};
 //! use isotrace_geom::{Aabb, Point3};
 //! let bounds: Vec<Aabb> = (0..100).map(|i| Aabb::around(Point3::new(i as f64, 0.0, 0.0), 0.4)).collect();
 //! let centroids: Vec<Point3> = bounds.iter().map(|b| b.center()).collect();

@@ -30,10 +30,9 @@ mod wide;
 pub use crate::structure::{Hit, Nearest, TraversalStats};
 pub use build::{BuildError, BuildOptions, Quality};
 pub use node::{BvhNode, INTERIOR_FLAG, MAX_PRIMITIVES, round_down, round_outward, round_up};
-pub use validate::ValidationError;
 #[cfg(target_arch = "x86_64")]
 pub(crate) use wide::lane_mask;
-pub use wide::{EMPTY_LANE, LEAF_BIT, PAD, WIDTH, WideBvh, WideNode, WideValidationError};
+pub use wide::{EMPTY_LANE, LEAF_BIT, PAD, WIDTH, WideBvh, WideNode};
 pub(crate) use wide::{LaneTest, ScalarLanes};
 
 /// A built BVH: the node array (root at 0) and the primitive index array its leaves point into.

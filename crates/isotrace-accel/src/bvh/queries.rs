@@ -4,9 +4,8 @@
 
 use super::Bvh;
 use super::node::BvhNode;
-use super::validate::ValidationError;
 use crate::Ray;
-use crate::error::BuildError;
+use crate::error::{BuildError, ValidationError};
 use crate::structure::{Accelerator, Hit, Nearest, StructureStats, TraversalStats, may_be_visible};
 use isotrace_geom::{Aabb, Frustum, Point3, Visibility};
 
@@ -31,8 +30,6 @@ impl Bvh {
 }
 
 impl Accelerator for Bvh {
-    type Invalid = ValidationError;
-
     /// `"bvh2"`: the binary form (`"bvh"` names the 8-wide [`super::WideBvh`] that traversal uses).
     fn name(&self) -> &'static str {
         "bvh2"
@@ -86,7 +83,7 @@ impl Accelerator for Bvh {
     }
 
     fn validate(&self, bounds: &[Aabb]) -> Result<(), ValidationError> {
-        Bvh::validate(self, bounds)
+        self.check(bounds).map_err(|problem| problem.of(self.name()))
     }
 
     fn stats(&self) -> StructureStats {

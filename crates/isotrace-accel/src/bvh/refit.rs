@@ -7,7 +7,7 @@
 //! boxes are the exact `f32` union of their children's.
 //!
 //! ```
-//! use isotrace_accel::bvh::{Bvh, Quality};
+//! use isotrace_accel::{Accelerator, bvh::{Bvh, Quality}};
 //! use isotrace_geom::{Aabb, Point3};
 //! let mut bounds: Vec<Aabb> = (0..10).map(|i| Aabb::around(Point3::new(i as f64, 0.0, 0.0), 0.5)).collect();
 //! let centroids: Vec<Point3> = bounds.iter().map(|b| b.center()).collect();

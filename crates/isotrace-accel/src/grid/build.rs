@@ -310,8 +310,8 @@ mod tests {
         assert_eq!(refined.resolution(), plain.resolution());
         // cells of about 0.1 (the scene is about 4.8 across)
         assert!(refined.resolution().iter().all(|&r| (40..=50).contains(&r)), "{:?}", refined.resolution());
-        refined.validate_impl(&bounds).unwrap();
-        plain.validate_impl(&bounds).unwrap();
+        refined.check(&bounds).unwrap();
+        plain.check(&bounds).unwrap();
         assert!(refined.references().len() < plain.references().len());
         for _ in 0..20_000 {
             let p = DVec3::new(unit(), unit(), unit()) * 5.0 - DVec3::splat(0.5);
@@ -346,6 +346,6 @@ mod tests {
         let centroids: Vec<Point3> = bounds.iter().map(Aabb::center).collect();
         let grid = UniformGrid::build(&bounds, &centroids, GridOptions::default().with_max_references(400)).unwrap();
         assert!(grid.references.len() <= 400, "{}", grid.references.len());
-        grid.validate_impl(&bounds).unwrap();
+        grid.check(&bounds).unwrap();
     }
 }

@@ -54,8 +54,6 @@ mod queries;
 mod traverse;
 mod validate;
 
-pub use validate::GridValidationError;
-
 use glam::DVec3;
 use isotrace_geom::{Aabb, Point3};
 

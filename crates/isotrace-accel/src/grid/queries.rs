@@ -3,9 +3,8 @@
 //! cell range with the query's), nearest by growing shells of cells around the query point.
 
 use super::UniformGrid;
-use super::validate::GridValidationError;
 use crate::Ray;
-use crate::error::BuildError;
+use crate::error::{BuildError, ValidationError};
 use crate::structure::{Accelerator, Hit, Nearest, StructureStats, TraversalStats};
 use isotrace_geom::{Aabb, Point3};
 
@@ -108,8 +107,6 @@ impl UniformGrid {
 }
 
 impl Accelerator for UniformGrid {
-    type Invalid = GridValidationError;
-
     fn name(&self) -> &'static str {
         "grid"
     }
@@ -158,8 +155,8 @@ impl Accelerator for UniformGrid {
         Ok(())
     }
 
-    fn validate(&self, bounds: &[Aabb]) -> Result<(), GridValidationError> {
-        self.validate_impl(bounds)
+    fn validate(&self, bounds: &[Aabb]) -> Result<(), ValidationError> {
+        self.check(bounds).map_err(|problem| problem.of(self.name()))
     }
 
     fn stats(&self) -> StructureStats {

@@ -22,88 +22,29 @@
 //! ```
 
 use super::UniformGrid;
+use crate::error::Invariant;
 use isotrace_geom::Aabb;
 
-/// The first broken invariant a grid's `validate` found.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum GridValidationError {
-    /// The grid was built over a different number of primitives.
-    #[error("the grid indexes {indexed} primitives but {given} bounds were given")]
-    PrimitiveCountMismatch {
-        /// Primitives built over.
-        indexed: usize,
-        /// Bounds given.
-        given: usize,
-    },
-    /// `offsets` has the wrong length, does not start at 0, decreases or does not end at the
-    /// number of references.
-    #[error("cell offsets are malformed at entry {entry}")]
-    BadOffsets {
-        /// The first bad entry.
-        entry: usize,
-    },
-    /// A primitive box pokes out of the grid box.
-    #[error("primitive {primitive}'s box is outside the grid box")]
-    OutsideGrid {
-        /// The primitive.
-        primitive: u32,
-    },
-    /// A reference names a primitive that does not exist.
-    #[error("cell {cell} lists primitive {primitive}, beyond {count} primitives")]
-    PrimitiveOutOfRange {
-        /// The cell (linear index).
-        cell: usize,
-        /// The reference.
-        primitive: u32,
-        /// Number of primitives.
-        count: usize,
-    },
-    /// A cell's list is not strictly ascending (a repeat or disorder).
-    #[error("cell {cell}'s list is not strictly ascending")]
-    UnsortedCell {
-        /// The cell.
-        cell: usize,
-    },
-    /// A primitive is listed in a cell its box does not overlap.
-    #[error("cell {cell:?} lists primitive {primitive}, whose box does not overlap it")]
-    ListedOutside {
-        /// The cell.
-        cell: [u32; 3],
-        /// The primitive.
-        primitive: u32,
-    },
-    /// A primitive is missing from some cell its box overlaps.
-    #[error("primitive {primitive} is listed in {listed} cells, its box overlaps {overlapped}")]
-    MissingFromCell {
-        /// The primitive.
-        primitive: u32,
-        /// Cells listing it.
-        listed: u64,
-        /// Cells its box overlaps.
-        overlapped: u64,
-    },
-}
-
 impl UniformGrid {
-    pub(super) fn validate_impl(&self, bounds: &[Aabb]) -> Result<(), GridValidationError> {
+    pub(super) fn check(&self, bounds: &[Aabb]) -> Result<(), Invariant> {
         let count = self.primitive_count;
         if bounds.len() != count {
-            return Err(GridValidationError::PrimitiveCountMismatch { indexed: count, given: bounds.len() });
+            return Err(Invariant::PrimitiveCountMismatch { indexed: count, given: bounds.len() });
         }
         let cells = if count == 0 { 0 } else { self.resolution.iter().map(|&r| r as usize).product() };
         if self.offsets.len() != cells + 1 || self.offsets[0] != 0 {
-            return Err(GridValidationError::BadOffsets { entry: 0 });
+            return Err(Invariant::BadOffsets { entry: 0 });
         }
         if let Some(entry) = (0..cells).find(|&c| self.offsets[c] > self.offsets[c + 1]) {
-            return Err(GridValidationError::BadOffsets { entry: entry + 1 });
+            return Err(Invariant::BadOffsets { entry: entry + 1 });
         }
         if self.offsets[cells] as usize != self.references.len() {
-            return Err(GridValidationError::BadOffsets { entry: cells });
+            return Err(Invariant::BadOffsets { entry: cells });
         }
         for (p, b) in bounds.iter().enumerate() {
             let inside = (0..3).all(|a| self.scene_box.min[a] <= b.min[a] && b.max[a] <= self.scene_box.max[a]);
             if !inside {
-                return Err(GridValidationError::OutsideGrid { primitive: p as u32 });
+                return Err(Invariant::OutsideRoot { primitive: p as u32 });
             }
         }
         let ranges: Vec<([u32; 3], [u32; 3])> = bounds.iter().map(|b| self.cell_range(b)).collect();
@@ -113,14 +54,14 @@ impl UniformGrid {
             let cell = [c as u32 % rx, (c as u32 / rx) % ry, c as u32 / (rx * ry)];
             let slice = &self.references[self.offsets[c] as usize..self.offsets[c + 1] as usize];
             if slice.windows(2).any(|w| w[0] >= w[1]) {
-                return Err(GridValidationError::UnsortedCell { cell: c });
+                return Err(Invariant::UnsortedCell { cell: c });
             }
             for &primitive in slice {
                 let Some((lo, hi)) = ranges.get(primitive as usize) else {
-                    return Err(GridValidationError::PrimitiveOutOfRange { cell: c, primitive, count });
+                    return Err(Invariant::ReferenceOutOfRange { node: c, primitive, count });
                 };
                 if (0..3).any(|a| cell[a] < lo[a] || cell[a] > hi[a]) {
-                    return Err(GridValidationError::ListedOutside { cell, primitive });
+                    return Err(Invariant::ReferenceOutsideNode { node: c, primitive });
                 }
                 listed[primitive as usize] += 1;
             }
@@ -130,13 +71,28 @@ impl UniformGrid {
         for (p, &(lo, hi)) in ranges.iter().enumerate().filter(|_| !self.refined) {
             let overlapped: u64 = (0..3).map(|a| u64::from(hi[a] - lo[a] + 1)).product();
             if listed[p] != overlapped {
-                return Err(GridValidationError::MissingFromCell {
-                    primitive: p as u32,
-                    listed: listed[p],
-                    overlapped,
-                });
+                return Err(Invariant::NotCovered { primitive: p as u32, node: self.cell_missing(p as u32, lo, hi) });
             }
         }
         Ok(())
+    }
+
+    /// The first cell of the range `lo..=hi` whose (ascending) list lacks `primitive`, as a linear
+    /// index: where a primitive listed in fewer cells than its box overlaps is missing.
+    fn cell_missing(&self, primitive: u32, lo: [u32; 3], hi: [u32; 3]) -> usize {
+        let [rx, ry, _] = self.resolution.map(|r| r as usize);
+        for z in lo[2]..=hi[2] {
+            for y in lo[1]..=hi[1] {
+                for x in lo[0]..=hi[0] {
+                    let c = x as usize + rx * (y as usize + ry * z as usize);
+                    let slice = &self.references[self.offsets[c] as usize..self.offsets[c + 1] as usize];
+                    if slice.binary_search(&primitive).is_err() {
+                        return c;
+                    }
+                }
+            }
+        }
+        // unreachable when the counts differ: every listing was in range and unique
+        lo[0] as usize + rx * (lo[1] as usize + ry * lo[2] as usize)
     }
 }

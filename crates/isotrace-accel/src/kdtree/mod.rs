@@ -60,7 +60,6 @@ mod validate;
 
 pub use crate::error::BuildError;
 pub use node::{KdNode, MAX_NODES};
-pub use validate::KdValidationError;
 
 /// The deepest tree the options may ask for.
 pub const MAX_DEPTH: usize = 64;

@@ -32,9 +32,8 @@
 
 use super::KdTree;
 use super::build::Voxel;
-use super::validate::KdValidationError;
 use crate::Ray;
-use crate::error::BuildError;
+use crate::error::{BuildError, ValidationError};
 use crate::structure::{Accelerator, Hit, Nearest, StructureStats, TraversalStats, may_be_visible};
 use isotrace_geom::{Aabb, Frustum, Point3, Visibility};
 
@@ -92,8 +91,6 @@ impl KdTree {
 }
 
 impl Accelerator for KdTree {
-    type Invalid = KdValidationError;
-
     fn name(&self) -> &'static str {
         "kdtree"
     }
@@ -198,8 +195,8 @@ impl Accelerator for KdTree {
         Ok(())
     }
 
-    fn validate(&self, bounds: &[Aabb]) -> Result<(), KdValidationError> {
-        KdTree::validate(self, bounds)
+    fn validate(&self, bounds: &[Aabb]) -> Result<(), ValidationError> {
+        self.check(bounds).map_err(|problem| problem.of(self.name()))
     }
 
     fn stats(&self) -> StructureStats {

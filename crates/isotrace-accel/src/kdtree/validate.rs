@@ -1,4 +1,5 @@
-//! Structural validation of a kd-tree: [`KdTree::validate`] reports the first violation of
+//! Structural validation of a kd-tree: its [`validate`](crate::Accelerator::validate) reports the
+//! first violation of
 //! - the tree is empty exactly when there are no primitives, and was built over `bounds.len()`;
 //! - the root voxel holds every primitive's box;
 //! - node 0 is the root; an interior node's below child is the next node and its above child comes
@@ -15,7 +16,7 @@
 //!   Havran's classification, required only on its own side (its face is in that side's closed voxel).
 //!
 //! ```
-//! use isotrace_accel::kdtree::{KdOptions, KdTree, KdValidationError};
+//! use isotrace_accel::{Accelerator, Invariant, kdtree::{KdOptions, KdTree}};
 //! use isotrace_geom::{Aabb, Point3};
 //! let bounds: Vec<Aabb> = (0..20).map(|i| Aabb::around(Point3::new(i as f64, 0.0, 0.0), 0.3)).collect();
 //! let centroids: Vec<Point3> = bounds.iter().map(|b| b.center()).collect();
@@ -24,130 +25,28 @@
 //! // the same tree checked against a grown primitive: it now reaches into its neighbours' leaves
 //! let mut grown = bounds.clone();
 //! grown[4] = Aabb::new(Point3::new(3.1, -0.3, -0.3), Point3::new(4.9, 0.3, 0.3));
-//! assert!(matches!(tree.validate(&grown), Err(KdValidationError::NotCovered { primitive: 4, .. })));
+//! assert!(matches!(tree.validate(&grown).unwrap_err().problem, Invariant::NotCovered { primitive: 4, .. }));
 //! // and against a moved one: it is referenced where its box no longer is
 //! let mut moved = bounds.clone();
 //! moved[4] = Aabb::around(Point3::new(12.0, 0.0, 0.0), 0.3);
-//! assert!(matches!(tree.validate(&moved), Err(KdValidationError::ReferenceOutsideVoxel { primitive: 4, .. })));
+//! let problem = tree.validate(&moved).unwrap_err().problem;
+//! assert!(matches!(problem, Invariant::ReferenceOutsideNode { primitive: 4, .. }));
 //! ```
 
 use super::KdTree;
+use crate::error::Invariant;
 use isotrace_geom::Aabb;
-
-/// The first broken invariant [`KdTree::validate`] found.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum KdValidationError {
-    /// The tree was built over a different number of primitives than the bounds given.
-    #[error("the tree indexes {indexed} primitives but {given} bounds were given")]
-    PrimitiveCountMismatch {
-        /// Primitives the tree was built over.
-        indexed: usize,
-        /// Length of the bounds slice.
-        given: usize,
-    },
-    /// No nodes but some primitives, or nodes but no primitives.
-    #[error("{nodes} nodes for {primitives} primitives")]
-    EmptyMismatch {
-        /// Number of nodes.
-        nodes: usize,
-        /// Number of primitives.
-        primitives: usize,
-    },
-    /// A primitive's box pokes out of the root voxel.
-    #[error("primitive {primitive}'s box is not inside the root voxel")]
-    OutsideRoot {
-        /// The primitive.
-        primitive: u32,
-    },
-    /// An interior node's children are out of range or out of order.
-    #[error("node {node} has children {below} and {above}, out of range or out of order ({nodes} nodes)")]
-    BadChild {
-        /// The node.
-        node: usize,
-        /// Its below child (the next node).
-        below: usize,
-        /// Its above child.
-        above: usize,
-        /// Number of nodes.
-        nodes: usize,
-    },
-    /// A node is the child of two nodes.
-    #[error("node {node} is reached twice")]
-    NodeShared {
-        /// The node.
-        node: usize,
-    },
-    /// A node is not reachable from the root.
-    #[error("node {node} is not reachable from the root")]
-    NodeUnreachable {
-        /// The node.
-        node: usize,
-    },
-    /// A split plane is not strictly inside its node's voxel (or is NaN).
-    #[error("node {node} splits axis {axis} at {split}, not strictly inside its voxel {min}..{max}")]
-    SplitOutsideVoxel {
-        /// The node.
-        node: usize,
-        /// Its axis.
-        axis: usize,
-        /// Its split position.
-        split: f32,
-        /// The voxel's lower bound on that axis.
-        min: f32,
-        /// The voxel's upper bound on that axis.
-        max: f32,
-    },
-    /// A leaf's range is outside the reference array.
-    #[error("leaf {node} has range {first}..{first}+{count}, beyond the {len} references")]
-    BadLeafRange {
-        /// The leaf.
-        node: usize,
-        /// Its first reference.
-        first: usize,
-        /// Its count.
-        count: usize,
-        /// Length of the reference array.
-        len: usize,
-    },
-    /// A reference names a primitive that does not exist.
-    #[error("leaf {node} references primitive {primitive}, beyond {count} primitives")]
-    ReferenceOutOfRange {
-        /// The leaf.
-        node: usize,
-        /// The reference.
-        primitive: u32,
-        /// Number of primitives.
-        count: usize,
-    },
-    /// A leaf references a primitive whose box does not meet its voxel.
-    #[error("leaf {node} references primitive {primitive}, whose box does not meet the leaf's voxel")]
-    ReferenceOutsideVoxel {
-        /// The leaf.
-        node: usize,
-        /// The primitive.
-        primitive: u32,
-    },
-    /// Part of a primitive's box lies in a leaf's voxel that does not reference it (and in no
-    /// other leaf that does): rays would miss it there.
-    #[error("primitive {primitive}'s box reaches into leaf {node}, which does not reference it")]
-    NotCovered {
-        /// The primitive.
-        primitive: u32,
-        /// The leaf missing it.
-        node: usize,
-    },
-}
 
 impl KdTree {
     /// Checks every invariant listed on the module page against `bounds` (the primitives' current
     /// boxes), returning the first violation.
-    pub fn validate(&self, bounds: &[Aabb]) -> Result<(), KdValidationError> {
+    pub(super) fn check(&self, bounds: &[Aabb]) -> Result<(), Invariant> {
         let count = self.primitive_count;
         if count != bounds.len() {
-            return Err(KdValidationError::PrimitiveCountMismatch { indexed: count, given: bounds.len() });
+            return Err(Invariant::PrimitiveCountMismatch { indexed: count, given: bounds.len() });
         }
         if self.nodes.is_empty() != (count == 0) {
-            return Err(KdValidationError::EmptyMismatch { nodes: self.nodes.len(), primitives: count });
+            return Err(Invariant::EmptyMismatch { nodes: self.nodes.len(), primitives: count });
         }
         if count == 0 {
             return Ok(());
@@ -156,7 +55,7 @@ impl KdTree {
         if let Some(p) =
             (0..count).find(|&p| !(root.min.cmple(bounds[p].min).all() && root.max.cmpge(bounds[p].max).all()))
         {
-            return Err(KdValidationError::OutsideRoot { primitive: p as u32 });
+            return Err(Invariant::OutsideRoot { primitive: p as u32 });
         }
         // structure, walked from the root with the voxels
         let len = self.nodes.len();
@@ -171,22 +70,17 @@ impl KdTree {
             if node.is_leaf() {
                 let (first, n) = (node.first_reference() as usize, node.reference_count() as usize);
                 if first + n > self.references.len() {
-                    return Err(KdValidationError::BadLeafRange {
-                        node: index,
-                        first,
-                        count: n,
-                        len: self.references.len(),
-                    });
+                    return Err(Invariant::BadLeafRange { node: index, first, count: n, len: self.references.len() });
                 }
                 let start = sorted.len();
                 for &primitive in &self.references[first..first + n] {
-                    let b = bounds.get(primitive as usize).ok_or(KdValidationError::ReferenceOutOfRange {
+                    let b = bounds.get(primitive as usize).ok_or(Invariant::ReferenceOutOfRange {
                         node: index,
                         primitive,
                         count,
                     })?;
                     if !b.overlaps(&voxel.to_aabb()) {
-                        return Err(KdValidationError::ReferenceOutsideVoxel { node: index, primitive });
+                        return Err(Invariant::ReferenceOutsideNode { node: index, primitive });
                     }
                     sorted.push(primitive);
                 }
@@ -196,11 +90,11 @@ impl KdTree {
             }
             let (below, above) = (index + 1, node.above_child() as usize);
             if above <= below || above >= len {
-                return Err(KdValidationError::BadChild { node: index, below, above, nodes: len });
+                return Err(Invariant::BadChild { node: index, child: above, nodes: len });
             }
             let (axis, split) = (node.axis(), node.split());
             if !(voxel.min[axis] < split && split < voxel.max[axis]) {
-                return Err(KdValidationError::SplitOutsideVoxel {
+                return Err(Invariant::SplitOutsideVoxel {
                     node: index,
                     axis,
                     split,
@@ -211,19 +105,19 @@ impl KdTree {
             let (low, high) = voxel.split(axis, split);
             for (child, v) in [(below, low), (above, high)] {
                 if reached[child] {
-                    return Err(KdValidationError::NodeShared { node: child });
+                    return Err(Invariant::NodeShared { node: child });
                 }
                 reached[child] = true;
                 stack.push((child, v));
             }
         }
         if let Some(node) = reached.iter().position(|&r| !r) {
-            return Err(KdValidationError::NodeUnreachable { node });
+            return Err(Invariant::NodeUnreachable { node });
         }
         let references = |leaf: usize| &sorted[leaf_range[leaf].0..leaf_range[leaf].1];
         for (p, b) in bounds.iter().enumerate() {
             self.covered(0, *b, p as u32, &references)
-                .map_err(|node| KdValidationError::NotCovered { primitive: p as u32, node })?;
+                .map_err(|node| Invariant::NotCovered { primitive: p as u32, node })?;
         }
         Ok(())
     }
@@ -281,7 +175,7 @@ mod tests {
     fn tree(bounds: &[Aabb]) -> KdTree {
         let centroids: Vec<Point3> = bounds.iter().map(Aabb::center).collect();
         let tree = KdTree::build(bounds, &centroids, KdOptions::default()).unwrap();
-        tree.validate(bounds).unwrap();
+        tree.check(bounds).unwrap();
         assert!(tree.references.len() > bounds.len(), "the bars straddle planes");
         tree
     }
@@ -306,7 +200,7 @@ mod tests {
                 *n = KdNode::leaf(n.first_reference() - 1, n.reference_count());
             }
         }
-        assert_eq!(broken.validate(&bounds), Err(KdValidationError::NotCovered { primitive: dropped, node: leaf }));
+        assert_eq!(broken.check(&bounds), Err(Invariant::NotCovered { primitive: dropped, node: leaf }));
     }
 
     #[test]
@@ -322,12 +216,12 @@ mod tests {
         });
         let replaced = broken.references[first];
         broken.references[first] = far.unwrap();
-        let result = broken.validate(&bounds);
+        let result = broken.check(&bounds);
         let caught = match result {
             // the far primitive does not meet this voxel ...
-            Err(KdValidationError::ReferenceOutsideVoxel { node, primitive }) => node == leaf && Some(primitive) == far,
+            Err(Invariant::ReferenceOutsideNode { node, primitive }) => node == leaf && Some(primitive) == far,
             // ... or, if it does, the replaced one is now missing here
-            Err(KdValidationError::NotCovered { primitive, .. }) => primitive == replaced,
+            Err(Invariant::NotCovered { primitive, .. }) => primitive == replaced,
             _ => false,
         };
         assert!(caught, "{result:?}");
@@ -342,47 +236,44 @@ mod tests {
 
         let mut broken = good.clone();
         broken.nodes[interior] = KdNode::interior(node.axis(), node.split(), broken.nodes.len() as u32);
-        assert!(matches!(broken.validate(&bounds), Err(KdValidationError::BadChild { .. })));
+        assert!(matches!(broken.check(&bounds), Err(Invariant::BadChild { .. })));
 
         let mut broken = good.clone();
         broken.nodes[interior] = KdNode::interior(node.axis(), node.split(), interior as u32 + 1);
-        assert!(matches!(broken.validate(&bounds), Err(KdValidationError::BadChild { .. })));
+        assert!(matches!(broken.check(&bounds), Err(Invariant::BadChild { .. })));
 
         for split in [1e6, -1e6, f32::NAN, good.root_min[node.axis()]] {
             let mut broken = good.clone();
             broken.nodes[interior] = KdNode::interior(node.axis(), split, node.above_child());
-            assert!(
-                matches!(broken.validate(&bounds), Err(KdValidationError::SplitOutsideVoxel { .. })),
-                "split {split}"
-            );
+            assert!(matches!(broken.check(&bounds), Err(Invariant::SplitOutsideVoxel { .. })), "split {split}");
         }
 
         let leaf = first_leaf_with_references(&good);
         let mut broken = good.clone();
         broken.nodes[leaf] = KdNode::leaf(broken.references.len() as u32, 1);
-        assert!(matches!(broken.validate(&bounds), Err(KdValidationError::BadLeafRange { .. })));
+        assert!(matches!(broken.check(&bounds), Err(Invariant::BadLeafRange { .. })));
 
         let mut broken = good.clone();
         let first = broken.nodes[leaf].first_reference() as usize;
         broken.references[first] = bounds.len() as u32;
-        assert!(matches!(broken.validate(&bounds), Err(KdValidationError::ReferenceOutOfRange { .. })));
+        assert!(matches!(broken.check(&bounds), Err(Invariant::ReferenceOutOfRange { .. })));
 
         // the root made smaller than the boxes
         let mut broken = good.clone();
         broken.root_max[1] -= 0.25;
-        assert!(matches!(broken.validate(&bounds), Err(KdValidationError::OutsideRoot { .. })));
+        assert!(matches!(broken.check(&bounds), Err(Invariant::OutsideRoot { .. })));
 
         // other bounds than the tree was built over
-        assert!(matches!(good.validate(&bounds[1..]), Err(KdValidationError::PrimitiveCountMismatch { .. })));
+        assert!(matches!(good.check(&bounds[1..]), Err(Invariant::PrimitiveCountMismatch { .. })));
         let mut broken = good.clone();
         broken.nodes.clear();
-        assert!(matches!(broken.validate(&bounds), Err(KdValidationError::EmptyMismatch { .. })));
+        assert!(matches!(broken.check(&bounds), Err(Invariant::EmptyMismatch { .. })));
 
         // a node shared by two parents: point the above child of the root at the below subtree's
         // node so some node is reached twice (or another unreached)
         let mut broken = good.clone();
         let root = broken.nodes[0];
         broken.nodes[0] = KdNode::interior(root.axis(), root.split(), root.above_child() + 1);
-        assert!(broken.validate(&bounds).is_err());
+        assert!(broken.check(&bounds).is_err());
     }
 }

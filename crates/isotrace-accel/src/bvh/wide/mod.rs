@@ -149,7 +149,6 @@ mod validate;
 #[cfg(target_arch = "x86_64")]
 pub(crate) use simd::{enter, lane_mask, widen_and_enter};
 pub(crate) use traverse::{DOWN, LaneTest, ScalarLanes, UP};
-pub use validate::WideValidationError;
 
 impl WideBvh {
     /// The number of primitives: the primitive index array's entries that are not [`PAD`], or for a

@@ -1,16 +1,14 @@
 //! The wide BVH's [`Accelerator`] implementation: ray queries by [`WideBvh::traverse_leaves`], box
 //! and nearest-point queries by branch and bound over the lanes' boxes, and refitting.
 
-use super::{EMPTY_LANE, LEAF_BIT, WIDTH, WideBvh, WideNode, WideValidationError};
+use super::{EMPTY_LANE, LEAF_BIT, WIDTH, WideBvh, WideNode};
 use crate::Ray;
 use crate::bvh::round_outward;
-use crate::error::{BuildError, check_bounds};
+use crate::error::{BuildError, ValidationError, check_bounds};
 use crate::structure::{Accelerator, Hit, Nearest, StructureStats, TraversalStats};
 use isotrace_geom::{Aabb, Point3};
 
 impl Accelerator for WideBvh {
-    type Invalid = WideValidationError;
-
     fn name(&self) -> &'static str {
         "bvh"
     }
@@ -53,8 +51,8 @@ impl Accelerator for WideBvh {
         self.refit_boxes(bounds, centroids)
     }
 
-    fn validate(&self, bounds: &[Aabb]) -> Result<(), WideValidationError> {
-        self.check(bounds)
+    fn validate(&self, bounds: &[Aabb]) -> Result<(), ValidationError> {
+        self.check(bounds).map_err(|problem| problem.of(self.name()))
     }
 
     fn stats(&self) -> StructureStats {
