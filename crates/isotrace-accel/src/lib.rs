@@ -1,7 +1,7 @@
 //! Acceleration structures for isotrace: builders that see only primitive bounds and centroids,
 //! and traversals that call back into the caller for the primitives themselves.
 //!
-//! Every structure implements one interface, [`Accelerator`] ([`structure`]): closest and any hit with
+//! Every structure implements one interface, [`Accelerator`]: closest and any hit with
 //! statistics, batches on all cores, box queries, broad-phase pairs, frustum culling, nearest
 //! primitive, refit and `validate()`. The structures:
 //! - [`bvh`]: bounding volume hierarchy (binned SAH build, 32-byte `#[repr(C)]` nodes, refit), and
@@ -20,6 +20,13 @@
 //!
 //! Rays are isotrace-geom's f32 [`Ray`]; the shared robust slab test is in `slab`. [`MeshAccel`] puts
 //! a structure over a triangle mesh, with the watertight ray-triangle test.
+//!
+//! Where each item lives: what every structure shares (the [`Accelerator`] trait and its records,
+//! [`AnyStructure`], [`BuildError`], [`ValidationError`], meshes and instances) at the crate root; each
+//! structure's own types (the structure, its options, its node type) in its module ([`bvh`], [`bih`],
+//! [`kdtree`], [`bsp`], [`grid`]). Each item has exactly one path: the files behind them are private
+//! modules, re-exported. Node types are public for reading (each structure's `nodes()`); their fields,
+//! layout constants and constructors are the crate's own.
 //!
 //! ```
 //! use isotrace_accel::{Accelerator, Ray, bvh::{Bvh, Quality}};
@@ -53,13 +60,18 @@ mod instance;
 pub mod kdtree;
 mod mesh;
 mod slab;
-pub mod structure;
+mod structure;
 
+#[doc(inline)]
 pub use any::{AnyStructure, StructureKind, UnknownStructure};
+#[doc(inline)]
 pub use error::{BuildError, Invariant, ValidationError};
+#[doc(inline)]
 pub use instance::{Group, GroupError, GroupHit, Traceable, Traced};
+#[doc(inline)]
 pub use mesh::{MeshAccel, MeshAccelError, MeshHit, MeshNearest};
-pub use structure::{Accelerator, Hit, Nearest, StructureStats, TraversalStats};
+#[doc(inline)]
+pub use structure::{Accelerator, Hit, Nearest, StructureStats, TraversalStats, may_be_visible};
 
 /// The ray every query takes (isotrace-geom's, in `f32`).
 pub use isotrace_geom::Ray;

@@ -1,43 +1,5 @@
-//! The one interface every acceleration structure implements: [`Accelerator`].
-//!
-//! A structure is built from primitive bounds and centroids only, and never sees the primitives:
-//! ray queries call back into the caller's `intersect(primitive, &ray) -> Option<f32>`, spatial
-//! queries into a distance closure or the caller's bounds. The same structures therefore index
-//! triangles, analytic shapes and blob primitives.
-//!
-//! What a structure provides (required methods): its ray traversal (closest or any hit) with [`TraversalStats`],
-//! the primitives whose boxes meet a query box, the nearest primitive to a point, refit to new bounds,
-//! `validate()` and [`StructureStats`]. What the trait derives from those (provided methods): queries
-//! without statistics, batches on all cores (rayon), broad-phase pairs within one set or between two,
-//! and frustum culling. A structure overrides a provided method when it has a faster way (the BVH
-//! finds its pairs by traversing itself).
-//!
-//! The closure contract: `intersect(primitive, &ray)` returns the hit parameter of `primitive`, which
-//! must lie in `[ray.tmin, ray.tmax]` of the ray it is given (closest-hit queries pass the ray with
-//! `tmax` shrunk to the best hit so far). Structures that put a primitive in several cells (kd-tree,
-//! grid, BSP) may call it more than once per ray unless they mailbox; it must be a pure function.
-//!
-//! ```
-//! use isotrace_accel::{Accelerator, Ray, bvh::{Bvh, Quality}};
-//! use isotrace_geom::{Aabb, Point3};
-//! use glam::Vec3;
-//! let bounds: Vec<Aabb> = (0..8).map(|i| Aabb::around(Point3::new(3.0 * i as f64, 0.0, 0.0), 0.5)).collect();
-//! let centroids: Vec<Point3> = bounds.iter().map(|b| b.center()).collect();
-//! let bvh = Bvh::build(&bounds, &centroids, Quality::Medium.into()).unwrap();
-//! // generic code sees only the trait
-//! fn first_box_hit(s: &impl Accelerator, bounds: &[Aabb], ray: &Ray) -> Option<u32> {
-//!     let hit = s.closest_hit(ray, |prim, ray| {
-//!         let (near, _) = bounds[prim as usize].ray_interval(ray)?;
-//!         Some(near as f32).filter(|&t| t >= ray.tmin && t <= ray.tmax)
-//!     });
-//!     hit.map(|h| h.primitive)
-//! }
-//! let ray = Ray::new(Vec3::new(-5.0, 0.0, 0.0), Vec3::X);
-//! assert_eq!(first_box_hit(&bvh, &bounds, &ray), Some(0));
-//! let mut near_box = Vec::new();
-//! bvh.for_each_overlapping(&bounds, &Aabb::around(Point3::new(6.2, 0.0, 0.0), 1.0), |p| near_box.push(p));
-//! assert_eq!(near_box, vec![2]);
-//! ```
+//! The one interface every acceleration structure implements ([`Accelerator`]), the records its
+//! queries return, and the helpers every traversal shares.
 
 use crate::Ray;
 use crate::error::{BuildError, ValidationError};
@@ -95,7 +57,46 @@ pub struct StructureStats {
     pub bytes: usize,
 }
 
-/// The interface of every acceleration structure (see the module page).
+/// The interface of every acceleration structure.
+///
+/// A structure is built from primitive bounds and centroids only, and never sees the primitives:
+/// ray queries call back into the caller's `intersect(primitive, &ray) -> Option<f32>`, spatial
+/// queries into a distance closure or the caller's bounds. The same structures therefore index
+/// triangles, analytic shapes and blob primitives.
+///
+/// What a structure provides (required methods): its ray traversal (closest or any hit) with [`TraversalStats`],
+/// the primitives whose boxes meet a query box, the nearest primitive to a point, refit to new bounds,
+/// `validate()` and [`StructureStats`]. What the trait derives from those (provided methods): queries
+/// without statistics, batches on all cores (rayon), broad-phase pairs within one set or between two,
+/// and frustum culling. A structure overrides a provided method when it has a faster way (the BVH
+/// finds its pairs by traversing itself).
+///
+/// The closure contract: `intersect(primitive, &ray)` returns the hit parameter of `primitive`, which
+/// must lie in `[ray.tmin, ray.tmax]` of the ray it is given (closest-hit queries pass the ray with
+/// `tmax` shrunk to the best hit so far). Structures that put a primitive in several cells (kd-tree,
+/// grid, BSP) may call it more than once per ray unless they mailbox; it must be a pure function.
+///
+/// ```
+/// use isotrace_accel::{Accelerator, Ray, bvh::{Bvh, Quality}};
+/// use isotrace_geom::{Aabb, Point3};
+/// use glam::Vec3;
+/// let bounds: Vec<Aabb> = (0..8).map(|i| Aabb::around(Point3::new(3.0 * i as f64, 0.0, 0.0), 0.5)).collect();
+/// let centroids: Vec<Point3> = bounds.iter().map(|b| b.center()).collect();
+/// let bvh = Bvh::build(&bounds, &centroids, Quality::Medium.into()).unwrap();
+/// // generic code sees only the trait
+/// fn first_box_hit(s: &impl Accelerator, bounds: &[Aabb], ray: &Ray) -> Option<u32> {
+///     let hit = s.closest_hit(ray, |prim, ray| {
+///         let (near, _) = bounds[prim as usize].ray_interval(ray)?;
+///         Some(near as f32).filter(|&t| t >= ray.tmin && t <= ray.tmax)
+///     });
+///     hit.map(|h| h.primitive)
+/// }
+/// let ray = Ray::new(Vec3::new(-5.0, 0.0, 0.0), Vec3::X);
+/// assert_eq!(first_box_hit(&bvh, &bounds, &ray), Some(0));
+/// let mut near_box = Vec::new();
+/// bvh.for_each_overlapping(&bounds, &Aabb::around(Point3::new(6.2, 0.0, 0.0), 1.0), |p| near_box.push(p));
+/// assert_eq!(near_box, vec![2]);
+/// ```
 pub trait Accelerator: Send + Sync {
     /// The structure's short name, as [`crate::StructureKind`] parses it: `"bvh"` (8-wide), `"bvh2"`
     /// (binary), `"kdtree"`, `"bih"`, `"bsp"`, `"grid"`.
@@ -155,7 +156,7 @@ pub trait Accelerator: Send + Sync {
         self.traverse_with_stats(ray, true, stats, intersect)
     }
 
-    /// The closest hit of `ray` (see the module page for the closure's contract).
+    /// The closest hit of `ray` (see the trait's page for the closure's contract).
     fn closest_hit<F: FnMut(u32, &Ray) -> Option<f32>>(&self, ray: &Ray, intersect: F) -> Option<Hit> {
         self.closest_hit_with_stats(ray, &mut TraversalStats::default(), intersect)
     }

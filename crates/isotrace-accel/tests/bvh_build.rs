@@ -3,8 +3,8 @@
 mod testbase;
 
 use glam::Vec3;
-use isotrace_accel::bvh::{BuildError, BuildOptions, Bvh, Quality, TraversalStats};
-use isotrace_accel::{Accelerator, Ray};
+use isotrace_accel::bvh::{BuildOptions, Bvh, Quality};
+use isotrace_accel::{Accelerator, BuildError, Ray, TraversalStats};
 use isotrace_geom::{Aabb, Point3};
 use testbase::Scene;
 
@@ -57,7 +57,7 @@ fn leaves_respect_the_preset_and_degenerate_input_stays_shallow() {
             let options = BuildOptions::from(quality);
             let bvh = Bvh::build(&scene.bounds, &scene.centroids, options).unwrap();
             bvh.validate(&scene.bounds).unwrap();
-            assert!(bvh.nodes.iter().all(|n| (n.primitive_count() as usize) <= options.max_leaf_size), "{quality:?}");
+            assert!(bvh.nodes().iter().all(|n| (n.primitive_count() as usize) <= options.max_leaf_size), "{quality:?}");
             // A median split at every level bounds the depth; SAH trees on random scenes are not much deeper.
             let bound = 3 * (scene.shapes.len() as f64).log2().ceil() as usize;
             assert!(bvh.depth() <= bound, "{quality:?} on {}: depth {} > {bound}", scene.name, bvh.depth());
@@ -75,8 +75,8 @@ fn node_boxes_are_conservative_for_coordinates_f32_cannot_hold() {
     let centroids: Vec<Point3> = bounds.iter().map(Aabb::center).collect();
     let bvh = Bvh::build(&bounds, &centroids, Quality::Medium.into()).unwrap();
     bvh.validate(&bounds).unwrap();
-    for node in &bvh.nodes {
-        assert!(node.min.iter().chain(&node.max).all(|c| c.is_finite()));
+    for node in bvh.nodes() {
+        assert!(node.min_corner().is_finite() && node.max_corner().is_finite());
     }
 }
 
@@ -104,10 +104,10 @@ fn the_bvh_culls_primitives_on_random_scenes() {
 fn the_node_array_is_a_flat_pod_buffer() {
     let scene = Scene::random(41, 100);
     let bvh = Bvh::build(&scene.bounds, &scene.centroids, Quality::Medium.into()).unwrap();
-    let bytes: &[u8] = bytemuck::cast_slice(&bvh.nodes);
-    assert_eq!(bytes.len(), bvh.nodes.len() * 32);
+    let bytes: &[u8] = bytemuck::cast_slice(bvh.nodes());
+    assert_eq!(bytes.len(), bvh.nodes().len() * 32);
     let back: &[isotrace_accel::bvh::BvhNode] = bytemuck::cast_slice(bytes);
-    assert_eq!(back, &bvh.nodes[..]);
+    assert_eq!(back, bvh.nodes());
 }
 
 #[test]

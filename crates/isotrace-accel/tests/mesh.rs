@@ -5,8 +5,8 @@
 mod testbase;
 
 use glam::Vec3;
-use isotrace_accel::bvh::{Quality, TraversalStats};
-use isotrace_accel::{Accelerator, MeshAccel, MeshAccelError, MeshHit, Ray, StructureKind};
+use isotrace_accel::bvh::Quality;
+use isotrace_accel::{Accelerator, MeshAccel, MeshAccelError, MeshHit, Ray, StructureKind, TraversalStats};
 use isotrace_geom::{Frustum, Point3, ShearedRay, Triangle, Visibility};
 use testbase::{Rng, sphere_mesh};
 
@@ -405,7 +405,7 @@ fn spatial_splits_cut_large_triangles_and_every_query_still_agrees() {
     for quality in [Quality::Medium, Quality::High] {
         let accel = MeshAccel::new(&vertices, &faces, quality).unwrap();
         let isotrace_accel::AnyStructure::Bvh(wide) = accel.structure() else { panic!("not the wide BVH") };
-        assert!(wide.split && wide.reference_count() > faces.len(), "{quality:?}: no reference was split");
+        assert!(wide.is_split() && wide.reference_count() > faces.len(), "{quality:?}: no reference was split");
         assert_eq!(wide.primitive_count(), faces.len());
         accel.structure().validate(&bounds).unwrap();
         // the box's faces hold most of the area: any-hit queries test them first
@@ -466,7 +466,7 @@ fn spatial_splits_cut_large_triangles_and_every_query_still_agrees() {
             };
             let hull = frustum.bounding_box();
             let want: Vec<u32> = (0..bounds.len() as u32)
-                .filter(|&i| isotrace_accel::structure::may_be_visible(&frustum, hull.as_ref(), &bounds[i as usize]))
+                .filter(|&i| isotrace_accel::may_be_visible(&frustum, hull.as_ref(), &bounds[i as usize]))
                 .collect();
             assert_eq!(accel.cull(&frustum), want, "{quality:?}");
         }

@@ -5,8 +5,8 @@
 
 use clap::Args;
 use glam::Vec3;
-use isotrace_accel::bvh::{Quality, TraversalStats};
-use isotrace_accel::{Accelerator, MeshAccel, MeshHit, Ray, StructureKind};
+use isotrace_accel::bvh::Quality;
+use isotrace_accel::{Accelerator, MeshAccel, MeshHit, Ray, StructureKind, TraversalStats};
 use isotrace_mesh::Mesh;
 use std::path::PathBuf;
 use std::time::Instant;

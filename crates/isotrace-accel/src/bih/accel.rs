@@ -1,10 +1,10 @@
 //! Both BIH kinds behind the [`Accelerator`] interface; the queries are written once over
 //! [`Tree`](super::tree::Tree) (ray traversal, box queries, nearest) and the provided methods
-//! (batches, pairs) come from the trait; culling is overridden (see `spatial`).
+//! (batches, pairs) come from the trait; culling is overridden (see `box_queries`).
 
 use super::lazy::{Expansion, LazyBih};
 use super::node::BihNode;
-use super::{Bih, spatial, traverse};
+use super::{Bih, box_queries, traverse};
 use crate::Ray;
 use crate::error::{BuildError, ValidationError};
 use crate::structure::{Accelerator, Hit, Nearest, StructureStats, TraversalStats};
@@ -30,11 +30,11 @@ impl Accelerator for Bih {
     }
 
     fn for_each_overlapping<F: FnMut(u32)>(&self, bounds: &[Aabb], query: &Aabb, f: F) {
-        spatial::for_each_overlapping(self, bounds, query, f);
+        box_queries::for_each_overlapping(self, bounds, query, f);
     }
 
     fn nearest<F: FnMut(u32) -> f64>(&self, point: Point3, max_distance: f64, distance: F) -> Option<Nearest> {
-        spatial::nearest(self, point, max_distance, distance)
+        box_queries::nearest(self, point, max_distance, distance)
     }
 
     fn refit(&mut self, bounds: &[Aabb], centroids: &[Point3]) -> Result<(), BuildError> {
@@ -50,7 +50,7 @@ impl Accelerator for Bih {
 
     fn cull(&self, bounds: &[Aabb], frustum: &Frustum, visible: &mut Vec<u32>) {
         let start = visible.len();
-        spatial::cull(self, bounds, frustum, visible);
+        box_queries::cull(self, bounds, frustum, visible);
         visible[start..].sort_unstable();
     }
 
@@ -85,11 +85,11 @@ impl Accelerator for LazyBih {
     }
 
     fn for_each_overlapping<F: FnMut(u32)>(&self, bounds: &[Aabb], query: &Aabb, f: F) {
-        spatial::for_each_overlapping(self, bounds, query, f);
+        box_queries::for_each_overlapping(self, bounds, query, f);
     }
 
     fn nearest<F: FnMut(u32) -> f64>(&self, point: Point3, max_distance: f64, distance: F) -> Option<Nearest> {
-        spatial::nearest(self, point, max_distance, distance)
+        box_queries::nearest(self, point, max_distance, distance)
     }
 
     /// Starts over from an unexpanded root over the new bounds (see [`LazyBih::refit`]).
@@ -103,7 +103,7 @@ impl Accelerator for LazyBih {
 
     fn cull(&self, bounds: &[Aabb], frustum: &Frustum, visible: &mut Vec<u32>) {
         let start = visible.len();
-        spatial::cull(self, bounds, frustum, visible);
+        box_queries::cull(self, bounds, frustum, visible);
         visible[start..].sort_unstable();
     }
 

@@ -40,7 +40,7 @@
 //! let centroids: Vec<Point3> = bounds.iter().map(|b| b.center()).collect();
 //! let bih = Bih::build(&bounds, &centroids, BihOptions::default()).unwrap();
 //! bih.validate(&bounds).unwrap();
-//! assert!(bih.nodes.iter().all(|n| n.primitive_count() <= 4));
+//! assert!(bih.nodes().iter().all(|n| n.primitive_count() <= 4));
 //! // a zero leaf size is refused, not a panic
 //! assert!(Bih::build(&bounds, &centroids, BihOptions::default().with_max_leaf_size(0)).is_err());
 //! ```

@@ -39,11 +39,11 @@
 //! ```
 
 mod accel;
+mod box_queries;
 mod build;
 mod lazy;
 mod node;
 mod refit;
-mod spatial;
 mod traverse;
 mod tree;
 mod validate;
@@ -51,9 +51,11 @@ mod validate;
 #[cfg(test)]
 mod tests;
 
-pub use crate::error::BuildError;
+#[doc(inline)]
 pub use build::{BihOptions, MAX_DEPTH};
+#[doc(inline)]
 pub use lazy::{LazyBih, LazyStats};
+#[doc(inline)]
 pub use node::BihNode;
 
 /// A built BIH: nodes (root at 0), the primitive index array its leaves point into, and the
@@ -61,16 +63,21 @@ pub use node::BihNode;
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Bih {
     /// The nodes, root first; empty for a BIH over no primitives.
-    pub nodes: Vec<BihNode>,
+    pub(crate) nodes: Vec<BihNode>,
     /// Primitive indices, reordered by the build so each leaf's primitives are contiguous.
-    pub primitive_indices: Vec<u32>,
+    pub(crate) primitive_indices: Vec<u32>,
     /// The lower corner of the box of all primitives, rounded down to `f32`.
-    pub scene_min: [f32; 3],
+    pub(crate) scene_min: [f32; 3],
     /// The upper corner, rounded up.
-    pub scene_max: [f32; 3],
+    pub(crate) scene_max: [f32; 3],
 }
 
 impl Bih {
+    /// The nodes, root first; empty for a BIH over no primitives.
+    pub fn nodes(&self) -> &[BihNode] {
+        &self.nodes
+    }
+
     /// The number of primitives the BIH was built over.
     pub fn primitive_count(&self) -> usize {
         self.primitive_indices.len()

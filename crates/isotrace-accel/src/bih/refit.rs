@@ -7,7 +7,8 @@
 //! motion the tree may be slower than a rebuild, never wrong. The scene box is recomputed too.
 //!
 //! ```
-//! use isotrace_accel::{Accelerator, bih::{Bih, BihOptions}};
+//! use isotrace_accel::{Accelerator, Ray, bih::{Bih, BihOptions}};
+//! use glam::Vec3;
 //! use isotrace_geom::{Aabb, Point3};
 //! let mut bounds: Vec<Aabb> = (0..10).map(|i| Aabb::around(Point3::new(i as f64, 0.0, 0.0), 0.5)).collect();
 //! let centroids: Vec<Point3> = bounds.iter().map(|b| b.center()).collect();
@@ -16,7 +17,10 @@
 //! assert!(bih.validate(&bounds).is_err());
 //! bih.refit(&bounds).unwrap();
 //! bih.validate(&bounds).unwrap();
-//! assert_eq!(bih.scene_max[1], 7.5);
+//! // the scene box grew with the moved primitive: a ray from above finds it
+//! let ray = Ray::new(Vec3::new(3.0, 20.0, 0.0), Vec3::NEG_Y);
+//! let hit = bih.closest_hit(&ray, |p, r| bounds[p as usize].ray_interval(r).map(|(near, _)| near as f32));
+//! assert_eq!(hit.map(|h| (h.primitive, h.t)), Some((3, 12.5)));
 //! ```
 
 use super::Bih;

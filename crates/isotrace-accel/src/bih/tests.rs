@@ -3,9 +3,9 @@
 
 use super::lazy::Expansion;
 use super::*;
+use crate::Hit;
 use crate::Ray;
-use crate::structure::Hit;
-use crate::{Accelerator, Invariant};
+use crate::{Accelerator, BuildError, Invariant};
 use glam::{DVec3, Vec3};
 use isotrace_geom::test_random::SplitMix as Rng;
 use isotrace_geom::{Aabb, Point3};

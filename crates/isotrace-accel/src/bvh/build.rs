@@ -21,7 +21,7 @@
 //!     let options = BuildOptions::from(quality);
 //!     let bvh = Bvh::build(&bounds, &centroids, options).unwrap();
 //!     bvh.validate(&bounds).unwrap();
-//!     assert!(bvh.nodes.iter().all(|n| n.primitive_count() as usize <= options.max_leaf_size));
+//!     assert!(bvh.nodes().iter().all(|n| n.primitive_count() as usize <= options.max_leaf_size));
 //! }
 //! // NaN bounds are an error, not a panic.
 //! let bad = [Aabb::new(Point3::splat(f64::NAN), Point3::ONE)];
@@ -30,7 +30,7 @@
 
 use super::Bvh;
 use super::node::{BvhNode, MAX_PRIMITIVES, round_outward};
-pub use crate::error::BuildError;
+use crate::error::BuildError;
 use crate::error::check_inputs;
 use isotrace_geom::{Aabb, Point3};
 

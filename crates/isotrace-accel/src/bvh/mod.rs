@@ -7,7 +7,7 @@
 //!   intersects primitives in a closure), batches, broad-phase pairs by self-traversal, box queries,
 //!   frustum culling that takes subtrees inside the frustum whole, nearest by branch and bound.
 //! - [`Bvh::refit`]: new bounds, same topology.
-//! - [`Bvh::validate`]: checks every structural invariant and reports the first one broken.
+//! - [`Bvh::validate`](crate::Accelerator::validate): checks every structural invariant and reports the first one broken.
 //!
 //! Invariants (checked by `validate`): node 0 is the root; children come after their parent and
 //! every node but the root is the child of exactly one node; every child box lies inside its
@@ -27,24 +27,33 @@ mod traverse;
 mod validate;
 mod wide;
 
-pub use crate::structure::{Hit, Nearest, TraversalStats};
-pub use build::{BuildError, BuildOptions, Quality};
-pub use node::{BvhNode, INTERIOR_FLAG, MAX_PRIMITIVES, round_down, round_outward, round_up};
+#[doc(inline)]
+pub use build::{BuildOptions, Quality};
+#[doc(inline)]
+pub use node::BvhNode;
+pub(crate) use node::{INTERIOR_FLAG, MAX_PRIMITIVES, round_down, round_outward, round_up};
 #[cfg(target_arch = "x86_64")]
 pub(crate) use wide::lane_mask;
-pub use wide::{EMPTY_LANE, LEAF_BIT, PAD, WIDTH, WideBvh, WideNode};
 pub(crate) use wide::{LaneTest, ScalarLanes};
+pub(crate) use wide::{PAD, WIDTH};
+#[doc(inline)]
+pub use wide::{WideBvh, WideNode};
 
 /// A built BVH: the node array (root at 0) and the primitive index array its leaves point into.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Bvh {
     /// The nodes, root first; empty for a BVH over no primitives.
-    pub nodes: Vec<BvhNode>,
+    pub(crate) nodes: Vec<BvhNode>,
     /// Primitive indices, reordered by the build so each leaf's primitives are contiguous.
-    pub primitive_indices: Vec<u32>,
+    pub(crate) primitive_indices: Vec<u32>,
 }
 
 impl Bvh {
+    /// The nodes, root first; empty for a BVH over no primitives.
+    pub fn nodes(&self) -> &[BvhNode] {
+        &self.nodes
+    }
+
     /// The number of primitives the BVH was built over.
     pub fn primitive_count(&self) -> usize {
         self.primitive_indices.len()

@@ -16,7 +16,7 @@
 //! assert!(bvh.validate(&bounds).is_err());
 //! bvh.refit(&bounds).unwrap();
 //! bvh.validate(&bounds).unwrap();
-//! assert_eq!(bvh.nodes[0].max[1], 7.5);
+//! assert_eq!(bvh.nodes()[0].max_corner().y, 7.5);
 //! ```
 
 use super::Bvh;

@@ -18,9 +18,9 @@
 //! The result is an ordinary [`Bvh`] whose primitive index array may name a primitive more than
 //! once (never twice in one leaf); every ray query is unchanged (a hit is a hit, whichever reference
 //! finds it), and a leaf's box holds the part of each of its primitives that lies inside it rather
-//! than the primitive's whole box. [`Bvh::validate`] refuses such a tree (it wants every primitive
+//! than the primitive's whole box. [`Bvh::validate`](crate::Accelerator::validate) refuses such a tree (it wants every primitive
 //! once, inside its leaf's box); collapsed by [`super::WideBvh::build_spatial`], the wide tree is
-//! marked [`super::WideBvh::split`] and validated in that form.
+//! marked [`super::WideBvh::is_split`] and validated in that form.
 
 use super::Bvh;
 use super::build::{BuildOptions, half_area, widest_axis};
@@ -107,9 +107,9 @@ impl Bvh {
     /// where nothing is on that side; each must hold every point of the primitive in `part` on
     /// its side). With `options.split_budget == 0` no reference is split and this is the plain
     /// SAH build on box centers. The tree may reference a primitive from several leaves (see the
-    /// module page); [`Bvh::validate`] then refuses it, and its box queries go by the parts' boxes and
+    /// module page); [`Bvh::validate`](crate::Accelerator::validate) then refuses it, and its box queries go by the parts' boxes and
     /// may report a primitive more than once: [`super::WideBvh::build_spatial`] gives the wide tree,
-    /// which knows it is split (see [`super::WideBvh::split`]).
+    /// which knows it is split (see [`super::WideBvh::is_split`]).
     pub fn build_spatial<C>(bounds: &[Aabb], options: BuildOptions, clip: &C) -> Result<Bvh, BuildError>
     where
         C: Fn(u32, usize, f64, &Aabb) -> (Aabb, Aabb) + Sync,

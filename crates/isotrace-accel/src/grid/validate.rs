@@ -1,6 +1,6 @@
 //! Structural validation of a grid, as public API.
 //!
-//! [`UniformGrid::validate`](crate::Accelerator::validate) checks, and reports the first violation of:
+//! [`UniformGrid::validate`](crate::Accelerator::validate)(crate::Accelerator::validate) checks, and reports the first violation of:
 //! - the primitive count matches the bounds given; `offsets` has one entry per cell plus one, starts
 //!   at 0, never decreases and ends at the length of `references`;
 //! - every primitive box lies inside the grid box;

@@ -18,8 +18,8 @@
 //!   queries (each primitive reported once), frustum culling, nearest by branch and bound with the
 //!   voxel distance. A small mailbox skips re-testing a primitive met in several leaves.
 //! - refit rebuilds with the same options (a kd-tree's cells are fixed in space).
-//! - [`KdTree::validate`]: node indices, splits inside their voxel, references in range, and the
-//!   coverage invariant correctness rests on (see [`validate`](KdValidationError)).
+//! - [`KdTree::validate`](crate::Accelerator::validate): node indices, splits inside their voxel, references in range, and the
+//!   coverage invariant correctness rests on (see [`Invariant::NotCovered`](crate::Invariant::NotCovered)).
 //!
 //! Builders see only boxes, so a primitive straddling a split is referenced on both sides with its
 //! *box* clipped to each child's voxel: the "perfect splits" of Wald and Havran, which clip the exact
@@ -58,8 +58,10 @@ mod queries;
 mod traverse;
 mod validate;
 
-pub use crate::error::BuildError;
-pub use node::{KdNode, MAX_NODES};
+#[doc(inline)]
+pub use node::KdNode;
+
+use crate::error::BuildError;
 
 /// The deepest tree the options may ask for.
 pub const MAX_DEPTH: usize = 64;

@@ -30,8 +30,9 @@
 //! assert!(accel.intersect(&Ray::new(Vec3::new(2.0, 2.0, 2.0), -Vec3::Z)).is_none());
 //! ```
 
+use crate::BuildError;
 use crate::any::{AnyStructure, StructureKind};
-use crate::bvh::{BuildError, BuildOptions, LaneTest, PAD, ScalarLanes, WideBvh};
+use crate::bvh::{BuildOptions, LaneTest, PAD, ScalarLanes, WideBvh};
 use crate::{Accelerator, Ray, StructureStats, TraversalStats};
 use glam::Vec3;
 #[cfg(target_arch = "x86_64")]

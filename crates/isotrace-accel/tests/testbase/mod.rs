@@ -12,8 +12,9 @@ use isotrace_accel::bsp::{BspOptions, BspTree};
 use isotrace_accel::bvh::{BuildOptions, Bvh, Quality, WideBvh};
 use isotrace_accel::grid::{GridOptions, UniformGrid};
 use isotrace_accel::kdtree::{KdOptions, KdTree};
-use isotrace_accel::structure::may_be_visible;
-use isotrace_accel::{Accelerator, AnyStructure, Hit, Ray, StructureKind, StructureStats, TraversalStats};
+use isotrace_accel::{
+    Accelerator, AnyStructure, Hit, Ray, StructureKind, StructureStats, TraversalStats, may_be_visible,
+};
 use isotrace_geom::{Aabb, Frustum, Point3};
 use std::collections::HashMap;
 

@@ -14,7 +14,7 @@ fn half_area(min: [f32; 3], max: [f32; 3]) -> f32 {
 
 impl WideBvh {
     /// Builds the spatial-split binary BVH ([`Bvh::build_spatial`], which says what `clip` must do)
-    /// with `options`, then collapses it; [`WideBvh::split`] is set when some primitive was split.
+    /// with `options`, then collapses it; [`WideBvh::is_split`] is set when some primitive was split.
     pub fn build_spatial<C>(bounds: &[Aabb], options: BuildOptions, clip: &C) -> Result<Self, BuildError>
     where
         C: Fn(u32, usize, f64, &Aabb) -> (Aabb, Aabb) + Sync,
@@ -94,7 +94,7 @@ impl WideBvh {
     }
 
     /// Lays the primitive index array out again so that every leaf starts at a multiple of
-    /// `multiple` (filling the gaps with [`PAD`]): leaf-level data in blocks of that many (such as
+    /// `multiple` (filling the gaps with `PAD` (padding)): leaf-level data in blocks of that many (such as
     /// four triangles on SIMD lanes) can then be indexed by `first / multiple`. Queries are unchanged.
     pub fn pad_leaves(&mut self, multiple: usize) {
         let multiple = multiple.max(1);

@@ -30,9 +30,9 @@
 //!   axis-aligned geometry seen along an axis) by the same order.
 //! - **Spatial splits** ([`WideBvh::build_spatial`]): the collapse of a spatial-split binary tree
 //!   (Stich et al. 2009, see `spatial.rs`), where a primitive may be referenced from several
-//!   leaves and a leaf's box holds only the part of each primitive inside it ([`WideBvh::split`]).
+//!   leaves and a leaf's box holds only the part of each primitive inside it ([`WideBvh::is_split`]).
 //!   Ray queries are unchanged; box queries then answer by the parts' boxes (see
-//!   [`WideBvh::split`]).
+//!   [`WideBvh::is_split`]).
 //!
 //! ```
 //! use isotrace_accel::{Accelerator, Ray, bvh::{Bvh, Quality, WideBvh}};
@@ -42,7 +42,7 @@
 //! let centroids: Vec<Point3> = bounds.iter().map(|b| b.center()).collect();
 //! let wide = WideBvh::build(&bounds, &centroids, Quality::Medium.into()).unwrap();
 //! wide.validate(&bounds).unwrap();
-//! assert!(wide.nodes.len() < Bvh::build(&bounds, &centroids, Quality::Medium.into()).unwrap().nodes.len() / 4);
+//! assert!(wide.nodes().len() < Bvh::build(&bounds, &centroids, Quality::Medium.into()).unwrap().nodes().len() / 4);
 //! let ray = Ray::new(Vec3::new(40.0, -5.0, 0.0), Vec3::Y);
 //! let hit = wide.closest_hit(&ray, |prim, ray| {
 //!     let (near, _) = bounds[prim as usize].ray_interval(ray)?;
@@ -54,16 +54,16 @@
 use isotrace_geom::{Aabb, Point3};
 
 /// The number of children of a wide node.
-pub const WIDTH: usize = 8;
+pub(crate) const WIDTH: usize = 8;
 
 /// A child reference with this bit set is a leaf: the rest is its first primitive index entry.
-pub const LEAF_BIT: u32 = 1 << 31;
+pub(crate) const LEAF_BIT: u32 = 1 << 31;
 
 /// The child reference of an empty lane.
-pub const EMPTY_LANE: u32 = u32::MAX;
+pub(crate) const EMPTY_LANE: u32 = u32::MAX;
 
 /// A padding entry of the primitive index array (after [`WideBvh::pad_leaves`]); it belongs to no leaf.
-pub const PAD: u32 = u32::MAX;
+pub(crate) const PAD: u32 = u32::MAX;
 
 /// One 8-wide node (see the module page for the layout).
 #[repr(C, align(32))]
@@ -71,12 +71,12 @@ pub const PAD: u32 = u32::MAX;
 pub struct WideNode {
     /// The children's box corners, one lane per child: `bounds[0..3]` the minima in x, y, z,
     /// `bounds[3..6]` the maxima.
-    pub bounds: [[f32; WIDTH]; 6],
+    pub(crate) bounds: [[f32; WIDTH]; 6],
     /// Per lane: an interior child's node index, a leaf's first primitive index entry with
     /// [`LEAF_BIT`], or [`EMPTY_LANE`].
-    pub child: [u32; WIDTH],
+    pub(crate) child: [u32; WIDTH],
     /// Per lane: a leaf's primitive count (0 for interior and empty lanes).
-    pub count: [u32; WIDTH],
+    pub(crate) count: [u32; WIDTH],
 }
 
 const _: () = assert!(size_of::<WideNode>() == 256);
@@ -118,14 +118,14 @@ impl WideNode {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct WideBvh {
     /// The nodes, root first, children after their parents; empty for no primitives.
-    pub nodes: Vec<WideNode>,
+    pub(crate) nodes: Vec<WideNode>,
     /// Primitive indices; each leaf lane holds a contiguous range.
-    pub primitive_indices: Vec<u32>,
+    pub(crate) primitive_indices: Vec<u32>,
     /// The box of everything (the root's lanes together), tested first so that a ray missing the
     /// whole scene costs one slab test.
-    pub bounds_min: [f32; 3],
+    pub(crate) bounds_min: [f32; 3],
     /// See `bounds_min`.
-    pub bounds_max: [f32; 3],
+    pub(crate) bounds_max: [f32; 3],
     /// Built with spatial splits: a primitive may appear in several leaves (never twice in one), and
     /// a leaf's box holds the part of each of its primitives that lies inside it, not necessarily the
     /// primitive's whole box. Ray queries are exact either way. Box queries
@@ -134,7 +134,7 @@ pub struct WideBvh {
     /// whose box meets the query only where none of its parts are may be left out (a
     /// [`crate::MeshAccel`] answers box queries from a tree without splits). [`Accelerator::refit`]
     /// bounds whole primitives again, so that box queries are complete after it.
-    pub split: bool,
+    pub(crate) split: bool,
 }
 
 mod collapse;
@@ -151,16 +151,28 @@ pub(crate) use simd::{enter, lane_mask, widen_and_enter};
 pub(crate) use traverse::{DOWN, LaneTest, ScalarLanes, UP};
 
 impl WideBvh {
-    /// The number of primitives: the primitive index array's entries that are not [`PAD`], or for a
-    /// [`WideBvh::split`] tree (where every primitive `0..n` appears at least once) the largest
+    /// The nodes, root first, children after their parents; empty for no primitives.
+    pub fn nodes(&self) -> &[WideNode] {
+        &self.nodes
+    }
+
+    /// Whether the tree was built with spatial splits (see the `split` field's rules on the module
+    /// page): a primitive may then be referenced from several leaves, and box queries answer by the
+    /// boxes of its parts.
+    pub fn is_split(&self) -> bool {
+        self.split
+    }
+
+    /// The number of primitives: the primitive index array's entries that are not `PAD` (padding), or for a
+    /// [`WideBvh::is_split`] tree (where every primitive `0..n` appears at least once) the largest
     /// entry plus one.
     pub fn primitive_count(&self) -> usize {
         let live = self.primitive_indices.iter().filter(|&&p| p != PAD);
         if self.split { live.max().map_or(0, |&p| p as usize + 1) } else { live.count() }
     }
 
-    /// The primitive index array's entries that are not [`PAD`] (more than the primitives in a
-    /// [`WideBvh::split`] tree).
+    /// The primitive index array's entries that are not `PAD` (padding) (more than the primitives in a
+    /// [`WideBvh::is_split`] tree).
     pub fn reference_count(&self) -> usize {
         self.primitive_indices.iter().filter(|&&p| p != PAD).count()
     }

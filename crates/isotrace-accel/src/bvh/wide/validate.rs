@@ -7,7 +7,7 @@ use isotrace_geom::Aabb;
 impl WideBvh {
     /// The invariants: every node reached once from the root, children after their parents, lane
     /// boxes inside their parent lane's box, leaf ranges in the index array, every primitive in
-    /// exactly one leaf and inside its leaf's box; for a [`WideBvh::split`] tree, every primitive in
+    /// exactly one leaf and inside its leaf's box; for a [`WideBvh::is_split`] tree, every primitive in
     /// at least one leaf, never twice in one, and each leaf's box meeting the box of each of its
     /// primitives (its part's box is not known after the build).
     pub(super) fn check(&self, bounds: &[Aabb]) -> Result<(), Invariant> {
