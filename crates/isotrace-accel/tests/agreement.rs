@@ -39,7 +39,7 @@ fn refit_after_motion_validates_and_agrees_with_brute_force() {
             // Move and resize every primitive a little; some a lot.
             for shape in &mut scene.shapes {
                 let jump = if rng.below(20) == 0 { 8.0 } else { 0.5 };
-                let offset = rng.point(jump);
+                let offset = rng.point(-jump, jump);
                 *shape = match *shape {
                     Shape::Sphere { center, radius } => {
                         Shape::Sphere { center: center + offset, radius: radius * rng.range(0.5, 1.5) }

@@ -166,18 +166,19 @@ fn random_rays_agree_with_brute_force() {
     let mut rng = Rng(5);
     let mut hits = 0;
     for k in 0..4000 {
-        let origin = rng.vec(-6.0, 6.0);
+        let origin = rng.vec_f32(-6.0, 6.0);
         let direction = match k % 4 {
             // towards a random vertex, so most rays hit
-            0 | 1 => (mesh.vertices[(rng.next() * mesh.vertices.len() as f32) as usize % mesh.vertices.len()]
-                + rng.vec(-0.3, 0.3)
+            0 | 1 => (mesh.vertices[(rng.unit_f32() * mesh.vertices.len() as f32) as usize % mesh.vertices.len()]
+                + rng.vec_f32(-0.3, 0.3)
                 - origin)
                 .normalize_or(Vec3::X),
             2 => rng.direction_f32(),
             // axis-parallel
             _ => [Vec3::X, -Vec3::Y, Vec3::Z][k % 3],
         };
-        let (tmin, tmax) = if k % 7 == 0 { (rng.next() * 3.0, 3.0 + rng.next() * 4.0) } else { (0.0, f32::INFINITY) };
+        let (tmin, tmax) =
+            if k % 7 == 0 { (rng.unit_f32() * 3.0, 3.0 + rng.unit_f32() * 4.0) } else { (0.0, f32::INFINITY) };
         let ray = Ray::with_range(origin, direction, tmin, tmax);
         hits += usize::from(check(&bsp, &triangles, &ray).is_some());
     }
@@ -228,13 +229,13 @@ fn random_soups_with_degenerate_triangles_agree_with_brute_force() {
         let mut rng = Rng(seed);
         let mut triangles = Vec::new();
         for i in 0..400 {
-            let a = rng.vec(-5.0, 5.0);
+            let a = rng.vec_f32(-5.0, 5.0);
             let t = match i % 10 {
                 // zero area: a repeated vertex, a point, three collinear vertices
-                0 => Triangle::new(a, a, a + rng.vec(-1.0, 1.0)),
+                0 => Triangle::new(a, a, a + rng.vec_f32(-1.0, 1.0)),
                 1 => Triangle::new(a, a, a),
                 2 => {
-                    let d = rng.vec(-1.0, 1.0);
+                    let d = rng.vec_f32(-1.0, 1.0);
                     Triangle::new(a, a + d, a + d * 2.0)
                 }
                 // axis-aligned (many share planes exactly)
@@ -243,13 +244,13 @@ fn random_soups_with_degenerate_triangles_agree_with_brute_force() {
                     Vec3::new(a.x + 1.0, a.y, 1.0),
                     Vec3::new(a.x, a.y + 1.0, 1.0),
                 ),
-                _ => Triangle::new(a, a + rng.vec(-1.5, 1.5), a + rng.vec(-1.5, 1.5)),
+                _ => Triangle::new(a, a + rng.vec_f32(-1.5, 1.5), a + rng.vec_f32(-1.5, 1.5)),
             };
             triangles.push(t);
         }
         let (_, bsp) = build(&triangles);
         for k in 0..600 {
-            let origin = rng.vec(-7.0, 7.0);
+            let origin = rng.vec_f32(-7.0, 7.0);
             let direction = if k % 5 == 0 { Vec3::new(0.3, -0.2, 0.0).normalize() } else { rng.direction_f32() };
             let origin = if k % 5 == 0 { Vec3::new(origin.x, origin.y, 1.0) } else { origin };
             check(&bsp, &triangles, &Ray::new(origin, direction));

@@ -11,12 +11,12 @@ use testbase::Rng;
 
 /// A random scale, rotation and translation.
 fn random_transform(rng: &mut Rng) -> Affine3A {
-    let axis = rng.vec(-1.0, 1.0).normalize_or(Vec3::Z);
-    let scale = Vec3::new(0.5 + rng.next(), 0.5 + rng.next(), 0.5 + rng.next());
+    let axis = rng.vec_f32(-1.0, 1.0).normalize_or(Vec3::Z);
+    let scale = Vec3::new(0.5 + rng.unit_f32(), 0.5 + rng.unit_f32(), 0.5 + rng.unit_f32());
     Affine3A::from_scale_rotation_translation(
         scale,
-        Quat::from_axis_angle(axis, 6.0 * rng.next()),
-        rng.vec(-12.0, 12.0),
+        Quat::from_axis_angle(axis, 6.0 * rng.unit_f32()),
+        rng.vec_f32(-12.0, 12.0),
     )
 }
 
@@ -25,8 +25,8 @@ fn soup(rng: &mut Rng, n: u32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
     let mut v = Vec::new();
     let mut f = Vec::new();
     for i in 0..n {
-        let c = rng.vec(-2.0, 2.0);
-        v.extend([c + rng.vec(-0.7, 0.7), c + rng.vec(-0.7, 0.7), c + rng.vec(-0.7, 0.7)]);
+        let c = rng.vec_f32(-2.0, 2.0);
+        v.extend([c + rng.vec_f32(-0.7, 0.7), c + rng.vec_f32(-0.7, 0.7), c + rng.vec_f32(-0.7, 0.7)]);
         f.push([3 * i, 3 * i + 1, 3 * i + 2]);
     }
     (v, f)
@@ -58,12 +58,12 @@ fn two_levels_of_instances_agree_with_the_flattened_scene() {
     let mut inner_transforms = Vec::new();
     for _ in 0..2 {
         let members: Vec<(usize, Affine3A)> =
-            (0..4).map(|_| ((rng.next() * 3.0) as usize % 3, random_transform(&mut rng))).collect();
+            (0..4).map(|_| ((rng.unit_f32() * 3.0) as usize % 3, random_transform(&mut rng))).collect();
         groups.push(Arc::new(Group::new(members.iter().map(|&(m, t)| (accels[m].clone(), t)).collect()).unwrap()));
         inner_transforms.push(members);
     }
     let top: Vec<(usize, Affine3A)> =
-        (0..5).map(|_| ((rng.next() * 2.0) as usize % 2, random_transform(&mut rng))).collect();
+        (0..5).map(|_| ((rng.unit_f32() * 2.0) as usize % 2, random_transform(&mut rng))).collect();
     let scene = Group::new(top.iter().map(|&(g, t)| (groups[g].clone(), t)).collect()).unwrap();
     for (i, &(g, outer)) in top.iter().enumerate() {
         for (j, &(m, inner)) in inner_transforms[g].iter().enumerate() {
@@ -78,11 +78,11 @@ fn two_levels_of_instances_agree_with_the_flattened_scene() {
     let mut hits = 0;
     for k in 0..3000 {
         let ray = if k % 2 == 0 {
-            Ray::new(rng.vec(-20.0, 20.0), rng.vec(-1.0, 1.0))
+            Ray::new(rng.vec_f32(-20.0, 20.0), rng.vec_f32(-1.0, 1.0))
         } else {
             // aimed at a random triangle's centroid: mostly hits
-            let (tri, _, _) = &world[(rng.next() * world.len() as f32) as usize % world.len()];
-            let o = rng.vec(-20.0, 20.0);
+            let (tri, _, _) = &world[(rng.unit_f32() * world.len() as f32) as usize % world.len()];
+            let o = rng.vec_f32(-20.0, 20.0);
             Ray::new(o, (tri.a + tri.b + tri.c) / 3.0 - o)
         };
         let got = scene.intersect(&ray);
@@ -121,7 +121,7 @@ fn two_levels_of_instances_agree_with_the_flattened_scene() {
     }
     assert!(hits > 1000, "{hits} hits: not a real test");
     // batches equal singles
-    let rays: Vec<Ray> = (0..500).map(|_| Ray::new(rng.vec(-20.0, 20.0), rng.vec(-1.0, 1.0))).collect();
+    let rays: Vec<Ray> = (0..500).map(|_| Ray::new(rng.vec_f32(-20.0, 20.0), rng.vec_f32(-1.0, 1.0))).collect();
     let mut out = vec![None; rays.len()];
     scene.intersect_many(&rays, &mut out);
     for (r, o) in rays.iter().zip(&out) {

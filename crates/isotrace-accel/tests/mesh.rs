@@ -99,9 +99,9 @@ fn random_rays_on_a_triangle_soup_agree_with_brute_force() {
     let mut vertices = Vec::new();
     let mut faces = Vec::new();
     for i in 0..600u32 {
-        let c = rng.vec(-5.0, 5.0);
+        let c = rng.vec_f32(-5.0, 5.0);
         let size = if i % 7 == 0 { 3.0 } else { 0.6 };
-        vertices.extend([c + rng.vec(-size, size), c + rng.vec(-size, size), c + rng.vec(-size, size)]);
+        vertices.extend([c + rng.vec_f32(-size, size), c + rng.vec_f32(-size, size), c + rng.vec_f32(-size, size)]);
         faces.push([3 * i, 3 * i + 1, 3 * i + 2]);
     }
     // degenerate triangles: a repeated vertex, three collinear points
@@ -112,17 +112,17 @@ fn random_rays_on_a_triangle_soup_agree_with_brute_force() {
         let accel = MeshAccel::new(&vertices, &faces, kind).unwrap();
         let mut rays = Vec::new();
         for _ in 0..3000 {
-            rays.push(Ray::new(rng.vec(-8.0, 8.0), rng.vec(-1.0, 1.0)));
+            rays.push(Ray::new(rng.vec_f32(-8.0, 8.0), rng.vec_f32(-1.0, 1.0)));
         }
         // axis-parallel rays, bounded ranges, and rays along the degenerate triangles' line
         for axis in [Vec3::X, Vec3::Y, Vec3::Z, -Vec3::X, -Vec3::Y, -Vec3::Z] {
             for _ in 0..100 {
-                rays.push(Ray::new(rng.vec(-6.0, 6.0), axis));
+                rays.push(Ray::new(rng.vec_f32(-6.0, 6.0), axis));
             }
         }
         for _ in 0..300 {
-            let o = rng.vec(-6.0, 6.0);
-            rays.push(Ray::with_range(o, rng.vec(-1.0, 1.0), 0.5 * rng.next(), 2.0 + 4.0 * rng.next()));
+            let o = rng.vec_f32(-6.0, 6.0);
+            rays.push(Ray::with_range(o, rng.vec_f32(-1.0, 1.0), 0.5 * rng.unit_f32(), 2.0 + 4.0 * rng.unit_f32()));
         }
         rays.push(Ray::new(Vec3::new(-1.0, 0.0, 0.0), Vec3::X));
         let mut hits = 0;
@@ -185,9 +185,9 @@ fn soup(rng: &mut Rng, n: u32, offset: Vec3) -> (Vec<Vec3>, Vec<[u32; 3]>) {
     let mut vertices = Vec::new();
     let mut faces = Vec::new();
     for i in 0..n {
-        let c = rng.vec(-5.0, 5.0) + offset;
+        let c = rng.vec_f32(-5.0, 5.0) + offset;
         let size = if i % 9 == 0 { 2.0 } else { 0.5 };
-        vertices.extend([c + rng.vec(-size, size), c + rng.vec(-size, size), c + rng.vec(-size, size)]);
+        vertices.extend([c + rng.vec_f32(-size, size), c + rng.vec_f32(-size, size), c + rng.vec_f32(-size, size)]);
         faces.push([3 * i, 3 * i + 1, 3 * i + 2]);
     }
     (vertices, faces)
@@ -212,7 +212,7 @@ fn nearest_points_pairs_and_culling_agree_with_brute_force() {
         let accel = MeshAccel::new(&vertices, &faces, kind).unwrap();
         let other = MeshAccel::new(&other_vertices, &other_faces, kind).unwrap();
         // nearest: the smallest exact distance over every triangle
-        let points: Vec<Point3> = (0..300).map(|_| rng.vec(-8.0, 8.0).as_dvec3()).collect();
+        let points: Vec<Point3> = (0..300).map(|_| rng.vec_f32(-8.0, 8.0).as_dvec3()).collect();
         let mut many = vec![None; points.len()];
         accel.nearest_many(&points, &mut many);
         for (p, got) in points.iter().zip(&many) {
@@ -245,9 +245,9 @@ fn nearest_points_pairs_and_culling_agree_with_brute_force() {
         assert_eq!(accel.overlapping_pairs_with(&other), want_with, "{kind:?}");
         // culling: a triangle with a vertex inside the frustum is kept; one the planes cut off is not
         for _ in 0..20 {
-            let eye = rng.vec(-9.0, 9.0).as_dvec3();
+            let eye = rng.vec_f32(-9.0, 9.0).as_dvec3();
             let Some(frustum) =
-                Frustum::perspective(eye, -eye, Point3::Y, 1.0, 1.3, 0.1, 8.0 + 10.0 * f64::from(rng.next()))
+                Frustum::perspective(eye, -eye, Point3::Y, 1.0, 1.3, 0.1, 8.0 + 10.0 * f64::from(rng.unit_f32()))
             else {
                 continue;
             };
@@ -319,8 +319,8 @@ fn coherent_batches_give_each_ray_its_own_hit() {
     let mut rng = Rng(29);
     let (mut vertices, mut faces) = (Vec::new(), Vec::new());
     for i in 0..800u32 {
-        let c = rng.vec(-4.0, 4.0);
-        vertices.extend([c + rng.vec(-1.2, 1.2), c + rng.vec(-1.2, 1.2), c + rng.vec(-1.2, 1.2)]);
+        let c = rng.vec_f32(-4.0, 4.0);
+        vertices.extend([c + rng.vec_f32(-1.2, 1.2), c + rng.vec_f32(-1.2, 1.2), c + rng.vec_f32(-1.2, 1.2)]);
         faces.push([3 * i, 3 * i + 1, 3 * i + 2]);
     }
     let base = vertices.len() as u32;
@@ -392,9 +392,9 @@ fn spatial_splits_cut_large_triangles_and_every_query_still_agrees() {
     faces.extend([[k, k + 1, k + 2], [k + 3, k + 2, k + 1]]);
     let mut rng = Rng(41);
     for _ in 0..12 {
-        let (p, q) = (rng.vec(-2.8, 2.8), rng.vec(-2.8, 2.8));
+        let (p, q) = (rng.vec_f32(-2.8, 2.8), rng.vec_f32(-2.8, 2.8));
         let k = vertices.len() as u32;
-        vertices.extend([p, q, p + rng.vec(-0.05, 0.05)]);
+        vertices.extend([p, q, p + rng.vec_f32(-0.05, 0.05)]);
         faces.push([k, k + 1, k + 2]);
     }
     let triangles: Vec<Triangle> = faces
@@ -411,9 +411,11 @@ fn spatial_splits_cut_large_triangles_and_every_query_still_agrees() {
         // the box's faces hold most of the area: any-hit queries test them first
         assert!((1..=16).contains(&accel.occluder_count()), "{} occluders", accel.occluder_count());
         // random rays from inside and outside the box
-        let mut rays: Vec<Ray> = (0..3000).map(|_| Ray::new(rng.vec(-5.0, 5.0), rng.vec(-1.0, 1.0))).collect();
+        let mut rays: Vec<Ray> = (0..3000).map(|_| Ray::new(rng.vec_f32(-5.0, 5.0), rng.vec_f32(-1.0, 1.0))).collect();
         rays.extend(
-            (0..300).map(|_| Ray::with_range(rng.vec(-2.9, 2.9), rng.vec(-1.0, 1.0), 0.1, 1.0 + 3.0 * rng.next())),
+            (0..300).map(|_| {
+                Ray::with_range(rng.vec_f32(-2.9, 2.9), rng.vec_f32(-1.0, 1.0), 0.1, 1.0 + 3.0 * rng.unit_f32())
+            }),
         );
         for ray in &rays {
             assert_agrees(&accel, &vertices, &faces, ray);
@@ -437,7 +439,7 @@ fn spatial_splits_cut_large_triangles_and_every_query_still_agrees() {
         }
         // nearest points, pairs and culling against brute force
         for _ in 0..200 {
-            let p = rng.vec(-5.0, 5.0).as_dvec3();
+            let p = rng.vec_f32(-5.0, 5.0).as_dvec3();
             let want = triangles.iter().map(|t| (t.closest_point(p).0 - p).length()).fold(f64::INFINITY, f64::min);
             assert_eq!(accel.nearest(p).unwrap().distance, want, "{quality:?} at {p}");
         }
@@ -458,9 +460,9 @@ fn spatial_splits_cut_large_triangles_and_every_query_still_agrees() {
         assert_eq!(accel.overlapping_pairs_with(&plain), with, "{quality:?}");
         assert_eq!(plain.overlapping_pairs_with(&accel), with, "{quality:?}");
         for _ in 0..20 {
-            let eye = rng.vec(-9.0, 9.0).as_dvec3();
+            let eye = rng.vec_f32(-9.0, 9.0).as_dvec3();
             let Some(frustum) =
-                Frustum::perspective(eye, -eye, Point3::Y, 0.6, 1.3, 0.1, 4.0 + 10.0 * f64::from(rng.next()))
+                Frustum::perspective(eye, -eye, Point3::Y, 0.6, 1.3, 0.1, 4.0 + 10.0 * f64::from(rng.unit_f32()))
             else {
                 continue;
             };

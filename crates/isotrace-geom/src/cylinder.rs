@@ -236,5 +236,4 @@ impl BoundingCylinder {
 }
 
 #[cfg(test)]
-#[path = "cylinder_tests.rs"]
 mod tests;

@@ -257,5 +257,4 @@ impl Frustum {
 }
 
 #[cfg(test)]
-#[path = "frustum_tests.rs"]
 mod tests;

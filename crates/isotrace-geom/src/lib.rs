@@ -29,6 +29,7 @@ mod cylinder;
 mod eigen;
 mod frustum;
 mod overlap;
+mod random;
 mod ray;
 mod sphere;
 #[cfg(any(test, feature = "test-support"))]

@@ -329,5 +329,4 @@ fn closest_on_tetrahedron(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> (DVec3, Sim
 }
 
 #[cfg(test)]
-#[path = "overlap_tests.rs"]
 mod tests;

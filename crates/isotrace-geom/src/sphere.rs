@@ -175,11 +175,7 @@ pub(crate) fn triangle_vertices(triangles: &[Triangle]) -> Vec<Point3> {
 fn shuffle(points: &mut [Point3]) {
     let mut state = 0x853C_49E6_748F_EA9Bu64;
     for i in (1..points.len()).rev() {
-        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
+        let z = crate::random::splitmix64(&mut state);
         points.swap(i, (z % (i as u64 + 1)) as usize);
     }
 }
@@ -258,7 +254,6 @@ pub(crate) fn smallest_holding(points: &[Point3]) -> BoundingSphere {
 }
 
 #[cfg(test)]
-#[path = "sphere_tests.rs"]
 mod tests;
 
 /// The parameters `t0 <= t1` where `|f + t d|² = r2` (a ray from offset `f` to a ball's center

@@ -10,11 +10,7 @@ pub struct SplitMix(pub u64);
 impl SplitMix {
     /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        crate::random::splitmix64(&mut self.0)
     }
 
     /// Uniform in `[0, 1)`.
@@ -40,6 +36,29 @@ impl SplitMix {
     /// Uniform in the cube `[lo, hi)³`, in `f32`.
     pub fn point_f32(&mut self, lo: f64, hi: f64) -> Vec3 {
         self.point(lo, hi).as_vec3()
+    }
+
+    /// Uniform in `0..n` (`n > 0`; modulo bias is negligible for the small `n` tests use).
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+
+    /// Uniform in the cube `[lo, hi)³`, computed in `f32` from [`SplitMix::unit_f32`] (where
+    /// [`SplitMix::point_f32`] computes in `f64` and rounds).
+    pub fn vec_f32(&mut self, lo: f32, hi: f32) -> Vec3 {
+        let mut axis = || lo + (hi - lo) * self.unit_f32();
+        Vec3::new(axis(), axis(), axis())
+    }
+
+    /// A uniformly distributed unit vector in `f32`: points of [`SplitMix::vec_f32`]`(-1, 1)` in the
+    /// unit ball (and not too near its centre), normalized.
+    pub fn direction_f32(&mut self) -> Vec3 {
+        loop {
+            let v = self.vec_f32(-1.0, 1.0);
+            if v.length_squared() > 1e-4 && v.length_squared() <= 1.0 {
+                return v.normalize();
+            }
+        }
     }
 
     /// A uniformly distributed unit vector.

@@ -323,5 +323,4 @@ pub fn ray_triangle_reference(ray: &Ray, triangle: &Triangle) -> Option<(f64, f6
 }
 
 #[cfg(test)]
-#[path = "triangle_tests.rs"]
 mod tests;

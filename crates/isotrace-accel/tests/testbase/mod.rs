@@ -93,57 +93,8 @@ impl Shape {
     }
 }
 
-/// A small deterministic generator (SplitMix64), so scenes are reproducible from a seed.
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in `[0, 1)`.
-    pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-    pub fn below(&mut self, n: usize) -> usize {
-        (self.next_u64() % n as u64) as usize
-    }
-    pub fn point(&mut self, half: f64) -> DVec3 {
-        DVec3::new(self.range(-half, half), self.range(-half, half), self.range(-half, half))
-    }
-    /// Uniform in `[0, 1)` in `f32` (24 bits).
-    pub fn next(&mut self) -> f32 {
-        (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
-    }
-    /// A point uniform in `[lo, hi)³` in `f32`.
-    pub fn vec(&mut self, lo: f32, hi: f32) -> Vec3 {
-        Vec3::new(lo + (hi - lo) * self.next(), lo + (hi - lo) * self.next(), lo + (hi - lo) * self.next())
-    }
-    /// A unit direction in `f32`, uniform: points of `vec(-1, 1)` in the unit ball, normalized.
-    pub fn direction_f32(&mut self) -> Vec3 {
-        loop {
-            let v = self.vec(-1.0, 1.0);
-            if v.length_squared() > 1e-4 && v.length_squared() <= 1.0 {
-                return v.normalize();
-            }
-        }
-    }
-    pub fn direction(&mut self) -> DVec3 {
-        loop {
-            let p = self.point(1.0);
-            let l = p.length();
-            if l > 1e-3 && l <= 1.0 {
-                return p / l;
-            }
-        }
-    }
-}
+/// The workspace's seeded test generator, so scenes are reproducible from a seed.
+pub use isotrace_geom::test_random::SplitMix as Rng;
 
 /// A scene: its shapes, their bounds and centroids.
 pub struct Scene {
@@ -165,7 +116,7 @@ impl Scene {
         let mut rng = Rng(seed);
         let shapes = (0..n)
             .map(|_| {
-                let center = rng.point(10.0);
+                let center = rng.point(-10.0, 10.0);
                 if rng.below(2) == 0 {
                     Shape::Sphere { center, radius: rng.range(0.05, 1.5) }
                 } else {
@@ -277,11 +228,11 @@ impl Scene {
             };
             let (o, d, tmin, tmax) = match kind {
                 // Random rays from around the scene.
-                0 => (rng.point(15.0), rng.direction(), 0.0, f64::INFINITY),
+                0 => (rng.point(-15.0, 15.0), rng.direction(), 0.0, f64::INFINITY),
                 // Axis-parallel, sometimes from exactly a box's face plane.
                 1 => {
                     let axis = rng.below(3);
-                    let mut o = rng.point(12.0);
+                    let mut o = rng.point(-12.0, 12.0);
                     let other = (axis + 1 + rng.below(2)) % 3;
                     if rng.below(2) == 0 {
                         o[other] = if rng.below(2) == 0 { b.min[other] } else { b.max[other] };
@@ -318,7 +269,7 @@ impl Scene {
                 _ => {
                     let tmin = rng.range(0.0, 10.0);
                     let tmax = if rng.below(3) == 0 { tmin } else { tmin + rng.range(0.0, 10.0) };
-                    (rng.point(12.0), rng.direction(), tmin, tmax)
+                    (rng.point(-12.0, 12.0), rng.direction(), tmin, tmax)
                 }
             };
             rays.push(Ray::with_range(o.as_vec3(), d.as_vec3(), tmin as f32, tmax as f32));
@@ -551,7 +502,7 @@ pub fn check_spatial_queries(structure: &dyn UnderTest, scene: &Scene, seed: u64
     let mut rng = Rng(seed);
     // Box queries: every primitive whose box meets the query, each once.
     for _ in 0..points.min(50) {
-        let query = Aabb::around(rng.point(12.0), rng.range(0.0, 4.0));
+        let query = Aabb::around(rng.point(-12.0, 12.0), rng.range(0.0, 4.0));
         let mut got = structure.overlapping(&scene.bounds, &query);
         let reported = got.len();
         got.sort_unstable();
@@ -568,7 +519,7 @@ pub fn check_spatial_queries(structure: &dyn UnderTest, scene: &Scene, seed: u64
     }
     // Frustum culling: never drops a box the frustum holds a point of; never keeps one it is sure is out.
     for _ in 0..points.min(30) {
-        let eye = rng.point(15.0);
+        let eye = rng.point(-15.0, 15.0);
         let far = if rng.below(4) == 0 { f64::INFINITY } else { rng.range(1.0, 30.0) };
         let Some(frustum) = Frustum::perspective(
             eye,
@@ -594,7 +545,7 @@ pub fn check_spatial_queries(structure: &dyn UnderTest, scene: &Scene, seed: u64
         let p = if k % 3 == 0 && !scene.bounds.is_empty() {
             scene.bounds[rng.below(scene.bounds.len())].center()
         } else {
-            rng.point(14.0)
+            rng.point(-14.0, 14.0)
         };
         let got = structure.nearest(p, &|prim| scene.shapes[prim as usize].distance(p));
         let want = scene.brute_nearest_distance(p);

@@ -1,0 +1,12 @@
+//! The splitmix64 step (Steele, Lea and Flood 2014), shared by the fixed-seed shuffle of the
+//! bounding-sphere fit and by the tests' `SplitMix` generator (`test_random`).
+
+/// Advances `state` and returns the next 64 well-mixed bits.
+#[inline]
+pub(crate) fn splitmix64(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
