@@ -33,6 +33,8 @@ mod random;
 mod ray;
 mod sphere;
 #[cfg(any(test, feature = "test-support"))]
+pub mod test_meshes;
+#[cfg(any(test, feature = "test-support"))]
 pub mod test_random;
 mod triangle;
 mod triangle4;

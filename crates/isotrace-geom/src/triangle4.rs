@@ -177,4 +177,25 @@ mod tests {
         let empty = Triangle4::new(&[]);
         assert!(empty.intersect(&ShearedRay::new(&Ray::new(Vec3::ZERO, Vec3::Z))).is_none());
     }
+
+    #[test]
+    fn rays_through_edges_whose_f32_edge_functions_cancel_hit_one_of_the_two_triangles() {
+        // a triangle the rays miss, to fill the other lanes
+        let far = Triangle::new(Vec3::splat(50.0), Vec3::new(51.0, 50.0, 50.0), Vec3::new(50.0, 51.0, 50.0));
+        for case in crate::test_meshes::edge_cancelling_pyramids() {
+            let ray = ShearedRay::new(&case.ray);
+            for lane in 0..4 {
+                let mut hits = 0;
+                for t in &case.triangles {
+                    let mut block = [far; 4];
+                    block[lane] = Triangle::new(t[0], t[1], t[2]);
+                    if let Some((hit_lane, _)) = Triangle4::new(&block).intersect(&ray) {
+                        assert_eq!(hit_lane, lane, "{}", case.name);
+                        hits += 1;
+                    }
+                }
+                assert_eq!(hits, 2, "{} in lane {lane}", case.name);
+            }
+        }
+    }
 }

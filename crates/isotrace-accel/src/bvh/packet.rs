@@ -585,4 +585,32 @@ mod tests {
         }
         assert!(tested > 4000, "too few hits ({tested}) for a real test");
     }
+
+    #[test]
+    fn packet_rays_through_edges_whose_f32_edge_functions_cancel_hit_one_of_the_two_triangles() {
+        let Some(avx2) = Avx2::get() else {
+            eprintln!("skipped: this CPU has no AVX2, so there are no packets to test");
+            return;
+        };
+        for case in isotrace_geom::test_meshes::edge_cancelling_pyramids() {
+            // eight lanes of the case's ray, with directions of different lengths (powers of two: the
+            // shear stays exact)
+            let rays: Vec<Ray> =
+                (0..8).map(|lane| Ray::new(case.ray.origin, case.ray.direction * (lane as f32 - 3.0).exp2())).collect();
+            let soa = rays8(&rays);
+            // SAFETY: the token proves AVX2 (for every unsafe call below).
+            let sheared = unsafe { ShearedPacket::new(avx2, &soa, 0xff) }.expect("one octant and axis");
+            let tmax = unsafe { _mm256_loadu_ps(soa.tmax.as_ptr()) };
+            let mut hits = [0; 8];
+            for t in &case.triangles {
+                let (mask, _, _, _) =
+                    unsafe { sheared.intersect(t[0].to_array(), t[1].to_array(), t[2].to_array(), tmax) };
+                for (lane, count) in hits.iter_mut().enumerate() {
+                    *count += (mask >> lane) & 1;
+                }
+            }
+            // in through the base (at exactly one of the two triangles sharing the edge), out at a side
+            assert_eq!(hits, [2; 8], "{}", case.name);
+        }
+    }
 }

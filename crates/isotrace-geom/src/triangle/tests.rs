@@ -284,3 +284,19 @@ proptest::proptest! {
         }
     }
 }
+
+#[test]
+fn rays_through_edges_whose_f32_edge_functions_cancel_cross_a_closed_mesh_once_per_crossing() {
+    for case in crate::test_meshes::edge_cancelling_pyramids() {
+        let ray = ShearedRay::new(&case.ray);
+        let hits: Vec<f32> = case
+            .triangles
+            .iter()
+            .filter_map(|t| Triangle::new(t[0], t[1], t[2]).intersect(&ray))
+            .map(|h| h.t)
+            .collect();
+        // in through the base (at exactly one of the two triangles sharing the edge), out at a side
+        assert_eq!(hits.len(), 2, "{}: hits at {hits:?}", case.name);
+        assert!(hits[0] != hits[1], "{}: hits at {hits:?}", case.name);
+    }
+}
