@@ -269,6 +269,29 @@ impl Invariant {
     }
 }
 
+/// The checks the BVH and the BIH (one entry per primitive in their primitive index array) share:
+/// `given` bounds for the `indices.len()` primitives indexed, `nodes` exactly when there are
+/// primitives, and `indices` a permutation of `0..indices.len()`.
+pub(crate) fn check_index_permutation(indices: &[u32], nodes: usize, given: usize) -> Result<(), Invariant> {
+    let count = indices.len();
+    if count != given {
+        return Err(Invariant::PrimitiveCountMismatch { indexed: count, given });
+    }
+    if (nodes == 0) != (count == 0) {
+        return Err(Invariant::EmptyMismatch { nodes, primitives: count });
+    }
+    let mut seen = vec![false; count];
+    for (entry, &primitive) in indices.iter().enumerate() {
+        let slot =
+            seen.get_mut(primitive as usize).ok_or(Invariant::PrimitiveOutOfRange { entry, primitive, count })?;
+        if *slot {
+            return Err(Invariant::PrimitiveRepeated { primitive });
+        }
+        *slot = true;
+    }
+    Ok(())
+}
+
 /// Checks one primitive's box: finite and not inverted.
 pub(crate) fn check_bounds(index: usize, b: &Aabb) -> Result<(), BuildError> {
     if b.is_finite() && !b.is_empty() { Ok(()) } else { Err(BuildError::InvalidBounds { index, bounds: *b }) }

@@ -29,7 +29,7 @@
 use super::Bih;
 use super::lazy::{Expansion, LazyBih, LazyNode};
 use super::tree::Tree;
-use crate::error::Invariant;
+use crate::error::{Invariant, check_index_permutation};
 use isotrace_geom::Aabb;
 
 /// The region a node's primitives must lie in: the scene box cut by the planes on its path.
@@ -67,22 +67,8 @@ impl PathBox {
 impl Bih {
     /// Checks every invariant on the module page against `bounds`, returning the first violation.
     pub(super) fn check(&self, bounds: &[Aabb]) -> Result<(), Invariant> {
+        check_index_permutation(&self.primitive_indices, self.nodes.len(), bounds.len())?;
         let count = self.primitive_indices.len();
-        if count != bounds.len() {
-            return Err(Invariant::PrimitiveCountMismatch { indexed: count, given: bounds.len() });
-        }
-        if self.nodes.is_empty() != (count == 0) {
-            return Err(Invariant::EmptyMismatch { nodes: self.nodes.len(), primitives: count });
-        }
-        let mut seen = vec![false; count];
-        for (entry, &primitive) in self.primitive_indices.iter().enumerate() {
-            let slot =
-                seen.get_mut(primitive as usize).ok_or(Invariant::PrimitiveOutOfRange { entry, primitive, count })?;
-            if *slot {
-                return Err(Invariant::PrimitiveRepeated { primitive });
-            }
-            *slot = true;
-        }
         let mut region: Vec<Option<PathBox>> = vec![None; self.nodes.len()];
         if let Some(r) = region.first_mut() {
             *r = Some(PathBox::scene(self.scene_min, self.scene_max));

@@ -11,7 +11,7 @@
 
 use super::BspTree;
 use crate::Ray;
-use crate::slab::{GAMMA3, ray_box_interval};
+use crate::slab::{GAMMA3, InlineStack, ray_box_interval};
 use crate::structure::{Hit, TraversalStats};
 use glam::Vec3A;
 
@@ -22,39 +22,7 @@ const U: f64 = f64::EPSILON * 0.5;
 const MAILBOX: usize = 32;
 
 /// A stack of `(node, tmin, tmax)` on the call stack, spilling to the heap beyond 64 entries.
-struct IntervalStack {
-    inline: [(u32, f64, f64); 64],
-    len: usize,
-    spill: Vec<(u32, f64, f64)>,
-}
-
-impl IntervalStack {
-    fn new() -> Self {
-        Self { inline: [(0, 0.0, 0.0); 64], len: 0, spill: Vec::new() }
-    }
-
-    #[inline]
-    fn push(&mut self, entry: (u32, f64, f64)) {
-        if self.len < self.inline.len() {
-            self.inline[self.len] = entry;
-            self.len += 1;
-        } else {
-            self.spill.push(entry);
-        }
-    }
-
-    #[inline]
-    fn pop(&mut self) -> Option<(u32, f64, f64)> {
-        if let Some(entry) = self.spill.pop() {
-            return Some(entry);
-        }
-        if self.len == 0 {
-            return None;
-        }
-        self.len -= 1;
-        Some(self.inline[self.len])
-    }
-}
+type IntervalStack = InlineStack<(u32, f64, f64), 64>;
 
 impl BspTree {
     /// The shared walk: with `any`, stops at the first hit.

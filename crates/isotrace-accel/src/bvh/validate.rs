@@ -26,29 +26,15 @@
 //! ```
 
 use super::Bvh;
-use crate::error::Invariant;
+use crate::error::{Invariant, check_index_permutation};
 use isotrace_geom::Aabb;
 
 impl Bvh {
     /// Checks every invariant listed on the module page against `bounds` (the primitives' current
     /// boxes), returning the first violation.
     pub(super) fn check(&self, bounds: &[Aabb]) -> Result<(), Invariant> {
+        check_index_permutation(&self.primitive_indices, self.nodes.len(), bounds.len())?;
         let count = self.primitive_indices.len();
-        if count != bounds.len() {
-            return Err(Invariant::PrimitiveCountMismatch { indexed: count, given: bounds.len() });
-        }
-        if self.nodes.is_empty() != (count == 0) {
-            return Err(Invariant::EmptyMismatch { nodes: self.nodes.len(), primitives: count });
-        }
-        let mut seen = vec![false; count];
-        for (entry, &primitive) in self.primitive_indices.iter().enumerate() {
-            let slot =
-                seen.get_mut(primitive as usize).ok_or(Invariant::PrimitiveOutOfRange { entry, primitive, count })?;
-            if *slot {
-                return Err(Invariant::PrimitiveRepeated { primitive });
-            }
-            *slot = true;
-        }
 
         let mut reached = vec![false; self.nodes.len()];
         let mut covered = vec![0usize; count];

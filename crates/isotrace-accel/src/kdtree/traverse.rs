@@ -54,7 +54,7 @@
 
 use super::KdTree;
 use crate::Ray;
-use crate::slab::{GAMMA3, ray_box_interval};
+use crate::slab::{GAMMA3, InlineStack, ray_box_interval};
 use crate::structure::{Hit, TraversalStats, offer};
 use glam::Vec3A;
 
@@ -65,40 +65,7 @@ const INLINE: usize = 32;
 
 /// The traversal stack: `(node, t0, t1)` entries, [`INLINE`] of them on the call stack, spilling to
 /// the heap beyond (any depth is correct).
-struct KdStack {
-    inline: [(u32, f32, f32); INLINE],
-    len: usize,
-    spill: Vec<(u32, f32, f32)>,
-}
-
-impl KdStack {
-    #[inline(always)]
-    fn new() -> Self {
-        Self { inline: [(0, 0.0, 0.0); INLINE], len: 0, spill: Vec::new() }
-    }
-
-    #[inline(always)]
-    fn push(&mut self, entry: (u32, f32, f32)) {
-        if self.len < self.inline.len() {
-            self.inline[self.len] = entry;
-            self.len += 1;
-        } else {
-            self.spill.push(entry);
-        }
-    }
-
-    #[inline(always)]
-    fn pop(&mut self) -> Option<(u32, f32, f32)> {
-        if let Some(entry) = self.spill.pop() {
-            return Some(entry);
-        }
-        if self.len == 0 {
-            return None;
-        }
-        self.len -= 1;
-        Some(self.inline[self.len])
-    }
-}
+type KdStack = InlineStack<(u32, f32, f32), INLINE>;
 
 /// `t` raised (toward `+∞`) by the relative amount `eps`, whatever its sign: an upper bound of a
 /// value computed as `t` with a relative error under `eps` (infinities stay).
