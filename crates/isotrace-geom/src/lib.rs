@@ -29,8 +29,11 @@ mod cylinder;
 mod eigen;
 mod frustum;
 mod overlap;
+mod random;
 mod ray;
 mod sphere;
+#[cfg(any(test, feature = "test-support"))]
+pub mod test_meshes;
 #[cfg(any(test, feature = "test-support"))]
 pub mod test_random;
 mod triangle;

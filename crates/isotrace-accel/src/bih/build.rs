@@ -34,13 +34,13 @@
 //! makes exactly the tree [`Bih::build`] makes.
 //!
 //! ```
-//! use isotrace_accel::bih::{Bih, BihOptions};
+//! use isotrace_accel::{Accelerator, bih::{Bih, BihOptions}};
 //! use isotrace_geom::{Aabb, Point3};
 //! let bounds: Vec<Aabb> = (0..100).map(|i| Aabb::around(Point3::new(i as f64, 0.0, 0.0), 0.4)).collect();
 //! let centroids: Vec<Point3> = bounds.iter().map(|b| b.center()).collect();
 //! let bih = Bih::build(&bounds, &centroids, BihOptions::default()).unwrap();
 //! bih.validate(&bounds).unwrap();
-//! assert!(bih.nodes.iter().all(|n| n.primitive_count() <= 4));
+//! assert!(bih.nodes().iter().all(|n| n.primitive_count() <= 4));
 //! // a zero leaf size is refused, not a panic
 //! assert!(Bih::build(&bounds, &centroids, BihOptions::default().with_max_leaf_size(0)).is_err());
 //! ```
