@@ -10,8 +10,10 @@
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use isotrace_render::output::{read_checkpoint, write_checkpoint, write_image};
-use isotrace_render::{Counters, Film, Integrator, RenderSettings, render_samples};
+use isotrace_render::{
+    Counters, Film, Integrator, RenderSettings, read_checkpoint, read_npy_rgb, render_samples, write_checkpoint,
+    write_image,
+};
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
@@ -79,7 +81,7 @@ fn description(args: &RenderArgs, settings: &RenderSettings) -> String {
 
 /// Runs `isotrace render`.
 pub fn run(args: &RenderArgs) -> Result<(), String> {
-    let scene = isotrace_scene::load_render_scene(&args.scene).map_err(|e| e.to_string())?;
+    let scene = isotrace_scene::load_world(&args.scene).map_err(|e| e.to_string())?;
     let integrator = Integrator::from_name(&args.integrator)
         .ok_or_else(|| format!("no integrator {:?} (there are: {})", args.integrator, Integrator::NAMES.join(", ")))?;
     let max_depth = match args.max_depth {
@@ -103,8 +105,7 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
     if !matches!(extension.as_deref(), Some("png" | "exr")) {
         return Err(format!("{}: the output must be a .png or an .exr file", args.output.display()));
     }
-    let reference =
-        args.reference.as_deref().map(isotrace_render::output::read_npy_rgb).transpose().map_err(|e| e.to_string())?;
+    let reference = args.reference.as_deref().map(read_npy_rgb).transpose().map_err(|e| e.to_string())?;
     if let Some((h, w, _)) = &reference
         && (*w, *h) != (args.width as usize, args.height as usize)
     {

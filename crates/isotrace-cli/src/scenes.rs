@@ -19,24 +19,22 @@ pub fn resolve(scene: Option<&str>) -> Result<Scene, String> {
     if path.exists() || name.ends_with(".toml") {
         return isotrace_scene::load(path).map_err(|e| e.to_string());
     }
-    isotrace_scene::builtin(name).ok_or_else(|| {
-        let names: Vec<&str> = isotrace_scene::builtin_names().iter().map(|(n, _)| *n).collect();
-        format!("{name:?} is neither a scene file nor a built-in scene (built-in: {})", names.join(", "))
-    })
+    // (the registry's message lists the built-in names)
+    isotrace_scene::builtin_scene(name).map_err(|e| format!("{name:?} is no scene file, and {}", e.message))
 }
 
 /// Prints the built-in scenes.
 pub fn list() -> Result<(), String> {
-    let names = isotrace_scene::builtin_names();
-    let width = names.iter().map(|(n, _)| n.len()).max().unwrap_or(0);
-    for (name, description) in names {
-        let default = if *name == isotrace_scene::DEFAULT_SCENE { " (default)" } else { "" };
-        println!("{name:width$}  {description}{default}");
+    use isotrace_scene::BuiltinKind;
+    let width = isotrace_scene::builtins().iter().map(|b| b.name.len()).max().unwrap_or(0);
+    for b in isotrace_scene::builtins_of(BuiltinKind::Field) {
+        let default = if b.name == isotrace_scene::DEFAULT_SCENE { " (default)" } else { "" };
+        println!("{:width$}  {}{default}", b.name, b.description);
     }
     println!();
     println!("for `isotrace render`:");
-    for (name, description) in isotrace_scene::RENDER_SCENES {
-        println!("{name:width$}  {description}");
+    for b in isotrace_scene::builtins_of(BuiltinKind::Render) {
+        println!("{:width$}  {}", b.name, b.description);
     }
     Ok(())
 }

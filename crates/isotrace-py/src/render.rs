@@ -12,7 +12,7 @@ use std::sync::atomic::Ordering;
 
 /// The renderable scene of `scene`: a built-in render scene's name, a path to a scene file with a
 /// `[render]` section, or a loaded `isotrace.Scene` with one.
-fn render_scene_of(scene: &Bound<'_, PyAny>) -> PyResult<isotrace_render::Scene> {
+fn render_scene_of(scene: &Bound<'_, PyAny>) -> PyResult<isotrace_render::World> {
     let setup = if let Ok(loaded) = scene.cast::<crate::scene::Scene>() {
         let loaded = loaded.borrow();
         loaded.inner.render.clone().ok_or_else(|| {
@@ -25,9 +25,9 @@ fn render_scene_of(scene: &Bound<'_, PyAny>) -> PyResult<isotrace_render::Scene>
         let name: String = scene
             .extract()
             .map_err(|_| PyValueError::new_err("scene must be a built-in name, a path or an isotrace.Scene"))?;
-        return isotrace_scene::load_render_scene(&name).map_err(|e| PyValueError::new_err(e.to_string()));
+        return isotrace_scene::load_world(&name).map_err(|e| PyValueError::new_err(e.to_string()));
     };
-    setup.scene().map_err(|e| PyValueError::new_err(e.to_string()))
+    setup.world().map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
 /// Renders `scene` (a built-in render scene's name such as "cornell", a scene file's path, or a
@@ -74,7 +74,7 @@ pub fn render<'py>(
 /// The built-in render scenes as (name, description) pairs.
 #[pyfunction]
 pub fn render_scenes() -> Vec<(&'static str, &'static str)> {
-    isotrace_scene::RENDER_SCENES.to_vec()
+    isotrace_scene::builtins_of(isotrace_scene::BuiltinKind::Render).map(|b| (b.name, b.description)).collect()
 }
 
 /// Casts every ray `origins[i] + t · directions[i]` (t in [tmin, tmax]) against the surface of a

@@ -64,14 +64,11 @@ pub fn parse_scene(source: &str, file: &str) -> PyResult<Scene> {
 /// A built-in scene by name (see `builtin_scenes()`).
 #[pyfunction]
 pub fn builtin_scene(name: &str) -> PyResult<Scene> {
-    isotrace_scene::builtin(name).map(|inner| Scene { inner }).ok_or_else(|| {
-        let names: Vec<&str> = isotrace_scene::builtin_names().iter().map(|(n, _)| *n).collect();
-        PyValueError::new_err(format!("no built-in scene {name:?}; the built-in scenes are: {}", names.join(", ")))
-    })
+    isotrace_scene::builtin_scene(name).map(|inner| Scene { inner }).map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
 /// The built-in scenes as (name, description) pairs.
 #[pyfunction]
 pub fn builtin_scenes() -> Vec<(&'static str, &'static str)> {
-    isotrace_scene::builtin_names().to_vec()
+    isotrace_scene::builtins_of(isotrace_scene::BuiltinKind::Field).map(|b| (b.name, b.description)).collect()
 }

@@ -20,7 +20,7 @@
 
 use crate::rng::SampleRng;
 use crate::sampling::power_heuristic;
-use crate::scene::{Scene, offset_origin};
+use crate::world::{World, offset_origin};
 use glam::{Vec2, Vec3};
 use isotrace_accel::Ray;
 
@@ -64,16 +64,16 @@ impl Integrator {
 }
 
 /// The bounce index of the draws for the pixel position (paths draw from bounce 1 on).
-pub const CAMERA_BOUNCE: u32 = 0;
+pub(crate) const CAMERA_BOUNCE: u32 = 0;
 
 /// Russian roulette decides whether rays of more segments than this are traced.
-pub const RR_DEPTH: u32 = 1;
+pub(crate) const RR_DEPTH: u32 = 1;
 
 /// The radiance along `ray` by `integrator`, with at most `max_depth` segments (`None`: no limit
 /// but Russian roulette), and the number of rays traced for it (nearest-hit and shadow rays).
 #[inline(always)]
-pub fn radiance(
-    scene: &Scene,
+pub(crate) fn radiance(
+    scene: &World,
     ray: Ray,
     rng: &SampleRng,
     max_depth: Option<u32>,
@@ -87,7 +87,7 @@ pub fn radiance(
 }
 
 #[inline(always)]
-fn path(scene: &Scene, mut ray: Ray, rng: &SampleRng, max_depth: Option<u32>, integrator: Integrator) -> (Vec3, u32) {
+fn path(scene: &World, mut ray: Ray, rng: &SampleRng, max_depth: Option<u32>, integrator: Integrator) -> (Vec3, u32) {
     let mut rays = 0u32;
     let (use_light, use_bsdf) = match integrator {
         Integrator::LightOnly => (true, false),
@@ -166,7 +166,7 @@ fn path(scene: &Scene, mut ray: Ray, rng: &SampleRng, max_depth: Option<u32>, in
 }
 
 #[inline(always)]
-fn preview(scene: &Scene, mut ray: Ray, rng: &SampleRng, max_depth: Option<u32>) -> (Vec3, u32) {
+fn preview(scene: &World, mut ray: Ray, rng: &SampleRng, max_depth: Option<u32>) -> (Vec3, u32) {
     let mut throughput = Vec3::ONE;
     let mut total = Vec3::ZERO;
     let mut depth = 1u32;

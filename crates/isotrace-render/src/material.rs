@@ -67,7 +67,7 @@ pub struct BsdfSample {
 /// The Fresnel reflectance of unpolarized light at a smooth dielectric interface for the cosine
 /// `cos_i > 0` on the incident side and the relative index `eta = η_t / η_i`, with the cosine of
 /// the refracted direction (0 for total internal reflection).
-pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> (f32, f32) {
+pub(crate) fn fresnel_dielectric(cos_i: f32, eta: f32) -> (f32, f32) {
     let sin2_t = (1.0 - cos_i * cos_i).max(0.0) / (eta * eta);
     if sin2_t >= 1.0 {
         return (1.0, 0.0);

@@ -1,7 +1,7 @@
 //! The render loop and the film: pixels in parallel rows, each pixel's samples in order.
 //!
 //! A pixel's sample `s` takes its position in the pixel from a jittered stratum
-//! ([`crate::sampling::pixel_stratum`], its constants computed once a row by [`crate::sampling::Strata`]) and every random number from the counter-based generator
+//! ([`crate::sampling::Strata`], computed once a row) and every random number from the counter-based generator
 //! keyed by (pixel, seed) and counted by (sample, bounce, slot) ([`crate::rng`]). Each pixel's
 //! samples are added to its running sum (in `f64`) in the order of `s`, by one thread, so the image
 //! is the same bit for bit for any number of threads, and rendering samples `0..k` and later
@@ -9,16 +9,18 @@
 //! once. The box filter is the pixel itself: each sample is uniform over its pixel, weight 1.
 //!
 //! A row is traced one path at a time by [`crate::integrator`], or, for a scene of diffuse
-//! rectangles and cubes on a CPU with AVX2, eight paths at a time by the lanes of `packet`, which
-//! give the same samples bit for bit.
+//! rectangles and cubes on a CPU with AVX2, eight paths at a time by the lanes of
+//! [`crate::lanes`], which give the same samples bit for bit. The one choice between them is
+//! [`Avx2::get`]: with the token, rows are traced by code compiled for AVX2 and FMA.
 
 use crate::RenderError;
 use crate::integrator::{CAMERA_BOUNCE, Integrator, radiance};
-use crate::packet::Packets;
+use crate::lanes::PathLanes;
 use crate::rng::SampleRng;
 use crate::sampling::Strata;
-use crate::scene::Scene;
+use crate::world::World;
 use glam::{Vec2, Vec3};
+use isotrace_geom::cpu::Avx2;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -121,7 +123,7 @@ pub struct Counters {
 /// `scene` with `settings` (whose size must be the film's; its `spp` is the stratification's
 /// total), adding each row's samples and rays to `counters` when given.
 pub fn render_samples(
-    scene: &Scene,
+    scene: &World,
     settings: &RenderSettings,
     film: &mut Film,
     count: u32,
@@ -134,31 +136,26 @@ pub fn render_samples(
             film.width, film.height, settings.width, settings.height
         )));
     }
-    render_samples_with(
-        scene,
-        settings,
-        film,
-        count,
-        counters,
-        Packets::new(scene, settings.integrator, settings.max_depth).as_ref(),
-    )
+    let lanes = Avx2::get().and_then(|avx| PathLanes::new(avx, scene, settings.integrator, settings.max_depth));
+    render_samples_with(scene, settings, film, count, counters, lanes.as_ref())
 }
 
-/// [`render_samples`] with the lane-wise path tracer of [`crate::packet`] when `packets` is given
+/// [`render_samples`] with the lane-wise path tracer of [`crate::lanes`] when `lanes` is given
 /// (made from `scene` for `settings`' integrator and depth limit).
 pub(crate) fn render_samples_with(
-    scene: &Scene,
+    scene: &World,
     settings: &RenderSettings,
     film: &mut Film,
     count: u32,
     counters: Option<&Counters>,
-    packets: Option<&Packets>,
+    lanes: Option<&PathLanes>,
 ) -> Result<(), RenderError> {
-    debug_assert!(packets.is_none_or(|p| p.traces(settings)), "the lanes were made for another integrator or depth");
+    debug_assert!(lanes.is_none_or(|p| p.traces(settings)), "the lanes were made for another integrator or depth");
     let (start, end) = (film.samples, film.samples.saturating_add(count));
     let width = settings.width;
+    let avx = Avx2::get();
     film.sums.par_chunks_mut(width as usize).enumerate().for_each(|(y, row)| {
-        let rays = render_row(scene, packets, settings, y as u32, row, start..end);
+        let rays = render_row(scene, avx, lanes, settings, y as u32, row, start..end);
         if let Some(c) = counters {
             c.samples.fetch_add(u64::from(end - start) * u64::from(width), Ordering::Relaxed);
             c.rays.fetch_add(rays, Ordering::Relaxed);
@@ -168,56 +165,51 @@ pub(crate) fn render_samples_with(
     Ok(())
 }
 
-/// Adds the samples `samples` of every pixel of row `y` to `row`; returns the rays traced. Compiled
-/// for AVX2 and FMA too, chosen at run time (Rust never fuses a multiply and an add by itself, so
-/// both compile to the same arithmetic and the same image).
+/// Adds the samples `samples` of every pixel of row `y` to `row`; returns the rays traced. With the
+/// token, compiled for AVX2 and FMA (Rust never fuses a multiply and an add by itself, so both
+/// compile to the same arithmetic and the same image).
 fn render_row(
-    scene: &Scene,
-    packets: Option<&Packets>,
+    scene: &World,
+    avx: Option<Avx2>,
+    lanes: Option<&PathLanes>,
     settings: &RenderSettings,
     y: u32,
     row: &mut [[f64; 3]],
     samples: std::ops::Range<u32>,
 ) -> u64 {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-        // SAFETY: the features were detected.
-        return unsafe { render_row_avx2(scene, packets, settings, y, row, samples) };
+    if let Some(avx) = avx {
+        // SAFETY: the token proves that the CPU has AVX2 and FMA, all `render_row_avx2` needs.
+        return unsafe { render_row_avx2(avx, scene, lanes, settings, y, row, samples) };
     }
-    // (packets are only made where AVX2 is)
-    let _ = packets;
+    // (lanes are made only from the token)
+    let _ = (avx, lanes);
     render_row_with(scene, settings, y, row, samples)
 }
 
-/// [`render_row_with`] compiled for AVX2 and FMA, or the lane-wise path tracer when `packets` is
+/// [`render_row_with`] compiled for AVX2 and FMA, or the lane-wise path tracer when `lanes` is
 /// given.
-///
-/// # Safety
-/// The CPU must support AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn render_row_avx2(
-    scene: &Scene,
-    packets: Option<&Packets>,
+fn render_row_avx2(
+    _: Avx2,
+    scene: &World,
+    lanes: Option<&PathLanes>,
     settings: &RenderSettings,
     y: u32,
     row: &mut [[f64; 3]],
     samples: std::ops::Range<u32>,
 ) -> u64 {
-    if let Some(p) = packets {
+    if let Some(p) = lanes {
         let camera = scene.camera.film(settings.width, settings.height);
-        // SAFETY: packets are made only where the CPU has AVX2 and FMA, and this function is
-        // compiled for them.
-        return unsafe {
-            p.render_row(&camera, &Strata::new(settings.spp), settings.seed, (y, settings.width), row, samples)
-        };
+        return p.render_row(&camera, &Strata::new(settings.spp), settings.seed, (y, settings.width), row, samples);
     }
     render_row_with(scene, settings, y, row, samples)
 }
 
 #[inline(always)]
 fn render_row_with(
-    scene: &Scene,
+    scene: &World,
     settings: &RenderSettings,
     y: u32,
     row: &mut [[f64; 3]],
@@ -247,13 +239,13 @@ fn render_row_with(
 }
 
 /// Renders the whole image at once: a film with `settings.spp` samples a pixel.
-pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<Film, RenderError> {
+pub fn render(scene: &World, settings: &RenderSettings) -> Result<Film, RenderError> {
     render_counted(scene, settings, None)
 }
 
 /// [`render`], adding each row's samples and rays to `counters` when given.
 pub fn render_counted(
-    scene: &Scene,
+    scene: &World,
     settings: &RenderSettings,
     counters: Option<&Counters>,
 ) -> Result<Film, RenderError> {

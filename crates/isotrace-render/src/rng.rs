@@ -27,7 +27,7 @@ fn mulhilo(a: u32, b: u32) -> (u32, u32) {
 
 /// Philox4x32-10 of `counter` under `key`: four independent uniformly distributed 32-bit words.
 #[inline(always)]
-pub fn philox4x32(counter: [u32; 4], key: [u32; 2]) -> [u32; 4] {
+pub(crate) fn philox4x32(counter: [u32; 4], key: [u32; 2]) -> [u32; 4] {
     let (mut c, mut k) = (counter, key);
     for round in 0..10 {
         if round > 0 {
@@ -44,7 +44,7 @@ pub fn philox4x32(counter: [u32; 4], key: [u32; 2]) -> [u32; 4] {
 /// [`philox4x32`], computed side by side so that each round's four multiplications can go to one
 /// SIMD multiply (and the two blocks' chains overlap).
 #[inline(always)]
-pub fn philox4x32x2(a: [u32; 4], b: [u32; 4], key: [u32; 2]) -> ([u32; 4], [u32; 4]) {
+pub(crate) fn philox4x32x2(a: [u32; 4], b: [u32; 4], key: [u32; 2]) -> ([u32; 4], [u32; 4]) {
     let (mut c, mut k) = ([a, b], key);
     for round in 0..10 {
         if round > 0 {
@@ -64,42 +64,36 @@ pub fn philox4x32x2(a: [u32; 4], b: [u32; 4], key: [u32; 2]) -> ([u32; 4], [u32;
 /// A 32-bit word as a float in `[0, 1)`: its top 24 bits over 2²⁴, so every value is exact and the
 /// largest is `1 − 2⁻²⁴`.
 #[inline(always)]
-pub fn unit_float(bits: u32) -> f32 {
+pub(crate) fn unit_float(bits: u32) -> f32 {
     (bits >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
 }
 
 /// The random numbers of one pixel sample: draws keyed by (pixel, seed) and counted by
 /// (sample, bounce, slot).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct SampleRng {
+pub(crate) struct SampleRng {
     key: [u32; 2],
     sample: u32,
 }
 
 impl SampleRng {
     /// The generator of sample `sample` of pixel `pixel` (the row-major index) under `seed`.
-    pub fn new(seed: u32, pixel: u32, sample: u32) -> Self {
+    pub(crate) fn new(seed: u32, pixel: u32, sample: u32) -> Self {
         Self { key: [pixel, seed], sample }
     }
 
     /// Four uniform numbers in `[0, 1)` for draw `slot` at bounce `bounce` of this sample.
     #[inline]
-    pub fn uniform4(&self, bounce: u32, slot: u32) -> [f32; 4] {
+    pub(crate) fn uniform4(&self, bounce: u32, slot: u32) -> [f32; 4] {
         philox4x32([self.sample, bounce, slot, 0], self.key).map(unit_float)
     }
 
     /// The draws of slots 0 and 1 at bounce `bounce` at once: `(uniform4(bounce, 0),
     /// uniform4(bounce, 1))`, the same numbers.
     #[inline]
-    pub fn uniform4x2(&self, bounce: u32) -> ([f32; 4], [f32; 4]) {
+    pub(crate) fn uniform4x2(&self, bounce: u32) -> ([f32; 4], [f32; 4]) {
         let (a, b) = philox4x32x2([self.sample, bounce, 0, 0], [self.sample, bounce, 1, 0], self.key);
         (a.map(unit_float), b.map(unit_float))
-    }
-
-    /// Four raw 32-bit words for draw `slot` at bounce `bounce`.
-    #[inline]
-    pub fn bits4(&self, bounce: u32, slot: u32) -> [u32; 4] {
-        philox4x32([self.sample, bounce, slot, 0], self.key)
     }
 }
 

@@ -10,7 +10,7 @@ use std::f32::consts::{FRAC_PI_4, PI};
 /// Two unit vectors completing the unit vector `n` to a right-handed orthonormal basis, without a
 /// branch on the direction except the sign of `n.z` (Duff et al. 2017).
 #[inline]
-pub fn basis(n: Vec3) -> (Vec3, Vec3) {
+pub(crate) fn basis(n: Vec3) -> (Vec3, Vec3) {
     let sign = 1f32.copysign(n.z);
     let a = -1.0 / (sign + n.z);
     let b = n.x * n.y * a;
@@ -20,7 +20,7 @@ pub fn basis(n: Vec3) -> (Vec3, Vec3) {
 /// The concentric map of `u` in `[0, 1)²` onto the unit disk (Shirley and Chiu 1997): strata of the
 /// square stay compact on the disk.
 #[inline]
-pub fn concentric_disk(u: Vec2) -> Vec2 {
+pub(crate) fn concentric_disk(u: Vec2) -> Vec2 {
     let p = 2.0 * u - Vec2::ONE;
     if p == Vec2::ZERO {
         return Vec2::ZERO;
@@ -40,7 +40,7 @@ pub fn concentric_disk(u: Vec2) -> Vec2 {
 /// remainders, below `2·10⁻⁹` there, are far under single precision's rounding), inline: no call
 /// to the math library, whose calling convention spills every vector register in the caller.
 #[inline(always)]
-pub fn sin_cos_quarter(x: f32) -> (f32, f32) {
+pub(crate) fn sin_cos_quarter(x: f32) -> (f32, f32) {
     let x2 = x * x;
     let sin = x * (1.0 + x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362_880.0)))));
     let cos =
@@ -50,14 +50,14 @@ pub fn sin_cos_quarter(x: f32) -> (f32, f32) {
 
 /// A cosine-weighted direction about `+z` (density `cos θ / π`), from `u` in `[0, 1)²`.
 #[inline]
-pub fn cosine_hemisphere(u: Vec2) -> Vec3 {
+pub(crate) fn cosine_hemisphere(u: Vec2) -> Vec3 {
     let d = concentric_disk(u);
     Vec3::new(d.x, d.y, (1.0 - d.length_squared()).max(0.0).sqrt())
 }
 
 /// A uniformly distributed unit vector, from `u` in `[0, 1)²`.
 #[inline]
-pub fn uniform_sphere(u: Vec2) -> Vec3 {
+pub(crate) fn uniform_sphere(u: Vec2) -> Vec3 {
     let z = 1.0 - 2.0 * u.x;
     let r = (1.0 - z * z).max(0.0).sqrt();
     let phi = 2.0 * PI * u.y;
@@ -67,7 +67,7 @@ pub fn uniform_sphere(u: Vec2) -> Vec3 {
 /// The power heuristic (exponent 2) weight of a sample drawn with density `a` where another
 /// technique would have drawn it with density `b`.
 #[inline]
-pub fn power_heuristic(a: f32, b: f32) -> f32 {
+pub(crate) fn power_heuristic(a: f32, b: f32) -> f32 {
     // as 1 / (1 + (b/a)²), which neither overflows nor divides zero by zero
     if a.is_nan() || a <= 0.0 {
         return 0.0;
@@ -76,15 +76,17 @@ pub fn power_heuristic(a: f32, b: f32) -> f32 {
     if r.is_nan() { 0.5 } else { 1.0 / (1.0 + r * r) }
 }
 
-/// A keyed permutation of `0..n` (`n >= 1`) evaluated at `i < n`: a bijection on the smallest power of
-/// two above `n` made of steps that are each bijective there (xor with the key, multiplication by
-/// odd numbers, xor with a right shift of itself), walked until it lands below `n`.
-#[inline]
-pub fn permute(i: u32, n: u32, key: u32) -> u32 {
+/// A keyed permutation of `0..n` (`n >= 1`) evaluated at `i < n` (the tests' one-call form of
+/// [`Permutation`]).
+#[cfg(test)]
+fn permute(i: u32, n: u32, key: u32) -> u32 {
     Permutation::new(n).apply(i, key)
 }
 
-/// The size-dependent constants of [`permute`] for one `n`, computed once for many draws.
+/// A keyed permutation of `0..n` (`n >= 1`): a bijection on the smallest power of two above `n`
+/// made of steps that are each bijective there (xor with the key, multiplication by odd numbers,
+/// xor with a right shift of itself), walked until it lands below `n`; its size-dependent
+/// constants computed once for many draws.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Permutation {
     n: u32,
@@ -122,19 +124,19 @@ impl Permutation {
     }
 }
 
-/// The position in the pixel of sample `sample` of `spp` (in `[0, 1)²` from `jitter`): the samples
-/// are spread over a grid of `⌈√spp⌉` columns and enough rows, one stratum each, the strata chosen
-/// by a permutation keyed by `key` (the pixel), so that every sample is uniform over the pixel (an
-/// unbiased box filter) and a square `spp` fills every stratum once (jittered sampling).
-#[inline]
-pub fn pixel_stratum(sample: u32, spp: u32, key: u32, jitter: Vec2) -> Vec2 {
+/// The position in the pixel of sample `sample` of `spp` (the tests' one-call form of [`Strata`]).
+#[cfg(test)]
+fn pixel_stratum(sample: u32, spp: u32, key: u32, jitter: Vec2) -> Vec2 {
     Strata::new(spp).position(sample, key, jitter)
 }
 
-/// The strata of [`pixel_stratum`] for one sample count, computed once for many samples (the
-/// same positions).
+/// The pixel strata of one sample count: the position in the pixel of sample `sample` of `spp`
+/// (in `[0, 1)²` from a jitter) is in one cell of a grid of `⌈√spp⌉` columns and enough rows, the
+/// cells chosen by a permutation keyed by the pixel, so that every sample is uniform over the
+/// pixel (an unbiased box filter) and a square `spp` fills every cell once (jittered sampling).
+/// Its constants are computed once for many samples.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Strata {
+pub(crate) struct Strata {
     columns: u32,
     size: Vec2,
     permutation: Permutation,
@@ -142,7 +144,7 @@ pub struct Strata {
 
 impl Strata {
     /// The strata of `spp` samples a pixel.
-    pub fn new(spp: u32) -> Self {
+    pub(crate) fn new(spp: u32) -> Self {
         let root = spp.isqrt();
         let columns = (root + u32::from(root * root < spp)).max(1);
         let rows = spp.div_ceil(columns).max(1);
@@ -152,7 +154,7 @@ impl Strata {
     /// The position of sample `sample` in the pixel keyed by `key`, jittered in its stratum by
     /// `jitter` in `[0, 1)²`.
     #[inline(always)]
-    pub fn position(&self, sample: u32, key: u32, jitter: Vec2) -> Vec2 {
+    pub(crate) fn position(&self, sample: u32, key: u32, jitter: Vec2) -> Vec2 {
         let strata = self.permutation.n;
         let s = self.permutation.apply(if sample < strata { sample } else { sample % strata }, key);
         let cell = Vec2::new((s % self.columns) as f32, (s / self.columns) as f32);

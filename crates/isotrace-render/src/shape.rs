@@ -103,9 +103,9 @@ pub enum Shape {
     Cuboid(Cuboid),
     /// A sphere.
     Sphere(Sphere),
-    /// The zero set of a field (see [`crate::implicit`]); it cannot be an area light.
+    /// The zero set of a field (see [`Implicit`](crate::Implicit)); it cannot be an area light.
     Implicit(std::sync::Arc<Implicit>),
-    /// A triangle mesh (see [`crate::trimesh`]).
+    /// A triangle mesh (see [`TriangleMesh`](crate::TriangleMesh)).
     Mesh(std::sync::Arc<TriangleMesh>),
 }
 

@@ -2,16 +2,16 @@
 //! counts, and a stopped-and-resumed render equal to an uninterrupted one.
 
 use glam::{Affine3A, Mat3, Vec3};
-use isotrace_render::output::{read_checkpoint, write_checkpoint};
 use isotrace_render::{
-    Camera, Film, FovAxis, Integrator, Material, Object, Rectangle, RenderSettings, Scene, Shape, render,
+    Camera, Film, FovAxis, Integrator, Material, Object, Rectangle, RenderSettings, Shape, World, render,
     render_samples,
 };
+use isotrace_render::{read_checkpoint, write_checkpoint};
 
 /// A closed box [-1, 1]³ of six inward-facing rectangles, each diffuse with albedo `rho` and
 /// emitting `le`, seen from inside: every ray meets radiance `le · Σ_{k<D} rho^k` with at most
 /// `D` segments, `le / (1 − rho)` without a limit.
-fn furnace(rho: f32, le: f32) -> Scene {
+fn furnace(rho: f32, le: f32) -> World {
     let mut objects = Vec::new();
     for axis in 0..3 {
         for side in [-1.0f32, 1.0] {
@@ -40,7 +40,7 @@ fn furnace(rho: f32, le: f32) -> Scene {
     }
     let camera =
         Camera::look_at(Vec3::new(0.2, -0.1, 0.3), Vec3::new(0.5, 0.4, -1.0), Vec3::Y, 70.0, FovAxis::Smaller).unwrap();
-    Scene::new(objects, camera).unwrap()
+    World::new(objects, camera).unwrap()
 }
 
 /// The mean of the image's first channel and its standard error (pixels are independent).
@@ -186,7 +186,7 @@ fn a_mesh_light_and_a_mesh_object_render_as_the_shapes_they_replace() {
     let box_mesh = TriangleMesh::new(&cube_points, &cube_faces).unwrap();
     let camera =
         Camera::look_at(Vec3::new(0.0, 1.5, 4.0), Vec3::new(0.0, 0.4, 0.0), Vec3::Y, 45.0, FovAxis::Smaller).unwrap();
-    let analytic = Scene::new(
+    let analytic = World::new(
         vec![
             Object { shape: Shape::Rectangle(floor), material: white, emission: None },
             Object { shape: Shape::Rectangle(light), material: white, emission: Some(Vec3::splat(8.0)) },
@@ -195,7 +195,7 @@ fn a_mesh_light_and_a_mesh_object_render_as_the_shapes_they_replace() {
         camera,
     )
     .unwrap();
-    let meshed = Scene::new(
+    let meshed = World::new(
         vec![
             Object { shape: Shape::Rectangle(floor), material: white, emission: None },
             Object { shape: Shape::Mesh(Arc::new(light_mesh)), material: white, emission: Some(Vec3::splat(8.0)) },
@@ -216,7 +216,7 @@ fn a_mesh_light_and_a_mesh_object_render_as_the_shapes_they_replace() {
     assert!(a.iter().sum::<f32>() > 0.05 * a.len() as f32);
     // the normals integrator is deterministic: the same hits and normals wherever the surfaces agree
     let normals =
-        |s: &Scene| render(s, &RenderSettings { integrator: Integrator::Normals, spp: 1, ..settings }).unwrap().image();
+        |s: &World| render(s, &RenderSettings { integrator: Integrator::Normals, spp: 1, ..settings }).unwrap().image();
     let (na, nb) = (normals(&analytic), normals(&meshed));
     let same = na
         .chunks(3)
@@ -252,7 +252,7 @@ fn a_sphere_light_and_a_rough_metal_agree_across_the_three_estimators() {
     ];
     let camera =
         Camera::look_at(Vec3::new(0.0, 1.8, 4.5), Vec3::new(0.0, 0.5, 0.0), Vec3::Y, 45.0, FovAxis::Smaller).unwrap();
-    let scene = Scene::new(objects, camera).unwrap();
+    let scene = World::new(objects, camera).unwrap();
     let base =
         RenderSettings { width: 32, height: 32, spp: 64, max_depth: Some(3), seed: 1, integrator: Integrator::Path };
     let mis = render(&scene, &base).unwrap().image();

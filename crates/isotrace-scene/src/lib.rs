@@ -9,7 +9,9 @@
 //! `scenes/bad.toml:12:10: unknown key "radus" in ball 1 of node "blobs"; expected one of: center, radius, ...`.
 //! Unknown keys are errors, never ignored.
 //!
-//! [`builtin`] gives the scenes of the repository's `scenes/` folder, embedded in the library.
+//! [`builtins`] is the registry of the built-in scenes: the scene files of the repository's
+//! `scenes/` folder, embedded in the library, and the worlds to render ([`builtin_world`],
+//! [`load_world`]), by name. A scene file's `[render]` section is a [`RenderSetup`].
 //! The format is documented key by key in `docs/scene-format.md`.
 //!
 //! ```
@@ -53,14 +55,20 @@ mod graph;
 mod motion;
 mod nodes;
 mod reader;
-pub mod render_file;
-pub mod render_scenes;
+mod render_file;
 mod scene;
 
-pub use builtin::{DEFAULT_SCENE, builtin, builtin_names, builtin_source};
+#[doc(inline)]
+pub use builtin::{
+    Builtin, BuiltinKind, DEFAULT_SCENE, builtin_scene, builtin_world, builtins, builtins_of, find_builtin, load_world,
+};
+#[doc(inline)]
 pub use error::SceneError;
+#[doc(inline)]
 pub use nodes::DEFAULT_THRESHOLD;
-pub use render_scenes::{RENDER_SCENES, load_render_scene, render_scene};
+#[doc(inline)]
+pub use render_file::RenderSetup;
+#[doc(inline)]
 pub use scene::{
     AnimationSettings, DEFAULT_FPS, DEFAULT_FRAMES, DEFAULT_RESOLUTION, MAX_FPS, MAX_FRAMES, MAX_RESOLUTION,
     MIN_RESOLUTION, MeshSettings, Scene, load, parse,

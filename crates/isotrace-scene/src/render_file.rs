@@ -47,9 +47,9 @@ pub struct RenderSetup {
 }
 
 impl RenderSetup {
-    /// The renderable scene.
-    pub fn scene(&self) -> Result<isotrace_render::Scene, isotrace_render::RenderError> {
-        isotrace_render::Scene::new(self.objects.clone(), self.camera)
+    /// The world to render: these objects seen by this camera.
+    pub fn world(&self) -> Result<isotrace_render::World, isotrace_render::RenderError> {
+        isotrace_render::World::new(self.objects.clone(), self.camera)
     }
 }
 
@@ -181,7 +181,7 @@ fn placement(src: &Source<'_>, o: &TableReader<'_, '_>) -> Result<Affine3A, Scen
                 m[r][c] = number(src, "an element of to_world", cell)? as f32;
             }
         }
-        return Ok(crate::render_scenes::affine_from_rows(m));
+        return Ok(isotrace_render::affine_from_rows(m));
     }
     let translate =
         o.get("translate").map(|v| vec3(src, "translate", v)).transpose()?.map_or(Vec3::ZERO, |t| t.as_vec3());
@@ -308,7 +308,7 @@ mod tests {
         assert!((setup.objects[2].shape.area().unwrap() - 6.0).abs() < 1e-5);
         // default material: diffuse 0.8
         assert_eq!(setup.objects[3].material, Material::Diffuse { reflectance: Vec3::splat(0.8) });
-        assert!(setup.scene().is_ok());
+        assert!(setup.world().is_ok());
         // a scene without [render] has none
         assert!(parse(BASE.split("[render]").next().unwrap(), "s.toml").unwrap().render.is_none());
     }

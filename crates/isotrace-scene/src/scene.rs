@@ -49,7 +49,7 @@ pub struct Scene {
     pub mesh: MeshSettings,
     /// `[animation]`: the defaults for `isotrace animate`.
     pub animation: AnimationSettings,
-    /// `[render]`: the camera and objects for `isotrace render` (see [`crate::render_file`]).
+    /// `[render]`: the camera and objects for `isotrace render` (see [`RenderSetup`](crate::RenderSetup)).
     pub render: Option<crate::render_file::RenderSetup>,
     /// What moves (still for a scene without keys or orbits).
     motion: Motion,

@@ -3,8 +3,8 @@
 //! is no worse than Mitsuba's own at 64 samples and falls as 1/√spp; the MIS, light-only and
 //! BSDF-only estimators agree.
 
+use isotrace_render::{CORNELL_CAMERA, CORNELL_FOV, CORNELL_LIGHT, CORNELL_SHAPES, cornell};
 use isotrace_render::{Film, Integrator, RenderSettings, render};
-use isotrace_scene::render_scenes::{CORNELL_CAMERA, CORNELL_FOV, CORNELL_LIGHT, CORNELL_SHAPES, cornell};
 use std::path::PathBuf;
 
 fn shared(name: &str) -> Option<PathBuf> {
@@ -53,7 +53,7 @@ fn the_built_in_cornell_box_is_mitsubas() {
 /// A float32 (256, 256, 3) .npy file's values (read by the renderer's reader, as the CLI's
 /// `--reference` reads it).
 fn read_reference(path: &std::path::Path) -> Vec<f32> {
-    let (h, w, values) = isotrace_render::output::read_npy_rgb(path).unwrap();
+    let (h, w, values) = isotrace_render::read_npy_rgb(path).unwrap();
     assert_eq!((h, w), (256, 256));
     values
 }
@@ -116,7 +116,7 @@ fn mis_light_only_and_bsdf_only_agree_on_the_cornell_box() {
 fn the_blob_scenes_render_their_fields_directly() {
     use isotrace_render::Shape;
     for (name, fields) in [("cornell-blobs", 2), ("two-metaballs", 1)] {
-        let scene = isotrace_scene::render_scene(name).unwrap().unwrap();
+        let scene = isotrace_scene::builtin_world(name).unwrap();
         assert_eq!(scene.objects().iter().filter(|o| matches!(o.shape, Shape::Implicit(_))).count(), fields, "{name}");
         let settings =
             RenderSettings { width: 32, height: 32, spp: 2, max_depth: Some(4), seed: 0, integrator: Integrator::Path };
@@ -128,7 +128,7 @@ fn the_blob_scenes_render_their_fields_directly() {
     }
     // the blue blobs are left of the middle in the Cornell box, at the bottom (under the warm light
     // the white walls reflect more red than blue, the blobs more blue than red)
-    let scene = isotrace_scene::render_scene("cornell-blobs").unwrap().unwrap();
+    let scene = isotrace_scene::builtin_world("cornell-blobs").unwrap();
     let image = render(
         &scene,
         &RenderSettings { width: 64, height: 64, spp: 8, max_depth: Some(3), seed: 0, integrator: Integrator::Path },

@@ -2,7 +2,16 @@
 //! bounds that contain their surface, and the built-in list matches the folder.
 
 use isotrace_geom::Aabb;
-use isotrace_scene::{DEFAULT_SCENE, Scene, builtin, builtin_names, load};
+use isotrace_scene::{BuiltinKind, DEFAULT_SCENE, Scene, builtin_scene, builtins_of, load};
+
+/// (name, description) of every built-in scene file.
+fn builtin_names() -> Vec<(&'static str, &'static str)> {
+    builtins_of(BuiltinKind::Field).map(|b| (b.name, b.description)).collect()
+}
+
+fn builtin(name: &str) -> Option<Scene> {
+    builtin_scene(name).ok()
+}
 use std::path::{Path, PathBuf};
 
 fn scene_files() -> Vec<PathBuf> {
@@ -62,7 +71,7 @@ fn every_builtin_parses_and_matches_its_file() {
     let files: Vec<String> =
         scene_files().iter().map(|p| p.file_stem().unwrap().to_str().unwrap().to_owned()).collect();
     assert_eq!(names.len(), files.len(), "every file of scenes/ is built in");
-    for &(name, description) in names {
+    for &(name, description) in &names {
         let scene = builtin(name).unwrap_or_else(|| panic!("builtin {name}"));
         assert_eq!(scene.name, name);
         assert_eq!(scene.description, description, "{name}: the listed description is the file's");
