@@ -207,6 +207,15 @@ fn render_row_avx2(
     render_row_with(scene, settings, y, row, samples)
 }
 
+/// Where in pixel `pixel` its sample `sample` (drawing from `rng`, the sample's generator under
+/// `seed`) looks: jittered in its stratum by the sample's first two draws, the strata permuted by a
+/// key of the pixel and the seed. Both the scalar loop and the lanes place their samples here.
+#[inline(always)]
+pub(crate) fn pixel_offset(strata: &Strata, rng: &SampleRng, seed: u32, pixel: u32, sample: u32) -> Vec2 {
+    let [jx, jy, _, _] = rng.uniform4(CAMERA_BOUNCE, 0);
+    strata.position(sample, pixel ^ seed.rotate_left(16), Vec2::new(jx, jy))
+}
+
 #[inline(always)]
 fn render_row_with(
     scene: &World,
@@ -223,8 +232,7 @@ fn render_row_with(
         let pixel = y * width + x as u32;
         for s in samples.clone() {
             let rng = SampleRng::new(settings.seed, pixel, s);
-            let [jx, jy, _, _] = rng.uniform4(CAMERA_BOUNCE, 0);
-            let offset = strata.position(s, pixel ^ settings.seed.rotate_left(16), Vec2::new(jx, jy));
+            let offset = pixel_offset(&strata, &rng, settings.seed, pixel, s);
             let ray = camera.ray(Vec2::new(x as f32, y as f32) + offset);
             let (l, traced) = radiance(scene, ray, &rng, settings.max_depth, settings.integrator);
             rays += u64::from(traced);
@@ -254,3 +262,6 @@ pub fn render_counted(
     render_samples(scene, settings, &mut film, settings.spp, counters)?;
     Ok(film)
 }
+
+#[cfg(test)]
+mod tests;

@@ -5,8 +5,9 @@ use super::math::{basis, cosine_hemisphere, offset_origin, power_heuristic, unif
 use super::shapes::{box_hit, quad_hit};
 use super::simd::{F8, M8, U8, V8};
 use crate::camera::FilmCamera;
-use crate::integrator::{CAMERA_BOUNCE, Integrator, RR_DEPTH};
+use crate::integrator::{Integrator, RR_DEPTH};
 use crate::material::Material;
+use crate::render::pixel_offset;
 use crate::rng::SampleRng;
 use crate::sampling::Strata;
 use crate::shape::Shape;
@@ -207,8 +208,7 @@ impl<'a> PathLanes<'a> {
                     let s = samples.start + (next % count) as u32;
                     let pixel = y * width + x;
                     let rng = SampleRng::new(seed, pixel, s);
-                    let [jx, jy, _, _] = rng.uniform4(CAMERA_BOUNCE, 0);
-                    let offset = strata.position(s, pixel ^ seed.rotate_left(16), Vec2::new(jx, jy));
+                    let offset = pixel_offset(strata, &rng, seed, pixel, s);
                     let ray = camera.ray(Vec2::new(x as f32, y as f32) + offset);
                     set(&mut lanes.origin, k, ray.origin);
                     set(&mut lanes.direction, k, ray.direction);

@@ -74,11 +74,8 @@ fn the_flat_intersector_agrees_with_each_shape_s_own_test() {
         shapes.into_iter().map(|shape| Object { shape, material: white, emission: None }).collect();
     let scene = World::new(objects.clone(), camera).unwrap();
     assert!(scene.bvh.is_none() && scene.flat.groups.len() == 1 && scene.flat.boxes.len() == 1);
-    let mut state = 17u64;
-    let mut uniform = || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
-    };
+    let mut rng = isotrace_geom::test_random::SplitMix(17);
+    let mut uniform = || rng.unit_f32() * 2.0 - 1.0;
     let (mut hits, mut cube_hits) = (0, 0);
     for _ in 0..20_000 {
         let o = Vec3::new(uniform(), uniform(), uniform()) * 1.5;
