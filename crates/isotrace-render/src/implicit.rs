@@ -16,7 +16,7 @@
 //!   the support of a primitive ([`isotrace_field::Field::support_entry`], a walk through the
 //!   spatial index): before that φ is constant, and a ray that meets none misses, unevaluated;
 //! - the first segment is an eighth of the remaining span (a box around the whole span would
-//!   gather the slopes of every primitive along it: 4.5× slower on `trace1001`);
+//!   gather the slopes of every primitive along it, a bound far looser than needed);
 //! - along a segment whose bound is 0, φ is constant: the march jumps to the next support's
 //!   entry without evaluating anything;
 //! - if `|φ(t)| / L` reaches past the segment, the whole segment is skipped and the next doubles;
@@ -33,7 +33,7 @@
 //! relaxation for that ray.
 //! φ is evaluated only where a step needs it: a ray entering the box starts outside the solid.
 //! [`Marching::Sphere`] marches with one global Lipschitz constant instead (plain sphere tracing,
-//! the baseline of `trace1001`).
+//! the baseline segment tracing is measured against).
 //!
 //! A hit is reported only where φ changes sign (or is exactly 0), so no hit is invented on a ray
 //! that merely passes near the surface; a root is missed only inside a feature thinner than the

@@ -82,7 +82,7 @@ fn every_builtin_parses_and_matches_its_file() {
 }
 
 #[test]
-fn two_metaballs_is_the_lecture_setup() {
+fn two_metaballs_are_nishimura_balls_of_radius_3_at_threshold_one_half() {
     use isotrace_field::{Field, Kernel};
     let scene = builtin("two-metaballs").unwrap();
     let Field::Blobby(b) = &scene.field else { panic!("{:?}", scene.field) };
@@ -121,7 +121,7 @@ fn csg_part_has_holes_and_a_boss() {
 }
 
 #[test]
-fn orbiting_metaballs_is_the_lecture_animation() {
+fn orbiting_metaballs_is_a_looping_two_ball_orbit() {
     use isotrace_field::{Field, Kernel, Skeleton};
     let scene = builtin("orbiting-metaballs").unwrap();
     assert!(scene.is_animated() && scene.loops());
