@@ -1,14 +1,14 @@
-//! The world a render traces (the renderer's scene): objects (a shape, a material, and an emitted radiance for area lights) and a
-//! camera, with the queries the integrators make: the nearest hit, occlusion between two points,
-//! and light sampling with its density.
+//! The world a render traces (the renderer's scene, as against a scene file): objects (a shape, a
+//! material, and an emitted radiance for area lights) and a camera, with the queries the
+//! integrators make: the nearest hit, occlusion between two points, and light sampling with its
+//! density.
 //!
-//! A scene of a few objects tests its rectangles eight at a time (a parallelogram test on SIMD
-//! lanes), its cubes four at a time (the slab test in each cube's frame) and its other shapes one by
-//! one; above [`BVH_THRESHOLD`] objects their boxes go under the 8-wide BVH of `isotrace-accel`. Secondary rays start off the surface by the
-//! method of Wächter and Binder (*Ray Tracing Gems*, ch. 6, 2019): the origin moved along the normal
-//! by a fixed number of units in the last place of each coordinate (a small absolute step near the
-//! world's origin), which no rounding of the hit point can undo and which needs no scene-dependent
-//! epsilon.
+//! A world of a few objects goes to the small-scene intersector ([`flat`]); above
+//! [`BVH_THRESHOLD`] objects their boxes go under the 8-wide BVH of `isotrace-accel`. Secondary rays
+//! start off the surface by the method of Wächter and Binder (*Ray Tracing Gems*, ch. 6, 2019): the
+//! origin moved along the normal by a fixed number of units in the last place of each coordinate (a
+//! small absolute step near the world's origin), which no rounding of the hit point can undo and
+//! which needs no scene-dependent epsilon.
 
 use crate::RenderError;
 use crate::material::Material;
