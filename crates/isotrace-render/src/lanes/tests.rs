@@ -113,7 +113,7 @@ fn two_light_scene() -> World {
 }
 
 fn render_both(avx: Avx2, scene: &World, settings: &RenderSettings, passes: &[u32]) -> ((Film, u64), (Film, u64)) {
-    let packets =
+    let tracer =
         PathLanes::new(avx, scene, settings.integrator, settings.max_depth).expect("the scene is one for the lanes");
     let run = |lanes: Option<&PathLanes>| {
         let mut film = Film::new(settings.width, settings.height).unwrap();
@@ -123,7 +123,7 @@ fn render_both(avx: Avx2, scene: &World, settings: &RenderSettings, passes: &[u3
         }
         (film, counters.rays.load(Ordering::Relaxed))
     };
-    (run(None), run(Some(&packets)))
+    (run(None), run(Some(&tracer)))
 }
 
 /// The token, or `None` (said on stderr) where the lanes cannot run: a CPU without AVX2 and FMA,
