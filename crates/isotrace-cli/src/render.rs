@@ -21,7 +21,7 @@ use std::time::{Duration, Instant};
 /// Arguments of `isotrace render`.
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// A built-in render scene (`isotrace scenes` lists them) or a scene file with a [render] section.
+    /// A built-in render scene (`isotrace scenes` lists them) or a scene file with a `[render]` section.
     #[arg(default_value = "cornell-blobs")]
     pub scene: String,
     /// The output image: .png (8-bit sRGB) or .exr (linear float).
