@@ -2,7 +2,16 @@
 //! bounds that contain their surface, and the built-in list matches the folder.
 
 use isotrace_geom::Aabb;
-use isotrace_scene::{DEFAULT_SCENE, Scene, builtin, builtin_names, load};
+use isotrace_scene::{BuiltinKind, DEFAULT_SCENE, Scene, builtin_scene, builtins_of, load};
+
+/// (name, description) of every built-in scene file.
+fn builtin_names() -> Vec<(&'static str, &'static str)> {
+    builtins_of(BuiltinKind::Field).map(|b| (b.name, b.description)).collect()
+}
+
+fn builtin(name: &str) -> Option<Scene> {
+    builtin_scene(name).ok()
+}
 use std::path::{Path, PathBuf};
 
 fn scene_files() -> Vec<PathBuf> {
@@ -62,7 +71,7 @@ fn every_builtin_parses_and_matches_its_file() {
     let files: Vec<String> =
         scene_files().iter().map(|p| p.file_stem().unwrap().to_str().unwrap().to_owned()).collect();
     assert_eq!(names.len(), files.len(), "every file of scenes/ is built in");
-    for &(name, description) in names {
+    for &(name, description) in &names {
         let scene = builtin(name).unwrap_or_else(|| panic!("builtin {name}"));
         assert_eq!(scene.name, name);
         assert_eq!(scene.description, description, "{name}: the listed description is the file's");
@@ -73,7 +82,7 @@ fn every_builtin_parses_and_matches_its_file() {
 }
 
 #[test]
-fn two_metaballs_is_the_lecture_setup() {
+fn two_metaballs_are_nishimura_balls_of_radius_3_at_threshold_one_half() {
     use isotrace_field::{Field, Kernel};
     let scene = builtin("two-metaballs").unwrap();
     let Field::Blobby(b) = &scene.field else { panic!("{:?}", scene.field) };
@@ -112,7 +121,7 @@ fn csg_part_has_holes_and_a_boss() {
 }
 
 #[test]
-fn orbiting_metaballs_is_the_lecture_animation() {
+fn orbiting_metaballs_is_a_looping_two_ball_orbit() {
     use isotrace_field::{Field, Kernel, Skeleton};
     let scene = builtin("orbiting-metaballs").unwrap();
     assert!(scene.is_animated() && scene.loops());
