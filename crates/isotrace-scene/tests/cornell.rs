@@ -1,5 +1,5 @@
 //! The built-in Cornell box against Mitsuba 3: the same scene as `mitsuba.cornell_box()` (from the
-//! dictionary in `../shared/data`), and renders whose RMSE against Mitsuba's 8192-sample reference
+//! dictionary in the team's shared test data beside the checkout), and renders whose RMSE against Mitsuba's 8192-sample reference
 //! is no worse than Mitsuba's own at 64 samples and falls as 1/√spp; the MIS, light-only and
 //! BSDF-only estimators agree.
 
@@ -11,6 +11,9 @@ fn shared(name: &str) -> Option<PathBuf> {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data").join(name);
     if path.exists() {
         Some(path)
+    } else if std::env::var("CI").is_ok_and(|v| v == "true") {
+        // CI has the shared data beside the clone: its absence there is a broken setup, not a skip
+        panic!("{} is absent, and CI=true: the shared test data must sit beside the checkout", path.display());
     } else {
         eprintln!("SKIPPED: {} is absent (the shared test data sits beside the checkout)", path.display());
         None
