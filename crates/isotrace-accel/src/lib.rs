@@ -44,6 +44,7 @@
 //! ```
 
 mod any;
+mod batch;
 pub mod bih;
 pub mod bsp;
 pub mod bvh;
@@ -56,6 +57,7 @@ mod slab;
 pub mod structure;
 
 pub use any::{AnyInvalid, AnyStructure, StructureKind, UnknownStructure};
+pub use batch::{ColumnLengths, HitColumns};
 pub use error::BuildError;
 pub use instance::{Group, GroupError, GroupHit, Traceable, Traced};
 pub use mesh::{MeshAccel, MeshAccelError, MeshHit, MeshNearest};
