@@ -1,7 +1,11 @@
 //! `isotrace`, the command-line interface: mesh scenes, list and check them, plot the kernels,
 //! check meshes and measure ray casting on them.
 //! The only crate that knows the terminal: library errors are printed here, once, as
-//! `error: ...`, and the process exits with status 1 (2 for bad command lines, from clap).
+//! `error: ...`, and the command ends with status 1 (2 for bad command lines, from clap).
+//!
+//! The interface is a library, [`run`], so that two front ends share it: the `isotrace` binary
+//! of this crate (`src/main.rs`) and the `isotrace` command that the Python wheel installs (the
+//! extension module calls [`run`] with the interpreter's `sys.argv`).
 
 mod animate;
 mod check_mesh;
@@ -14,7 +18,6 @@ mod render;
 mod scenes;
 
 use clap::{Parser, Subcommand};
-use std::process::ExitCode;
 
 /// Implicit surfaces: blobby fields, skeletal primitives and CSG, polygonized to watertight meshes.
 #[derive(Parser, Debug)]
@@ -34,7 +37,7 @@ enum Command {
     Scenes,
     /// Validate a scene file (or a built-in name) and summarize it.
     Check(scenes::CheckArgs),
-    /// Plot every force function F(r) on one chart (the lecture's "comparison of force functions").
+    /// Plot every force function F(r) on one chart, to compare their shapes.
     PlotKernels(plot::PlotArgs),
     /// Check a mesh file (.ply, .obj, .stl, .glb): watertight, manifold, orientation, genus, area, volume.
     CheckMesh(check_mesh::CheckMeshArgs),
@@ -46,8 +49,24 @@ enum Command {
     Render(render::RenderArgs),
 }
 
-fn main() -> ExitCode {
-    let cli = Cli::parse();
+/// Runs the command line `args` (the program's name first, as `std::env::args_os` gives it) and
+/// returns the exit status: 0 on success; 1 when the command failed (its error printed to stderr
+/// as `error: ...`, or a mesh check that did not pass); 2 for a command line clap refuses (its
+/// message printed). `--help` and `--version` print and return 0. Never exits the process itself,
+/// so an embedding program (the Python extension) goes on after it.
+pub fn run<I, T>(args: I) -> u8
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            // help and version go to stdout with status 0, mistakes to stderr with status 2
+            let _ = e.print();
+            return u8::try_from(e.exit_code()).unwrap_or(2);
+        }
+    };
     let result = match cli.command {
         Command::Mesh(args) => mesh::run(&args),
         Command::Animate(args) => animate::run(&args),
@@ -58,15 +77,15 @@ fn main() -> ExitCode {
         Command::Heatmap(args) => heatmap::run(&args),
         Command::Render(args) => render::run(&args),
         Command::CheckMesh(args) => match check_mesh::run(&args) {
-            Ok(passed) if !passed => return ExitCode::FAILURE,
+            Ok(passed) if !passed => return 1,
             other => other.map(|_| ()),
         },
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) => 0,
         Err(message) => {
             eprintln!("error: {message}");
-            ExitCode::FAILURE
+            1
         }
     }
 }

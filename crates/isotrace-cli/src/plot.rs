@@ -1,5 +1,6 @@
-//! `isotrace plot-kernels`: every force function F(r) (R = 1, strength 1) on one chart, the
-//! lecture's "comparison of force functions", drawn with plotters and written atomically as PNG.
+//! `isotrace plot-kernels`: every force function F(r) (R = 1, strength 1) on one chart, so that
+//! their shapes (where each falls to half, how smoothly each reaches zero at the radius) can be
+//! compared at a glance; drawn with plotters and written atomically as PNG.
 
 use clap::Args;
 use isotrace_field::Kernel;

@@ -1,5 +1,5 @@
-//! End-to-end tests of `isotrace animate`: the lecture's orbiting metaballs give watertight frames
-//! of the expected size, the previews decode to one picture per frame, and mistakes are one clear
+//! End-to-end tests of `isotrace animate`: the built-in orbiting metaballs (two balls, 120 frames
+//! on a 32³ grid) give watertight frames of the expected size, the previews decode to one picture per frame, and mistakes are one clear
 //! line that leaves nothing behind.
 
 mod common;
@@ -22,7 +22,7 @@ fn names(dir: &Path) -> Vec<String> {
 }
 
 #[test]
-fn orbiting_metaballs_frames_are_watertight_and_the_lecture_size() {
+fn orbiting_metaballs_frames_are_watertight_and_of_the_scene_size() {
     let dir = scratch("orbit");
     let out = isotrace(&["animate", "orbiting-metaballs", "-o", "frames"], &dir);
     assert!(out.status.success(), "{}", text(&out.stderr));
