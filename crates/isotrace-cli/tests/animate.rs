@@ -1,6 +1,6 @@
 //! End-to-end tests of `isotrace animate`: the built-in orbiting metaballs (two balls, 120 frames
-//! on a 32³ grid) give watertight frames of the expected size, the previews decode to one picture per frame, and mistakes are one clear
-//! line that leaves nothing behind.
+//! on a 32³ grid) give watertight frames of the expected size, the previews decode to one picture
+//! per frame, and mistakes are one clear line that leaves nothing behind.
 
 mod common;
 
