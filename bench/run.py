@@ -228,9 +228,10 @@ def cornell(res=256, spp=64):
     ref_path = os.path.join(SHARED_DATA, "cornell_ref_256_box_8192spp.npy")
     ref = np.load(ref_path) if res == 256 and os.path.exists(ref_path) else None
     rmse = (lambda img: f", RMSE {float(np.sqrt(np.mean((img - ref) ** 2))):.4f}") if ref is not None else (lambda img: "")
-    t, (img, stats) = best(lambda: isotrace.render("cornell", res, res, spp, max_depth=8, stats=True), reps=3)
+    t, result = best(lambda: isotrace.render_with_stats("cornell", res, res, spp, max_depth=8), reps=3)
+    img = result.image
     samples = res * res * spp
-    rays_per_s = stats["rays"] / stats["seconds"]
+    rays_per_s = result.rays / result.seconds
     row(name, "isotrace.render(cornell)", t, None, f"{samples / t / 1e6:.2f} M samples/s, {rays_per_s / 1e6:.1f} M rays/s{rmse(img)}")
     mi = optional("mitsuba")
     if mi is not None:
@@ -244,10 +245,10 @@ def cornell(res=256, spp=64):
     else:
         print(f"  {name}: mitsuba is not installed (pip install mitsuba); no anchor")
     seed_samples = 2048 * 2048 * 317 * 317
-    rays_per_sample = stats["rays"] / stats["samples"]
+    rays_per_sample = result.rays / result.samples
     print(
         f"  tera-ray: {rays_per_sample:.2f} rays a sample here; the seed's 2048² × 317² samples "
-        f"({seed_samples * rays_per_sample:.2e} rays) would take {seed_samples / (stats['samples'] / stats['seconds']) / 3600:.1f} h, "
+        f"({seed_samples * rays_per_sample:.2e} rays) would take {seed_samples / (result.samples / result.seconds) / 3600:.1f} h, "
         f"10¹² rays {1e12 / rays_per_s / 3600:.1f} h on {os.cpu_count()} cores"
     )
 
@@ -262,12 +263,14 @@ def trace1001():
     for c in centers:
         blobby.add_ball(tuple(map(float, c)), float(radius), 1.0)
     o, d = W.primary_rays(512, 512, eye=(0.0, 0.0, 3.0))
-    t, (hits, _, cost) = best(lambda: isotrace.raycast(blobby, o, d, stats=True), reps=1)
+    t, cast = best(lambda: isotrace.raycast_with_stats(blobby, o, d), reps=1)
+    hits, cost = cast.t, {"steps": cast.steps, "evaluations": cast.evaluations}
     row("trace1001", "isotrace.raycast", t, None,
         f"{len(o) / t / 1e6:.3f} M rays/s, {cost['steps'].mean():.2f} steps a ray, "
         f"{cost['evaluations'].mean():.2f} field evaluations a ray, {np.isfinite(hits).mean():.1%} hit")
     few = slice(None, None, 256)
-    ts, (hits_s, _, cost_s) = best(lambda: isotrace.raycast(blobby, o[few], d[few], stats=True, marching="sphere"), reps=1)
+    ts, cast_s = best(lambda: isotrace.raycast_with_stats(blobby, o[few], d[few], marching="sphere"), reps=1)
+    hits_s, cost_s = cast_s.t, {"steps": cast_s.steps, "evaluations": cast_s.evaluations}
     same = np.isfinite(hits_s) == np.isfinite(hits[few])
     close = np.allclose(hits_s[np.isfinite(hits_s)], hits[few][np.isfinite(hits_s)], atol=1e-5) if same.all() else False
     row("trace1001", "isotrace.raycast(marching=sphere)", ts * 256, None,

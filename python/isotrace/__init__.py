@@ -2,7 +2,10 @@
 
 Blobby fields (sums of skeletal primitives with Blinn, Nishimura, Wyvill, Murakami or cubic force
 functions), signed-distance shapes with constructive geometry and smooth blends, scene files, and
-polygonization to watertight triangle meshes, and a path tracer (`render`, the Cornell box first). The work runs in Rust on all cores, without the GIL.
+polygonization to watertight triangle meshes, a drop-in for scikit-image's marching cubes, ray
+queries on meshes, and a path tracer (`render`, the Cornell box first). The work runs in Rust on
+all cores, without the GIL. Errors for bad input are `isotrace.Error` (a ValueError) or one of its
+subclasses: SceneError (with file, line, column), MeshReadError, PolygonizeError.
 
 >>> import numpy as np, isotrace
 >>> f = isotrace.Blobby(kernel="soft", threshold=0.5)
@@ -12,6 +15,7 @@ polygonization to watertight triangle meshes, and a path tracer (`render`, the C
 0.5
 """
 
+from ._errors import Error, MeshReadError, PolygonizeError, SceneError
 from ._isotrace import (
     KERNELS,
     METHODS,
@@ -23,18 +27,22 @@ from ._isotrace import (
     Hits,
     Mesh,
     Nearest,
+    RaycastResult,
+    RenderResult,
     Scene,
     __version__,
     builtin_scene,
     builtin_scenes,
     load_scene,
-    marching_cubes,
     parse_scene,
     polygonize,
     raycast,
+    raycast_with_stats,
     render,
     render_scenes,
+    render_with_stats,
 )
+from ._volume import marching_cubes
 
 __all__ = [
     "KERNELS",
@@ -42,12 +50,18 @@ __all__ = [
     "STRUCTURES",
     "Accel",
     "Blobby",
+    "Error",
     "Field",
     "Frustum",
     "Hits",
     "Mesh",
+    "MeshReadError",
     "Nearest",
+    "PolygonizeError",
+    "RaycastResult",
+    "RenderResult",
     "Scene",
+    "SceneError",
     "__version__",
     "builtin_scene",
     "builtin_scenes",
@@ -56,6 +70,8 @@ __all__ = [
     "parse_scene",
     "polygonize",
     "raycast",
+    "raycast_with_stats",
     "render",
     "render_scenes",
+    "render_with_stats",
 ]

@@ -2,7 +2,7 @@
 float32 or float64 (anything numpy can convert works too) and returns arrays of the same precision."""
 
 from os import PathLike
-from typing import Any, Literal, Optional, Sequence, Tuple, Union
+from typing import Any, List, Literal, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -10,6 +10,19 @@ import numpy.typing as npt
 Vec3 = Union[Sequence[float], npt.ArrayLike]
 Bounds = Tuple[Tuple[float, float, float], Tuple[float, float, float]]
 KernelName = Literal["blinn", "metaball", "soft", "murakami", "cubic"]
+"""A kernel (force function) of `KERNELS`."""
+MethodName = Literal["mc", "mt6", "mt5", "octree", "continuation"]
+"""A polygonization method of `METHODS`."""
+StructureName = Literal["bvh", "bvh2", "kdtree", "bih", "lazy-bih", "bsp", "grid"]
+"""An acceleration structure of `STRUCTURES`."""
+Quality = Literal["fast", "medium", "high"]
+"""A BVH build preset."""
+IntegratorName = Literal["path", "light-only", "bsdf-only", "preview", "normals"]
+"""A light-transport integrator of `render`."""
+MarchingName = Literal["segment", "sphere"]
+"""How `raycast` marches along a ray."""
+PerRay = Union[float, npt.ArrayLike, None]
+"""A number for every ray, or an array of one per ray."""
 
 KERNELS: list[str]
 """The kernel names: "blinn", "metaball", "soft", "murakami", "cubic"."""
@@ -19,6 +32,7 @@ STRUCTURES: list[str]
 """The acceleration structures `Accel` builds, by name ("bvh" first)."""
 __version__: str
 
+@final
 class Blobby:
     """A blobby field: F(p) = sum of strength * kernel(distance(p, skeleton)^2, radius) over its
     primitives (balls and segments); the solid is F >= threshold.
@@ -28,10 +42,10 @@ class Blobby:
     "cubic" ((1 - r^2/R^2)^3). threshold: > 0. blobbiness: the b of Blinn's e^(-b r^2/R^2).
     """
 
-    def __init__(self, kernel: KernelName = "soft", threshold: float = 0.5, blobbiness: float = 8.0) -> None: ...
+    def __new__(cls, kernel: KernelName = "soft", threshold: float = 0.5, blobbiness: float = 8.0) -> Blobby: ...
     def add_ball(self, center: Vec3, radius: float = 1.0, strength: float = 1.0, kernel: Optional[KernelName] = None) -> int:
         """Adds a ball; `radius` is the support radius (the field is 0 beyond it); a negative
-        strength carves. Returns the primitive's index. Raises ValueError for a bad radius or NaN."""
+        strength carves. Returns the primitive's index. Raises isotrace.Error (a ValueError) for a bad radius or NaN."""
     def add_segment(
         self, start: Vec3, end: Vec3, radius: float = 1.0, strength: float = 1.0, kernel: Optional[KernelName] = None
     ) -> int:
@@ -52,6 +66,7 @@ class Blobby:
         """This field as a constructive-geometry node, with value threshold - F."""
     def __len__(self) -> int: ...
 
+@final
 class Field:
     """A node of the constructive-geometry tree. Its value phi is negative inside, positive outside;
     gradients point outward. Shapes are signed distances; a Blobby enters as threshold - F."""
@@ -86,9 +101,9 @@ class Field:
         """self & other, blended over `smooth`."""
     def difference(self, other: Union[Field, Blobby], smooth: float = 0.0) -> Field:
         """self - other, blended over `smooth`."""
-    def __or__(self, other: Union[Field, Blobby]) -> Field: ...
-    def __and__(self, other: Union[Field, Blobby]) -> Field: ...
-    def __sub__(self, other: Union[Field, Blobby]) -> Field: ...
+    def __or__(self, other: Union[Field, Blobby, Scene], /) -> Field: ...
+    def __and__(self, other: Union[Field, Blobby, Scene], /) -> Field: ...
+    def __sub__(self, other: Union[Field, Blobby, Scene], /) -> Field: ...
     def translate(self, offset: Vec3) -> Field:
         """This node moved by `offset`."""
     def rotate(self, degrees: Vec3) -> Field:
@@ -104,6 +119,7 @@ class Field:
     def bounds(self) -> Optional[Bounds]:
         """A tight box around the solid, or None when it is unbounded or empty."""
 
+@final
 class Scene:
     """A scene loaded from a TOML file or built in: a field and its meshing defaults."""
 
@@ -120,14 +136,15 @@ class Scene:
     def bounds(self) -> Bounds:
         """The box to mesh: the scene's own, or a tight box around the surface."""
 
+@final
 class Mesh:
     """An indexed triangle mesh. Its arrays are read-only numpy views of the mesh's own memory
     (no copy at all), made on first access and the same objects after; they keep that memory
     alive after the mesh is gone. Copy one (`mesh.vertices.copy()`) to change it."""
 
-    def __init__(self, vertices: npt.ArrayLike, faces: npt.ArrayLike, normals: Optional[npt.ArrayLike] = None) -> None:
+    def __new__(cls, vertices: npt.ArrayLike, faces: npt.ArrayLike, normals: Optional[npt.ArrayLike] = None) -> Mesh:
         """A mesh of your own arrays (for instance another library's, to check it with is_watertight()).
-        Raises ValueError for bad shapes or a face index out of range."""
+        Raises isotrace.Error (a ValueError) for bad shapes or a face index out of range."""
 
     @property
     def vertices(self) -> np.ndarray:
@@ -138,8 +155,13 @@ class Mesh:
     @property
     def normals(self) -> np.ndarray:
         """(V, 3) float32 unit outward normals, from the field's gradient, read-only."""
+    @staticmethod
+    def load(path: Union[str, PathLike[str]]) -> Mesh:
+        """Reads a .ply, .obj, .stl or .glb file (STL: one vertex per triangle corner). Raises
+        isotrace.MeshReadError (a ValueError) naming the file when it cannot be read, has an
+        unknown extension, is malformed or refers to vertices that do not exist."""
     def save(self, path: Union[str, PathLike[str]]) -> None:
-        """Writes .ply (binary), .obj or .stl (binary), atomically. Raises OSError."""
+        """Writes .ply (binary), .obj, .stl (binary) or .glb, atomically. Raises OSError."""
     def is_watertight(self) -> bool:
         """Every edge shared by exactly two triangles in opposite directions."""
     def is_manifold(self) -> bool:
@@ -154,65 +176,48 @@ class Mesh:
         """The number of connected pieces (triangles sharing a vertex are connected)."""
     def genus(self) -> int:
         """The genus of the closed surface, summed over its pieces: (2 * components - euler_characteristic) / 2.
-        Raises ValueError for a mesh that is not watertight."""
+        Raises isotrace.Error (a ValueError) for a mesh that is not watertight."""
     def to_trimesh(self) -> Any:
         """A trimesh.Trimesh(vertices, faces, vertex_normals=normals, process=False).
         Raises ImportError (saying `pip install trimesh`) when trimesh is not installed."""
     def __len__(self) -> int: ...
 
-MethodName = Literal["mc", "mt6", "mt5", "octree", "continuation"]
-
 def polygonize(
     field: Union[Field, Blobby, Scene],
     bounds: Optional[Tuple[Vec3, Vec3]] = None,
     resolution: Optional[int] = None,
-    method: Union[MethodName, str] = "mc",
+    method: MethodName = "mc",
     depth: Optional[int] = None,
     normals: bool = True,
 ) -> Mesh:
     """Meshes the surface phi = 0 (F = threshold for a Blobby) over `bounds` = (lo, hi), with
     `resolution` cubic cells along the longest axis, or `depth` D meaning resolution 2**D (not
     both). `method` is one of METHODS. Defaults: the scene's bounds and resolution, else a box
-    around the surface and 128. Raises ValueError for bad input, an unknown method (listing the
-    known ones) or a grid too large."""
+    around the surface and 128. Raises isotrace.Error for bad input or an unknown method (listing
+    the known ones), isotrace.PolygonizeError for a grid too large, isotrace.SceneError for a
+    scene without bounds."""
 
 def marching_cubes(
     volume: npt.ArrayLike,
     level: Optional[float] = None,
     *,
-    spacing: Sequence[float] = (1.0, 1.0, 1.0),
+    spacing: Union[Sequence[float], npt.ArrayLike] = (1.0, 1.0, 1.0),
     gradient_direction: Literal["descent", "ascent"] = "descent",
     step_size: int = 1,
     allow_degenerate: bool = True,
     method: Literal["lewiner"] = "lewiner",
     mask: Optional[npt.ArrayLike] = None,
 ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Marching cubes of a 3-D volume; a drop-in for skimage.measure.marching_cubes (method "lewiner").
-
-    volume: any 3-D array (computed in float32, read in place when C-contiguous float32).
-    level: the iso value; None means (min + max) / 2. The object is where volume > level.
-    spacing: the voxel size along each array axis. gradient_direction: "descent" (default) gives
-    triangles whose right-hand normals point toward increasing values, "ascent" the reverse.
-    step_size: mesh every step_size-th sample (volume[::s, ::s, ::s] with spacing * s).
-    allow_degenerate: False merges the vertices a sample exactly at the level makes coincide and
-    removes the zero-area triangles they leave. mask: a boolean array of the volume's shape; the
-    cell whose highest corner is (i, j, k) is meshed only where mask[i, j, k] is true.
-
-    Returns (verts, faces, normals, values): verts (V, 3) float32 in index order (i, j, k) times
-    spacing; faces (F, 3) int32; normals (V, 3) float32 toward decreasing values, computed from the
-    data as scikit-image does (in index units); values (V,) float32, the largest range of the data
-    over the cells around each vertex.
-
-    Raises ValueError for a volume that is not 3-D or smaller than 2x2x2, a level outside the data's
-    range, NaN in the volume (naming the first NaN's index), a mask of another shape, bad spacing,
-    step_size or gradient_direction; RuntimeError("No surface found at the given iso value.") when
-    nothing crosses the level, as scikit-image does."""
+    """The compiled marching cubes of a volume (method "lewiner" only): what
+    `isotrace.marching_cubes` calls for that method. Use `isotrace.marching_cubes`, which
+    also takes method="lorensen"."""
 
 def load_scene(path: Union[str, PathLike[str]]) -> Scene:
-    """Loads a TOML scene; errors raise ValueError("file:line:column: message")."""
+    """Loads a TOML scene. Errors raise isotrace.SceneError (a ValueError) with attributes file,
+    line and column (None where the error has no position), its text "file:line:column: message"."""
 
 def parse_scene(source: str, file: str = "<string>") -> Scene:
-    """Parses TOML scene text; `file` names it in error messages."""
+    """Parses TOML scene text; `file` names it in errors (isotrace.SceneError)."""
 
 def builtin_scene(name: str) -> Scene:
     """A built-in scene by name."""
@@ -221,43 +226,104 @@ def builtin_scenes() -> list[Tuple[str, str]]:
     """The built-in scenes as (name, description) pairs."""
 
 def render(
-    scene: Union[str, Scene],
+    scene: Union[str, PathLike[str], Scene],
     width: int = 256,
     height: int = 256,
     spp: int = 64,
     max_depth: Optional[int] = 8,
     seed: int = 0,
-    integrator: str = "path",
-    stats: bool = False,
-) -> Any:
+    integrator: IntegratorName = "path",
+) -> np.ndarray:
     """Renders a built-in render scene (see `render_scenes()`, e.g. "cornell"), a scene file's path
     or a loaded `Scene`, either with a `[render]` section (a camera and objects): float32 (H, W, 3)
     linear RGB, row 0 at the top. `spp` jittered samples a pixel; `max_depth` path segments at most,
     the camera's counted as Mitsuba counts them (None: no limit but Russian roulette); the same
     `seed` gives the same image, bit for bit, on any number of threads. `integrator`: "path"
     (next-event estimation and MIS), "light-only", "bsdf-only", "preview" (direct light) or
-    "normals". With `stats=True` returns `(image, {"samples", "rays", "seconds"})` instead."""
+    "normals". `render_with_stats` also returns the counts of samples and rays. Raises
+    isotrace.SceneError for an unknown scene or a scene file that cannot be read."""
+
+def render_with_stats(
+    scene: Union[str, PathLike[str], Scene],
+    width: int = 256,
+    height: int = 256,
+    spp: int = 64,
+    max_depth: Optional[int] = 8,
+    seed: int = 0,
+    integrator: IntegratorName = "path",
+) -> RenderResult:
+    """`render` with what it took: a RenderResult (image, samples, rays, seconds)."""
+
+@final
+class RenderResult:
+    """What `render_with_stats` returns."""
+
+    @property
+    def image(self) -> np.ndarray:
+        """float32 (H, W, 3) linear RGB, row 0 at the top (what `render` returns)."""
+    @property
+    def samples(self) -> int:
+        """The pixel samples traced (width * height * spp)."""
+    @property
+    def rays(self) -> int:
+        """The rays traced: camera, bounce and shadow rays."""
+    @property
+    def seconds(self) -> float:
+        """The wall-clock time of the render."""
 
 def raycast(
-    field: Union[Field, Blobby],
-    origins: np.ndarray,
-    directions: np.ndarray,
-    tmin: Optional[Union[float, np.ndarray]] = None,
-    tmax: Optional[Union[float, np.ndarray]] = None,
-    stats: bool = False,
-    marching: str = "segment",
-) -> Any:
+    field: Union[Field, Blobby, Scene],
+    origins: npt.ArrayLike,
+    directions: npt.ArrayLike,
+    tmin: PerRay = None,
+    tmax: PerRay = None,
+    marching: MarchingName = "segment",
+) -> Tuple[np.ndarray, np.ndarray]:
     """Casts rays directly against the surface of a field (no mesh): segment tracing (local
     directional Lipschitz bounds, empty space jumped), a probe and a bracketed refinement, so a hit
     is reported only where the field changes sign. Returns `(t, normals)`: float64 (N,) distances,
-    inf where missed, and (N, 3) unit outward normals, 0 where missed; with `stats=True` also a
-    dict of (N,) int64 counts: "evaluations" of the field and march "steps" a ray.
-    `marching="sphere"`: plain sphere tracing with one global Lipschitz constant (the baseline)."""
+    inf where missed, and (N, 3) unit outward normals, 0 where missed. t lies in [tmin, tmax]
+    (defaults 0 and inf; numbers or one per ray). `marching="sphere"`: plain sphere tracing with
+    one global Lipschitz constant (the baseline). `raycast_with_stats` also gives each ray's cost."""
+
+def raycast_with_stats(
+    field: Union[Field, Blobby, Scene],
+    origins: npt.ArrayLike,
+    directions: npt.ArrayLike,
+    tmin: PerRay = None,
+    tmax: PerRay = None,
+    marching: MarchingName = "segment",
+) -> RaycastResult:
+    """`raycast` with each ray's cost: a RaycastResult (t, normals, evaluations, steps)."""
+
+@final
+class RaycastResult:
+    """What `raycast_with_stats` returns, one entry per ray."""
+
+    @property
+    def t(self) -> np.ndarray:
+        """float64 (N,) ray parameters of the hits; inf where missed."""
+    @property
+    def normals(self) -> np.ndarray:
+        """float64 (N, 3) unit outward normals at the hits; 0 where missed."""
+    @property
+    def evaluations(self) -> np.ndarray:
+        """int64 (N,) evaluations of the field (march steps, the probe, the refinement)."""
+    @property
+    def steps(self) -> np.ndarray:
+        """int64 (N,) march steps."""
+    def __len__(self) -> int:
+        """The number of rays."""
+
+def run_cli(argv: List[str]) -> int:
+    """Runs the `isotrace` command line `argv` (program name first) and returns its exit status;
+    what the `isotrace` console command calls (see isotrace._cli.main)."""
 
 def render_scenes() -> list[Tuple[str, str]]:
     """The built-in render scenes as (name, description) pairs."""
 
 
+@final
 class Hits:
     """The results of `Accel.intersect`, one entry per ray."""
 
@@ -276,6 +342,7 @@ class Hits:
     def __len__(self) -> int:
         """The number of rays."""
 
+@final
 class Nearest:
     """The results of `Accel.nearest`, one entry per query point."""
 
@@ -297,35 +364,47 @@ class Nearest:
     def __len__(self) -> int:
         """The number of query points."""
 
+@final
 class Frustum:
     """A view frustum: six planes, inside where normal . p + offset >= 0 for all."""
 
-    def __init__(self, planes: npt.ArrayLike) -> None:
+    def __new__(cls, planes: npt.ArrayLike) -> Frustum:
         """From a (6, 4) array of rows (nx, ny, nz, offset), normals pointing inward."""
     @staticmethod
-    def perspective(eye: Tuple[float, float, float], forward: Tuple[float, float, float], up: Tuple[float, float, float] = (0.0, 1.0, 0.0), fov: float = 60.0, aspect: float = 1.0, near: float = 0.0, far: float = float("inf")) -> "Frustum":
+    def perspective(
+        eye: Tuple[float, float, float],
+        forward: Tuple[float, float, float],
+        up: Tuple[float, float, float] = (0.0, 1.0, 0.0),
+        fov: float = 60.0,
+        aspect: float = 1.0,
+        near: float = 0.0,
+        far: float = float("inf"),
+    ) -> Frustum:
         """The frustum of a perspective camera: `fov` degrees vertically, `aspect` = width / height,
-        clip distances near < far (far may be inf). ValueError when degenerate."""
+        clip distances near < far (far may be inf). isotrace.Error when degenerate."""
     @property
     def planes(self) -> np.ndarray:
         """(6, 4) float64 planes as rows (nx, ny, nz, offset)."""
     def contains(self, points: npt.ArrayLike) -> np.ndarray:
         """(N,) bool: whether each point is inside."""
 
+@final
 class Accel:
     """A triangle mesh indexed by an acceleration structure, with the watertight ray-triangle test
     of Woop, Benthin and Wald (no ray slips through a shared edge or vertex). Queries run in Rust
     on all cores without the GIL: rays (closest hit, occlusion), nearest surface points, broad-phase
     pairs and frustum culling."""
 
-    def __init__(self, vertices: npt.ArrayLike, faces: npt.ArrayLike, structure: str = "bvh", quality: str = "medium") -> None:
+    def __new__(
+        cls, vertices: npt.ArrayLike, faces: npt.ArrayLike, structure: StructureName = "bvh", quality: Quality = "medium"
+    ) -> Accel:
         """Indexes `faces` ((F, 3) integer indices) of `vertices` ((V, 3) float32 or float64).
         `structure` is one of `STRUCTURES`: "bvh" (8-wide BVH over a binned-SAH build with spatial
         splits of large triangles at "medium" and "high"; shadow rays test the largest triangles first), "bvh2"
         (the binary BVH as built), "kdtree" (SAH kd-tree), "bih" (bounding interval hierarchy), "lazy-bih" (the BIH built
         as rays reach its nodes), "bsp" (binary space partition on the triangles' planes), "grid"
         (uniform grid); `quality` ("fast": no spatial splits, "medium" or "high") is the BVH's build preset. Raises
-        ValueError for an unknown structure, bad shapes, indices out of range or non-finite vertices."""
+        isotrace.Error for an unknown structure, bad shapes, indices out of range or non-finite vertices."""
     @property
     def structure(self) -> str:
         """The structure's name."""
@@ -333,18 +412,19 @@ class Accel:
     def nbytes(self) -> int:
         """Heap bytes held: the structure and the triangles (and their boxes once a box query has made them)."""
     def nearest(self, points: npt.ArrayLike) -> Nearest:
-        """The nearest surface point to each of `points` ((N, 3)); ValueError for non-finite points."""
+        """The nearest surface point to each of `points` ((N, 3)); isotrace.Error for non-finite points."""
     def overlapping_pairs(self, other: Optional["Accel"] = None) -> np.ndarray:
         """(K, 2) int64 pairs of triangles whose boxes overlap (broad-phase collision), within
         this mesh (a < b) or between this mesh's triangle a and `other`'s b; sorted."""
     def cull(self, frustum: Frustum) -> np.ndarray:
         """(K,) int64 sorted indices of the triangles at least partly inside `frustum` (by their
         boxes, conservatively)."""
-    def intersect(self, origins: npt.ArrayLike, directions: npt.ArrayLike, tmin: Union[float, npt.ArrayLike, None] = None, tmax: Union[float, npt.ArrayLike, None] = None) -> Hits:
+    def intersect(self, origins: npt.ArrayLike, directions: npt.ArrayLike, tmin: PerRay = None, tmax: PerRay = None) -> Hits:
         """The nearest hit of each ray origins[i] + t * directions[i] with t in [tmin, tmax]
         (defaults 0 and inf; numbers or one per ray). Either array may be a single (3,) row for
         every ray. Zero-length and NaN rays hit nothing."""
-    def occluded(self, origins: npt.ArrayLike, directions: npt.ArrayLike, tmax: Union[float, npt.ArrayLike, None] = None, tmin: Union[float, npt.ArrayLike, None] = None) -> np.ndarray:
-        """(N,) bool: whether each ray hits anything with t in [tmin, tmax] (shadow rays)."""
+    def occluded(self, origins: npt.ArrayLike, directions: npt.ArrayLike, tmin: PerRay = None, tmax: PerRay = None) -> np.ndarray:
+        """(N,) bool: whether each ray hits anything with t in [tmin, tmax] (shadow rays; defaults
+        0 and inf, numbers or one per ray, as in `intersect`)."""
     def __len__(self) -> int:
         """The number of triangles."""

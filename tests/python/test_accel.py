@@ -75,6 +75,11 @@ def test_rays_from_outside_hit_or_miss_like_brute_force_and_occlusion_respects_t
     # a range that ends before the hit sees nothing; per-ray ranges work too
     assert not accel.occluded(o, d, tmax=0.5 * np.where(missed, 1.0, want)).any()
     assert (accel.occluded(o, d, tmax=np.where(missed, 1.0, 1.01 * want)) == ~missed).all()
+    # the range's ends are taken in the order intersect takes them: tmin, then tmax
+    ends = np.where(missed, 1.0, want)
+    assert not accel.occluded(o, d, 0.0, 0.5 * ends).any()
+    assert (accel.occluded(o, d, 0.0, 1.01 * ends) == ~missed).all()
+    np.testing.assert_array_equal(accel.occluded(o, d, 0.0, 1.01 * ends), np.isfinite(accel.intersect(o, d, 0.0, 1.01 * ends).t))
     # one origin for every ray
     one = accel.intersect(np.array([0.0, 0.0, 0.0]), d)
     assert (one.prim >= 0).all()

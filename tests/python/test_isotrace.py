@@ -143,7 +143,7 @@ def test_scenes(tmp_path):
         assert scene.field.bounds() is not None or scene.bounds()
     bad = tmp_path / "bad.toml"
     bad.write_text('[nodes.a]\ntype = "sphere"\nradus = 1.0\n')
-    with pytest.raises(ValueError, match=r"bad\.toml:3:1: .*radus"):
+    with pytest.raises(isotrace.SceneError, match=r"bad\.toml:3:1: .*radus"):
         isotrace.load_scene(str(bad))
     with pytest.raises(ValueError, match="could not"):
         isotrace.load_scene(str(tmp_path / "missing.toml"))
@@ -152,27 +152,97 @@ def test_scenes(tmp_path):
 
 
 def test_polygonize_releases_the_gil():
+    """A second thread must make steady progress while one long polygonize runs: with the GIL
+    held it could not run at all. The call is sized to last at least 0.2 s on any machine (the
+    resolution doubles until it does), so the check never passes by being too quick to see."""
     f = isotrace.Blobby()
     for i in range(64):
         f.add_ball((np.sin(i), np.cos(i * 1.3), np.sin(i * 0.7)), radius=0.5)
+    for resolution in (160, 256, 400, 640):
+        elapsed, during = progress_during(lambda: isotrace.polygonize(f, resolution=resolution))
+        if elapsed >= 0.2:
+            break
+    assert elapsed >= 0.2, f"the call took only {elapsed:.3f} s: too quick to check"
+    # the other thread ticks every millisecond or so; a held GIL would leave it none at all
+    assert len(during) >= 20, (elapsed, len(during))
+
+
+def progress_during(call):
+    """Runs `call` while a second thread ticks; returns the call's duration and the ticks taken
+    while it ran (the ticker is known to be ticking before the call starts)."""
     ticks = []
     stop = threading.Event()
+    started = threading.Event()
 
     def ticker():
         while not stop.is_set():
             ticks.append(time.perf_counter())
+            started.set()
             time.sleep(0.001)
 
     t = threading.Thread(target=ticker)
     t.start()
+    started.wait()
     start = time.perf_counter()
-    isotrace.polygonize(f, resolution=160)
+    call()
     elapsed = time.perf_counter() - start
     stop.set()
     t.join()
-    during = [x for x in ticks if start < x < start + elapsed]
-    # with the GIL held the ticker could not run at all during the call
-    assert elapsed < 0.05 or len(during) >= 3, (elapsed, len(during))
+    return elapsed, [x for x in ticks if start < x < start + elapsed]
+
+
+def test_errors_are_value_errors_with_specific_classes(tmp_path):
+    assert issubclass(isotrace.Error, ValueError)
+    for cls in (isotrace.SceneError, isotrace.MeshReadError, isotrace.PolygonizeError):
+        assert issubclass(cls, isotrace.Error)
+    # a scene file's error knows where it is
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[nodes.a]\ntype = "sphere"\nradus = 1.0\n')
+    with pytest.raises(isotrace.SceneError) as e:
+        isotrace.load_scene(str(bad))
+    assert (e.value.file, e.value.line, e.value.column) == (str(bad), 3, 1)
+    assert "radus" in e.value.message and str(e.value).startswith(f"{bad}:3:1: ")
+    with pytest.raises(isotrace.SceneError) as e:
+        isotrace.parse_scene("[nodes.a]\ntype = 3\n", file="inline.toml")
+    assert e.value.file == "inline.toml" and e.value.line == 2
+    # one without a position has None there
+    with pytest.raises(isotrace.SceneError) as e:
+        isotrace.load_scene(str(tmp_path / "missing.toml"))
+    assert e.value.file == str(tmp_path / "missing.toml") and e.value.line is None and e.value.column is None
+    # they survive pickling (for multiprocessing) with their attributes
+    import pickle
+
+    again = pickle.loads(pickle.dumps(e.value))
+    assert type(again) is isotrace.SceneError and (again.file, again.line, str(again)) == (e.value.file, None, str(e.value))
+    # a mesh file that cannot be read
+    with pytest.raises(isotrace.MeshReadError) as m:
+        isotrace.Mesh.load(str(tmp_path / "missing.ply"))
+    assert m.value.path == str(tmp_path / "missing.ply") and "missing.ply" in str(m.value)
+    junk = tmp_path / "junk.obj"
+    junk.write_text("v 0 0 0\nf 1 2 3\n")
+    with pytest.raises(isotrace.MeshReadError, match="junk.obj"):
+        isotrace.Mesh.load(str(junk))
+    with pytest.raises(isotrace.MeshReadError, match="extension"):
+        isotrace.Mesh.load(str(tmp_path / "mesh.xyz"))
+    # a polygonization too large to run
+    with pytest.raises(isotrace.PolygonizeError, match="within"):
+        isotrace.marching_cubes(np.zeros((4, 4, 4)), 1.0)
+    # and plain bad arguments are isotrace.Error, still ValueError
+    with pytest.raises(isotrace.Error, match="unknown kernel"):
+        isotrace.Blobby(kernel="nope")
+
+
+def test_mesh_load_reads_what_save_wrote(tmp_path):
+    mesh = isotrace.polygonize(isotrace.Field.sphere(1.0), resolution=16)
+    for ext in ("ply", "obj", "stl", "glb"):
+        path = tmp_path / f"sphere.{ext}"
+        mesh.save(str(path))
+        back = isotrace.Mesh.load(path)
+        assert len(back) == len(mesh), ext
+        assert abs(back.area() - mesh.area()) < 1e-4 * mesh.area(), ext
+        if ext != "stl":  # STL keeps a vertex per triangle corner
+            np.testing.assert_allclose(back.vertices, mesh.vertices, atol=1e-6)
+            assert back.is_watertight(), ext
 
 
 def test_docstrings_and_stubs_cover_the_module():
@@ -181,7 +251,9 @@ def test_docstrings_and_stubs_cover_the_module():
 
     failures, tried = doctest.testmod(isotrace)
     assert tried > 0 and failures == 0
-    stub = (pathlib.Path(isotrace.__file__).parent / "_isotrace.pyi").read_text()
+    # the compiled core's stubs, and the package's Python modules (their own stubs)
+    package = pathlib.Path(isotrace.__file__).parent
+    stub = "\n".join(p.read_text() for p in [package / "_isotrace.pyi", *sorted(package.glob("_*.py"))])
     declared = set(re.findall(r"^(?:class|def) (\w+)", stub, re.M))
     for name in isotrace.__all__:
         obj = getattr(isotrace, name)

@@ -30,17 +30,23 @@ def test_blobby_hits_agree_with_dense_sampling():
         b.add_ball(tuple(c), 0.6, 1.0)
     o = rng.uniform(-3, 3, (300, 3)).astype(np.float32)
     d = (rng.uniform(-0.9, 0.9, (300, 3)) - o).astype(np.float32)
-    t, _, cost = isotrace.raycast(b, o, d, stats=True)
-    steps, evaluations = cost["steps"], cost["evaluations"]
+    cast = isotrace.raycast_with_stats(b, o, d)
+    t, steps, evaluations = cast.t, cast.steps, cast.evaluations
+    # the plain call returns the same hits, as a (t, normals) pair
+    plain_t, plain_normals = isotrace.raycast(b, o, d)
+    np.testing.assert_array_equal(plain_t, t)
+    np.testing.assert_array_equal(plain_normals, cast.normals)
+    assert len(cast) == 300 and steps.dtype == evaluations.dtype == np.int64
     # rays that miss the field's box cost nothing
     assert steps.shape == (300,) and (steps >= 0).all() and (steps[np.isfinite(t)] > 0).all()
     assert (evaluations <= steps + 1).all() and (evaluations[np.isfinite(t)] > 0).all()
     # plain sphere tracing finds the same hits, in more steps
-    t_sphere, _, cost_sphere = isotrace.raycast(b, o, d, stats=True, marching="sphere")
+    sphere = isotrace.raycast_with_stats(b, o, d, marching="sphere")
+    t_sphere = sphere.t
     hit = np.isfinite(t)
     assert (np.isfinite(t_sphere) == hit).all()
     assert np.allclose(t_sphere[hit], t[hit], atol=1e-6)
-    assert cost_sphere["steps"].sum() > steps.sum()
+    assert sphere.steps.sum() > steps.sum()
     with pytest.raises(ValueError, match="marching"):
         isotrace.raycast(b, o, d, marching="newton")
     ts = np.linspace(0, 2.0, 8001)

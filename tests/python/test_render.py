@@ -96,3 +96,15 @@ def test_a_scene_file_or_a_loaded_scene_with_a_render_section(tmp_path):
         isotrace.parse_scene(SCENE.replace('"field"', '"feild"'))
     with pytest.raises(ValueError, match="no such file"):
         isotrace.render(str(tmp_path / "nothing.toml"))
+
+
+def test_render_with_stats_returns_the_same_image_and_its_counts():
+    plain = isotrace.render("cornell", 24, 16, spp=3, seed=2)
+    result = isotrace.render_with_stats("cornell", 24, 16, spp=3, seed=2)
+    assert isinstance(result, isotrace.RenderResult)
+    np.testing.assert_array_equal(result.image, plain)
+    assert result.samples == 24 * 16 * 3
+    # every sample traces its camera ray, and most bounce and cast shadow rays
+    assert result.rays > 2 * result.samples
+    assert result.seconds > 0
+    assert "samples=1152" in repr(result)

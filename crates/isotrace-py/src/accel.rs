@@ -4,18 +4,17 @@
 //! (`isotrace_accel::StructureKind`); the mesh queries are `isotrace_accel::MeshAccel`'s.
 
 use crate::arrays;
+use crate::errors::error;
 use crate::mesh::faces_of;
 use glam::Vec3;
 use isotrace_accel::bvh::Quality;
-use isotrace_accel::{Accelerator, MeshAccel, MeshHit, MeshNearest, Ray, StructureKind};
+use isotrace_accel::{Accelerator, HitColumns, MeshAccel, MeshNearest, Ray, StructureKind};
 use isotrace_geom::{Frustum as GeomFrustum, Plane, Point3};
 use numpy::PyArray2;
 use numpy::ndarray::Array1;
 use numpy::ndarray::Array2;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use rayon::prelude::*;
 
 /// A triangle mesh indexed for ray queries.
 #[pyclass(frozen, module = "isotrace")]
@@ -76,13 +75,12 @@ fn per_ray(obj: &Bound<'_, PyAny>, n: usize, name: &str) -> PyResult<PerRay> {
     }
     let np = obj.py().import("numpy")?;
     let a = np.call_method1("ascontiguousarray", (obj, "float32"))?;
-    let a: PyReadonlyArray1<'_, f32> = a
-        .extract()
-        .map_err(|_| PyValueError::new_err(format!("{name} must be a number or a 1-D array of one per ray")))?;
+    let a: PyReadonlyArray1<'_, f32> =
+        a.extract().map_err(|_| error(format!("{name} must be a number or a 1-D array of one per ray")))?;
     if a.len() != n {
-        return Err(PyValueError::new_err(format!("{name} has {} entries for {n} rays", a.len())));
+        return Err(error(format!("{name} has {} entries for {n} rays", a.len())));
     }
-    Ok(PerRay::Each(a.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?.to_vec()))
+    Ok(PerRay::Each(a.as_slice().map_err(|e| error(e.to_string()))?.to_vec()))
 }
 
 /// Rows of an (N, 3) array as f32 vectors: a C-contiguous float32 array (the rays' own precision)
@@ -158,7 +156,7 @@ pub(crate) fn with_rays<R>(
         (a, b) if a == b => a,
         (1, b) => b,
         (a, 1) => a,
-        (a, b) => return Err(PyValueError::new_err(format!("{a} origins but {b} directions"))),
+        (a, b) => return Err(error(format!("{a} origins but {b} directions"))),
     };
     let (tmin, tmax) = (per_ray(tmin, len, "tmin")?, per_ray(tmax, len, "tmax")?);
     Ok(f(&RaySource { origins, directions, tmin, tmax, len }))
@@ -183,20 +181,17 @@ impl Accel {
             "medium" => Quality::Medium,
             "high" => Quality::High,
             other => {
-                return Err(PyValueError::new_err(format!(
-                    "quality must be \"fast\", \"medium\" or \"high\", got {other:?}"
-                )));
+                return Err(error(format!("quality must be \"fast\", \"medium\" or \"high\", got {other:?}")));
             }
         };
-        let kind =
-            structure.parse::<StructureKind>().map_err(|e| PyValueError::new_err(e.to_string()))?.with_quality(quality);
+        let kind = structure.parse::<StructureKind>().map_err(|e| error(e.to_string()))?.with_quality(quality);
         // float32 (V, 3) vertices and int32 / uint32 (F, 3) faces in C order are read in place;
         // anything else is converted once
         let f32_vertices =
             vertices.extract::<PyReadonlyArray2<'_, f32>>().ok().filter(|a| a.shape()[1] == 3 && a.is_c_contiguous());
         let converted: Vec<Vec3>;
         let positions: &[Vec3] = match &f32_vertices {
-            Some(a) => bytemuck::cast_slice(a.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?),
+            Some(a) => bytemuck::cast_slice(a.as_slice().map_err(|e| error(e.to_string()))?),
             None => {
                 converted = arrays::points(vertices, "vertices")?.points.iter().map(|p| p.as_vec3()).collect();
                 &converted
@@ -208,17 +203,15 @@ impl Accel {
             faces.extract::<PyReadonlyArray2<'_, i32>>().ok().filter(|a| a.shape()[1] == 3 && a.is_c_contiguous());
         let converted_faces: Vec<[u32; 3]>;
         let triangles: &[[u32; 3]] = if let Some(a) = &u32_faces {
-            bytemuck::cast_slice(a.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?)
+            bytemuck::cast_slice(a.as_slice().map_err(|e| error(e.to_string()))?)
         } else if let Some(a) = i32_faces.as_ref().filter(|a| a.as_slice().is_ok_and(|s| s.iter().all(|&i| i >= 0))) {
             // non-negative int32 has the bits of the same uint32
-            bytemuck::cast_slice(a.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?)
+            bytemuck::cast_slice(a.as_slice().map_err(|e| error(e.to_string()))?)
         } else {
             converted_faces = faces_of(faces, positions.len())?;
             &converted_faces
         };
-        let inner = py
-            .detach(|| MeshAccel::new(positions, triangles, kind))
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let inner = py.detach(|| MeshAccel::new(positions, triangles, kind)).map_err(|e| error(e.to_string()))?;
         Ok(Self { inner })
     }
 
@@ -250,37 +243,17 @@ impl Accel {
                 bytemuck::zeroed_vec::<f32>(n),
                 bytemuck::zeroed_vec::<f32>(n),
             );
-            py.detach(|| {
-                // each ray traced and its four results written where they go, in one parallel pass
-                // over chunks of rays (the structure's query loop chosen once a chunk)
-                const CHUNK: usize = 256;
-                t.par_chunks_mut(CHUNK)
-                    .zip(prim.par_chunks_mut(CHUNK))
-                    .zip(u.par_chunks_mut(CHUNK).zip(v.par_chunks_mut(CHUNK)))
-                    .enumerate()
-                    .for_each(|(c, ((t, prim), (u, v)))| {
-                        let start = c * CHUNK;
-                        let range = start..start + t.len();
-                        let sink = |i: usize, hit: Option<MeshHit>| {
-                            let k = i - start;
-                            (t[k], prim[k], u[k], v[k]) = match hit {
-                                Some(h) => (h.t, i64::from(h.primitive), h.u, h.v),
-                                None => (f32::INFINITY, -1, 0.0, 0.0),
-                            };
-                        };
-                        match rays.uniform_range() {
-                            // the common case: a ray a row, one range for all (no per-ray choices)
-                            Some((lo, hi)) => inner.intersect_range(
-                                range,
-                                |i| Ray::with_range(rays.origins[i], rays.directions[i], lo, hi),
-                                sink,
-                            ),
-                            None => inner.intersect_range(range, |i| rays.at(i), sink),
-                        }
-                    })
-            });
-            (t, prim, u, v)
-        })?;
+            let columns = HitColumns { t: &mut t, primitive: &mut prim, u: &mut u, v: &mut v };
+            py.detach(|| match rays.uniform_range() {
+                // the common case: a ray a row, one range for all (no per-ray choices)
+                Some((lo, hi)) => {
+                    inner.intersect_each(|i| Ray::with_range(rays.origins[i], rays.directions[i], lo, hi), columns)
+                }
+                None => inner.intersect_each(|i| rays.at(i), columns),
+            })
+            .map(|()| (t, prim, u, v))
+            .map_err(|e| error(e.to_string()))
+        })??;
         let arr = |x: Vec<f32>| PyArray1::from_owned_array(py, Array1::from_vec(x)).unbind();
         Ok(Hits {
             t: arr(t),
@@ -291,33 +264,25 @@ impl Accel {
     }
 
     /// Whether each ray hits anything with t in [tmin, tmax] (shadow rays): a bool array.
-    #[pyo3(signature = (origins, directions, tmax = None, tmin = None))]
+    #[pyo3(signature = (origins, directions, tmin = None, tmax = None))]
     fn occluded<'py>(
         &self,
         py: Python<'py>,
         origins: &Bound<'py, PyAny>,
         directions: &Bound<'py, PyAny>,
-        tmax: Option<&Bound<'py, PyAny>>,
         tmin: Option<&Bound<'py, PyAny>>,
+        tmax: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
         let zero = 0.0f64.into_pyobject(py)?.into_any();
         let inf = f64::INFINITY.into_pyobject(py)?.into_any();
         let inner = &self.inner;
         let out = with_rays(origins, directions, tmin.unwrap_or(&zero), tmax.unwrap_or(&inf), |rays| {
             let mut out = vec![false; rays.len];
-            py.detach(|| {
-                out.par_chunks_mut(256).enumerate().for_each(|(c, chunk)| {
-                    let start = c * 256;
-                    let (range, sink) = (start..start + chunk.len(), |i: usize, o| chunk[i - start] = o);
-                    match rays.uniform_range() {
-                        Some((lo, hi)) => inner.occluded_range(
-                            range,
-                            |i| Ray::with_range(rays.origins[i], rays.directions[i], lo, hi),
-                            sink,
-                        ),
-                        None => inner.occluded_range(range, |i| rays.at(i), sink),
-                    }
-                })
+            py.detach(|| match rays.uniform_range() {
+                Some((lo, hi)) => {
+                    inner.occluded_each(|i| Ray::with_range(rays.origins[i], rays.directions[i], lo, hi), &mut out)
+                }
+                None => inner.occluded_each(|i| rays.at(i), &mut out),
             });
             out
         })?;
@@ -341,7 +306,7 @@ impl Accel {
     fn nearest(&self, py: Python<'_>, points: &Bound<'_, PyAny>) -> PyResult<Nearest> {
         let points: Vec<Point3> = arrays::points(points, "points")?.points;
         if let Some(i) = points.iter().position(|p| !p.is_finite()) {
-            return Err(PyValueError::new_err(format!("points[{i}] is not finite: {:?}", points[i].to_array())));
+            return Err(error(format!("points[{i}] is not finite: {:?}", points[i].to_array())));
         }
         let mut out: Vec<Option<MeshNearest>> = vec![None; points.len()];
         py.detach(|| self.inner.nearest_many(&points, &mut out));
@@ -352,7 +317,7 @@ impl Accel {
         let u: Vec<f64> = out.iter().map(|h| h.map_or(0.0, |h| h.u)).collect();
         let v: Vec<f64> = out.iter().map(|h| h.map_or(0.0, |h| h.v)).collect();
         let arr = |x: Vec<f64>| PyArray1::from_owned_array(py, Array1::from_vec(x)).unbind();
-        let point = Array2::from_shape_vec((n, 3), point).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let point = Array2::from_shape_vec((n, 3), point).map_err(|e| error(e.to_string()))?;
         Ok(Nearest {
             distance: arr(distance),
             prim: PyArray1::from_owned_array(py, Array1::from_vec(prim)).unbind(),
@@ -378,7 +343,7 @@ impl Accel {
             }
         };
         let flat: Vec<i64> = pairs.iter().flat_map(|&(a, b)| [a as i64, b as i64]).collect();
-        let pairs = Array2::from_shape_vec((pairs.len(), 2), flat).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let pairs = Array2::from_shape_vec((pairs.len(), 2), flat).map_err(|e| error(e.to_string()))?;
         Ok(PyArray2::from_owned_array(py, pairs))
     }
 
@@ -445,16 +410,15 @@ impl Frustum {
     fn new(planes: PyReadonlyArray2<'_, f64>) -> PyResult<Self> {
         let a = planes.as_array();
         if a.shape() != [6, 4] {
-            return Err(PyValueError::new_err(format!("planes must have shape (6, 4), got {:?}", a.shape())));
+            return Err(error(format!("planes must have shape (6, 4), got {:?}", a.shape())));
         }
         let mut out = Vec::with_capacity(6);
         for (i, row) in a.rows().into_iter().enumerate() {
-            let plane = Plane::new(glam::DVec3::new(row[0], row[1], row[2]), row[3]).ok_or_else(|| {
-                PyValueError::new_err(format!("plane {i} has a zero or non-finite normal or a NaN offset"))
-            })?;
+            let plane = Plane::new(glam::DVec3::new(row[0], row[1], row[2]), row[3])
+                .ok_or_else(|| error(format!("plane {i} has a zero or non-finite normal or a NaN offset")))?;
             out.push(plane);
         }
-        let planes: [Plane; 6] = out.try_into().map_err(|_| PyValueError::new_err("six planes expected"))?;
+        let planes: [Plane; 6] = out.try_into().map_err(|_| error("six planes expected"))?;
         Ok(Self { inner: GeomFrustum::from_planes(planes) })
     }
 
@@ -462,7 +426,8 @@ impl Frustum {
     /// `fov` degrees between the bottom and top planes, `aspect` = width / height, clip distances
     /// `near` < `far` (far may be inf).
     #[staticmethod]
-    #[pyo3(signature = (eye, forward, up = (0.0, 1.0, 0.0), fov = 60.0, aspect = 1.0, near = 0.0, far = f64::INFINITY))]
+    #[pyo3(signature = (eye, forward, up = (0.0, 1.0, 0.0), fov = 60.0, aspect = 1.0, near = 0.0, far = f64::INFINITY),
+           text_signature = "(eye, forward, up=(0.0, 1.0, 0.0), fov=60.0, aspect=1.0, near=0.0, far=float('inf'))")]
     fn perspective(
         eye: [f64; 3],
         forward: [f64; 3],
@@ -476,7 +441,7 @@ impl Frustum {
         GeomFrustum::perspective(v(eye), v(forward), v([up.0, up.1, up.2]), fov.to_radians(), aspect, near, far)
             .map(|inner| Self { inner })
             .ok_or_else(|| {
-                PyValueError::new_err(
+                error(
                     "degenerate frustum: forward and up must be non-zero and not parallel, 0 < fov < 180, aspect > 0, 0 <= near < far",
                 )
             })

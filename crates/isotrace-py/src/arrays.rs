@@ -1,10 +1,11 @@
 //! Taking numpy arrays in and handing them out: points as (N, 3) float32 or float64 arrays, read in
 //! place when C-contiguous (no copy), converted otherwise; results as owned numpy arrays.
 
+use crate::errors::error;
 use glam::DVec3;
 use numpy::ndarray::Array2;
 use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 
 /// A box as Python sees it: ((x0, y0, z0), (x1, y1, z1)).
@@ -18,7 +19,7 @@ pub(crate) struct Points {
 
 fn check_shape(shape: &[usize], name: &str) -> PyResult<()> {
     if shape.len() != 2 || shape[1] != 3 {
-        return Err(PyValueError::new_err(format!("{name} must have shape (N, 3), got {shape:?}")));
+        return Err(error(format!("{name} must have shape (N, 3), got {shape:?}")));
     }
     Ok(())
 }
@@ -56,7 +57,7 @@ pub(crate) fn points(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Points> {
     };
     let a = converted
         .extract::<PyReadonlyArray2<'_, f64>>()
-        .map_err(|_| PyValueError::new_err(format!("{name} must be an (N, 3) array of numbers")))?;
+        .map_err(|_| error(format!("{name} must be an (N, 3) array of numbers")))?;
     check_shape(a.shape(), name)?;
     let points = a.as_array().rows().into_iter().map(|r| DVec3::new(r[0], r[1], r[2])).collect();
     Ok(Points { points, single_precision: false })
@@ -90,7 +91,7 @@ pub(crate) fn vec3(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<DVec3> {
         .or_else(|_| obj.call_method0("tolist").and_then(|l| l.extract()))
         .map_err(|_| PyTypeError::new_err(format!("{name} must be three numbers")))?;
     if v.len() != 3 {
-        return Err(PyValueError::new_err(format!("{name} must be three numbers, got {}", v.len())));
+        return Err(error(format!("{name} must be three numbers, got {}", v.len())));
     }
     Ok(DVec3::new(v[0], v[1], v[2]))
 }

@@ -2,22 +2,23 @@
 //! immutable node of the constructive-geometry tree: shapes, Booleans, smooth blends, transforms).
 
 use crate::arrays;
+use crate::errors::error;
 use glam::{DQuat, DVec3, EulerRot};
 use isotrace_field::{Blobby as RustBlobby, Field as RustField, Kernel, Primitive, Shape};
 use isotrace_geom::Aabb;
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 
 fn kernel_from(name: &str, blobbiness: f64) -> PyResult<Kernel> {
     match Kernel::from_name(name) {
         Some(Kernel::Blinn { .. }) => Ok(Kernel::Blinn { blobbiness }),
         Some(k) => Ok(k),
-        None => Err(PyValueError::new_err(format!(
-            "unknown kernel {name:?}; expected one of: {}",
-            Kernel::NAMES.join(", ")
-        ))),
+        None => Err(error(format!("unknown kernel {name:?}; expected one of: {}", Kernel::NAMES.join(", ")))),
     }
 }
+
+// Blobby's text signature (what Python's inspect and the stubs see) spells the default out.
+const _: () = assert!(isotrace_field::kernel::DEFAULT_BLOBBINESS == 8.0, "update Blobby's text_signature");
 
 fn bounds_tuple(b: Aabb) -> arrays::BoundsTuple {
     (b.min.into(), b.max.into())
@@ -34,19 +35,18 @@ pub struct Blobby {
 #[pymethods]
 impl Blobby {
     #[new]
-    #[pyo3(signature = (kernel = "soft", threshold = 0.5, blobbiness = isotrace_field::kernel::DEFAULT_BLOBBINESS))]
+    #[pyo3(signature = (kernel = "soft", threshold = 0.5, blobbiness = isotrace_field::kernel::DEFAULT_BLOBBINESS),
+           text_signature = "(kernel='soft', threshold=0.5, blobbiness=8.0)")]
     fn new(kernel: &str, threshold: f64, blobbiness: f64) -> PyResult<Self> {
         let kernel = kernel_from(kernel, blobbiness)?;
         let inner = RustBlobby::new(threshold);
         if let Err(e) = inner.validate() {
-            return Err(PyValueError::new_err(e));
+            return Err(error(e));
         }
         if let Kernel::Blinn { blobbiness } = kernel
             && !(blobbiness.is_finite() && blobbiness > 0.0)
         {
-            return Err(PyValueError::new_err(format!(
-                "blobbiness must be a positive finite number, got {blobbiness}"
-            )));
+            return Err(error(format!("blobbiness must be a positive finite number, got {blobbiness}")));
         }
         Ok(Self { inner, kernel })
     }
@@ -148,7 +148,7 @@ impl Blobby {
     }
 
     fn push(&mut self, p: Primitive) -> PyResult<usize> {
-        p.validate().map_err(PyValueError::new_err)?;
+        p.validate().map_err(error)?;
         self.inner.push(p);
         Ok(self.inner.primitives().len() - 1)
     }
@@ -176,16 +176,12 @@ pub(crate) fn field_of(obj: &Bound<'_, PyAny>) -> PyResult<RustField> {
 }
 
 fn shape(s: Shape) -> PyResult<Field> {
-    s.validate().map_err(PyValueError::new_err)?;
+    s.validate().map_err(error)?;
     Ok(Field { inner: RustField::Shape(s) })
 }
 
 fn smooth(k: f64) -> PyResult<f64> {
-    if k.is_finite() && k >= 0.0 {
-        Ok(k)
-    } else {
-        Err(PyValueError::new_err(format!("smooth must be a finite number ≥ 0, got {k}")))
-    }
+    if k.is_finite() && k >= 0.0 { Ok(k) } else { Err(error(format!("smooth must be a finite number ≥ 0, got {k}"))) }
 }
 
 #[pymethods]
@@ -233,7 +229,7 @@ impl Field {
     fn plane(normal: &Bound<'_, PyAny>, offset: f64) -> PyResult<Self> {
         let n = arrays::vec3(normal, "normal")?;
         if !(n.is_finite() && n.length() > 0.0) {
-            return Err(PyValueError::new_err("normal must be a nonzero finite vector"));
+            return Err(error("normal must be a nonzero finite vector"));
         }
         shape(Shape::Plane { normal: n.normalize(), offset })
     }
@@ -278,7 +274,7 @@ impl Field {
     fn translate(&self, offset: &Bound<'_, PyAny>) -> PyResult<Self> {
         let t = arrays::vec3(offset, "offset")?;
         if !t.is_finite() {
-            return Err(PyValueError::new_err("offset must be finite"));
+            return Err(error("offset must be finite"));
         }
         Ok(Field { inner: self.inner.clone().translated(t) })
     }
@@ -287,7 +283,7 @@ impl Field {
     fn rotate(&self, degrees: &Bound<'_, PyAny>) -> PyResult<Self> {
         let d = arrays::vec3(degrees, "degrees")?;
         if !d.is_finite() {
-            return Err(PyValueError::new_err("degrees must be finite"));
+            return Err(error("degrees must be finite"));
         }
         let q = DQuat::from_euler(EulerRot::ZYX, d.z.to_radians(), d.y.to_radians(), d.x.to_radians());
         Ok(Field { inner: self.inner.clone().rotated(q) })
@@ -296,7 +292,7 @@ impl Field {
     /// This node scaled about the origin by `factor` > 0 (uniform: distances stay distances).
     fn scale(&self, factor: f64) -> PyResult<Self> {
         if !(factor.is_finite() && factor > 0.0) {
-            return Err(PyValueError::new_err(format!("scale must be a positive finite number, got {factor}")));
+            return Err(error(format!("scale must be a positive finite number, got {factor}")));
         }
         Ok(Field { inner: self.inner.clone().scaled(factor) })
     }

@@ -6,6 +6,8 @@
 
 mod accel;
 mod arrays;
+mod cli;
+mod errors;
 mod fields;
 mod mesh;
 mod render;
@@ -34,6 +36,11 @@ fn _isotrace(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render::render, m)?)?;
     m.add_function(wrap_pyfunction!(render::render_scenes, m)?)?;
     m.add_function(wrap_pyfunction!(render::raycast, m)?)?;
+    m.add_function(wrap_pyfunction!(render::render_with_stats, m)?)?;
+    m.add_function(wrap_pyfunction!(render::raycast_with_stats, m)?)?;
+    m.add_class::<render::RenderResult>()?;
+    m.add_class::<render::RaycastResult>()?;
+    m.add_function(wrap_pyfunction!(cli::run_cli, m)?)?;
     m.add("KERNELS", isotrace_field::Kernel::NAMES.to_vec())?;
     m.add("STRUCTURES", isotrace_accel::StructureKind::NAMES.to_vec())?;
     m.add("METHODS", isotrace_polygonize::Method::ALL.iter().map(|m| m.name()).collect::<Vec<_>>())?;

@@ -1,5 +1,6 @@
 //! Python meshes: numpy views of an indexed triangle mesh, checks and saving; and `polygonize`.
 
+use crate::errors::{error, mesh_read_error, polygonize_error};
 use crate::fields::field_of;
 use crate::scene::Scene;
 use isotrace_field::Field;
@@ -7,7 +8,7 @@ use isotrace_geom::Aabb;
 use isotrace_polygonize::{GridSpec, MeshOptions, Method, Octree, PolygonizeError};
 use numpy::ndarray::ArrayView2;
 use numpy::{PyArray2, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyImportError, PyOSError, PyValueError};
+use pyo3::exceptions::{PyImportError, PyOSError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::PyDict;
@@ -85,12 +86,12 @@ pub(crate) fn faces_of(obj: &Bound<'_, PyAny>, vertices: usize) -> PyResult<Vec<
     let np = obj.py().import("numpy")?;
     let a = np
         .call_method1("asarray", (obj, "int64"))
-        .map_err(|_| PyValueError::new_err("faces must be an (F, 3) array of vertex indices"))?;
+        .map_err(|_| error("faces must be an (F, 3) array of vertex indices"))?;
     let a: numpy::PyReadonlyArray2<'_, i64> =
-        a.extract().map_err(|_| PyValueError::new_err("faces must be an (F, 3) array of vertex indices"))?;
+        a.extract().map_err(|_| error("faces must be an (F, 3) array of vertex indices"))?;
     let shape = a.shape().to_vec();
     if shape[1] != 3 {
-        return Err(PyValueError::new_err(format!("faces must have shape (F, 3), got {shape:?}")));
+        return Err(error(format!("faces must have shape (F, 3), got {shape:?}")));
     }
     let view = a.as_array();
     let mut out = Vec::with_capacity(shape[0]);
@@ -98,9 +99,7 @@ pub(crate) fn faces_of(obj: &Bound<'_, PyAny>, vertices: usize) -> PyResult<Vec<
         let mut t = [0u32; 3];
         for (k, &v) in row.iter().enumerate() {
             if v < 0 || v as u64 >= vertices as u64 {
-                return Err(PyValueError::new_err(format!(
-                    "face {f} refers to vertex {v}, but there are {vertices} vertices"
-                )));
+                return Err(error(format!("face {f} refers to vertex {v}, but there are {vertices} vertices")));
             }
             t[k] = v as u32;
         }
@@ -129,7 +128,7 @@ impl Mesh {
                 let n: Vec<glam::Vec3> =
                     crate::arrays::points(n, "normals")?.points.iter().map(|p| p.as_vec3()).collect();
                 if n.len() != positions.len() {
-                    return Err(PyValueError::new_err(format!(
+                    return Err(error(format!(
                         "normals must have one row per vertex: {} rows for {} vertices",
                         n.len(),
                         positions.len()
@@ -168,7 +167,16 @@ impl Mesh {
         Ok(a.bind(slf.py()).clone())
     }
 
-    /// Writes the mesh; the format follows the extension (.ply, .obj, .stl). Atomic.
+    /// Reads a mesh file; the format follows the extension (.ply, .obj, .stl, .glb). STL gives one
+    /// vertex per triangle corner. Raises `isotrace.MeshReadError` (a ValueError) naming the
+    /// file when it cannot be read, has an unknown format, is malformed or is not a valid mesh.
+    #[staticmethod]
+    fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Self> {
+        let loaded = py.detach(|| isotrace_mesh::Mesh::load(&path));
+        loaded.map(Mesh::new).map_err(|e| mesh_read_error(e, &path))
+    }
+
+    /// Writes the mesh; the format follows the extension (.ply, .obj, .stl, .glb). Atomic.
     fn save(&self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<()> {
         py.detach(|| self.inner.save(&path)).map_err(|e| PyOSError::new_err(e.to_string()))
     }
@@ -208,7 +216,7 @@ impl Mesh {
     /// spheres, 1 for a torus). Raises ValueError for a mesh that is not watertight.
     fn genus(&self) -> PyResult<i64> {
         if !self.inner.is_watertight() {
-            return Err(PyValueError::new_err(
+            return Err(error(
                 "genus is defined for a closed surface; this mesh is not watertight (see is_watertight())",
             ));
         }
@@ -245,12 +253,10 @@ impl Mesh {
 
 fn parse_bounds(obj: &Bound<'_, PyAny>) -> PyResult<Aabb> {
     let (lo, hi): (Bound<'_, PyAny>, Bound<'_, PyAny>) =
-        obj.extract().map_err(|_| PyValueError::new_err("bounds must be a pair (lo, hi) of three numbers each"))?;
+        obj.extract().map_err(|_| error("bounds must be a pair (lo, hi) of three numbers each"))?;
     let (lo, hi) = (crate::arrays::vec3(&lo, "bounds lo")?, crate::arrays::vec3(&hi, "bounds hi")?);
     if !(lo.is_finite() && hi.is_finite() && lo.cmplt(hi).all()) {
-        return Err(PyValueError::new_err(format!(
-            "bounds must be finite with lo < hi on every axis, got lo = {lo}, hi = {hi}"
-        )));
+        return Err(error(format!("bounds must be finite with lo < hi on every axis, got lo = {lo}, hi = {hi}")));
     }
     Ok(Aabb::new(lo, hi))
 }
@@ -280,7 +286,7 @@ fn octree_mesh(field: &Field, grid: &GridSpec, options: &MeshOptions) -> Result<
 pub(crate) fn method_of(name: &str) -> PyResult<Method> {
     Method::from_name(name).ok_or_else(|| {
         let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
-        PyValueError::new_err(format!("unknown method {name:?}; expected one of: {}", names.join(", ")))
+        error(format!("unknown method {name:?}; expected one of: {}", names.join(", ")))
     })
 }
 
@@ -303,35 +309,33 @@ pub fn polygonize(
     let max_depth = isotrace_scene::MAX_RESOLUTION.ilog2();
     let resolution = match (resolution, depth) {
         (Some(_), Some(_)) => {
-            return Err(PyValueError::new_err("give resolution or depth, not both (depth D means resolution 2**D)"));
+            return Err(error("give resolution or depth, not both (depth D means resolution 2**D)"));
         }
         (None, Some(d)) if d > max_depth => {
-            return Err(PyValueError::new_err(format!("depth must be between 0 and {max_depth}, got {d}")));
+            return Err(error(format!("depth must be between 0 and {max_depth}, got {d}")));
         }
         (None, Some(d)) => Some(1u32 << d),
         (r, None) => r,
     };
     let scene = field.cast::<Scene>().ok().map(|s| s.get());
     let f = field_of(field)?;
-    f.validate().map_err(PyValueError::new_err)?;
+    f.validate().map_err(error)?;
     let resolution = resolution.or(scene.map(|s| s.inner.mesh.resolution)).unwrap_or(128);
     if !(1..=isotrace_scene::MAX_RESOLUTION).contains(&resolution) {
-        return Err(PyValueError::new_err(format!(
+        return Err(error(format!(
             "resolution must be between 1 and {}, got {resolution}",
             isotrace_scene::MAX_RESOLUTION
         )));
     }
     let region = match (bounds, scene) {
         (Some(b), _) => parse_bounds(b)?,
-        (None, Some(s)) => s.inner.bounds().map_err(|e| PyValueError::new_err(e.to_string()))?,
+        (None, Some(s)) => s.inner.bounds().map_err(crate::errors::scene_error)?,
         (None, None) => {
             let b = py.detach(|| {
                 f.prepare();
                 f.surface_bounds(6)
             });
-            let b = b.ok_or_else(|| {
-                PyValueError::new_err("the field's solid is empty or unbounded; pass bounds=(lo, hi)")
-            })?;
+            let b = b.ok_or_else(|| error("the field's solid is empty or unbounded; pass bounds=(lo, hi)"))?;
             // leave two cells of outside around the surface so the mesh closes
             b.expanded(2.0 * b.size().max_element() / resolution.max(1) as f64 + 1e-9)
         }
@@ -345,5 +349,5 @@ pub fn polygonize(
             _ => isotrace_polygonize::polygonize(&f, &grid, method, &options, None),
         }
     });
-    mesh.map(Mesh::new).map_err(|e| PyValueError::new_err(e.to_string()))
+    mesh.map(Mesh::new).map_err(polygonize_error)
 }

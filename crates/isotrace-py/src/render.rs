@@ -2,11 +2,10 @@
 //! into a float32 (H, W, 3) linear RGB array, row 0 at the top; `isotrace.raycast`: rays cast
 //! directly against a field's surface. Both on all cores without the GIL.
 
+use crate::errors::error;
 use isotrace_render::{Counters, Implicit, Integrator, MarchCost, Marching, RenderSettings, render_counted};
 use numpy::{PyArray1, PyArrayMethods};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
 use rayon::prelude::*;
 use std::sync::atomic::Ordering;
 
@@ -16,27 +15,68 @@ fn render_scene_of(scene: &Bound<'_, PyAny>) -> PyResult<isotrace_render::Scene>
     let setup = if let Ok(loaded) = scene.cast::<crate::scene::Scene>() {
         let loaded = loaded.borrow();
         loaded.inner.render.clone().ok_or_else(|| {
-            PyValueError::new_err(format!(
-                "the scene {:?} has no [render] section (a camera and objects)",
-                loaded.inner.name
-            ))
+            error(format!("the scene {:?} has no [render] section (a camera and objects)", loaded.inner.name))
         })?
     } else {
-        let name: String = scene
-            .extract()
-            .map_err(|_| PyValueError::new_err("scene must be a built-in name, a path or an isotrace.Scene"))?;
-        return isotrace_scene::load_render_scene(&name).map_err(|e| PyValueError::new_err(e.to_string()));
+        let name: String =
+            scene.extract().map_err(|_| error("scene must be a built-in name, a path or an isotrace.Scene"))?;
+        return isotrace_scene::load_render_scene(&name).map_err(crate::errors::scene_error);
     };
-    setup.scene().map_err(|e| PyValueError::new_err(e.to_string()))
+    setup.scene().map_err(|e| error(e.to_string()))
+}
+
+/// What `render_with_stats` returns: the image and what making it took.
+#[pyclass(frozen, module = "isotrace")]
+pub struct RenderResult {
+    /// float32 (H, W, 3) linear RGB, row 0 at the top (what `render` returns).
+    #[pyo3(get)]
+    image: Py<PyAny>,
+    /// The pixel samples traced (width · height · spp).
+    #[pyo3(get)]
+    samples: u64,
+    /// The rays traced: camera, bounce and shadow rays.
+    #[pyo3(get)]
+    rays: u64,
+    /// The wall-clock time of the render, in seconds (the GIL released).
+    #[pyo3(get)]
+    seconds: f64,
+}
+
+#[pymethods]
+impl RenderResult {
+    fn __repr__(&self) -> String {
+        format!("RenderResult(samples={}, rays={}, seconds={:.3})", self.samples, self.rays, self.seconds)
+    }
+}
+
+/// Renders with the settings of `render`, counting samples and rays when `counters` is given.
+#[allow(clippy::too_many_arguments)]
+fn render_image<'py>(
+    py: Python<'py>,
+    scene: &Bound<'py, PyAny>,
+    width: u32,
+    height: u32,
+    spp: u32,
+    max_depth: Option<u32>,
+    seed: u32,
+    integrator: &str,
+    counters: Option<&Counters>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let built = render_scene_of(scene)?;
+    let integrator = Integrator::from_name(integrator)
+        .ok_or_else(|| error(format!("no integrator {integrator:?}; there are: {}", Integrator::NAMES.join(", "))))?;
+    let settings = RenderSettings { width, height, spp, max_depth, seed, integrator };
+    let film = py.detach(|| render_counted(&built, &settings, counters)).map_err(|e| error(e.to_string()))?;
+    Ok(PyArray1::from_vec(py, film.image()).reshape([height as usize, width as usize, 3])?.into_any())
 }
 
 /// Renders `scene` (a built-in render scene's name such as "cornell", a scene file's path, or a
 /// loaded `isotrace.Scene`, either with a `[render]` section) at `width` × `height` with `spp`
-/// jittered samples a pixel and at most `max_depth` path segments (None: no limit).
-/// With `stats`, returns `(image, {"samples": ..., "rays": ..., "seconds": ...})`: the pixel
-/// samples and rays (camera, bounce and shadow rays) traced and the wall-clock time.
+/// jittered samples a pixel and at most `max_depth` path segments (None: no limit): a float32
+/// (H, W, 3) array. `render_with_stats` also says how many samples and rays it took.
 #[pyfunction]
-#[pyo3(signature = (scene, width = 256, height = 256, spp = 64, max_depth = Some(8), seed = 0, integrator = "path", stats = false))]
+#[pyo3(signature = (scene, width = 256, height = 256, spp = 64, max_depth = Some(8), seed = 0, integrator = "path"),
+       text_signature = "(scene, width=256, height=256, spp=64, max_depth=8, seed=0, integrator='path')")]
 #[allow(clippy::too_many_arguments)]
 pub fn render<'py>(
     py: Python<'py>,
@@ -47,28 +87,36 @@ pub fn render<'py>(
     max_depth: Option<u32>,
     seed: u32,
     integrator: &str,
-    stats: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let built = render_scene_of(scene)?;
-    let integrator = Integrator::from_name(integrator).ok_or_else(|| {
-        PyValueError::new_err(format!("no integrator {integrator:?}; there are: {}", Integrator::NAMES.join(", ")))
-    })?;
-    let settings = RenderSettings { width, height, spp, max_depth, seed, integrator };
+    render_image(py, scene, width, height, spp, max_depth, seed, integrator, None)
+}
+
+/// `render` with its counts: a `RenderResult` with the image, the pixel samples and rays
+/// (camera, bounce and shadow rays) traced, and the wall-clock seconds.
+#[pyfunction]
+#[pyo3(signature = (scene, width = 256, height = 256, spp = 64, max_depth = Some(8), seed = 0, integrator = "path"),
+       text_signature = "(scene, width=256, height=256, spp=64, max_depth=8, seed=0, integrator='path')")]
+#[allow(clippy::too_many_arguments)]
+pub fn render_with_stats<'py>(
+    py: Python<'py>,
+    scene: &Bound<'py, PyAny>,
+    width: u32,
+    height: u32,
+    spp: u32,
+    max_depth: Option<u32>,
+    seed: u32,
+    integrator: &str,
+) -> PyResult<RenderResult> {
     let counters = Counters::default();
     let start = std::time::Instant::now();
-    let film = py
-        .detach(|| render_counted(&built, &settings, Some(&counters)))
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let image = render_image(py, scene, width, height, spp, max_depth, seed, integrator, Some(&counters))?;
     let seconds = start.elapsed().as_secs_f64();
-    let image = PyArray1::from_vec(py, film.image()).reshape([height as usize, width as usize, 3])?.into_any();
-    if !stats {
-        return Ok(image);
-    }
-    let info = PyDict::new(py);
-    info.set_item("samples", counters.samples.load(Ordering::Relaxed))?;
-    info.set_item("rays", counters.rays.load(Ordering::Relaxed))?;
-    info.set_item("seconds", seconds)?;
-    Ok((image, info).into_pyobject(py)?.into_any())
+    Ok(RenderResult {
+        image: image.unbind(),
+        samples: counters.samples.load(Ordering::Relaxed),
+        rays: counters.rays.load(Ordering::Relaxed),
+        seconds,
+    })
 }
 
 /// The built-in render scenes as (name, description) pairs.
@@ -77,16 +125,101 @@ pub fn render_scenes() -> Vec<(&'static str, &'static str)> {
     isotrace_scene::RENDER_SCENES.to_vec()
 }
 
+/// What `raycast_with_stats` returns: the hits and what each ray cost.
+#[pyclass(frozen, module = "isotrace")]
+pub struct RaycastResult {
+    /// float64 (N,) ray parameters of the hits, inf where missed.
+    #[pyo3(get)]
+    t: Py<PyAny>,
+    /// float64 (N, 3) unit outward normals at the hits, 0 where missed.
+    #[pyo3(get)]
+    normals: Py<PyAny>,
+    /// int64 (N,) evaluations of the field each ray took (march steps, the probe, the refinement).
+    #[pyo3(get)]
+    evaluations: Py<PyAny>,
+    /// int64 (N,) march steps each ray took.
+    #[pyo3(get)]
+    steps: Py<PyAny>,
+}
+
+#[pymethods]
+impl RaycastResult {
+    fn __len__(&self, py: Python<'_>) -> PyResult<usize> {
+        self.t.bind(py).len()
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(format!("RaycastResult({} rays)", self.t.bind(py).len()?))
+    }
+}
+
+/// The rays' hits on the surface of `field`: `(t, normals, costs)`.
+type Cast = (Vec<f64>, Vec<f64>, Vec<MarchCost>);
+
+/// Casts the rays of `raycast`, on all cores without the GIL.
+fn cast(
+    py: Python<'_>,
+    field: &Bound<'_, PyAny>,
+    origins: &Bound<'_, PyAny>,
+    directions: &Bound<'_, PyAny>,
+    tmin: Option<&Bound<'_, PyAny>>,
+    tmax: Option<&Bound<'_, PyAny>>,
+    marching: &str,
+) -> PyResult<Cast> {
+    let marching = match marching {
+        "segment" => Marching::Segment,
+        "sphere" => Marching::Sphere,
+        other => {
+            return Err(error(format!("unknown marching {other:?}: use \"segment\" or \"sphere\"")));
+        }
+    };
+    let field = crate::fields::field_of(field)?;
+    let surface = py.detach(|| Implicit::new(field)).map_err(|e| error(e.to_string()))?.with_marching(marching);
+    let zero = 0.0f64.into_pyobject(py)?.into_any();
+    let inf = f64::INFINITY.into_pyobject(py)?.into_any();
+    crate::accel::with_rays(origins, directions, tmin.unwrap_or(&zero), tmax.unwrap_or(&inf), |rays| {
+        let n = rays.len;
+        let (mut t, mut normals, mut costs) =
+            (vec![f64::INFINITY; n], vec![0.0f64; 3 * n], vec![MarchCost::default(); n]);
+        py.detach(|| {
+            const CHUNK: usize = 64;
+            t.par_chunks_mut(CHUNK)
+                .zip(normals.par_chunks_mut(3 * CHUNK))
+                .zip(costs.par_chunks_mut(CHUNK))
+                .enumerate()
+                .for_each(|(c, ((t, normals), costs))| {
+                    for k in 0..t.len() {
+                        let (hit, cost) = surface.intersect(&rays.at(c * CHUNK + k));
+                        costs[k] = cost;
+                        if let Some(h) = hit {
+                            t[k] = h.t;
+                            normals[3 * k..3 * k + 3].copy_from_slice(&h.normal.to_array());
+                        }
+                    }
+                })
+        });
+        (t, normals, costs)
+    })
+}
+
+/// The `(t, normals)` arrays of a cast.
+fn hit_arrays<'py>(
+    py: Python<'py>,
+    t: Vec<f64>,
+    normals: Vec<f64>,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    let n = t.len();
+    Ok((PyArray1::from_vec(py, t).into_any(), PyArray1::from_vec(py, normals).reshape([n, 3])?.into_any()))
+}
+
 /// Casts every ray `origins[i] + t · directions[i]` (t in [tmin, tmax]) against the surface of a
 /// `Field` or `Blobby` directly (segment tracing: local directional Lipschitz bounds, empty space
 /// jumped, a probe and a bracketed refinement; see `isotrace_render::implicit`): returns `(t,
 /// normals)`, float64 (N,) distances (inf where missed) and (N, 3) unit outward normals (0 where
-/// missed); with `stats`, also a dict of (N,) int64 counts, "evaluations" of the field and march
-/// "steps" each ray took. `marching="sphere"` marches with one global Lipschitz constant instead
-/// (plain sphere tracing, the baseline).
+/// missed). `marching="sphere"` marches with one global Lipschitz constant instead (plain sphere
+/// tracing, the baseline). `raycast_with_stats` also gives each ray's cost.
 #[pyfunction]
-#[pyo3(signature = (field, origins, directions, tmin = None, tmax = None, stats = false, marching = "segment"))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (field, origins, directions, tmin = None, tmax = None, marching = "segment"))]
 pub fn raycast<'py>(
     py: Python<'py>,
     field: &Bound<'py, PyAny>,
@@ -94,54 +227,32 @@ pub fn raycast<'py>(
     directions: &Bound<'py, PyAny>,
     tmin: Option<&Bound<'py, PyAny>>,
     tmax: Option<&Bound<'py, PyAny>>,
-    stats: bool,
     marching: &str,
-) -> PyResult<Bound<'py, PyAny>> {
-    let marching = match marching {
-        "segment" => Marching::Segment,
-        "sphere" => Marching::Sphere,
-        other => {
-            return Err(PyValueError::new_err(format!("unknown marching {other:?}: use \"segment\" or \"sphere\"")));
-        }
-    };
-    let field = crate::fields::field_of(field)?;
-    let surface =
-        py.detach(|| Implicit::new(field)).map_err(|e| PyValueError::new_err(e.to_string()))?.with_marching(marching);
-    let zero = 0.0f64.into_pyobject(py)?.into_any();
-    let inf = f64::INFINITY.into_pyobject(py)?.into_any();
-    let (t, normals, costs) =
-        crate::accel::with_rays(origins, directions, tmin.unwrap_or(&zero), tmax.unwrap_or(&inf), |rays| {
-            let n = rays.len;
-            let (mut t, mut normals, mut costs) =
-                (vec![f64::INFINITY; n], vec![0.0f64; 3 * n], vec![MarchCost::default(); n]);
-            py.detach(|| {
-                const CHUNK: usize = 64;
-                t.par_chunks_mut(CHUNK)
-                    .zip(normals.par_chunks_mut(3 * CHUNK))
-                    .zip(costs.par_chunks_mut(CHUNK))
-                    .enumerate()
-                    .for_each(|(c, ((t, normals), costs))| {
-                        for k in 0..t.len() {
-                            let (hit, cost) = surface.intersect(&rays.at(c * CHUNK + k));
-                            costs[k] = cost;
-                            if let Some(h) = hit {
-                                t[k] = h.t;
-                                normals[3 * k..3 * k + 3].copy_from_slice(&h.normal.to_array());
-                            }
-                        }
-                    })
-            });
-            (t, normals, costs)
-        })?;
-    let n = t.len();
-    let t = PyArray1::from_vec(py, t).into_any();
-    let normals = PyArray1::from_vec(py, normals).reshape([n, 3])?.into_any();
-    if stats {
-        let info = PyDict::new(py);
-        info.set_item("evaluations", PyArray1::from_vec(py, costs.iter().map(|c| i64::from(c.evaluations)).collect()))?;
-        info.set_item("steps", PyArray1::from_vec(py, costs.iter().map(|c| i64::from(c.steps)).collect()))?;
-        Ok((t, normals, info).into_pyobject(py)?.into_any())
-    } else {
-        Ok((t, normals).into_pyobject(py)?.into_any())
-    }
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    let (t, normals, _) = cast(py, field, origins, directions, tmin, tmax, marching)?;
+    hit_arrays(py, t, normals)
+}
+
+/// `raycast` with each ray's cost: a `RaycastResult` with `t`, `normals`, and (N,) int64 counts
+/// of the field's `evaluations` and the march `steps`.
+#[pyfunction]
+#[pyo3(signature = (field, origins, directions, tmin = None, tmax = None, marching = "segment"))]
+pub fn raycast_with_stats<'py>(
+    py: Python<'py>,
+    field: &Bound<'py, PyAny>,
+    origins: &Bound<'py, PyAny>,
+    directions: &Bound<'py, PyAny>,
+    tmin: Option<&Bound<'py, PyAny>>,
+    tmax: Option<&Bound<'py, PyAny>>,
+    marching: &str,
+) -> PyResult<RaycastResult> {
+    let (t, normals, costs) = cast(py, field, origins, directions, tmin, tmax, marching)?;
+    let (t, normals) = hit_arrays(py, t, normals)?;
+    let count = |f: fn(&MarchCost) -> u32| PyArray1::from_vec(py, costs.iter().map(|c| i64::from(f(c))).collect());
+    Ok(RaycastResult {
+        t: t.unbind(),
+        normals: normals.unbind(),
+        evaluations: count(|c| c.evaluations).into_any().unbind(),
+        steps: count(|c| c.steps).into_any().unbind(),
+    })
 }

@@ -1,7 +1,7 @@
 //! Python access to scene files and the built-in scenes.
 
+use crate::errors::{error, scene_error};
 use crate::fields::Field;
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 /// A loaded scene: its field and its meshing defaults.
@@ -38,7 +38,7 @@ impl Scene {
 
     /// The box to mesh: the scene's own, or a tight box around the surface.
     fn bounds(&self) -> PyResult<crate::arrays::BoundsTuple> {
-        let b = self.inner.bounds().map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let b = self.inner.bounds().map_err(crate::errors::scene_error)?;
         Ok((b.min.into(), b.max.into()))
     }
 
@@ -47,18 +47,19 @@ impl Scene {
     }
 }
 
-/// Loads and validates a TOML scene file; errors raise ValueError with `file:line:column: message`.
+/// Loads and validates a TOML scene file; errors raise `isotrace.SceneError` (a ValueError) with
+/// `file`, `line` and `column`, its message `file:line:column: message`.
 #[pyfunction]
 pub fn load_scene(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Scene> {
     let loaded = py.detach(|| isotrace_scene::load(&path));
-    loaded.map(|inner| Scene { inner }).map_err(|e| PyValueError::new_err(e.to_string()))
+    loaded.map(|inner| Scene { inner }).map_err(scene_error)
 }
 
-/// Parses a scene from TOML text; `file` names it in error messages.
+/// Parses a scene from TOML text; `file` names it in error messages (`isotrace.SceneError`).
 #[pyfunction]
 #[pyo3(signature = (source, file = "<string>"))]
 pub fn parse_scene(source: &str, file: &str) -> PyResult<Scene> {
-    isotrace_scene::parse(source, file).map(|inner| Scene { inner }).map_err(|e| PyValueError::new_err(e.to_string()))
+    isotrace_scene::parse(source, file).map(|inner| Scene { inner }).map_err(scene_error)
 }
 
 /// A built-in scene by name (see `builtin_scenes()`).
@@ -66,7 +67,7 @@ pub fn parse_scene(source: &str, file: &str) -> PyResult<Scene> {
 pub fn builtin_scene(name: &str) -> PyResult<Scene> {
     isotrace_scene::builtin(name).map(|inner| Scene { inner }).ok_or_else(|| {
         let names: Vec<&str> = isotrace_scene::builtin_names().iter().map(|(n, _)| *n).collect();
-        PyValueError::new_err(format!("no built-in scene {name:?}; the built-in scenes are: {}", names.join(", ")))
+        error(format!("no built-in scene {name:?}; the built-in scenes are: {}", names.join(", ")))
     })
 }
 

@@ -1,23 +1,18 @@
-//! `marching_cubes`: a drop-in for scikit-image's `measure.marching_cubes` (its default method,
-//! "lewiner"), meshing a numpy volume in Rust on all cores without the GIL.
+//! `marching_cubes`: the compiled path of `isotrace.marching_cubes` (python/isotrace/_volume.py),
+//! the drop-in for scikit-image's `measure.marching_cubes`: its default method, "lewiner", meshing
+//! a numpy volume in Rust on all cores without the GIL. The Python layer runs "lorensen" itself.
 
+use crate::errors::{error, polygonize_error};
 use glam::Vec3;
-use isotrace_polygonize::{Facing, PolygonizeError, VolumeOptions, marching_cubes_volume_ext};
+use isotrace_polygonize::{Facing, VolumeOptions, marching_cubes_volume_ext};
 use numpy::ndarray::{Array1, Array2};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyMemoryError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 /// The four arrays scikit-image returns: verts, faces, normals, values.
 type Meshed<'py> = (Bound<'py, PyAny>, Bound<'py, PyArray2<i32>>, Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<f32>>);
-
-fn polygonize_error(e: PolygonizeError) -> PyErr {
-    match e {
-        PolygonizeError::OutOfMemory { .. } => PyMemoryError::new_err(e.to_string()),
-        _ => PyValueError::new_err(e.to_string()),
-    }
-}
 
 /// `numpy.ascontiguousarray(obj, dtype=dtype)`: no copy when it already is.
 fn contiguous<'py>(obj: &Bound<'py, PyAny>, dtype: &str) -> PyResult<Bound<'py, PyAny>> {
@@ -28,7 +23,7 @@ fn contiguous<'py>(obj: &Bound<'py, PyAny>, dtype: &str) -> PyResult<Bound<'py, 
 }
 
 fn spacing_of(obj: &Bound<'_, PyAny>) -> PyResult<[f32; 3]> {
-    let bad = || PyValueError::new_err("`spacing` must consist of three floats");
+    let bad = || error("`spacing` must consist of three floats");
     let v: Vec<f64> =
         obj.extract().or_else(|_| obj.call_method0("tolist").and_then(|l| l.extract())).map_err(|_| bad())?;
     let s: [f64; 3] = v.try_into().map_err(|_| bad())?;
@@ -36,9 +31,9 @@ fn spacing_of(obj: &Bound<'_, PyAny>) -> PyResult<[f32; 3]> {
 }
 
 fn step_of(obj: &Bound<'_, PyAny>) -> PyResult<usize> {
-    let step: f64 = obj.extract().map_err(|_| PyValueError::new_err("step_size must be an integer of at least one"))?;
+    let step: f64 = obj.extract().map_err(|_| error("step_size must be an integer of at least one"))?;
     if step.is_nan() || step < 1.0 {
-        return Err(PyValueError::new_err(format!("step_size must be at least one, got {step}")));
+        return Err(error(format!("step_size must be at least one, got {step}")));
     }
     // like int(step_size)
     Ok(step.min(usize::MAX as f64).floor() as usize)
@@ -74,20 +69,20 @@ pub fn marching_cubes<'py>(
     let np = py.import("numpy")?;
     let array = np.call_method1("asarray", (volume,))?;
     if array.getattr("ndim")?.extract::<usize>()? != 3 {
-        return Err(PyValueError::new_err(format!(
+        return Err(error(format!(
             "Input volume should be a 3D numpy array, got {} dimensions",
             array.getattr("ndim")?.extract::<usize>()?
         )));
     }
     let shape: Vec<usize> = array.getattr("shape")?.extract()?;
     if shape.iter().any(|&s| s < 2) {
-        return Err(PyValueError::new_err(format!("Input array must be at least 2x2x2, got shape {shape:?}")));
+        return Err(error(format!("Input array must be at least 2x2x2, got shape {shape:?}")));
     }
     let facing = match gradient_direction {
         "descent" => Facing::Increasing,
         "ascent" => Facing::Decreasing,
         other => {
-            return Err(PyValueError::new_err(format!(
+            return Err(error(format!(
                 "Incorrect input {other:?} in `gradient_direction`: expected \"descent\" or \"ascent\""
             )));
         }
@@ -95,14 +90,12 @@ pub fn marching_cubes<'py>(
     match method {
         "lewiner" => {}
         "lorensen" => {
-            return Err(PyValueError::new_err(
-                "method \"lorensen\" is not supported by isotrace.marching_cubes; use the default, \"lewiner\"",
+            return Err(error(
+                "the compiled marching_cubes meshes method \"lewiner\"; isotrace.marching_cubes runs \"lorensen\"",
             ));
         }
         other => {
-            return Err(PyValueError::new_err(format!(
-                "method should be either 'lewiner' or 'lorensen', got {other:?}"
-            )));
+            return Err(error(format!("method should be either 'lewiner' or 'lorensen', got {other:?}")));
         }
     }
     // Like scikit-image, mesh in index units and multiply by the spacing with numpy afterwards, so
@@ -117,7 +110,7 @@ pub fn marching_cubes<'py>(
     };
     let level = match level {
         Some(l) if !l.is_finite() => {
-            return Err(PyValueError::new_err(format!("level must be a finite number, got {l}")));
+            return Err(error(format!("level must be a finite number, got {l}")));
         }
         Some(l) => Some(l),
         None => None,
@@ -131,18 +124,16 @@ pub fn marching_cubes<'py>(
             let m = np.call_method1("asarray", (m,))?;
             let mshape: Vec<usize> = m.getattr("shape")?.extract()?;
             if mshape != shape {
-                return Err(PyValueError::new_err(format!(
-                    "volume and mask must have the same shape, got {shape:?} and {mshape:?}"
-                )));
+                return Err(error(format!("volume and mask must have the same shape, got {shape:?} and {mshape:?}")));
             }
             let m: PyReadonlyArray3<'_, bool> = contiguous(&m, "bool")?.extract()?;
             Some(m)
         }
     };
     let dims = [shape[0], shape[1], shape[2]];
-    let flat = values.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let flat = values.as_slice().map_err(|e| error(e.to_string()))?;
     let mask_flat = match &mask {
-        Some(m) => Some(m.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?),
+        Some(m) => Some(m.as_slice().map_err(|e| error(e.to_string()))?),
         None => None,
     };
     debug_assert_eq!(values.len(), flat.len());
@@ -159,7 +150,7 @@ pub fn marching_cubes<'py>(
         return Err(PyRuntimeError::new_err("No surface found at the given iso value."));
     }
     if out.mesh.positions.len() > i32::MAX as usize {
-        return Err(PyValueError::new_err("the mesh has more vertices than int32 faces can index"));
+        return Err(error("the mesh has more vertices than int32 faces can index"));
     }
     let mesh = out.mesh;
     // the buffers become numpy's as they are: Vec3 and [u32; 3] are three 4-byte numbers each
