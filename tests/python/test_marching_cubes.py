@@ -178,7 +178,11 @@ def test_metaball_volume(n):
     vol = metaball_volume(n)
     (v, f, _, _), (sv, sf, _, _), _ = compare(vol, 0.5)
     assert len(f) == len(sf)
-    assert isotrace.Mesh(v, f).genus() == isotrace.Mesh(v, f).genus()  # closed, so defined
+    # the same surface, so the same topology: pieces, Euler characteristic and genus
+    ours, theirs = isotrace.Mesh(v, f), isotrace.Mesh(sv, sf)
+    assert ours.components() == theirs.components() >= 1
+    assert ours.euler_characteristic() == theirs.euler_characteristic()
+    assert ours.genus() == theirs.genus()
 
 
 @pytest.mark.parametrize("seed,width", [(1, 0.04), (2, 0.06), (3, 0.08)])
@@ -344,8 +348,12 @@ def test_errors_like_scikit_image():
         isotrace.marching_cubes(vol, 2.0)
     with pytest.raises(RuntimeError, match="No surface"):
         isotrace.marching_cubes(vol, 1.0)
-    with pytest.raises(ValueError, match="lorensen"):
-        isotrace.marching_cubes(vol, 0.5, method="lorensen")
+    for method in ("lewiner", "lorensen"):
+        for kw, message in cases:
+            with pytest.raises(ValueError, match=message):
+                isotrace.marching_cubes(**kw, method=method)
+    with pytest.raises(ValueError, match="lewiner' or 'lorensen'"):
+        isotrace.marching_cubes(vol, 0.5, method="classic")
 
 
 def test_nan_is_refused_naming_the_first():
@@ -362,21 +370,124 @@ def test_nan_is_refused_naming_the_first():
 
 
 def test_releases_the_gil():
-    vol = metaball_volume(160)
-    ticks = []
-    stop = threading.Event()
+    """A second thread must make steady progress while one long call runs (with the GIL held it
+    could not run at all); the volume grows until the call lasts at least 0.2 s, so the check
+    never passes by being too quick to see."""
+    for n in (192, 256, 320, 400):
+        ax = np.linspace(0, 12 * np.pi, n, dtype=np.float32)
+        x, y, z = np.meshgrid(ax, ax, ax, indexing="ij", sparse=True)
+        # a gyroid: surface in every cell row, so the meshing dominates
+        vol = np.sin(x) * np.cos(y) + np.sin(y) * np.cos(z) + np.sin(z) * np.cos(x)
+        ticks = []
+        stop = threading.Event()
+        started = threading.Event()
 
-    def ticker():
-        while not stop.is_set():
-            ticks.append(time.perf_counter())
-            time.sleep(0.001)
+        def ticker():
+            while not stop.is_set():
+                ticks.append(time.perf_counter())
+                started.set()
+                time.sleep(0.001)
 
-    t = threading.Thread(target=ticker)
-    t.start()
-    start = time.perf_counter()
-    isotrace.marching_cubes(vol, 0.5)
-    elapsed = time.perf_counter() - start
-    stop.set()
-    t.join()
+        t = threading.Thread(target=ticker)
+        t.start()
+        started.wait()
+        start = time.perf_counter()
+        isotrace.marching_cubes(vol, 0.0)
+        elapsed = time.perf_counter() - start
+        stop.set()
+        t.join()
+        if elapsed >= 0.2:
+            break
+    assert elapsed >= 0.2, f"the call took only {elapsed:.3f} s: too quick to check"
     during = [x for x in ticks if start < x < start + elapsed]
-    assert elapsed < 0.05 or len(during) >= 3, (elapsed, len(during))
+    assert len(during) >= 20, (elapsed, len(during))
+
+
+# ---------------------------------------------------------------- method="lorensen"
+
+
+def lorensen_compare(volume, level, **kw):
+    """Ours against scikit-image's, both classic: the same vertices (one per crossed edge), the
+    same values and normals at them, triangles facing the same way."""
+    ours = isotrace.marching_cubes(volume, level, method="lorensen", **kw)
+    ref = measure.marching_cubes(volume, level, method="lorensen", **kw)
+    (v, f, n, val), (sv, sf, sn, sval) = ours, ref
+    assert v.dtype == sv.dtype and f.dtype == sf.dtype == np.int32
+    assert n.dtype == np.float32 and val.dtype == np.float32 and len(n) == len(val) == len(v)
+    spacing = np.asarray(kw.get("spacing", (1.0, 1.0, 1.0)), np.float64)
+    idx, _ = nearest(sv / spacing, v / spacing, 1e-4)
+    assert (idx >= 0).all(), f"{np.sum(idx < 0)} of {len(v)} vertices are not scikit-image's"
+    back, _ = nearest(v / spacing, sv / spacing, 1e-4)
+    assert (back >= 0).all()
+    np.testing.assert_allclose(val, sval[idx], rtol=1e-5, atol=1e-6 * max(1.0, np.abs(sval).max()))
+    assert np.sign(signed_volume(v, f)) == np.sign(signed_volume(sv, sf))
+    assert np.median(np.einsum("ij,ij->i", n, sn[idx])) > 0.999
+    return ours, ref
+
+
+def test_lorensen_has_scikit_image_vertices_values_normals_and_orientation():
+    for vol, level, kw in [
+        (metaball_volume(48), 0.5, {}),
+        (sphere_distance(), 15.0, {}),
+        (metaball_volume(48), 0.5, dict(spacing=(0.5, 1.25, 2.0))),
+        (metaball_volume(48), 0.5, dict(gradient_direction="ascent")),
+    ]:
+        (v, f, _, _), (sv, sf, _, _) = lorensen_compare(vol, level, **kw)
+        # smooth data: the classic cells agree with scikit-image's nearly everywhere
+        assert abs(len(f) - len(sf)) <= 1e-2 * len(sf), (len(f), len(sf))
+        assert isotrace.Mesh(v, f).is_watertight()
+
+
+def test_lorensen_on_noise_is_closed_and_differs_from_lewiner_only_in_triangles():
+    rng = np.random.default_rng(3)
+    vol = np.zeros((16, 16, 16))
+    vol[1:-1, 1:-1, 1:-1] = rng.random((14, 14, 14))
+    v, f, n, val = isotrace.marching_cubes(vol, 0.5, method="lorensen")
+    # one fixed rule for every ambiguous face: neighbours agree, so no holes (unlike the 1987 table)
+    assert isotrace.Mesh(v, f).is_watertight() and closed_and_oriented(f)
+    assert signed_volume(v, f) < 0  # descent: the faces point into the dense object
+    assert np.allclose(np.linalg.norm(n, axis=1), 1, atol=1e-5)
+    # its vertices are exactly the lattice-edge vertices of the default method
+    lv, lf, _, _ = isotrace.marching_cubes(vol, 0.5)
+    on_edge = (np.abs(lv - np.round(lv)) < 1e-6).sum(axis=1) >= 2
+    assert len(v) == on_edge.sum()
+    assert (nearest(lv[on_edge], v, 1e-6)[0] >= 0).all()
+    # and the triangles differ: the cells are ambiguous all over
+    assert len(f) != len(lf)
+
+
+def test_lorensen_options():
+    vol = metaball_volume(64)
+    full = isotrace.marching_cubes(vol, 0.5, method="lorensen")
+    # step_size: the same as meshing the sub-sampled volume with the spacing scaled
+    stepped = isotrace.marching_cubes(vol, 0.5, method="lorensen", step_size=2)
+    sub = isotrace.marching_cubes(vol[::2, ::2, ::2], 0.5, method="lorensen", spacing=(2.0, 2.0, 2.0))
+    np.testing.assert_allclose(stepped[0], sub[0], atol=1e-5)
+    np.testing.assert_array_equal(stepped[1], sub[1])
+    lorensen_compare(vol, 0.5, step_size=3)
+    # mask: fewer triangles, no vertex left unused
+    mask = np.zeros(vol.shape, bool)
+    mask[:, :40, 10:] = True
+    v, f, _, _ = isotrace.marching_cubes(vol, 0.5, method="lorensen", mask=mask)
+    assert 0 < len(f) < len(full[1]) and len(np.unique(f)) == len(v)
+    # level None is the middle of the range
+    mid = (vol.min() + vol.max()) / 2
+    for a, b in zip(isotrace.marching_cubes(vol, method="lorensen"), isotrace.marching_cubes(vol, mid, method="lorensen")):
+        np.testing.assert_array_equal(a, b)
+    # allow_degenerate=False on samples at the level: no zero-area triangle is left, still closed
+    rng = np.random.default_rng(0)
+    ints = np.zeros((14, 14, 14))
+    ints[1:-1, 1:-1, 1:-1] = rng.integers(0, 3, (12, 12, 12))
+    v, f, _, _ = isotrace.marching_cubes(ints, 1.0, method="lorensen", allow_degenerate=False)
+    p = v[f]
+    assert not (np.all(p[:, 0] == p[:, 1], 1) | np.all(p[:, 1] == p[:, 2], 1) | np.all(p[:, 0] == p[:, 2], 1)).any()
+    assert closed_and_oriented(f)
+    v2, f2, _, _ = isotrace.marching_cubes(ints, 1.0, method="lorensen", allow_degenerate=True)
+    assert len(f2) > len(f)
+    # errors as for the default method
+    nan = metaball_volume(16).astype(np.float64)
+    nan[3, 4, 5] = np.nan
+    with pytest.raises(isotrace.PolygonizeError, match=r"NaN at sample \[3, 4, 5\]"):
+        isotrace.marching_cubes(nan, 0.5, method="lorensen")
+    with pytest.raises(RuntimeError, match="No surface"):
+        isotrace.marching_cubes(np.zeros((4, 4, 4)), 0.0, method="lorensen")
