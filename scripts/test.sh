@@ -1,20 +1,23 @@
 #!/usr/bin/env bash
 # Checks and tests everything: the gates (rustfmt, clippy with warnings denied, rustdoc with warnings
 # denied, so broken intra-doc links fail), the Rust workspace (unit, property, integration and doc
-# tests), then the Python package, installed with `pip install .` into .venv, and its pytest suite.
-# Needs only Rust (cargo) and Python 3.9+; installs maturin, numpy, pytest, scikit-image (the reference
-# isotrace.marching_cubes is tested against) and trimesh (for Mesh.to_trimesh) into .venv itself.
+# tests), then the Python package as users get it: the abi3 wheel built once by
+# scripts/build-wheel.sh (checked with auditwheel), installed into a fresh virtual environment with
+# no cargo on PATH, and the pytest suite run against it (stubtest included).
+# Needs only Rust (cargo) and Python 3.9+; installs maturin and auditwheel into .venv, and numpy,
+# pytest, scikit-image (the reference isotrace.marching_cubes is tested against, and whose own
+# marching-cubes tests run against it), trimesh (for Mesh.to_trimesh) and mypy (stubtest) into the
+# fresh environment.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 PYTHON=${PYTHON:-python3}
-export PATH="$PWD/.venv/bin:$PATH"   # maturin, for pip install .
 if [ ! -x .venv/bin/python ]; then
   echo "== creating .venv"
   "$PYTHON" -m venv .venv
 fi
-echo "== installing the Python build and test tools into .venv"
-.venv/bin/python -m pip install --quiet --disable-pip-version-check "maturin>=1.7,<2" "numpy>=1.21" "pytest>=7" "scikit-image>=0.19" "trimesh>=4"
+# the Python test tools, installed into the fresh environment the wheel is tested in
+PY_TEST_TOOLS=("numpy>=1.21" "pytest>=7" "scikit-image>=0.19" "trimesh>=4" "mypy>=1.10")
 
 echo "== gates: cargo fmt --check"
 cargo fmt --all --check
@@ -29,9 +32,22 @@ echo "== Rust: cargo test (workspace)"
 export PROPTEST_RNG_SEED=${PROPTEST_RNG_SEED:-1524}
 cargo test --workspace --exclude isotrace-py
 
-echo "== Python: pip install . (maturin, release build)"
-.venv/bin/python -m pip install --quiet --disable-pip-version-check --no-build-isolation --force-reinstall --no-deps .
+echo "== Python: the wheel (scripts/build-wheel.sh: maturin, release, auditwheel)"
+wheel=$(bash scripts/build-wheel.sh | tail -n 1)
 
-echo "== Python: pytest"
+echo "== Python: a fresh virtual environment with $wheel, no cargo on PATH"
+# PATH without cargo (nor .venv, which holds maturin): nothing can build from source there
+no_cargo_path=$(printf '%s' "$PATH" | tr ':' '\n' | grep -v -e '/\.cargo/' -e "^$PWD/\.venv/bin\$" | paste -sd: -)
+fresh="$PWD/target/wheel-venv"
+rm -rf "$fresh"
+env PATH="$no_cargo_path" "$PYTHON" -m venv "$fresh"
+run_fresh() { env PATH="$fresh/bin:$no_cargo_path" VIRTUAL_ENV="$fresh" "$@"; }
+if run_fresh sh -c 'command -v cargo' >/dev/null; then
+  echo "error: cargo is still on PATH for the wheel test: $(run_fresh sh -c 'command -v cargo')" >&2
+  exit 1
+fi
+run_fresh "$fresh/bin/python" -m pip install --quiet --disable-pip-version-check --only-binary :all: "$wheel" "${PY_TEST_TOOLS[@]}"
+
+echo "== Python: pytest (against the installed wheel)"
 # Run from the tests folder so `import isotrace` finds the installed package, not ./python.
-(cd tests/python && ../../.venv/bin/python -m pytest -q -p no:cacheprovider .)
+(cd tests/python && run_fresh "$fresh/bin/python" -m pytest -q -p no:cacheprovider .)
