@@ -58,7 +58,7 @@ class Blobby:
     def threshold(self) -> float:
         """The threshold: the surface is F = threshold."""
     @property
-    def kernel(self) -> str:
+    def kernel(self) -> KernelName:
         """The default kernel's name."""
     def bounds(self) -> Optional[Bounds]:
         """The box outside which F = 0, or None with no primitive."""
@@ -406,7 +406,7 @@ class Accel:
         (uniform grid); `quality` ("fast": no spatial splits, "medium" or "high") is the BVH's build preset. Raises
         isotrace.Error for an unknown structure, bad shapes, indices out of range or non-finite vertices."""
     @property
-    def structure(self) -> str:
+    def structure(self) -> StructureName:
         """The structure's name."""
     @property
     def nbytes(self) -> int:

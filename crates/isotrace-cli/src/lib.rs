@@ -89,3 +89,19 @@ where
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::run;
+
+    #[test]
+    fn run_returns_the_status_instead_of_exiting() {
+        // help and version print and succeed; a command line clap refuses is status 2; a command
+        // that fails is status 1; and the test process is still here to see all three
+        assert_eq!(run(["isotrace", "--version"]), 0);
+        assert_eq!(run(["isotrace", "--help"]), 0);
+        assert_eq!(run(["isotrace", "no-such-command"]), 2);
+        assert_eq!(run(["isotrace", "check", "no-such-scene-or-file"]), 1);
+        assert_eq!(run(["isotrace", "scenes"]), 0);
+    }
+}

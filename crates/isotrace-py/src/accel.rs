@@ -263,7 +263,8 @@ impl Accel {
         })
     }
 
-    /// Whether each ray hits anything with t in [tmin, tmax] (shadow rays): a bool array.
+    /// Whether each ray hits anything with t in [tmin, tmax] (shadow rays): a bool array. The range
+    /// is given as for `intersect`: tmin, then tmax (defaults 0 and inf; numbers or one per ray).
     #[pyo3(signature = (origins, directions, tmin = None, tmax = None))]
     fn occluded<'py>(
         &self,
