@@ -51,6 +51,7 @@
 //! ```
 
 mod any;
+mod batch;
 pub mod bih;
 pub mod bsp;
 pub mod bvh;
@@ -64,6 +65,8 @@ mod structure;
 
 #[doc(inline)]
 pub use any::{AnyStructure, StructureKind, UnknownStructure};
+#[doc(inline)]
+pub use batch::{ColumnLengths, HitColumns};
 #[doc(inline)]
 pub use error::{BuildError, Invariant, ValidationError};
 #[doc(inline)]
