@@ -42,8 +42,11 @@ def test_integrators_and_depths():
     assert np.isfinite(unlimited).all()
 
 
-@pytest.mark.skipif(not os.path.exists(REFERENCE), reason="the shared Mitsuba reference is absent")
 def test_cornell_is_close_to_mitsubas_reference():
+    if not os.path.exists(REFERENCE):
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"{REFERENCE} is absent, and CI=true: the shared test data must sit beside the checkout")
+        pytest.skip("the shared Mitsuba reference is absent (the shared test data sits beside the checkout)")
     ref = np.load(REFERENCE)
     img = isotrace.render("cornell", 256, 256, spp=16)
     rmse = float(np.sqrt(np.mean((img - ref) ** 2)))
