@@ -6,7 +6,6 @@ use crate::errors::error;
 use isotrace_render::{Counters, Implicit, Integrator, MarchCost, Marching, RenderSettings, render_counted};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
-use rayon::prelude::*;
 use std::sync::atomic::Ordering;
 
 /// The renderable scene of `scene`: a built-in render scene's name, a path to a scene file with a
@@ -178,27 +177,8 @@ fn cast(
     let zero = 0.0f64.into_pyobject(py)?.into_any();
     let inf = f64::INFINITY.into_pyobject(py)?.into_any();
     crate::accel::with_rays(origins, directions, tmin.unwrap_or(&zero), tmax.unwrap_or(&inf), |rays| {
-        let n = rays.len;
-        let (mut t, mut normals, mut costs) =
-            (vec![f64::INFINITY; n], vec![0.0f64; 3 * n], vec![MarchCost::default(); n]);
-        py.detach(|| {
-            const CHUNK: usize = 64;
-            t.par_chunks_mut(CHUNK)
-                .zip(normals.par_chunks_mut(3 * CHUNK))
-                .zip(costs.par_chunks_mut(CHUNK))
-                .enumerate()
-                .for_each(|(c, ((t, normals), costs))| {
-                    for k in 0..t.len() {
-                        let (hit, cost) = surface.intersect(&rays.at(c * CHUNK + k));
-                        costs[k] = cost;
-                        if let Some(h) = hit {
-                            t[k] = h.t;
-                            normals[3 * k..3 * k + 3].copy_from_slice(&h.normal.to_array());
-                        }
-                    }
-                })
-        });
-        (t, normals, costs)
+        let hits = py.detach(|| surface.intersect_many(rays.len, |i| rays.at(i)));
+        (hits.t, hits.normals.into_iter().flatten().collect(), hits.costs)
     })
 }
 

@@ -65,6 +65,17 @@ pub struct MarchCost {
     pub steps: u32,
 }
 
+/// The hits of a batch of rays ([`Implicit::intersect_many`]), one entry per ray in each column.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ImplicitHits {
+    /// The hit distances, `f64::INFINITY` where the ray misses.
+    pub t: Vec<f64>,
+    /// The unit outward normals at the hits, `[0, 0, 0]` where the ray misses.
+    pub normals: Vec<[f64; 3]>,
+    /// What each ray's march cost.
+    pub costs: Vec<MarchCost>,
+}
+
 /// A hit on an implicit surface.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImplicitHit {
@@ -140,6 +151,35 @@ impl Implicit {
     /// A box holding the solid.
     pub fn bounds(&self) -> Aabb {
         self.bounds
+    }
+
+    /// [`Implicit::intersect`] for the rays `ray_at(0) .. ray_at(count - 1)`, on all cores (in chunks
+    /// of 64 rays, each ray made when it is cast): per ray its hit distance (`f64::INFINITY` where it
+    /// misses), its unit normal (`[0, 0, 0]` where it misses) and its cost.
+    pub fn intersect_many(&self, count: usize, ray_at: impl Fn(usize) -> Ray + Sync) -> ImplicitHits {
+        use rayon::prelude::*;
+        const CHUNK: usize = 64;
+        let mut hits = ImplicitHits {
+            t: vec![f64::INFINITY; count],
+            normals: vec![[0.0; 3]; count],
+            costs: vec![MarchCost::default(); count],
+        };
+        hits.t
+            .par_chunks_mut(CHUNK)
+            .zip(hits.normals.par_chunks_mut(CHUNK))
+            .zip(hits.costs.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(chunk, ((t, normals), costs))| {
+                for k in 0..t.len() {
+                    let (hit, cost) = self.intersect(&ray_at(chunk * CHUNK + k));
+                    costs[k] = cost;
+                    if let Some(h) = hit {
+                        t[k] = h.t;
+                        normals[k] = h.normal.to_array();
+                    }
+                }
+            });
+        hits
     }
 
     /// The nearest zero crossing of φ along `ray` with `t` in `(tmin, tmax]`, and what finding it

@@ -59,7 +59,7 @@ pub use camera::{Camera, FilmCamera, FovAxis};
 #[doc(inline)]
 pub use error::RenderError;
 #[doc(inline)]
-pub use implicit::{Implicit, ImplicitHit, MAX_STEPS, MarchCost, Marching};
+pub use implicit::{Implicit, ImplicitHit, ImplicitHits, MAX_STEPS, MarchCost, Marching};
 #[doc(inline)]
 pub use integrator::Integrator;
 #[doc(inline)]

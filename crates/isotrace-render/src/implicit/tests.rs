@@ -235,3 +235,31 @@ fn an_unbounded_or_empty_solid_is_refused() {
         Field::shape(Shape::Sphere { radius: 1.0 }).difference(Field::shape(Shape::Sphere { radius: 2.0 }), 0.0);
     assert!(Implicit::new(everything).is_err());
 }
+
+#[test]
+fn a_batch_gives_each_ray_what_it_gets_alone() {
+    let mut rng = SplitMix(41);
+    let surface = Implicit::new(random_blobs(&mut rng, 12)).unwrap();
+    let rays: Vec<Ray> = (0..1000)
+        .map(|_| {
+            let origin = rng.point_f32(-3.0, 3.0);
+            let toward = rng.point_f32(-0.5, 0.5);
+            Ray::new(origin, toward - origin)
+        })
+        .collect();
+    let hits = surface.intersect_many(rays.len(), |i| rays[i]);
+    assert_eq!((hits.t.len(), hits.normals.len(), hits.costs.len()), (1000, 1000, 1000));
+    let mut hit = 0;
+    for (i, ray) in rays.iter().enumerate() {
+        let (alone, cost) = surface.intersect(ray);
+        assert_eq!(hits.costs[i], cost, "ray {i}");
+        match alone {
+            Some(h) => {
+                hit += 1;
+                assert_eq!((hits.t[i], hits.normals[i]), (h.t, h.normal.to_array()), "ray {i}");
+            }
+            None => assert_eq!((hits.t[i], hits.normals[i]), (f64::INFINITY, [0.0; 3]), "ray {i}"),
+        }
+    }
+    assert!(hit > 100 && hit < 1000, "{hit} of 1000 rays hit: the scene should be neither missed nor filled");
+}
