@@ -128,6 +128,26 @@ pub(crate) fn bookkeeping_bytes(n: [usize; 3]) -> u64 {
     rows.saturating_mul(2 * 24 + 3 * 8)
 }
 
+/// Refuses a mesh of `vertices` (with normals when `normals`) and `triangles` when, on top of the
+/// `held` bytes already in use, it would need more than `max_bytes`.
+pub(crate) fn check_mesh_bytes(
+    cells: [usize; 3],
+    held: u64,
+    vertices: u64,
+    triangles: u64,
+    normals: bool,
+    max_bytes: u64,
+) -> Result<(), PolygonizeError> {
+    let vertex_bytes = if normals { VERTEX_BYTES } else { VERTEX_BYTES / 2 };
+    let needed = held
+        .saturating_add(vertices.saturating_mul(vertex_bytes))
+        .saturating_add(triangles.saturating_mul(TRIANGLE_BYTES));
+    if needed > max_bytes {
+        return Err(PolygonizeError::TooLarge { cells, bytes: needed, limit: max_bytes });
+    }
+    Ok(())
+}
+
 /// A guess of the mesh of a surface about as large as the grid's box: 2 vertices (and 4
 /// triangles) per cell of each axis-aligned cross-section.
 pub(crate) fn mesh_allowance(cells: [usize; 3]) -> u64 {

@@ -44,8 +44,8 @@
 //! # Ok::<(), isotrace_polygonize::PolygonizeError>(())
 //! ```
 
-use crate::buffers::{split_lengths, try_zeroed};
-use crate::grid::{SAMPLE_BYTES, TRIANGLE_BYTES, VERTEX_BYTES, mesh_allowance};
+use crate::buffers::{prefix_sums, split_lengths, split_vertex_slabs, try_zeroed};
+use crate::grid::{SAMPLE_BYTES, check_mesh_bytes, mesh_allowance};
 use crate::marching_cubes::{Row, sample_field};
 use crate::normals::fix_normals;
 use crate::progress::{Progress, Reporter};
@@ -403,14 +403,8 @@ pub(crate) fn extract(
     });
 
     // prefix sums
-    let mut vertex_base: Vec<u64> = try_zeroed(counts.len() + 1, "row offsets")?;
-    for (r, c) in counts.iter().enumerate() {
-        vertex_base[r + 1] = vertex_base[r] + c.iter().map(|&v| v as u64).sum::<u64>();
-    }
-    let mut triangle_base: Vec<u64> = try_zeroed(cell_rows.len() + 1, "row offsets")?;
-    for (r, &c) in cell_rows.iter().enumerate() {
-        triangle_base[r + 1] = triangle_base[r] + c;
-    }
+    let vertex_base = prefix_sums(counts.iter().map(|c| c.iter().map(|&v| v as u64).sum::<u64>()), counts.len())?;
+    let triangle_base = prefix_sums(cell_rows.iter().copied(), cell_rows.len())?;
     drop(cell_rows);
     let vertices = vertex_base[counts.len()];
     let triangles = triangle_base[ny * nz];
@@ -418,30 +412,16 @@ pub(crate) fn extract(
         return Err(PolygonizeError::TooManyVertices { vertices });
     }
     let normals_wanted = lattice.gradient.is_some();
-    let vertex_bytes = if normals_wanted { VERTEX_BYTES } else { VERTEX_BYTES / 2 };
-    let needed = lattice
-        .held_bytes
-        .saturating_add(bookkeeping_bytes(lattice.n))
-        .saturating_add(vertices.saturating_mul(vertex_bytes))
-        .saturating_add(triangles.saturating_mul(TRIANGLE_BYTES));
-    if needed > lattice.max_bytes {
-        return Err(PolygonizeError::TooLarge { cells: [nx, ny, nz], bytes: needed, limit: lattice.max_bytes });
-    }
+    let held = lattice.held_bytes.saturating_add(bookkeeping_bytes(lattice.n));
+    check_mesh_bytes([nx, ny, nz], held, vertices, triangles, normals_wanted, lattice.max_bytes)?;
 
     // vertices, by z-slabs of point rows: per row, slot by slot, in order of x
     let mut positions: Vec<Vec3> = try_zeroed(vertices as usize, "vertex positions")?;
     let mut normals: Vec<Vec3> =
         if normals_wanted { try_zeroed(vertices as usize, "vertex normals")? } else { Vec::new() };
     let slab_vertices = (0..nz1).map(|k| (vertex_base[(k + 1) * ny1] - vertex_base[k * ny1]) as usize);
-    let pos_slabs = split_lengths(&mut positions, slab_vertices.clone());
-    let nrm_slabs: Vec<&mut [Vec3]> = if normals_wanted {
-        split_lengths(&mut normals, slab_vertices)
-    } else {
-        (0..nz1).map(|_| &mut [][..]).collect()
-    };
-    let fallback: Vec<u32> = pos_slabs
+    let fallback: Vec<u32> = split_vertex_slabs(&mut positions, &mut normals, normals_wanted, slab_vertices)
         .into_par_iter()
-        .zip(nrm_slabs)
         .enumerate()
         .map(|(k, (pos, nrm))| {
             let first = vertex_base[k * ny1];

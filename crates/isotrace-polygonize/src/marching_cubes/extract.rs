@@ -2,10 +2,10 @@
 //! [parent module](super).
 
 use crate::PolygonizeError;
-use crate::buffers::{split_lengths, try_zeroed};
+use crate::buffers::{prefix_sums, split_lengths, split_vertex_slabs, try_zeroed};
 use crate::cell::{cell_case, place_interior};
 use crate::edge_ids::EdgeIds;
-use crate::grid::{TRIANGLE_BYTES, VERTEX_BYTES, bookkeeping_bytes};
+use crate::grid::{bookkeeping_bytes, check_mesh_bytes};
 use crate::normals::fix_normals;
 use crate::progress::Reporter;
 use glam::Vec3;
@@ -108,65 +108,172 @@ fn cell_span(r: [&Row; 4], nx: usize) -> (usize, usize) {
     (a, b.max(a))
 }
 
+/// The lattice as the passes read it: the source's values, the inside test (φ ≤ 0) and the strides.
+struct Lattice<'a, S> {
+    src: &'a S,
+    /// Points per axis, and points per z-slice.
+    n: [usize; 3],
+    slice: usize,
+}
+
+impl<S: Source> Lattice<'_, S> {
+    #[inline(always)]
+    fn inside(&self, idx: usize) -> bool {
+        self.src.phi(idx) <= 0.0
+    }
+
+    /// φ at the eight corners of the cell whose lowest corner is `base + i`, in corner order.
+    #[inline]
+    fn corner_values(&self, base: usize, i: usize) -> [f32; 8] {
+        let (nx1, slice) = (self.n[0], self.slice);
+        std::array::from_fn(|c| self.src.phi(base + i + (c & 1) + nx1 * ((c >> 1) & 1) + slice * (c >> 2)))
+    }
+
+    /// The inside bits of the four corners at x = i of the cell row whose first point is `base`,
+    /// at the corner-index positions 0, 2, 4, 6.
+    #[inline(always)]
+    fn column(&self, base: usize, i: usize) -> usize {
+        let (nx1, slice) = (self.n[0], self.slice);
+        (self.inside(base + i) as usize)
+            | (self.inside(base + nx1 + i) as usize) << 2
+            | (self.inside(base + slice + i) as usize) << 4
+            | (self.inside(base + slice + nx1 + i) as usize) << 6
+    }
+
+    /// The four point rows around cell row (j, k): (j, k), (j + 1, k), (j, k + 1), (j + 1, k + 1).
+    #[inline(always)]
+    fn around(&self, j: usize, k: usize) -> [usize; 4] {
+        let ny1 = self.n[1];
+        let r0 = j + ny1 * k;
+        [r0, r0 + 1, r0 + ny1, r0 + ny1 + 1]
+    }
+
+    /// The crossed edges from the points `a..b` of the row starting at flat index `base` to the
+    /// points `step` further on (a y- or z-edge), in order of x.
+    #[inline(always)]
+    fn crossed_between(&self, base: usize, step: usize, (a, b): (usize, usize)) -> impl Iterator<Item = usize> + '_ {
+        (a..b).filter(move |&i| self.inside(base + i) != self.inside(base + step + i))
+    }
+}
+
+/// The first vertex of each point row, each cell row's first triangle and first interior vertex
+/// (pass 3), with a total at the end of each.
+struct Offsets {
+    vertex: Vec<u64>,
+    triangle: Vec<u64>,
+    interior: Vec<u64>,
+}
+
+impl Offsets {
+    /// The prefix sums of the rows' edge counts and the cell rows' (triangles, interior vertices).
+    fn new(rows: &[Row], cell_rows: &[(u64, u64)]) -> Result<Self, PolygonizeError> {
+        let vertex = prefix_sums(rows.iter().map(|c| c.counts.iter().map(|&v| v as u64).sum::<u64>()), rows.len())?;
+        let triangle = prefix_sums(cell_rows.iter().map(|c| c.0), cell_rows.len())?;
+        let interior = prefix_sums(cell_rows.iter().map(|c| c.1), cell_rows.len())?;
+        Ok(Self { vertex, triangle, interior })
+    }
+
+    /// Every edge vertex; the interior vertices of ambiguous cells are numbered after them.
+    fn edge_vertices(&self) -> u64 {
+        *self.vertex.last().expect("a total")
+    }
+
+    fn interior_vertices(&self) -> u64 {
+        *self.interior.last().expect("a total")
+    }
+
+    fn triangles(&self) -> u64 {
+        *self.triangle.last().expect("a total")
+    }
+
+    /// The lengths of the parts of `sums` that the z-slabs of `rows` rows each cover, `slabs` of them.
+    fn slab_lengths(sums: &[u64], rows: usize, slabs: usize) -> impl Iterator<Item = usize> + Clone + '_ {
+        (0..slabs).map(move |k| (sums[(k + 1) * rows] - sums[k * rows]) as usize)
+    }
+}
+
 /// The marching cubes core over any [`Source`]; `rows` holds every point row's x-edge scan
 /// ([`Row::scan`]), in order (j fastest, then k).
 pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -> Result<Mesh, PolygonizeError> {
-    let [nx1, ny1, nz1] = x.n;
-    let (nx, ny, nz) = (nx1 - 1, ny1 - 1, nz1 - 1);
-    let slice = nx1 * ny1;
-    let inside = |idx: usize| src.phi(idx) <= 0.0;
-    // φ at the eight corners of the cell whose lowest corner is `base + i`, in corner order
-    let corner_values = |base: usize, i: usize| {
-        std::array::from_fn(|c| src.phi(base + i + (c & 1) + nx1 * ((c >> 1) & 1) + slice * (c >> 2)))
-    };
-    debug_assert_eq!(rows.len(), ny1 * nz1);
-
-    // 2. counting the y- and z-edges, within the trimmed spans
-    {
-        let scanned = rows.clone();
-        rows.par_chunks_mut(ny1).enumerate().for_each(|(k, slab)| {
-            for (j, row) in slab.iter_mut().enumerate() {
-                let r = j + ny1 * k;
-                let base = nx1 * r;
-                if j < ny {
-                    let (a, b) = pair_span(&scanned[r], &scanned[r + 1], nx1);
-                    row.counts[1] = (a..b).filter(|&i| inside(base + i) != inside(base + nx1 + i)).count() as u32;
-                }
-                if k < nz {
-                    let (a, b) = pair_span(&scanned[r], &scanned[r + ny1], nx1);
-                    row.counts[2] = (a..b).filter(|&i| inside(base + i) != inside(base + slice + i)).count() as u32;
-                }
-            }
-        });
+    let lattice = Lattice { src, n: x.n, slice: x.n[0] * x.n[1] };
+    debug_assert_eq!(rows.len(), x.n[1] * x.n[2]);
+    // 2. counting
+    count_pair_edges(&lattice, &mut rows);
+    let cell_rows = count_cells(&lattice, &rows)?;
+    // 3. prefix sums
+    let offsets = Offsets::new(&rows, &cell_rows)?;
+    drop(cell_rows);
+    let vertices = offsets.edge_vertices() + offsets.interior_vertices();
+    let triangles = offsets.triangles();
+    if vertices > u32::MAX as u64 {
+        return Err(PolygonizeError::TooManyVertices { vertices });
     }
-    let column = |base: usize, i: usize| -> usize {
-        // the inside bits of the four corners at x = i of the cell row whose first point is `base`,
-        // at the corner-index positions 0, 2, 4, 6
-        (inside(base + i) as usize)
-            | (inside(base + nx1 + i) as usize) << 2
-            | (inside(base + slice + i) as usize) << 4
-            | (inside(base + slice + nx1 + i) as usize) << 6
-    };
-    let around = |j: usize, k: usize| {
-        let r0 = j + ny1 * k;
-        [r0, r0 + 1, r0 + ny1, r0 + ny1 + 1]
-    };
-    // per cell row: triangles, interior vertices
+    let cells = x.n.map(|n| n - 1);
+    let bookkeeping = x.held_bytes.saturating_add(bookkeeping_bytes(x.n));
+    check_mesh_bytes(cells, bookkeeping, vertices, triangles, x.normals, x.max_bytes)?;
+
+    let mut positions: Vec<Vec3> = try_zeroed(vertices as usize, "vertex positions")?;
+    let mut normals: Vec<Vec3> = if x.normals { try_zeroed(vertices as usize, "vertex normals")? } else { Vec::new() };
+    let ev = offsets.edge_vertices() as usize;
+    let (edge_positions, interior_positions) = positions.split_at_mut(ev);
+    let (edge_normals, interior_normals) = normals.split_at_mut(if x.normals { ev } else { 0 });
+    // 4. vertices
+    let mut fallback = emit_edge_vertices(&lattice, &rows, &offsets, x, edge_positions, edge_normals);
+    // 5. triangles, and the interior vertices of ambiguous cells
+    let (edge_positions, edge_normals) = (&*edge_positions, &*edge_normals);
+    let mut tris: Vec<[u32; 3]> = try_zeroed(triangles as usize, "triangles")?;
+    let interior = Interior { positions: interior_positions, normals: interior_normals, edge_positions, edge_normals };
+    fallback.extend(emit_triangles(&lattice, &rows, &offsets, x, &mut tris, interior));
+
+    let mut mesh = Mesh { positions, triangles: tris, normals };
+    if !fallback.is_empty() {
+        fix_normals(&mut mesh, &fallback);
+    }
+    x.progress.finish();
+    Ok(mesh)
+}
+
+/// Pass 2a: the crossed y- and z-edges of every point row, within the spans that the rows' x-edge
+/// scans leave possible.
+fn count_pair_edges<S: Source>(lattice: &Lattice<'_, S>, rows: &mut [Row]) {
+    let [nx1, ny1, nz1] = lattice.n;
+    let (ny, nz) = (ny1 - 1, nz1 - 1);
+    let scanned = rows.to_vec();
+    rows.par_chunks_mut(ny1).enumerate().for_each(|(k, slab)| {
+        for (j, row) in slab.iter_mut().enumerate() {
+            let r = j + ny1 * k;
+            let base = nx1 * r;
+            if j < ny {
+                let span = pair_span(&scanned[r], &scanned[r + 1], nx1);
+                row.counts[1] = lattice.crossed_between(base, nx1, span).count() as u32;
+            }
+            if k < nz {
+                let span = pair_span(&scanned[r], &scanned[r + ny1], nx1);
+                row.counts[2] = lattice.crossed_between(base, lattice.slice, span).count() as u32;
+            }
+        }
+    });
+}
+
+/// Pass 2b: the triangles and interior vertices of every cell row's cells.
+fn count_cells<S: Source>(lattice: &Lattice<'_, S>, rows: &[Row]) -> Result<Vec<(u64, u64)>, PolygonizeError> {
+    let [nx1, ny1, nz1] = lattice.n;
+    let (nx, ny, nz) = (nx1 - 1, ny1 - 1, nz1 - 1);
     let mut cell_rows: Vec<(u64, u64)> = try_zeroed(ny * nz, "row counts")?;
     cell_rows.par_chunks_mut(ny).enumerate().for_each(|(k, slab)| {
         for (j, out) in slab.iter_mut().enumerate() {
-            let r = around(j, k);
+            let r = lattice.around(j, k);
             let (a, b) = cell_span(r.map(|r| &rows[r]), nx);
             if a >= b {
                 continue;
             }
             let base = nx1 * r[0];
-            let mut left = column(base, a);
+            let mut left = lattice.column(base, a);
             let (mut count, mut interior) = (0u64, 0u64);
             for i in a..b {
-                let right = column(base, i + 1);
-                if src.cell_enabled([i, j, k]) {
-                    let case = cell_case(left | (right << 1), || corner_values(base, i));
+                let right = lattice.column(base, i + 1);
+                if lattice.src.cell_enabled([i, j, k]) {
+                    let case = cell_case(left | (right << 1), || lattice.corner_values(base, i));
                     count += case.triangles.len() as u64;
                     interior += case.interior.len() as u64;
                 }
@@ -175,56 +282,28 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
             *out = (count, interior);
         }
     });
+    Ok(cell_rows)
+}
 
-    // 3. prefix sums
-    let mut vertex_base: Vec<u64> = try_zeroed(rows.len() + 1, "row offsets")?;
-    for (r, c) in rows.iter().enumerate() {
-        vertex_base[r + 1] = vertex_base[r] + c.counts.iter().map(|&v| v as u64).sum::<u64>();
-    }
-    // the interior vertices of ambiguous cells come after every edge vertex
-    let edge_vertices = vertex_base[rows.len()];
-    let mut triangle_base: Vec<u64> = try_zeroed(cell_rows.len() + 1, "row offsets")?;
-    let mut interior_base: Vec<u64> = try_zeroed(cell_rows.len() + 1, "row offsets")?;
-    for (r, &(t, v)) in cell_rows.iter().enumerate() {
-        triangle_base[r + 1] = triangle_base[r] + t;
-        interior_base[r + 1] = interior_base[r] + v;
-    }
-    drop(cell_rows);
-    let interior_vertices = interior_base[ny * nz];
-    let vertices = edge_vertices + interior_vertices;
-    let triangles = triangle_base[ny * nz];
-    if vertices > u32::MAX as u64 {
-        return Err(PolygonizeError::TooManyVertices { vertices });
-    }
-    let vertex_bytes = if x.normals { VERTEX_BYTES } else { VERTEX_BYTES / 2 };
-    let needed = x
-        .held_bytes
-        .saturating_add(bookkeeping_bytes(x.n))
-        .saturating_add(vertices.saturating_mul(vertex_bytes))
-        .saturating_add(triangles.saturating_mul(TRIANGLE_BYTES));
-    if needed > x.max_bytes {
-        return Err(PolygonizeError::TooLarge { cells: [nx, ny, nz], bytes: needed, limit: x.max_bytes });
-    }
-
-    // 4. vertices, by z-slabs of point rows
-    let mut positions: Vec<Vec3> = try_zeroed(vertices as usize, "vertex positions")?;
-    let mut normals: Vec<Vec3> = if x.normals { try_zeroed(vertices as usize, "vertex normals")? } else { Vec::new() };
-    let slab_vertices = (0..nz1).map(|k| (vertex_base[(k + 1) * ny1] - vertex_base[k * ny1]) as usize);
-    let ev = edge_vertices as usize;
-    let (edge_positions, interior_positions) = positions.split_at_mut(ev);
-    let (edge_normals, interior_normals) = normals.split_at_mut(if x.normals { ev } else { 0 });
-    let pos_slabs = split_lengths(edge_positions, slab_vertices.clone());
-    let nrm_slabs: Vec<&mut [Vec3]> = if x.normals {
-        split_lengths(edge_normals, slab_vertices.clone())
-    } else {
-        (0..nz1).map(|_| &mut [][..]).collect()
-    };
-    let mut fallback: Vec<u32> = pos_slabs
+/// Pass 4: every crossed edge's vertex, by z-slabs of point rows (each row's x-, then y-, then
+/// z-edges, each in order of x); returns the vertices whose normal is provisional.
+fn emit_edge_vertices<S: Source>(
+    lattice: &Lattice<'_, S>,
+    rows: &[Row],
+    offsets: &Offsets,
+    x: &Extract<'_>,
+    positions: &mut [Vec3],
+    normals: &mut [Vec3],
+) -> Vec<u32> {
+    let [nx1, ny1, nz1] = lattice.n;
+    let src = lattice.src;
+    let slab_vertices = Offsets::slab_lengths(&offsets.vertex, ny1, nz1);
+    let slabs = split_vertex_slabs(positions, normals, x.normals, slab_vertices);
+    slabs
         .into_par_iter()
-        .zip(nrm_slabs)
         .enumerate()
         .map(|(k, (pos, nrm))| {
-            let first = vertex_base[k * ny1];
+            let first = offsets.vertex[k * ny1];
             let mut fallback = Vec::new();
             let mut o = 0usize;
             let mut emit = |p: [usize; 3], axis: usize, a: usize, b: usize| {
@@ -250,25 +329,20 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
                 let base = nx1 * r;
                 if row.counts[0] > 0 {
                     for i in row.xl as usize..row.xr as usize {
-                        if inside(base + i) != inside(base + i + 1) {
+                        if lattice.inside(base + i) != lattice.inside(base + i + 1) {
                             emit([i, j, k], 0, base + i, base + i + 1);
                         }
                     }
                 }
                 if row.counts[1] > 0 {
-                    let (a, b) = pair_span(row, &rows[r + 1], nx1);
-                    for i in a..b {
-                        if inside(base + i) != inside(base + nx1 + i) {
-                            emit([i, j, k], 1, base + i, base + nx1 + i);
-                        }
+                    for i in lattice.crossed_between(base, nx1, pair_span(row, &rows[r + 1], nx1)) {
+                        emit([i, j, k], 1, base + i, base + nx1 + i);
                     }
                 }
                 if row.counts[2] > 0 {
-                    let (a, b) = pair_span(row, &rows[r + ny1], nx1);
-                    for i in a..b {
-                        if inside(base + i) != inside(base + slice + i) {
-                            emit([i, j, k], 2, base + i, base + slice + i);
-                        }
+                    let slice = lattice.slice;
+                    for i in lattice.crossed_between(base, slice, pair_span(row, &rows[r + ny1], nx1)) {
+                        emit([i, j, k], 2, base + i, base + slice + i);
                     }
                 }
             }
@@ -277,51 +351,63 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
             fallback
         })
         .flatten()
-        .collect();
+        .collect()
+}
 
-    // 5. triangles, and the interior vertices of ambiguous cells, by z-slabs of cell rows
-    let (edge_positions, edge_normals) = (&*edge_positions, &*edge_normals);
-    let mut tris: Vec<[u32; 3]> = try_zeroed(triangles as usize, "triangles")?;
-    let slab_triangles = (0..nz).map(|k| (triangle_base[(k + 1) * ny] - triangle_base[k * ny]) as usize);
-    let tri_slabs = split_lengths(&mut tris, slab_triangles);
-    let slab_interior = (0..nz).map(|k| (interior_base[(k + 1) * ny] - interior_base[k * ny]) as usize);
-    let int_pos_slabs = split_lengths(interior_positions, slab_interior.clone());
-    let int_nrm_slabs: Vec<&mut [Vec3]> = if x.normals {
-        split_lengths(interior_normals, slab_interior.clone())
-    } else {
-        (0..nz).map(|_| &mut [][..]).collect()
-    };
-    let interior_fallback: Vec<u32> = tri_slabs
+/// Where pass 5 writes the interior vertices of ambiguous cells, and the edge vertices it reads.
+struct Interior<'a> {
+    positions: &'a mut [Vec3],
+    normals: &'a mut [Vec3],
+    edge_positions: &'a [Vec3],
+    edge_normals: &'a [Vec3],
+}
+
+/// Pass 5: the triangles, and the interior vertices of ambiguous cells, by z-slabs of cell rows;
+/// returns the interior vertices whose normal is provisional.
+fn emit_triangles<S: Source>(
+    lattice: &Lattice<'_, S>,
+    rows: &[Row],
+    offsets: &Offsets,
+    x: &Extract<'_>,
+    tris: &mut [[u32; 3]],
+    interior: Interior<'_>,
+) -> Vec<u32> {
+    let [nx1, ny1, nz1] = lattice.n;
+    let (nx, ny, nz) = (nx1 - 1, ny1 - 1, nz1 - 1);
+    let src = lattice.src;
+    let (edge_positions, edge_normals) = (interior.edge_positions, interior.edge_normals);
+    let tri_slabs = split_lengths(tris, Offsets::slab_lengths(&offsets.triangle, ny, nz));
+    let slab_interior = Offsets::slab_lengths(&offsets.interior, ny, nz);
+    let int_slabs = split_vertex_slabs(interior.positions, interior.normals, x.normals, slab_interior);
+    tri_slabs
         .into_par_iter()
-        .zip(int_pos_slabs)
-        .zip(int_nrm_slabs)
+        .zip(int_slabs)
         .enumerate()
-        .map(|(k, ((out, int_pos), int_nrm))| {
+        .map(|(k, (out, (int_pos, int_nrm)))| {
             let mut o = 0usize;
             let mut v = 0usize;
             let mut fallback = Vec::new();
-            let first_interior = edge_vertices + interior_base[k * ny];
+            let first_interior = offsets.edge_vertices() + offsets.interior[k * ny];
             for j in 0..ny {
-                // the four point rows around the cell row: (j, k), (j + 1, k), (j, k + 1), (j + 1, k + 1)
-                let r = around(j, k);
+                let r = lattice.around(j, k);
                 let (a, b) = cell_span(r.map(|r| &rows[r]), nx);
                 if a >= b {
                     continue;
                 }
                 let base = nx1 * r[0];
                 let vb = |row: usize, axis: usize| -> u32 {
-                    (vertex_base[row] + rows[row].counts[..axis].iter().map(|&c| c as u64).sum::<u64>()) as u32
+                    (offsets.vertex[row] + rows[row].counts[..axis].iter().map(|&c| c as u64).sum::<u64>()) as u32
                 };
                 let mut ids = EdgeIds::new(|q, axis| vb(r[q], axis));
-                let mut left = column(base, a);
+                let mut left = lattice.column(base, a);
                 for i in a..b {
-                    let right = column(base, i + 1);
+                    let right = lattice.column(base, i + 1);
                     let mask = left | (right << 1);
                     left = right;
                     if mask == 0 || mask == 255 {
                         continue;
                     }
-                    let case = cell_case(mask, || corner_values(base, i));
+                    let case = cell_case(mask, || lattice.corner_values(base, i));
                     let enabled = src.cell_enabled([i, j, k]);
                     // edge vertex ids 0..12, then the cell's interior vertices
                     let mut id = ids.next(case.crossed);
@@ -359,13 +445,5 @@ pub(crate) fn extract<S: Source>(src: &S, mut rows: Vec<Row>, x: &Extract<'_>) -
             fallback
         })
         .flatten()
-        .collect();
-    fallback.extend(interior_fallback);
-
-    let mut mesh = Mesh { positions, triangles: tris, normals };
-    if !fallback.is_empty() {
-        fix_normals(&mut mesh, &fallback);
-    }
-    x.progress.finish();
-    Ok(mesh)
+        .collect()
 }
