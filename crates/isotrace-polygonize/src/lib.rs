@@ -30,7 +30,6 @@
 //! # Ok::<(), isotrace_polygonize::PolygonizeError>(())
 //! ```
 
-mod brick;
 mod buffers;
 mod cell;
 mod continuation;

@@ -17,14 +17,14 @@
 //! Edges on a brick's upper faces (x, y or z = brick origin + brick, inside the grid) belong to the
 //! neighbouring brick above: the brick records a reference to them ([`Foreign`]) instead of a
 //! vertex, and publishes the vertices of its own lower faces ([`BrickOut::face`]), so that the
-//! assembly ([`crate::octree`]) can give every crossed edge exactly one vertex. Lattice points on
+//! assembly (`assemble`) can give every crossed edge exactly one vertex. Lattice points on
 //! a face shared by two bricks are sampled by both (the same value: the evaluation is
 //! deterministic), which costs a few percent of the samples.
 
+use super::{List, Walk};
 use crate::cell::{cell_case, place_interior};
 use crate::field_vertex::{field_vertex, to_f32};
 use crate::lattice_map::point_key;
-use crate::octree::{List, Walk};
 use crate::table::{CORNERS, EDGES};
 use crate::{PolygonizeError, Refinement};
 use glam::{DVec3, Vec3};
