@@ -35,7 +35,7 @@ fn orbiting_metaballs_frames_are_watertight_and_the_lecture_size() {
         let mesh = Mesh::load(dir.join("frames").join(name)).unwrap();
         let triangles = mesh.triangle_count();
         assert!((3200..=3600).contains(&triangles), "frame {frame}: {triangles} triangles");
-        assert!(mesh.is_watertight() && mesh.is_manifold(), "frame {frame}");
+        isotrace_mesh::check_closed(&mesh).unwrap_or_else(|e| panic!("frame {frame}: {e}"));
         assert_eq!(mesh.connected_components(), 1, "frame {frame}: the two balls always touch");
         assert!(mesh.volume() > 0.0 && mesh.has_normals(), "frame {frame}");
     }

@@ -5,8 +5,10 @@
 mod common;
 
 use common::volume_mesh;
+use isotrace_mesh::{check_closed, check_closed_outward};
 use isotrace_polygonize::cell_triangles;
 use proptest::prelude::*;
+use proptest::test_runner::TestCaseError;
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, ..ProptestConfig::default() })]
@@ -29,14 +31,9 @@ proptest! {
             }
         }
         let mesh = volume_mesh(&v, [d; 3], level, [spacing.0, spacing.1, spacing.2], [0.0; 3]).unwrap();
-        let report = mesh.edge_report();
-        prop_assert!(report.is_watertight(), "{:?}", report);
-        prop_assert_eq!(report.inconsistent, 0);
-        prop_assert!(mesh.is_manifold());
+        let check = if mesh.is_empty() { check_closed } else { check_closed_outward };
+        check(&mesh).map_err(TestCaseError::fail)?;
         prop_assert_eq!(mesh.euler_characteristic() % 2, 0);
-        if !mesh.is_empty() {
-            prop_assert!(mesh.volume() > 0.0, "volume {}", mesh.volume());
-        }
         // the dense driver and the cell API agree on every cell's triangle count (φ = level − value)
         let mut triangles = 0;
         for i in 0..d - 1 {
@@ -108,10 +105,7 @@ proptest! {
             }
         }
         let mesh = volume_mesh(&v, dims, level, [1.0; 3], [0.0; 3]).unwrap();
-        let report = mesh.edge_report();
-        prop_assert!(report.is_watertight(), "{:?}", report);
-        prop_assert_eq!(report.inconsistent, 0);
-        prop_assert!(mesh.is_manifold());
+        check_closed(&mesh).map_err(TestCaseError::fail)?;
         prop_assert_eq!(mesh.triangle_count(), cell_api_triangles(&v, dims, level));
     }
 }

@@ -8,6 +8,7 @@ use common::radial_error;
 use isotrace_field::{Blobby, Field, Kernel, Shape};
 use isotrace_geom::{Aabb, Point3};
 use isotrace_mesh::Mesh;
+use isotrace_mesh::check_closed;
 use isotrace_polygonize::{GridSpec, MeshOptions, PolygonizeError, Refinement, marching_cubes};
 
 /// The largest distance f32 rounding can add to a point whose coordinates are below `extent`
@@ -37,7 +38,7 @@ fn sphere_sdf_vertices_land_on_the_sphere() {
     // the same mesh otherwise: triangles, vertex count, outward normals
     assert_eq!(plain.triangles, refined.triangles);
     assert_eq!(plain.vertex_count(), refined.vertex_count());
-    assert!(refined.is_watertight() && refined.is_manifold());
+    check_closed(&refined).unwrap();
     for (p, n) in refined.positions.iter().zip(&refined.normals) {
         assert!(n.as_dvec3().dot((p.as_dvec3() - center).normalize()) > 0.999_999);
     }

@@ -6,6 +6,7 @@ mod common;
 use common::{assert_closed_outward, orientation_agreement, radial_error};
 use isotrace_field::{Blobby, Field, Kernel, Shape};
 use isotrace_geom::{Aabb, Point3, Vector3};
+use isotrace_mesh::check_closed_outward;
 use isotrace_polygonize::{GridSpec, MeshOptions, marching_cubes};
 use std::f64::consts::PI;
 use std::sync::Mutex;
@@ -88,10 +89,8 @@ fn exact_zeros_on_lattice_points_do_not_open_holes() {
     let field = Field::shape(Shape::Box { half_extents: Vector3::new(0.5, 0.25, 0.75) });
     let grid = GridSpec::new(Aabb::around(Point3::ZERO, 1.0), [8, 8, 8]);
     let m = mesh(&field, &grid);
-    let r = m.edge_report();
-    assert!(r.is_watertight(), "{r:?}");
+    check_closed_outward(&m).unwrap();
     assert_eq!(m.euler_characteristic(), 2);
-    assert!(m.volume() > 0.0);
     // the inside-at-zero rule puts the surface one cell outside the exact faces at most
     let b = m.bounds();
     assert!(b.max.x <= 0.75 + 1e-6 && b.max.x >= 0.5 - 1e-6, "{b:?}");

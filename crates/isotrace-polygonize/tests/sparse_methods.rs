@@ -7,6 +7,7 @@ use common::{PrimitiveSpec, assert_closed_outward, assert_same_mesh, primitive_s
 use isotrace_field::{Blobby, Field, Kernel, Shape};
 use isotrace_geom::{Aabb, Point3, Rotation, Vector3};
 use isotrace_mesh::Mesh;
+use isotrace_mesh::check_closed;
 use isotrace_polygonize::{
     Continuation, GridSpec, MeshOptions, Octree, PolygonizeError, Polygonizer, continuation, marching_cubes, octree,
 };
@@ -380,7 +381,7 @@ fn ambiguous_cells_interior_vertices_and_refinement_match_the_dense_mesh() {
     for refine in [None, Some(isotrace_polygonize::Refinement::default())] {
         let options = MeshOptions::default().with_refinement(refine);
         let expected = marching_cubes(&field, &grid, &options, None).unwrap();
-        assert!(expected.is_watertight() && expected.is_manifold());
+        check_closed(&expected).unwrap();
         for (leaf, brick) in [(1, 64), (2, 64), (4, 64), (1, 4), (2, 8)] {
             let mesh =
                 Octree::new().with_leaf_size(leaf).with_brick_size(brick).polygonize(&field, &grid, &options).unwrap();

@@ -6,6 +6,7 @@ mod common;
 use common::{assert_closed_outward, orientation_agreement, radial_error};
 use isotrace_field::{Blobby, Field, Kernel, Shape};
 use isotrace_geom::{Aabb, Point3, Vector3};
+use isotrace_mesh::check_closed_outward;
 use isotrace_polygonize::{
     Decomposition, GridSpec, MeshOptions, Method, PolygonizeError, estimate_tetrahedra_memory, marching_cubes,
     marching_tetrahedra, polygonize,
@@ -195,9 +196,8 @@ fn exact_zeros_and_cut_surfaces() {
     let half = GridSpec::cubic(Aabb::new(Point3::new(-1.2, -1.2, 0.0), Point3::new(1.2, 1.2, 1.2)), 16);
     for d in BOTH {
         let m = mesh(&field, &grid, d);
-        assert!(m.edge_report().is_watertight(), "{:?}", m.edge_report());
+        check_closed_outward(&m).unwrap();
         assert_eq!(m.euler_characteristic(), 2);
-        assert!(m.volume() > 0.0);
         let m = mesh(&sphere, &half, d);
         let r = m.edge_report();
         assert!(r.boundary > 0 && r.non_manifold == 0 && r.inconsistent == 0, "{r:?}");

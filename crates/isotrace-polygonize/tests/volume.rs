@@ -6,6 +6,7 @@ mod common;
 
 use common::{radial_error, volume_mesh};
 use isotrace_geom::Point3;
+use isotrace_mesh::check_closed;
 use std::f64::consts::PI;
 
 /// A volume of `f(x, y, z)` sampled at origin + (i, j, k) · spacing, in C order.
@@ -28,7 +29,7 @@ fn sphere_density_volume() {
     let (dims, spacing, origin) = ([41, 41, 41], [0.05f32; 3], [-1.0f32; 3]);
     let v = volume(dims, spacing, origin, |x, y, z| 1.0 - (x * x + y * y + z * z).sqrt());
     let m = volume_mesh(&v, dims, 0.2, spacing, origin).unwrap();
-    assert!(m.is_watertight() && m.is_manifold());
+    check_closed(&m).unwrap();
     assert_eq!(m.euler_characteristic(), 2);
     assert!(radial_error(&m, Point3::ZERO, 0.8) < 0.5 * 0.05);
     let exact = 4.0 / 3.0 * PI * 0.8f64.powi(3);
@@ -44,7 +45,7 @@ fn distance_volume_faces_decreasing_values() {
     let (dims, spacing, origin) = ([30, 30, 30], [0.07f32; 3], [-1.0f32; 3]);
     let v = volume(dims, spacing, origin, |x, y, z| (x * x + y * y + z * z).sqrt());
     let m = volume_mesh(&v, dims, 0.7, spacing, origin).unwrap();
-    assert!(m.is_watertight());
+    check_closed(&m).unwrap();
     assert!(m.volume() < 0.0);
     for (p, n) in m.positions.iter().zip(&m.normals) {
         assert!(n.dot(p.normalize()) < -0.99);
@@ -63,7 +64,7 @@ fn anisotropic_ellipsoid_lands_where_it_should() {
     };
     let v = volume(dims, spacing, origin, f);
     let m = volume_mesh(&v, dims, 0.0, spacing, origin).unwrap();
-    assert!(m.is_watertight() && m.is_manifold());
+    check_closed(&m).unwrap();
     let b = m.bounds();
     for d in 0..3 {
         assert!((b.min[d] - (c[d] - r[d])).abs() < spacing[d] as f64, "axis {d}: {b:?}");
@@ -85,7 +86,7 @@ fn infinite_values_are_treated_as_very_large() {
     v[center] = f32::INFINITY;
     v[0] = f32::NEG_INFINITY;
     let m = volume_mesh(&v, dims, 0.0, spacing, origin).unwrap();
-    assert!(m.is_watertight());
+    check_closed(&m).unwrap();
     assert!(m.positions.iter().all(|p| p.is_finite()));
     assert!(m.normals.iter().all(|n| n.is_finite() && (n.length() - 1.0).abs() < 1e-4));
 }
@@ -98,7 +99,7 @@ fn flat_plateaus_get_unit_normals() {
         if (2.0..=5.0).contains(&x) && (2.0..=5.0).contains(&y) && (2.0..=5.0).contains(&z) { 1.0 } else { 0.0 }
     });
     let m = volume_mesh(&v, dims, 0.5, [1.0; 3], [0.0; 3]).unwrap();
-    assert!(m.is_watertight());
+    check_closed(&m).unwrap();
     // the level-½ surface of a 4 × 4 × 4 block of ones: a 4³ cube with chamfered edges and corners
     assert!((m.volume() - 176.0 / 3.0).abs() < 1e-4, "{}", m.volume());
     assert!(m.normals.iter().all(|n| (n.length() - 1.0).abs() < 1e-5));

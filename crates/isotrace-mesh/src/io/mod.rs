@@ -345,7 +345,7 @@ mod tests {
         assert_eq!(back.vertex_count(), 36);
         let welded = back.welded();
         assert_eq!(welded.vertex_count(), 8);
-        assert!(welded.is_watertight());
+        crate::check_closed(&welded).unwrap();
         assert!((welded.volume() - 1.0).abs() < 1e-9);
     }
 

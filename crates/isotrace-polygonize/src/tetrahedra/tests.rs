@@ -3,6 +3,7 @@
 
 use super::*;
 use isotrace_geom::test_random::SplitMix;
+use isotrace_mesh::check_closed;
 use std::collections::{HashMap, HashSet};
 
 const BOTH: [Decomposition; 2] = [Decomposition::Six, Decomposition::Five];
@@ -170,9 +171,7 @@ fn every_cube_case_in_a_padded_block_is_closed_and_outward() {
                 let n = [4, 4, 5];
                 let m = mesh_lattice(&padded(n, &[(at, mask)]), n, d);
                 assert_eq!(m.is_empty(), mask == 0, "{d:?} {at:?} case {mask}");
-                let r = m.edge_report();
-                assert!(r.is_watertight(), "{d:?} {at:?} case {mask}: {r:?}");
-                assert!(m.is_manifold(), "{d:?} {at:?} case {mask}");
+                check_closed(&m).unwrap_or_else(|e| panic!("{d:?} {at:?} case {mask}: {e}"));
                 if mask != 0 {
                     assert!(m.volume() > 0.0, "{d:?} {at:?} case {mask}: volume {}", m.volume());
                 }
@@ -206,9 +205,8 @@ fn every_pair_of_adjacent_cubes_meshes_closed() {
                         }
                     }
                     let m = mesh_lattice(&v, n, d);
-                    let r = m.edge_report();
-                    assert!(r.is_watertight(), "{d:?} axis {axis} offset {offset} corners {bits:012b}: {r:?}");
-                    assert!(m.is_manifold(), "{d:?} axis {axis} offset {offset} corners {bits:012b}");
+                    check_closed(&m)
+                        .unwrap_or_else(|e| panic!("{d:?} axis {axis} offset {offset} corners {bits:012b}: {e}"));
                 }
             }
         }
@@ -284,8 +282,7 @@ fn one_vertex_per_crossed_edge_against_brute_force() {
             let r = m.edge_report();
             assert_eq!(r.degenerate_triangles + r.non_manifold + r.inconsistent, 0, "{d:?} trial {trial}: {r:?}");
             if trial % 4 < 2 {
-                assert!(r.is_watertight(), "{d:?} trial {trial}: {r:?}");
-                assert!(m.is_manifold(), "{d:?} trial {trial}");
+                check_closed(&m).unwrap_or_else(|e| panic!("{d:?} trial {trial}: {e}"));
                 if !m.is_empty() {
                     assert!(m.volume() > 0.0, "{d:?} trial {trial}");
                 }

@@ -5,6 +5,7 @@ use super::*;
 use crate::grid::{bookkeeping_bytes, mesh_allowance};
 use glam::Vec3;
 use isotrace_geom::test_random::SplitMix;
+use isotrace_mesh::{check_closed, check_closed_outward};
 use std::collections::HashMap;
 
 /// The mesh of `values` at `level` with the default options (a level outside the data's range
@@ -284,7 +285,7 @@ fn slab_boundaries_change_nothing() {
     let v = volume(dims, bumpy);
     let opts = VolumeOptions { level: Some(0.2), ..VolumeOptions::skimage() };
     let base = marching_cubes_volume(&v, dims, &opts).unwrap();
-    assert!(base.mesh.is_watertight() && base.mesh.is_manifold());
+    check_closed(&base.mesh).unwrap();
     for pad in [1usize, 5, 8, 13] {
         let padded_dims = [dims[0] + pad, dims[1], dims[2]];
         let plane = dims[1] * dims[2];
@@ -328,7 +329,7 @@ fn skimage_conventions_keep_a_ball_closed_and_outward() {
     let v = volume(dims, |i, j, k| 10.0 - ((i - 9.3).powi(2) + (j - 10.1).powi(2) + (k - 10.7).powi(2)).sqrt());
     // a density (high inside): descent faces toward increasing values, into the ball
     let out = marching_cubes_volume(&v, dims, &VolumeOptions { level: Some(3.0), ..VolumeOptions::skimage() }).unwrap();
-    assert!(out.mesh.is_watertight() && out.mesh.is_manifold());
+    check_closed(&out.mesh).unwrap();
     assert!(out.mesh.volume() < 0.0);
     let c = Vec3::new(9.3, 10.1, 10.7);
     for (p, n) in out.mesh.positions.iter().zip(&out.mesh.normals) {
@@ -351,9 +352,7 @@ fn every_case_in_a_padded_block_is_closed_and_outward() {
         }
         let mesh = mesh_at(&v, dims, 0.0);
         assert_eq!(mesh.is_empty(), case == 0, "case {case}");
-        let r = mesh.edge_report();
-        assert!(r.is_watertight(), "case {case}: {r:?}");
-        assert!(mesh.is_manifold(), "case {case}");
+        check_closed(&mesh).unwrap_or_else(|e| panic!("case {case}: {e}"));
         if case != 0 {
             assert!(mesh.volume() > 0.0, "case {case}: volume {}", mesh.volume());
         }
@@ -384,9 +383,7 @@ fn every_pair_of_adjacent_cells_meshes_closed() {
                 }
             }
             let mesh = mesh_at(&v, dims, 0.0);
-            let r = mesh.edge_report();
-            assert!(r.is_watertight(), "axis {axis}, corners {bits:012b}: {r:?}");
-            assert!(mesh.is_manifold(), "axis {axis}, corners {bits:012b}");
+            check_closed(&mesh).unwrap_or_else(|e| panic!("axis {axis}, corners {bits:012b}: {e}"));
         }
     }
 }
@@ -416,10 +413,7 @@ fn random_volumes_mesh_closed_with_the_cell_api_triangles() {
     for round in 0..24 {
         let (v, dims) = random_volume(&mut rng, 5);
         let mesh = mesh_at(&v, dims, 0.0);
-        let r = mesh.edge_report();
-        assert!(r.is_watertight() && r.inconsistent == 0, "round {round}: {r:?}");
-        assert!(mesh.is_manifold(), "round {round}");
-        assert!(mesh.volume() > 0.0, "round {round}");
+        check_closed_outward(&mesh).unwrap_or_else(|e| panic!("round {round}: {e}"));
         // the same count cell by cell through the public API (φ = level − value)
         let d = dims[0];
         let (mut triangles, mut vertices) = (0, 0u64);

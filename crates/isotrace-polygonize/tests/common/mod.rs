@@ -24,13 +24,12 @@ pub fn volume_mesh(
     marching_cubes_volume(values, dims, &options).map(|out| out.mesh)
 }
 
-/// Asserts the mesh is closed, consistently oriented, manifold and encloses positive volume.
+/// Asserts the mesh is closed, consistently oriented, manifold and encloses positive volume
+/// ([`isotrace_mesh::check_closed_outward`]), naming `what` when it is not.
 pub fn assert_closed_outward(mesh: &Mesh, what: &str) {
-    mesh.validate().unwrap();
-    let r = mesh.edge_report();
-    assert!(r.is_watertight(), "{what}: not watertight: {r:?}");
-    assert!(mesh.is_manifold(), "{what}: not manifold ({} bad vertices)", mesh.non_manifold_vertices());
-    assert!(mesh.volume() > 0.0, "{what}: volume {}", mesh.volume());
+    if let Err(e) = isotrace_mesh::check_closed_outward(mesh) {
+        panic!("{what}: {e}");
+    }
 }
 
 /// The fraction of the mesh's area whose triangle normal agrees with the field's gradient at
