@@ -3,7 +3,7 @@
 //! triangulation and places its interior vertices, so that they all give the same mesh.
 
 use crate::decider::{HOT, interior_point, triangulate_case};
-use crate::table::InteriorVertex;
+use crate::table::{CORNERS, EDGES, InteriorVertex};
 use glam::Vec3;
 
 /// One cell's triangulation as the inner loops want it.
@@ -17,6 +17,40 @@ pub(crate) struct CellCase {
     /// The interior vertices (triangle index `12 + k`), each a weighted mean of the cell's edge
     /// vertices ([`place_interior`]).
     pub(crate) interior: &'static [InteriorVertex],
+}
+
+/// A crossed edge of a cell: its number in the table's edge order, its two corners (the lower end
+/// first) and its axis.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct CrossedEdge {
+    pub(crate) edge: usize,
+    pub(crate) ends: [usize; 2],
+    pub(crate) axis: usize,
+}
+
+impl CrossedEdge {
+    /// The lattice point of the edge's lower end, in the cell whose lowest point is `cell`.
+    #[inline(always)]
+    pub(crate) fn point(&self, cell: [u32; 3]) -> [u32; 3] {
+        let d = CORNERS[self.ends[0]];
+        [cell[0] + d[0] as u32, cell[1] + d[1] as u32, cell[2] + d[2] as u32]
+    }
+}
+
+impl CellCase {
+    /// The crossed edges of the cell, in increasing order.
+    #[inline(always)]
+    pub(crate) fn crossed_edges(&self) -> impl Iterator<Item = CrossedEdge> + use<> {
+        let mut crossed = self.crossed;
+        std::iter::from_fn(move || {
+            if crossed == 0 {
+                return None;
+            }
+            let edge = crossed.trailing_zeros() as usize;
+            crossed &= crossed - 1;
+            Some(CrossedEdge { edge, ends: EDGES[edge].map(usize::from), axis: edge / 4 })
+        })
+    }
 }
 
 /// The triangulation of one cell, given the mask of its inside corners (bit `c` set when corner

@@ -22,7 +22,7 @@ use crate::cell::{cell_case, place_interior};
 use crate::field_vertex::{field_vertex, to_f32};
 use crate::lattice_map::{MAX_COORD, PointIndex};
 use crate::normals::fix_normals;
-use crate::table::{CORNERS, EDGES, InteriorVertex};
+use crate::table::{CORNERS, InteriorVertex};
 use crate::{GridSpec, PolygonizeError, Refinement};
 use glam::{DVec3, Vec3};
 use isotrace_field::Field;
@@ -284,26 +284,19 @@ impl SparseMesher {
                         counts.surface_cells += 1;
                         let case = cell_case(mask, || values);
                         let mut id = [0u32; 16];
-                        let mut crossed = case.crossed;
-                        while crossed != 0 {
-                            let e = crossed.trailing_zeros() as usize;
-                            crossed &= crossed - 1;
-                            let [a, b] = EDGES[e].map(usize::from);
-                            let d = CORNERS[a];
-                            let point = [cell[0] + d[0] as u32, cell[1] + d[1] as u32, cell[2] + d[2] as u32];
-                            let axis = e / 4;
+                        for edge in case.crossed_edges() {
+                            let ([a, b], axis) = (edge.ends, edge.axis);
                             // the edge's vertex, found through its lower end's sample: no hashing
                             let slot = &mut self.edge_vertex[corners[a] as usize * 3 + axis];
                             if *slot == u32::MAX {
                                 *slot = self.vertices.len() as u32;
                                 self.vertices.push(PendingVertex {
                                     ends: [corners[a], corners[b]],
-                                    point,
+                                    point: edge.point(cell),
                                     axis: axis as u8,
                                 });
                             }
-                            let v = *slot;
-                            id[e] = v;
+                            id[edge.edge] = *slot;
                         }
                         for (n, w) in case.interior.iter().enumerate() {
                             let v = self.vertices.len() as u32;
@@ -406,6 +399,7 @@ mod tests {
     use super::*;
     use isotrace_field::{Blobby, Kernel};
     use isotrace_geom::{Aabb, Point3};
+    use isotrace_mesh::check_closed_outward;
 
     fn field() -> Field {
         let mut blobs = Blobby::new(0.5);
@@ -436,7 +430,7 @@ mod tests {
             let counts = mesher.mesh(&field, &grid, &blocks, block, true, None, u64::MAX, &mut mesh).unwrap();
             assert_eq!(counts.cells, 7 * 5 * 6, "block {block}");
             assert_eq!(mesher.points.len(), 8 * 6 * 7, "block {block}");
-            assert!(mesh.is_watertight() && mesh.volume() > 0.0, "block {block}");
+            check_closed_outward(&mesh).unwrap_or_else(|e| panic!("block {block}: {e}"));
             let mut triangles: Vec<[[u32; 3]; 3]> = mesh
                 .triangles
                 .iter()

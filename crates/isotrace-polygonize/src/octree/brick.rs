@@ -25,7 +25,7 @@ use super::{List, Walk};
 use crate::cell::{cell_case, place_interior};
 use crate::field_vertex::{field_vertex, to_f32};
 use crate::lattice_map::point_key;
-use crate::table::{CORNERS, EDGES};
+use crate::table::CORNERS;
 use crate::{PolygonizeError, Refinement};
 use glam::{DVec3, Vec3};
 use isotrace_field::{Blobby, Field};
@@ -426,19 +426,13 @@ impl BrickMesher<'_, '_> {
         let ctx = self.ctx;
         let case = cell_case(mask, || *values);
         let mut id = [0u32; 16];
-        let mut crossed = case.crossed;
-        while crossed != 0 {
-            let e = crossed.trailing_zeros() as usize;
-            crossed &= crossed - 1;
-            let [a, b] = EDGES[e].map(usize::from);
-            let axis = e / 4;
+        for edge in case.crossed_edges() {
+            let ([a, b], axis) = (edge.ends, edge.axis);
             let slot = self.slots[corners[a]].edges[axis];
-            id[e] = if slot != NONE {
+            id[edge.edge] = if slot != NONE {
                 slot
             } else {
-                let d = CORNERS[a];
-                let p = [cell[0] + d[0] as u32, cell[1] + d[1] as u32, cell[2] + d[2] as u32];
-                let v = self.new_edge_vertex(p, axis, values[a], values[b], ids);
+                let v = self.new_edge_vertex(edge.point(cell), axis, values[a], values[b], ids);
                 self.slots[corners[a]].edges[axis] = v;
                 v
             };
@@ -447,10 +441,7 @@ impl BrickMesher<'_, '_> {
             // the cell's edge vertices, those of the brick above recomputed here (the same numbers)
             let mut positions = [Vec3::ZERO; 12];
             let mut normals = [Vec3::ZERO; 12];
-            let mut crossed = case.crossed;
-            while crossed != 0 {
-                let e = crossed.trailing_zeros() as usize;
-                crossed &= crossed - 1;
+            for e in case.crossed_edges().map(|edge| edge.edge) {
                 if id[e] & FOREIGN == 0 {
                     positions[e] = self.out.positions[id[e] as usize];
                     if ctx.normals {
