@@ -17,6 +17,22 @@
 //! polygonizer exactly the triangles the dense driver makes for a cell. Edge vertices can be
 //! refined onto the true field ([`Refinement`], [`MeshOptions::with_refinement`]).
 //!
+//! # Two marching cubes engines
+//!
+//! The crate meshes two kinds of input, and has an engine for each. A [`Field`] can be asked for
+//! its value anywhere, so the *field engine* ([`marching_cubes()`], and the octree, continuation
+//! and tetrahedra that share its lattice and cell rules) samples it only where it must: it skips
+//! tiles (the octree, whole octants) that the field's interval bounds prove all inside or all
+//! outside, continuation samples only along the surface, normals come from the field's analytic
+//! gradient, and vertices can be refined on the field. A sampled volume is nothing but its samples:
+//! the *volume engine* ([`marching_cubes_volume`]) reads a dense array (a numpy array from Python,
+//! a scan, a simulation's output) once, as bit masks of its inside samples, and with
+//! [`VolumeOptions`] follows scikit-image's conventions (vertices in index order times the
+//! spacing, the level, step, mask, gradient direction, its normals and per-vertex values); it is
+//! what the Python `isotrace.marching_cubes` drop-in calls. Mesh a field (primitives, shapes, a
+//! scene) with the field engine, and data that comes as samples with the volume engine; both
+//! triangulate each cell by the same rule ([`cell_triangles`]).
+//!
 //! ```
 //! use isotrace_field::{Blobby, Field, Kernel};
 //! use isotrace_geom::Point3;
