@@ -218,6 +218,30 @@ impl SparseMesher {
         let cells = grid.cells.map(|c| c as u32);
 
         // 1. the blocks' lattice points, each distinct one evaluated once
+        self.request_block_points(blocks, block, cells);
+        if self.bytes() as u64 > max_bytes {
+            return Err(too_large(self.bytes() as u64));
+        }
+        self.points.flush(field, grid)?;
+
+        // 2. triangles, one vertex per crossed edge (numbered in order of first use)
+        let counts = self.triangulate(blocks, block, cells, &mut out.triangles);
+        if self.vertices.len() as u64 > u32::MAX as u64 {
+            return Err(PolygonizeError::TooManyVertices { vertices: self.vertices.len() as u64 });
+        }
+        let mesh_bytes = self.vertices.len() as u64 * if normals { 24 } else { 12 } + out.triangles.len() as u64 * 12;
+        if self.bytes() as u64 + mesh_bytes > max_bytes {
+            return Err(too_large(self.bytes() as u64 + mesh_bytes));
+        }
+
+        // 3. vertices: the dense driver's interpolation and normals
+        self.place_vertices(field, grid, normals, refine, out);
+        Ok(counts)
+    }
+
+    /// Requests the lattice points of every block, keeping each block's point indices in
+    /// `block_points` (`u32::MAX` beyond the grid of `cells` cells).
+    fn request_block_points(&mut self, blocks: &[[u32; 3]], block: u32, cells: [u32; 3]) {
         let side = block as usize + 1;
         let per_block = side * side * side;
         self.block_points.clear();
@@ -233,12 +257,19 @@ impl SparseMesher {
                 }
             }
         }
-        if self.bytes() as u64 > max_bytes {
-            return Err(too_large(self.bytes() as u64));
-        }
-        self.points.flush(field, grid)?;
+    }
 
-        // 2. triangles, one vertex per crossed edge (numbered in order of first use)
+    /// Appends the triangles of the blocks' cells to `triangles`, giving each crossed edge one
+    /// pending vertex (and each ambiguous cell its interior ones), in order of first use.
+    fn triangulate(
+        &mut self,
+        blocks: &[[u32; 3]],
+        block: u32,
+        cells: [u32; 3],
+        triangles: &mut Vec<[u32; 3]>,
+    ) -> MeshCounts {
+        let side = block as usize + 1;
+        let per_block = side * side * side;
         self.edge_vertex.clear();
         self.edge_vertex.resize(3 * self.points.len(), u32::MAX);
         self.vertices.clear();
@@ -310,21 +341,26 @@ impl SparseMesher {
                             self.interior.push((v, w, edges));
                         }
                         for t in case.triangles {
-                            out.triangles.push(t.map(|e| id[e as usize]));
+                            triangles.push(t.map(|e| id[e as usize]));
                         }
                     }
                 }
             }
         }
-        if self.vertices.len() as u64 > u32::MAX as u64 {
-            return Err(PolygonizeError::TooManyVertices { vertices: self.vertices.len() as u64 });
-        }
-        let mesh_bytes = self.vertices.len() as u64 * if normals { 24 } else { 12 } + out.triangles.len() as u64 * 12;
-        if self.bytes() as u64 + mesh_bytes > max_bytes {
-            return Err(too_large(self.bytes() as u64 + mesh_bytes));
-        }
+        counts
+    }
 
-        // 3. vertices: the dense driver's interpolation and normals
+    /// Places the pending vertices into `out` (positions, and normals when `normals`), edge
+    /// vertices by the dense driver's interpolation of the samples and interior ones as the weighted
+    /// means of their cells' edge vertices, settling the provisional normals.
+    fn place_vertices(
+        &mut self,
+        field: &Field,
+        grid: &GridSpec,
+        normals: bool,
+        refine: Option<&Refinement>,
+        out: &mut Mesh,
+    ) {
         let h = grid.cell_size();
         let n = self.vertices.len();
         let points = &self.points;
@@ -390,7 +426,6 @@ impl SparseMesher {
         if !self.fallback.is_empty() {
             fix_normals(out, &self.fallback);
         }
-        Ok(counts)
     }
 }
 

@@ -371,37 +371,9 @@ pub(crate) fn extract(
 ) -> Result<Mesh, PolygonizeError> {
     let [nx1, ny1, nz1] = lattice.n;
     let (nx, ny, nz) = (nx1 - 1, ny1 - 1, nz1 - 1);
-    let cubes = &*CUBES;
-    let slots = slot_count(d);
-    let around = |j: usize, k: usize| {
-        let r0 = j + ny1 * k;
-        [r0, r0 + 1, r0 + ny1, r0 + ny1 + 1]
-    };
-
     // counting: the crossed edges of each slot of each point row, and each cell row's triangles
-    let mut counts: Vec<[u32; SLOTS]> = try_zeroed(ny1 * nz1, "row counts")?;
-    counts.par_chunks_mut(ny1).enumerate().for_each(|(k, slab)| {
-        for (j, c) in slab.iter_mut().enumerate() {
-            for (slot, count) in c.iter_mut().enumerate().take(slots) {
-                lattice.for_each_crossed(d, rows, j, k, slot, |_, _, _, _| *count += 1);
-            }
-        }
-    });
-    let mut cell_rows: Vec<u64> = try_zeroed(ny * nz, "row counts")?;
-    cell_rows.par_chunks_mut(ny).enumerate().for_each(|(k, slab)| {
-        for (j, out) in slab.iter_mut().enumerate() {
-            let r = around(j, k);
-            let (a, b) = span(&r.map(|r| &rows[r]), nx);
-            let base = nx1 * r[0];
-            let mut left = if a < b { lattice.column(base, a) } else { 0 };
-            for i in a..b {
-                let right = lattice.column(base, i + 1);
-                *out += cubes[cube_of(d, i, j, k)].triangles[left | (right << 1)].1 as u64;
-                left = right;
-            }
-        }
-    });
-
+    let counts = count_edges(lattice, d, rows)?;
+    let cell_rows = count_cells(lattice, d, rows)?;
     // prefix sums
     let vertex_base = prefix_sums(counts.iter().map(|c| c.iter().map(|&v| v as u64).sum::<u64>()), counts.len())?;
     let triangle_base = prefix_sums(cell_rows.iter().copied(), cell_rows.len())?;
@@ -419,8 +391,82 @@ pub(crate) fn extract(
     let mut positions: Vec<Vec3> = try_zeroed(vertices as usize, "vertex positions")?;
     let mut normals: Vec<Vec3> =
         if normals_wanted { try_zeroed(vertices as usize, "vertex normals")? } else { Vec::new() };
+    let fallback = emit_vertices(lattice, d, rows, &vertex_base, &mut positions, &mut normals, progress);
+    // triangles, by z-slabs of cell rows
+    let mut tris: Vec<[u32; 3]> = try_zeroed(triangles as usize, "triangles")?;
+    let numbering = Numbering { counts: &counts, vertex_base: &vertex_base, triangle_base: &triangle_base };
+    emit_triangles(lattice, d, rows, numbering, &mut tris, progress);
+
+    let mut mesh = Mesh { positions, triangles: tris, normals };
+    if !fallback.is_empty() {
+        fix_normals(&mut mesh, &fallback);
+    }
+    progress.finish();
+    Ok(mesh)
+}
+
+/// The four point rows around cell row (j, k) of a lattice of `ny1` points in y.
+#[inline(always)]
+fn around(ny1: usize, j: usize, k: usize) -> [usize; 4] {
+    let r0 = j + ny1 * k;
+    [r0, r0 + 1, r0 + ny1, r0 + ny1 + 1]
+}
+
+/// The crossed edges of each slot of each point row.
+fn count_edges(lattice: &Lattice<'_>, d: Decomposition, rows: &[Row]) -> Result<Vec<[u32; SLOTS]>, PolygonizeError> {
+    let [_, ny1, nz1] = lattice.n;
+    let slots = slot_count(d);
+    let mut counts: Vec<[u32; SLOTS]> = try_zeroed(ny1 * nz1, "row counts")?;
+    counts.par_chunks_mut(ny1).enumerate().for_each(|(k, slab)| {
+        for (j, c) in slab.iter_mut().enumerate() {
+            for (slot, count) in c.iter_mut().enumerate().take(slots) {
+                lattice.for_each_crossed(d, rows, j, k, slot, |_, _, _, _| *count += 1);
+            }
+        }
+    });
+    Ok(counts)
+}
+
+/// The triangles of each cell row.
+fn count_cells(lattice: &Lattice<'_>, d: Decomposition, rows: &[Row]) -> Result<Vec<u64>, PolygonizeError> {
+    let [nx1, ny1, nz1] = lattice.n;
+    let (nx, ny, nz) = (nx1 - 1, ny1 - 1, nz1 - 1);
+    let cubes = &*CUBES;
+    let mut cell_rows: Vec<u64> = try_zeroed(ny * nz, "row counts")?;
+    cell_rows.par_chunks_mut(ny).enumerate().for_each(|(k, slab)| {
+        for (j, out) in slab.iter_mut().enumerate() {
+            let r = around(ny1, j, k);
+            let (a, b) = span(&r.map(|r| &rows[r]), nx);
+            let base = nx1 * r[0];
+            let mut left = if a < b { lattice.column(base, a) } else { 0 };
+            for i in a..b {
+                let right = lattice.column(base, i + 1);
+                *out += cubes[cube_of(d, i, j, k)].triangles[left | (right << 1)].1 as u64;
+                left = right;
+            }
+        }
+    });
+
+    Ok(cell_rows)
+}
+
+/// Every crossed edge's vertex, by z-slabs of point rows (per row, slot by slot, in order of x),
+/// into `positions` and (when the lattice has a gradient) `normals`; returns the vertices whose
+/// normal is provisional.
+fn emit_vertices(
+    lattice: &Lattice<'_>,
+    d: Decomposition,
+    rows: &[Row],
+    vertex_base: &[u64],
+    positions: &mut [Vec3],
+    normals: &mut [Vec3],
+    progress: &Reporter<'_>,
+) -> Vec<u32> {
+    let [_, ny1, nz1] = lattice.n;
+    let slots = slot_count(d);
+    let normals_wanted = lattice.gradient.is_some();
     let slab_vertices = (0..nz1).map(|k| (vertex_base[(k + 1) * ny1] - vertex_base[k * ny1]) as usize);
-    let fallback: Vec<u32> = split_vertex_slabs(&mut positions, &mut normals, normals_wanted, slab_vertices)
+    split_vertex_slabs(positions, normals, normals_wanted, slab_vertices)
         .into_par_iter()
         .enumerate()
         .map(|(k, (pos, nrm))| {
@@ -458,17 +504,37 @@ pub(crate) fn extract(
             fallback
         })
         .flatten()
-        .collect();
+        .collect()
+}
 
-    // triangles, by z-slabs of cell rows
-    let mut tris: Vec<[u32; 3]> = try_zeroed(triangles as usize, "triangles")?;
+/// What numbers the vertices and triangles: each point row's crossed edges per slot, and the
+/// prefix sums of the vertices of point rows and of the triangles of cell rows.
+struct Numbering<'a> {
+    counts: &'a [[u32; SLOTS]],
+    vertex_base: &'a [u64],
+    triangle_base: &'a [u64],
+}
+
+/// The triangles, by z-slabs of cell rows, into `tris`.
+fn emit_triangles(
+    lattice: &Lattice<'_>,
+    d: Decomposition,
+    rows: &[Row],
+    numbering: Numbering<'_>,
+    tris: &mut [[u32; 3]],
+    progress: &Reporter<'_>,
+) {
+    let Numbering { counts, vertex_base, triangle_base } = numbering;
+    let [nx1, ny1, nz1] = lattice.n;
+    let (nx, ny, nz) = (nx1 - 1, ny1 - 1, nz1 - 1);
+    let cubes = &*CUBES;
     let slab_triangles = (0..nz).map(|k| (triangle_base[(k + 1) * ny] - triangle_base[k * ny]) as usize);
-    let tri_slabs = split_lengths(&mut tris, slab_triangles);
+    let tri_slabs = split_lengths(tris, slab_triangles);
     tri_slabs.into_par_iter().enumerate().for_each(|(k, out)| {
         let mut o = 0usize;
         for j in 0..ny {
             // the four point rows around the cell row; row q holds the cube corners 2q and 2q + 1
-            let r = around(j, k);
+            let r = around(ny1, j, k);
             let (a, b) = span(&r.map(|r| &rows[r]), nx);
             if a >= b {
                 continue;
@@ -523,13 +589,6 @@ pub(crate) fn extract(
         debug_assert_eq!(o, out.len());
         progress.add(ny as u64);
     });
-
-    let mut mesh = Mesh { positions, triangles: tris, normals };
-    if !fallback.is_empty() {
-        fix_normals(&mut mesh, &fallback);
-    }
-    progress.finish();
-    Ok(mesh)
 }
 
 /// Bookkeeping per point row: the marching cubes row scan (24 bytes), the 7 slot counts and a
