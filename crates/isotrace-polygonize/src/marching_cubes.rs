@@ -142,7 +142,7 @@ pub(crate) fn sample_field(
         }
         reporter.add(ny1 as u64);
     });
-    if let Some(idx) = values.par_iter().position_first(|v| v.is_nan()) {
+    if let Some(idx) = first_nan(&values) {
         let index = [idx % nx1, (idx / nx1) % ny1, idx / (nx1 * ny1)];
         let p = grid.point(index[0], index[1], index[2]);
         return Err(PolygonizeError::NonFinite { what: "the field", index, position: p.to_array() });
@@ -167,6 +167,15 @@ pub(crate) fn sample_field(
 /// the exact count) exceeds `options.max_bytes`, and a field that is NaN at a lattice point
 /// (naming the point).
 ///
+/// The index of the first NaN in `values`: the first chunk that holds one (each chunk scanned in
+/// one branch-free pass, which vectorizes), then its place in that chunk.
+fn first_nan(values: &[f32]) -> Option<usize> {
+    const CHUNK: usize = 1 << 14;
+    let chunk = values.par_chunks(CHUNK).position_first(|c| c.iter().fold(false, |seen, v| seen | v.is_nan()))?;
+    let start = chunk * CHUNK;
+    values[start..].iter().position(|v| v.is_nan()).map(|i| start + i)
+}
+
 /// ```
 /// use isotrace_field::{Field, Shape};
 /// use isotrace_geom::{Aabb, Point3};
@@ -204,4 +213,19 @@ pub fn marching_cubes(
         rows,
         &Extract { n, normals: options.normals, max_bytes: options.max_bytes, held_bytes: held, progress: &reporter },
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_first_nan_is_found_across_chunks() {
+        let mut values = vec![0.5f32; 3 * (1 << 14) + 7];
+        assert_eq!(first_nan(&values), None);
+        for at in [3 * (1 << 14) + 6, 2 * (1 << 14), (1 << 14) - 1, 5] {
+            values[at] = f32::NAN;
+            assert_eq!(first_nan(&values), Some(at));
+        }
+    }
 }
