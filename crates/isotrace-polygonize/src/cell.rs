@@ -53,6 +53,20 @@ impl CellCase {
     }
 }
 
+/// The corner masks of the cells `a..b` of a cell row, as (x, mask), from `column(i)`: the inside
+/// bits of the row's four corners at x = i, at the corner-index positions 0, 2, 4, 6 (so that a
+/// cell's mask is `column(i) | column(i + 1) << 1`). Each column is read once.
+#[inline(always)]
+pub(crate) fn row_masks(a: usize, b: usize, column: impl Fn(usize) -> usize) -> impl Iterator<Item = (usize, usize)> {
+    let mut left = if a < b { column(a) } else { 0 };
+    (a..b).map(move |i| {
+        let right = column(i + 1);
+        let mask = left | (right << 1);
+        left = right;
+        (i, mask)
+    })
+}
+
 /// The triangulation of one cell, given the mask of its inside corners (bit `c` set when corner
 /// `c` has φ ≤ 0) and, lazily, its eight φ values in corner order: the one place where every
 /// polygonizer on the marching cubes lattice (dense fields and volumes, octree, continuation)

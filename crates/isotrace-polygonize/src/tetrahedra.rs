@@ -45,6 +45,7 @@
 //! ```
 
 use crate::buffers::{prefix_sums, split_lengths, split_vertex_slabs, try_zeroed};
+use crate::cell::row_masks;
 use crate::grid::{SAMPLE_BYTES, check_mesh_bytes, mesh_allowance};
 use crate::marching_cubes::{Row, sample_field};
 use crate::normals::fix_normals;
@@ -438,11 +439,8 @@ fn count_cells(lattice: &Lattice<'_>, d: Decomposition, rows: &[Row]) -> Result<
             let r = around(ny1, j, k);
             let (a, b) = span(&r.map(|r| &rows[r]), nx);
             let base = nx1 * r[0];
-            let mut left = if a < b { lattice.column(base, a) } else { 0 };
-            for i in a..b {
-                let right = lattice.column(base, i + 1);
-                *out += cubes[cube_of(d, i, j, k)].triangles[left | (right << 1)].1 as u64;
-                left = right;
+            for (i, mask) in row_masks(a, b, |i| lattice.column(base, i)) {
+                *out += cubes[cube_of(d, i, j, k)].triangles[mask].1 as u64;
             }
         }
     });
@@ -552,12 +550,8 @@ fn emit_triangles(
             // the cell at x = i)
             let mut before = [[0u32; SLOTS]; 4];
             let base = nx1 * r[0];
-            let mut left = lattice.column(base, a);
             let mut id = [0u32; 32];
-            for i in a..b {
-                let right = lattice.column(base, i + 1);
-                let mask = left | (right << 1);
-                left = right;
+            for (i, mask) in row_masks(a, b, |i| lattice.column(base, i)) {
                 if mask == 0 || mask == 255 {
                     continue;
                 }

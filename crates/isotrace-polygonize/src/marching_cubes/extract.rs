@@ -3,7 +3,7 @@
 
 use crate::PolygonizeError;
 use crate::buffers::{prefix_sums, split_lengths, split_vertex_slabs, try_zeroed};
-use crate::cell::{cell_case, place_interior};
+use crate::cell::{cell_case, place_interior, row_masks};
 use crate::edge_ids::EdgeIds;
 use crate::grid::{bookkeeping_bytes, check_mesh_bytes};
 use crate::normals::fix_normals;
@@ -268,16 +268,13 @@ fn count_cells<S: Source>(lattice: &Lattice<'_, S>, rows: &[Row]) -> Result<Vec<
                 continue;
             }
             let base = nx1 * r[0];
-            let mut left = lattice.column(base, a);
             let (mut count, mut interior) = (0u64, 0u64);
-            for i in a..b {
-                let right = lattice.column(base, i + 1);
+            for (i, mask) in row_masks(a, b, |i| lattice.column(base, i)) {
                 if lattice.src.cell_enabled([i, j, k]) {
-                    let case = cell_case(left | (right << 1), || lattice.corner_values(base, i));
+                    let case = cell_case(mask, || lattice.corner_values(base, i));
                     count += case.triangles.len() as u64;
                     interior += case.interior.len() as u64;
                 }
-                left = right;
             }
             *out = (count, interior);
         }
@@ -399,11 +396,7 @@ fn emit_triangles<S: Source>(
                     (offsets.vertex[row] + rows[row].counts[..axis].iter().map(|&c| c as u64).sum::<u64>()) as u32
                 };
                 let mut ids = EdgeIds::new(|q, axis| vb(r[q], axis));
-                let mut left = lattice.column(base, a);
-                for i in a..b {
-                    let right = lattice.column(base, i + 1);
-                    let mask = left | (right << 1);
-                    left = right;
+                for (i, mask) in row_masks(a, b, |i| lattice.column(base, i)) {
                     if mask == 0 || mask == 255 {
                         continue;
                     }
