@@ -64,8 +64,9 @@ const KEEP_BYTES: usize = 64 << 20;
 /// blobby field the bound is the same sum of each primitive's exact range, over a list of the
 /// primitives reaching the parent octant that is handed down the tree (so no index is searched per
 /// octant). A leaf-sized octant of a blobby field whose kernels all have Lipschitz gradients
-/// (every kernel but Blinn's, [`Kernel::gradient_lipschitz_normalized`]) is bounded instead by
-/// Taylor's theorem about its center, F(m) ± (Σₐ |∂ₐF(m)| hₐ + ½ L |h|²): also sound, and on
+/// (every kernel but Blinn's,
+/// [`Kernel::gradient_lipschitz_normalized`](isotrace_field::Kernel::gradient_lipschitz_normalized))
+/// is bounded instead by Taylor's theorem about its center, F(m) ± (Σₐ |∂ₐF(m)| hₐ + ½ L |h|²): also sound, and on
 /// boxes of a few cells tighter than the sum of ranges where several primitives overlap (fewer
 /// leaves are sampled).
 /// Subdivision stops at leaves of 2 × 2 × 2 lattice cells by default (1 or 4 with
