@@ -1,7 +1,7 @@
 //! One slab of point planes of the volume engine, meshed in one sweep (see the
 //! [engine](super::engine)): classify, count, emit the vertices, mesh the cell rows.
 
-use super::engine::{EDGE_CORNERS, Engine, FOREIGN, ID_FLAGS, INTERIOR, INTERIOR_CODE, Masks, Scan};
+use super::engine::{EDGE_CORNERS, Engine, FOREIGN, ID_FLAGS, INTERIOR, INTERIOR_CODE, Masks, Scan, Want};
 use crate::PolygonizeError;
 use crate::buffers::try_zeroed;
 use crate::cell::cell_case;
@@ -88,18 +88,9 @@ pub(super) fn mesh_slab(
         if foreign {
             next_id = 0;
         }
-        let added = {
-            let first = next_id;
-            for j in 0..ny1 {
-                let r = j + ny1 * k;
-                let c = eng.row_counts(&masks, r, j, k);
-                let l = r - ny1 * k0;
-                counts[l] = c;
-                base[l] = next_id | if foreign { FOREIGN } else { 0 };
-                next_id += c[0] + c[1] + c[2];
-            }
-            next_id - first
-        };
+        let rows_of_k = ny1 * (k - k0)..ny1 * (k + 1 - k0);
+        let added =
+            count_plane(eng, &masks, k, foreign, &mut next_id, &mut counts[rows_of_k.clone()], &mut base[rows_of_k]);
         if foreign {
             out.foreign_normals = if want.skimage_normals { vec![Vec3::ZERO; added as usize] } else { Vec::new() };
             out.foreign_values = if want.values { vec![0.0; added as usize] } else { Vec::new() };
@@ -119,22 +110,7 @@ pub(super) fn mesh_slab(
             if next_id as u64 >= FOREIGN as u64 {
                 return Err(PolygonizeError::TooManyVertices { vertices: next_id as u64 });
             }
-            // the plane's vertices: room for them, and the sums the cells add into, in place
-            let (len, added) = (out.positions.len(), added as usize);
-            out.positions.reserve(added);
-            out.triangles.reserve(2 * added);
-            if want.gradient_normals {
-                out.normals.reserve(added);
-            } else if want.skimage_normals {
-                out.normals.resize(len + added, Vec3::ZERO);
-                out.fallback.reserve(added);
-            }
-            if want.values {
-                out.values.resize(len + added, 0.0);
-            }
-            if want.edges {
-                out.codes.reserve(added);
-            }
+            out.make_room(added as usize, want);
         }
         // the vertices of point row (j, k), emitted before the cells that use them
         let emit = |out: &mut Slab, j: usize| {
@@ -175,6 +151,51 @@ pub(super) fn mesh_slab(
     }
     out.scan = scan;
     Ok(out)
+}
+
+/// Counts the crossed edges of the rows of plane `k` into `counts` and numbers their first vertices
+/// from `next_id` into `base` (flagged [`FOREIGN`] when the plane's vertices are the next slab's);
+/// returns the plane's vertices.
+fn count_plane(
+    eng: &Engine<'_>,
+    masks: &Masks,
+    k: usize,
+    foreign: bool,
+    next_id: &mut u32,
+    counts: &mut [[u32; 3]],
+    base: &mut [u32],
+) -> u32 {
+    let ny1 = eng.n[1];
+    let first = *next_id;
+    for (j, (count, base)) in counts.iter_mut().zip(base.iter_mut()).enumerate() {
+        let c = eng.row_counts(masks, j + ny1 * k, j, k);
+        *count = c;
+        *base = *next_id | if foreign { FOREIGN } else { 0 };
+        *next_id += c[0] + c[1] + c[2];
+    }
+    *next_id - first
+}
+
+impl Slab {
+    /// Room for a plane of `added` vertices (and about two triangles each), and the sums the
+    /// cells add into, in place.
+    fn make_room(&mut self, added: usize, want: Want) {
+        let len = self.positions.len();
+        self.positions.reserve(added);
+        self.triangles.reserve(2 * added);
+        if want.gradient_normals {
+            self.normals.reserve(added);
+        } else if want.skimage_normals {
+            self.normals.resize(len + added, Vec3::ZERO);
+            self.fallback.reserve(added);
+        }
+        if want.values {
+            self.values.resize(len + added, 0.0);
+        }
+        if want.edges {
+            self.codes.reserve(added);
+        }
+    }
 }
 
 /// Meshes the cells of cell row (j, k) of a slab whose first plane is `k0`.
