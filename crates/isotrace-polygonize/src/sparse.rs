@@ -22,7 +22,7 @@ use crate::cell::{cell_case, place_interior};
 use crate::field_vertex::{field_vertex, to_f32};
 use crate::lattice_map::{MAX_COORD, PointIndex};
 use crate::normals::fix_normals;
-use crate::table::{CORNERS, EDGES, InteriorVertex};
+use crate::table::{CORNERS, InteriorVertex};
 use crate::{GridSpec, PolygonizeError, Refinement};
 use glam::{DVec3, Vec3};
 use isotrace_field::Field;
@@ -218,6 +218,30 @@ impl SparseMesher {
         let cells = grid.cells.map(|c| c as u32);
 
         // 1. the blocks' lattice points, each distinct one evaluated once
+        self.request_block_points(blocks, block, cells);
+        if self.bytes() as u64 > max_bytes {
+            return Err(too_large(self.bytes() as u64));
+        }
+        self.points.flush(field, grid)?;
+
+        // 2. triangles, one vertex per crossed edge (numbered in order of first use)
+        let counts = self.triangulate(blocks, block, cells, &mut out.triangles);
+        if self.vertices.len() as u64 > u32::MAX as u64 {
+            return Err(PolygonizeError::TooManyVertices { vertices: self.vertices.len() as u64 });
+        }
+        let mesh_bytes = self.vertices.len() as u64 * if normals { 24 } else { 12 } + out.triangles.len() as u64 * 12;
+        if self.bytes() as u64 + mesh_bytes > max_bytes {
+            return Err(too_large(self.bytes() as u64 + mesh_bytes));
+        }
+
+        // 3. vertices: the dense driver's interpolation and normals
+        self.place_vertices(field, grid, normals, refine, out);
+        Ok(counts)
+    }
+
+    /// Requests the lattice points of every block, keeping each block's point indices in
+    /// `block_points` (`u32::MAX` beyond the grid of `cells` cells).
+    fn request_block_points(&mut self, blocks: &[[u32; 3]], block: u32, cells: [u32; 3]) {
         let side = block as usize + 1;
         let per_block = side * side * side;
         self.block_points.clear();
@@ -233,12 +257,19 @@ impl SparseMesher {
                 }
             }
         }
-        if self.bytes() as u64 > max_bytes {
-            return Err(too_large(self.bytes() as u64));
-        }
-        self.points.flush(field, grid)?;
+    }
 
-        // 2. triangles, one vertex per crossed edge (numbered in order of first use)
+    /// Appends the triangles of the blocks' cells to `triangles`, giving each crossed edge one
+    /// pending vertex (and each ambiguous cell its interior ones), in order of first use.
+    fn triangulate(
+        &mut self,
+        blocks: &[[u32; 3]],
+        block: u32,
+        cells: [u32; 3],
+        triangles: &mut Vec<[u32; 3]>,
+    ) -> MeshCounts {
+        let side = block as usize + 1;
+        let per_block = side * side * side;
         self.edge_vertex.clear();
         self.edge_vertex.resize(3 * self.points.len(), u32::MAX);
         self.vertices.clear();
@@ -284,26 +315,19 @@ impl SparseMesher {
                         counts.surface_cells += 1;
                         let case = cell_case(mask, || values);
                         let mut id = [0u32; 16];
-                        let mut crossed = case.crossed;
-                        while crossed != 0 {
-                            let e = crossed.trailing_zeros() as usize;
-                            crossed &= crossed - 1;
-                            let [a, b] = EDGES[e].map(usize::from);
-                            let d = CORNERS[a];
-                            let point = [cell[0] + d[0] as u32, cell[1] + d[1] as u32, cell[2] + d[2] as u32];
-                            let axis = e / 4;
+                        for edge in case.crossed_edges() {
+                            let ([a, b], axis) = (edge.ends, edge.axis);
                             // the edge's vertex, found through its lower end's sample: no hashing
                             let slot = &mut self.edge_vertex[corners[a] as usize * 3 + axis];
                             if *slot == u32::MAX {
                                 *slot = self.vertices.len() as u32;
                                 self.vertices.push(PendingVertex {
                                     ends: [corners[a], corners[b]],
-                                    point,
+                                    point: edge.point(cell),
                                     axis: axis as u8,
                                 });
                             }
-                            let v = *slot;
-                            id[e] = v;
+                            id[edge.edge] = *slot;
                         }
                         for (n, w) in case.interior.iter().enumerate() {
                             let v = self.vertices.len() as u32;
@@ -317,21 +341,26 @@ impl SparseMesher {
                             self.interior.push((v, w, edges));
                         }
                         for t in case.triangles {
-                            out.triangles.push(t.map(|e| id[e as usize]));
+                            triangles.push(t.map(|e| id[e as usize]));
                         }
                     }
                 }
             }
         }
-        if self.vertices.len() as u64 > u32::MAX as u64 {
-            return Err(PolygonizeError::TooManyVertices { vertices: self.vertices.len() as u64 });
-        }
-        let mesh_bytes = self.vertices.len() as u64 * if normals { 24 } else { 12 } + out.triangles.len() as u64 * 12;
-        if self.bytes() as u64 + mesh_bytes > max_bytes {
-            return Err(too_large(self.bytes() as u64 + mesh_bytes));
-        }
+        counts
+    }
 
-        // 3. vertices: the dense driver's interpolation and normals
+    /// Places the pending vertices into `out` (positions, and normals when `normals`), edge
+    /// vertices by the dense driver's interpolation of the samples and interior ones as the weighted
+    /// means of their cells' edge vertices, settling the provisional normals.
+    fn place_vertices(
+        &mut self,
+        field: &Field,
+        grid: &GridSpec,
+        normals: bool,
+        refine: Option<&Refinement>,
+        out: &mut Mesh,
+    ) {
         let h = grid.cell_size();
         let n = self.vertices.len();
         let points = &self.points;
@@ -397,7 +426,6 @@ impl SparseMesher {
         if !self.fallback.is_empty() {
             fix_normals(out, &self.fallback);
         }
-        Ok(counts)
     }
 }
 
@@ -406,6 +434,7 @@ mod tests {
     use super::*;
     use isotrace_field::{Blobby, Kernel};
     use isotrace_geom::{Aabb, Point3};
+    use isotrace_mesh::check_closed_outward;
 
     fn field() -> Field {
         let mut blobs = Blobby::new(0.5);
@@ -436,7 +465,7 @@ mod tests {
             let counts = mesher.mesh(&field, &grid, &blocks, block, true, None, u64::MAX, &mut mesh).unwrap();
             assert_eq!(counts.cells, 7 * 5 * 6, "block {block}");
             assert_eq!(mesher.points.len(), 8 * 6 * 7, "block {block}");
-            assert!(mesh.is_watertight() && mesh.volume() > 0.0, "block {block}");
+            check_closed_outward(&mesh).unwrap_or_else(|e| panic!("block {block}: {e}"));
             let mut triangles: Vec<[[u32; 3]; 3]> = mesh
                 .triangles
                 .iter()

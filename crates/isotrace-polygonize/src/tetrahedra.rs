@@ -44,8 +44,9 @@
 //! # Ok::<(), isotrace_polygonize::PolygonizeError>(())
 //! ```
 
-use crate::buffers::{split_lengths, try_zeroed};
-use crate::grid::{SAMPLE_BYTES, TRIANGLE_BYTES, VERTEX_BYTES, mesh_allowance};
+use crate::buffers::{prefix_sums, split_lengths, split_vertex_slabs, try_zeroed};
+use crate::cell::row_masks;
+use crate::grid::{SAMPLE_BYTES, check_mesh_bytes, mesh_allowance};
 use crate::marching_cubes::{Row, sample_field};
 use crate::normals::fix_normals;
 use crate::progress::{Progress, Reporter};
@@ -371,14 +372,51 @@ pub(crate) fn extract(
 ) -> Result<Mesh, PolygonizeError> {
     let [nx1, ny1, nz1] = lattice.n;
     let (nx, ny, nz) = (nx1 - 1, ny1 - 1, nz1 - 1);
-    let cubes = &*CUBES;
-    let slots = slot_count(d);
-    let around = |j: usize, k: usize| {
-        let r0 = j + ny1 * k;
-        [r0, r0 + 1, r0 + ny1, r0 + ny1 + 1]
-    };
-
     // counting: the crossed edges of each slot of each point row, and each cell row's triangles
+    let counts = count_edges(lattice, d, rows)?;
+    let cell_rows = count_cells(lattice, d, rows)?;
+    // prefix sums
+    let vertex_base = prefix_sums(counts.iter().map(|c| c.iter().map(|&v| v as u64).sum::<u64>()), counts.len())?;
+    let triangle_base = prefix_sums(cell_rows.iter().copied(), cell_rows.len())?;
+    drop(cell_rows);
+    let vertices = vertex_base[counts.len()];
+    let triangles = triangle_base[ny * nz];
+    if vertices > u32::MAX as u64 {
+        return Err(PolygonizeError::TooManyVertices { vertices });
+    }
+    let normals_wanted = lattice.gradient.is_some();
+    let held = lattice.held_bytes.saturating_add(bookkeeping_bytes(lattice.n));
+    check_mesh_bytes([nx, ny, nz], held, vertices, triangles, normals_wanted, lattice.max_bytes)?;
+
+    // vertices, by z-slabs of point rows: per row, slot by slot, in order of x
+    let mut positions: Vec<Vec3> = try_zeroed(vertices as usize, "vertex positions")?;
+    let mut normals: Vec<Vec3> =
+        if normals_wanted { try_zeroed(vertices as usize, "vertex normals")? } else { Vec::new() };
+    let fallback = emit_vertices(lattice, d, rows, &vertex_base, &mut positions, &mut normals, progress);
+    // triangles, by z-slabs of cell rows
+    let mut tris: Vec<[u32; 3]> = try_zeroed(triangles as usize, "triangles")?;
+    let numbering = Numbering { counts: &counts, vertex_base: &vertex_base, triangle_base: &triangle_base };
+    emit_triangles(lattice, d, rows, numbering, &mut tris, progress);
+
+    let mut mesh = Mesh { positions, triangles: tris, normals };
+    if !fallback.is_empty() {
+        fix_normals(&mut mesh, &fallback);
+    }
+    progress.finish();
+    Ok(mesh)
+}
+
+/// The four point rows around cell row (j, k) of a lattice of `ny1` points in y.
+#[inline(always)]
+fn around(ny1: usize, j: usize, k: usize) -> [usize; 4] {
+    let r0 = j + ny1 * k;
+    [r0, r0 + 1, r0 + ny1, r0 + ny1 + 1]
+}
+
+/// The crossed edges of each slot of each point row.
+fn count_edges(lattice: &Lattice<'_>, d: Decomposition, rows: &[Row]) -> Result<Vec<[u32; SLOTS]>, PolygonizeError> {
+    let [_, ny1, nz1] = lattice.n;
+    let slots = slot_count(d);
     let mut counts: Vec<[u32; SLOTS]> = try_zeroed(ny1 * nz1, "row counts")?;
     counts.par_chunks_mut(ny1).enumerate().for_each(|(k, slab)| {
         for (j, c) in slab.iter_mut().enumerate() {
@@ -387,61 +425,47 @@ pub(crate) fn extract(
             }
         }
     });
+    Ok(counts)
+}
+
+/// The triangles of each cell row.
+fn count_cells(lattice: &Lattice<'_>, d: Decomposition, rows: &[Row]) -> Result<Vec<u64>, PolygonizeError> {
+    let [nx1, ny1, nz1] = lattice.n;
+    let (nx, ny, nz) = (nx1 - 1, ny1 - 1, nz1 - 1);
+    let cubes = &*CUBES;
     let mut cell_rows: Vec<u64> = try_zeroed(ny * nz, "row counts")?;
     cell_rows.par_chunks_mut(ny).enumerate().for_each(|(k, slab)| {
         for (j, out) in slab.iter_mut().enumerate() {
-            let r = around(j, k);
+            let r = around(ny1, j, k);
             let (a, b) = span(&r.map(|r| &rows[r]), nx);
             let base = nx1 * r[0];
-            let mut left = if a < b { lattice.column(base, a) } else { 0 };
-            for i in a..b {
-                let right = lattice.column(base, i + 1);
-                *out += cubes[cube_of(d, i, j, k)].triangles[left | (right << 1)].1 as u64;
-                left = right;
+            for (i, mask) in row_masks(a, b, |i| lattice.column(base, i)) {
+                *out += cubes[cube_of(d, i, j, k)].triangles[mask].1 as u64;
             }
         }
     });
 
-    // prefix sums
-    let mut vertex_base: Vec<u64> = try_zeroed(counts.len() + 1, "row offsets")?;
-    for (r, c) in counts.iter().enumerate() {
-        vertex_base[r + 1] = vertex_base[r] + c.iter().map(|&v| v as u64).sum::<u64>();
-    }
-    let mut triangle_base: Vec<u64> = try_zeroed(cell_rows.len() + 1, "row offsets")?;
-    for (r, &c) in cell_rows.iter().enumerate() {
-        triangle_base[r + 1] = triangle_base[r] + c;
-    }
-    drop(cell_rows);
-    let vertices = vertex_base[counts.len()];
-    let triangles = triangle_base[ny * nz];
-    if vertices > u32::MAX as u64 {
-        return Err(PolygonizeError::TooManyVertices { vertices });
-    }
-    let normals_wanted = lattice.gradient.is_some();
-    let vertex_bytes = if normals_wanted { VERTEX_BYTES } else { VERTEX_BYTES / 2 };
-    let needed = lattice
-        .held_bytes
-        .saturating_add(bookkeeping_bytes(lattice.n))
-        .saturating_add(vertices.saturating_mul(vertex_bytes))
-        .saturating_add(triangles.saturating_mul(TRIANGLE_BYTES));
-    if needed > lattice.max_bytes {
-        return Err(PolygonizeError::TooLarge { cells: [nx, ny, nz], bytes: needed, limit: lattice.max_bytes });
-    }
+    Ok(cell_rows)
+}
 
-    // vertices, by z-slabs of point rows: per row, slot by slot, in order of x
-    let mut positions: Vec<Vec3> = try_zeroed(vertices as usize, "vertex positions")?;
-    let mut normals: Vec<Vec3> =
-        if normals_wanted { try_zeroed(vertices as usize, "vertex normals")? } else { Vec::new() };
+/// Every crossed edge's vertex, by z-slabs of point rows (per row, slot by slot, in order of x),
+/// into `positions` and (when the lattice has a gradient) `normals`; returns the vertices whose
+/// normal is provisional.
+fn emit_vertices(
+    lattice: &Lattice<'_>,
+    d: Decomposition,
+    rows: &[Row],
+    vertex_base: &[u64],
+    positions: &mut [Vec3],
+    normals: &mut [Vec3],
+    progress: &Reporter<'_>,
+) -> Vec<u32> {
+    let [_, ny1, nz1] = lattice.n;
+    let slots = slot_count(d);
+    let normals_wanted = lattice.gradient.is_some();
     let slab_vertices = (0..nz1).map(|k| (vertex_base[(k + 1) * ny1] - vertex_base[k * ny1]) as usize);
-    let pos_slabs = split_lengths(&mut positions, slab_vertices.clone());
-    let nrm_slabs: Vec<&mut [Vec3]> = if normals_wanted {
-        split_lengths(&mut normals, slab_vertices)
-    } else {
-        (0..nz1).map(|_| &mut [][..]).collect()
-    };
-    let fallback: Vec<u32> = pos_slabs
+    split_vertex_slabs(positions, normals, normals_wanted, slab_vertices)
         .into_par_iter()
-        .zip(nrm_slabs)
         .enumerate()
         .map(|(k, (pos, nrm))| {
             let first = vertex_base[k * ny1];
@@ -478,17 +502,37 @@ pub(crate) fn extract(
             fallback
         })
         .flatten()
-        .collect();
+        .collect()
+}
 
-    // triangles, by z-slabs of cell rows
-    let mut tris: Vec<[u32; 3]> = try_zeroed(triangles as usize, "triangles")?;
+/// What numbers the vertices and triangles: each point row's crossed edges per slot, and the
+/// prefix sums of the vertices of point rows and of the triangles of cell rows.
+struct Numbering<'a> {
+    counts: &'a [[u32; SLOTS]],
+    vertex_base: &'a [u64],
+    triangle_base: &'a [u64],
+}
+
+/// The triangles, by z-slabs of cell rows, into `tris`.
+fn emit_triangles(
+    lattice: &Lattice<'_>,
+    d: Decomposition,
+    rows: &[Row],
+    numbering: Numbering<'_>,
+    tris: &mut [[u32; 3]],
+    progress: &Reporter<'_>,
+) {
+    let Numbering { counts, vertex_base, triangle_base } = numbering;
+    let [nx1, ny1, nz1] = lattice.n;
+    let (nx, ny, nz) = (nx1 - 1, ny1 - 1, nz1 - 1);
+    let cubes = &*CUBES;
     let slab_triangles = (0..nz).map(|k| (triangle_base[(k + 1) * ny] - triangle_base[k * ny]) as usize);
-    let tri_slabs = split_lengths(&mut tris, slab_triangles);
+    let tri_slabs = split_lengths(tris, slab_triangles);
     tri_slabs.into_par_iter().enumerate().for_each(|(k, out)| {
         let mut o = 0usize;
         for j in 0..ny {
             // the four point rows around the cell row; row q holds the cube corners 2q and 2q + 1
-            let r = around(j, k);
+            let r = around(ny1, j, k);
             let (a, b) = span(&r.map(|r| &rows[r]), nx);
             if a >= b {
                 continue;
@@ -506,12 +550,8 @@ pub(crate) fn extract(
             // the cell at x = i)
             let mut before = [[0u32; SLOTS]; 4];
             let base = nx1 * r[0];
-            let mut left = lattice.column(base, a);
             let mut id = [0u32; 32];
-            for i in a..b {
-                let right = lattice.column(base, i + 1);
-                let mask = left | (right << 1);
-                left = right;
+            for (i, mask) in row_masks(a, b, |i| lattice.column(base, i)) {
                 if mask == 0 || mask == 255 {
                     continue;
                 }
@@ -543,13 +583,6 @@ pub(crate) fn extract(
         debug_assert_eq!(o, out.len());
         progress.add(ny as u64);
     });
-
-    let mut mesh = Mesh { positions, triangles: tris, normals };
-    if !fallback.is_empty() {
-        fix_normals(&mut mesh, &fallback);
-    }
-    progress.finish();
-    Ok(mesh)
 }
 
 /// Bookkeeping per point row: the marching cubes row scan (24 bytes), the 7 slot counts and a
