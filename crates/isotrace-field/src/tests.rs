@@ -3,6 +3,7 @@
 
 use crate::*;
 use glam::{DQuat, DVec3};
+use isotrace_geom::test_random::SplitMix;
 use isotrace_geom::{Aabb, Point3};
 use proptest::prelude::*;
 
@@ -251,11 +252,8 @@ proptest! {
 fn bounds_on_a_dense_random_box_sample() {
     // A fixed, larger scene sampled densely (the done-when criterion): 20³ points per box.
     let mut b = Blobby::new(0.5);
-    let mut s = 12345u64;
-    let mut rand = || {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = SplitMix(12345);
+    let mut rand = || rng.unit();
     for i in 0..200 {
         let c = DVec3::new(rand(), rand(), rand()) * 2.0 - 1.0;
         let k = Kernel::ALL[i % 5];
