@@ -157,3 +157,15 @@ fn depth_is_a_power_of_two_resolution_and_excludes_it() {
     let out = isotrace(&["mesh", "two-metaballs", "--depth", "12"], &dir);
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// The README's Rust quick start is `examples/readme.rs` (which the build compiles), line for line.
+#[test]
+fn the_readme_rust_example_is_the_compiled_example() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("../../README.md")).unwrap();
+    let start = readme.find("```rust\n").expect("the README has a Rust example") + "```rust\n".len();
+    let block = &readme[start..start + readme[start..].find("```").unwrap()];
+    let example = std::fs::read_to_string(root.join("examples/readme.rs")).unwrap();
+    let code: String = example.lines().filter(|l| !l.starts_with("//!")).map(|l| format!("{l}\n")).collect();
+    assert_eq!(code, block, "README.md's Rust example and crates/isotrace-cli/examples/readme.rs differ");
+}
