@@ -2,13 +2,12 @@
 
 import os
 import pathlib
-import threading
-import time
 
 import numpy as np
 import pytest
 
 import isotrace
+from gil import progress_during
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
@@ -165,30 +164,6 @@ def test_polygonize_releases_the_gil():
     assert elapsed >= 0.2, f"the call took only {elapsed:.3f} s: too quick to check"
     # the other thread ticks every millisecond or so; a held GIL would leave it none at all
     assert len(during) >= 20, (elapsed, len(during))
-
-
-def progress_during(call):
-    """Runs `call` while a second thread ticks; returns the call's duration and the ticks taken
-    while it ran (the ticker is known to be ticking before the call starts)."""
-    ticks = []
-    stop = threading.Event()
-    started = threading.Event()
-
-    def ticker():
-        while not stop.is_set():
-            ticks.append(time.perf_counter())
-            started.set()
-            time.sleep(0.001)
-
-    t = threading.Thread(target=ticker)
-    t.start()
-    started.wait()
-    start = time.perf_counter()
-    call()
-    elapsed = time.perf_counter() - start
-    stop.set()
-    t.join()
-    return elapsed, [x for x in ticks if start < x < start + elapsed]
 
 
 def test_errors_are_value_errors_with_specific_classes(tmp_path):

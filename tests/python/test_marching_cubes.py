@@ -2,14 +2,13 @@
 stands in for: the same triangles (counted), vertices, values, orientation and normals, the same
 options (spacing, step_size, mask, gradient_direction, allow_degenerate) and the same errors."""
 
-import threading
-import time
 
 import numpy as np
 import pytest
 from skimage import measure
 
 import isotrace
+from gil import progress_during
 
 # ---------------------------------------------------------------- volumes
 
@@ -378,28 +377,10 @@ def test_releases_the_gil():
         x, y, z = np.meshgrid(ax, ax, ax, indexing="ij", sparse=True)
         # a gyroid: surface in every cell row, so the meshing dominates
         vol = np.sin(x) * np.cos(y) + np.sin(y) * np.cos(z) + np.sin(z) * np.cos(x)
-        ticks = []
-        stop = threading.Event()
-        started = threading.Event()
-
-        def ticker():
-            while not stop.is_set():
-                ticks.append(time.perf_counter())
-                started.set()
-                time.sleep(0.001)
-
-        t = threading.Thread(target=ticker)
-        t.start()
-        started.wait()
-        start = time.perf_counter()
-        isotrace.marching_cubes(vol, 0.0)
-        elapsed = time.perf_counter() - start
-        stop.set()
-        t.join()
+        elapsed, during = progress_during(lambda: isotrace.marching_cubes(vol, 0.0))
         if elapsed >= 0.2:
             break
     assert elapsed >= 0.2, f"the call took only {elapsed:.3f} s: too quick to check"
-    during = [x for x in ticks if start < x < start + elapsed]
     assert len(during) >= 20, (elapsed, len(during))
 
 
