@@ -14,7 +14,8 @@
 //!   cubes (the Cornell box's kind) on a CPU with AVX2, the path tracer runs eight paths at a time on
 //!   SIMD lanes, with the scalar integrator's images bit for bit.
 //! - [`render`], [`render_samples`], [`Film`]: the parallel render loop and its film;
-//!   [`write_image`], [`write_checkpoint`], [`read_checkpoint`]: PNG / EXR and checkpoints.
+//!   [`write_image`], [`write_checkpoint`], [`read_checkpoint`]: PNG / EXR and checkpoints
+//!   ([`parse_checkpoint`] and [`parse_npy_rgb`] read from bytes).
 //! - [`cornell`]: Mitsuba 3's Cornell box.
 //!
 //! ```
@@ -65,7 +66,10 @@ pub use integrator::Integrator;
 #[doc(inline)]
 pub use material::{BsdfSample, Material};
 #[doc(inline)]
-pub use output::{read_checkpoint, read_npy_rgb, srgb_encode, to_srgb8, write_checkpoint, write_image};
+pub use output::{
+    parse_checkpoint, parse_npy_rgb, read_checkpoint, read_npy_rgb, srgb_encode, to_srgb8, write_checkpoint,
+    write_checkpoint_to, write_image,
+};
 #[doc(inline)]
 pub use render::{Counters, Film, MAX_PIXELS, RenderSettings, render, render_counted, render_samples};
 #[doc(inline)]

@@ -82,46 +82,64 @@ pub fn write_checkpoint(path: &Path, film: &Film, description: &str) -> Result<(
     write_atomically(path, |tmp| {
         let file = std::fs::File::create(tmp).map_err(|e| io_error(path, e))?;
         let mut out = std::io::BufWriter::new(file);
-        let mut put = |bytes: &[u8]| out.write_all(bytes).map_err(|e| io_error(path, e));
-        put(MAGIC)?;
-        for v in [film.width, film.height, film.samples, description.len() as u32] {
-            put(&v.to_le_bytes())?;
-        }
-        put(description.as_bytes())?;
-        for s in &film.sums {
-            for c in s {
-                put(&c.to_le_bytes())?;
-            }
-        }
+        write_checkpoint_to(&mut out, film, description).map_err(|e| io_error(path, e))?;
         out.into_inner().map_err(|e| io_error(path, e.error()))?.sync_all().map_err(|e| io_error(path, e))
     })
 }
 
+/// Writes the bytes of a checkpoint of `film` for the render `description` names to `out` (what
+/// [`write_checkpoint`] puts in its file; [`parse_checkpoint`] reads them back).
+pub fn write_checkpoint_to(out: &mut impl Write, film: &Film, description: &str) -> std::io::Result<()> {
+    let length = u32::try_from(description.len())
+        .map_err(|_| std::io::Error::other("the render's description is longer than 4 GiB"))?;
+    out.write_all(MAGIC)?;
+    for v in [film.width, film.height, film.samples, length] {
+        out.write_all(&v.to_le_bytes())?;
+    }
+    out.write_all(description.as_bytes())?;
+    for s in &film.sums {
+        for c in s {
+            out.write_all(&c.to_le_bytes())?;
+        }
+    }
+    Ok(())
+}
+
 /// Reads a checkpoint written by [`write_checkpoint`] for the render `description` names, of a
 /// `width` × `height` film; refuses another render's checkpoint, another size, and a truncated or
-/// foreign file, naming what differs.
+/// foreign file, naming the file and what differs ([`parse_checkpoint`] on the file's bytes).
 pub fn read_checkpoint(path: &Path, width: u32, height: u32, description: &str) -> Result<Film, RenderError> {
     let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
-    let bad = |what: &str| RenderError::Checkpoint(format!("{}: {what}", path.display()));
+    parse_checkpoint(&bytes, width, height, description).map_err(|e| match e {
+        RenderError::Checkpoint(what) => RenderError::Checkpoint(format!("{}: {what}", path.display())),
+        other => other,
+    })
+}
+
+/// Parses the bytes of a checkpoint (see [`read_checkpoint`]): a [`RenderError::Checkpoint`] says
+/// what is wrong when they are not a checkpoint, are cut short or too long, or were made for
+/// another render (another description) or another film size.
+pub fn parse_checkpoint(bytes: &[u8], width: u32, height: u32, description: &str) -> Result<Film, RenderError> {
+    let bad = |what: String| RenderError::Checkpoint(what);
     if bytes.len() < 32 || &bytes[..16] != MAGIC {
-        return Err(bad("not an isotrace checkpoint"));
+        return Err(bad("not an isotrace checkpoint".into()));
     }
     let word = |k: usize| u32::from_le_bytes(bytes[16 + 4 * k..20 + 4 * k].try_into().expect("4 bytes"));
     let (w, h, samples, len) = (word(0), word(1), word(2), word(3) as usize);
     let text_end = 32 + len;
     if bytes.len() < text_end {
-        return Err(bad("truncated"));
+        return Err(bad("truncated".into()));
     }
     let stored = String::from_utf8_lossy(&bytes[32..text_end]);
     if stored != description {
-        return Err(bad(&format!("made for another render ({stored}), not this one ({description})")));
+        return Err(bad(format!("made for another render ({stored}), not this one ({description})")));
     }
     if (w, h) != (width, height) {
-        return Err(bad(&format!("made for a {w} × {h} image, not {width} × {height}")));
+        return Err(bad(format!("made for a {w} × {h} image, not {width} × {height}")));
     }
     let pixels = w as usize * h as usize;
     if bytes.len() != text_end + pixels * 24 {
-        return Err(bad(&format!(
+        return Err(bad(format!(
             "holds {} bytes of sums, not the {} of {pixels} pixels",
             bytes.len() - text_end,
             pixels * 24
@@ -135,10 +153,22 @@ pub fn read_checkpoint(path: &Path, width: u32, height: u32, description: &str) 
 }
 
 /// Reads a little-endian float32 .npy array of shape (h, w, 3) (a reference image): its height,
-/// width and values; the error names the file and what is wrong with it.
+/// width and values; the error names the file and what is wrong with it ([`parse_npy_rgb`] on
+/// the file's bytes).
 pub fn read_npy_rgb(path: &Path) -> Result<(usize, usize, Vec<f32>), RenderError> {
     let bytes = std::fs::read(path).map_err(|e| RenderError::Io(format!("{}: {e}", path.display())))?;
-    let bad = |what: &str| RenderError::Io(format!("{}: {what}", path.display()));
+    parse_npy_rgb(&bytes).map_err(|e| match e {
+        RenderError::Io(what) => RenderError::Io(format!("{}: {what}", path.display())),
+        other => other,
+    })
+}
+
+/// Parses the bytes of a .npy file (format versions 1 and 2) holding a little-endian float32
+/// array of shape (h, w, 3) in C order: its height, width and values. A [`RenderError::Io`] says
+/// what is wrong: another format, dtype, order or shape, a header cut short, or data of another
+/// size than the shape's.
+pub fn parse_npy_rgb(bytes: &[u8]) -> Result<(usize, usize, Vec<f32>), RenderError> {
+    let bad = |what: &str| RenderError::Io(what.to_owned());
     if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
         return Err(bad("not a .npy file"));
     }
