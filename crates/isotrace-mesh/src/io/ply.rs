@@ -104,6 +104,32 @@ struct Element {
     properties: Vec<Property>,
 }
 
+impl Element {
+    /// The fewest bytes one instance of the element takes: in binary, the size of each scalar and
+    /// of each list's length (an empty list); in ASCII, a character and a separator per property.
+    fn min_bytes(&self, encoding: Encoding) -> usize {
+        if encoding == Encoding::Ascii {
+            return 2 * self.properties.len();
+        }
+        self.properties
+            .iter()
+            .map(|p| match p {
+                Property::Scalar { ty, .. } => ty.size(),
+                Property::List { count, .. } => count.size(),
+            })
+            .sum()
+    }
+
+    /// How many instances to reserve room for when `left` bytes of data remain: the header's
+    /// count, but never more than those bytes can hold, so that a count in the header cannot
+    /// make the reader allocate beyond the file's size.
+    fn reservation(&self, encoding: Encoding, left: usize) -> usize {
+        // the last ASCII token needs no separator after it
+        let left = if encoding == Encoding::Ascii { left + 1 } else { left };
+        self.count.min(left / self.min_bytes(encoding).max(1))
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Encoding {
     Ascii,
@@ -243,11 +269,9 @@ pub(super) fn read(bytes: &[u8]) -> Result<Mesh, String> {
     let (encoding, elements, start) = parse_header(bytes)?;
     let mut body = Body { encoding, bytes, pos: start, context: String::new() };
     let mut mesh = Mesh::new();
-    let remaining = bytes.len() - start;
     for e in &elements {
         let find = |n: &str| e.properties.iter().position(|p| p.name() == n);
-        // at most one element per byte of data: guards the reservations against absurd counts
-        let reserve = e.count.min(remaining);
+        let reserve = e.reservation(encoding, bytes.len() - body.pos);
         match e.name.as_str() {
             "vertex" => {
                 let xyz = [find("x"), find("y"), find("z")];
@@ -320,6 +344,8 @@ pub(super) fn read(bytes: &[u8]) -> Result<Mesh, String> {
                     }
                 }
             }
+            // an element without properties takes no bytes, however many the header counts
+            _ if e.properties.is_empty() => {}
             _ => {
                 for i in 0..e.count {
                     body.context = format!("{} {i}", e.name);
@@ -341,4 +367,54 @@ pub(super) fn read(bytes: &[u8]) -> Result<Mesh, String> {
         }
     }
     Ok(mesh)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Found by the `ply_ascii` and `ply_binary` fuzz targets: an element with no properties and
+    /// a count of billions was read one empty instance at a time, for minutes.
+    #[test]
+    fn an_element_without_properties_takes_no_time_whatever_its_count() {
+        for format in ["ascii", "binary_little_endian"] {
+            let text = format!(
+                "ply\nformat {format} 1.0\nelement v 44294967295\nelement other 18446744073709551615\nend_header\n"
+            );
+            let start = std::time::Instant::now();
+            let mesh = read(text.as_bytes()).unwrap();
+            assert!(mesh.positions.is_empty() && mesh.triangles.is_empty());
+            assert!(start.elapsed().as_secs() < 5, "{format}: {:?}", start.elapsed());
+        }
+    }
+
+    /// Found by the fuzz targets' allocation bound: the reservations took the count of every
+    /// element up to the number of bytes after the header, 12 bytes of mesh per byte of file for
+    /// each of positions, normals and triangles. They are now capped by what the bytes left can
+    /// hold of that element.
+    #[test]
+    fn reservations_are_capped_by_the_bytes_left() {
+        let mut header = b"ply\nformat binary_little_endian 1.0\nelement face 3900\n\
+            property list uchar uchar vertex_indices\nelement vertex 1000000\nproperty uchar x\n\
+            property uchar y\nproperty uchar z\nproperty uchar nx\nproperty uchar ny\nproperty uchar nz\nend_header\n"
+            .to_vec();
+        let start = header.len();
+        header.resize(start + 3900, 0);
+        let (encoding, elements, body) = parse_header(&header).unwrap();
+        assert_eq!(body, start);
+        // 3900 empty faces of one byte each, then no byte left for the million vertices
+        assert_eq!(elements[0].reservation(encoding, 3900), 3900);
+        assert_eq!(elements[1].reservation(encoding, 0), 0);
+        // six uchar coordinates: a vertex takes 6 bytes
+        assert_eq!(elements[1].min_bytes(encoding), 6);
+        assert_eq!(elements[1].reservation(encoding, 3900), 650);
+        let e = read(&header).unwrap_err();
+        assert!(e.contains("vertex 0") && e.contains("ends early"), "{e}");
+        // in ASCII, a property takes a character and a separator, the last one only a character
+        let ascii = b"ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nproperty float y\n\
+            property float z\nend_header\n0 0 0\n0 0 0";
+        let (encoding, elements, _) = parse_header(ascii).unwrap();
+        assert_eq!(elements[0].reservation(encoding, 11), 2);
+        assert_eq!(elements[0].reservation(encoding, 1000), 5, "never more than the header's count");
+    }
 }
