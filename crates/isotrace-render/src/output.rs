@@ -9,7 +9,7 @@
 //! width, height and sample count (`u32`), the length and bytes of the caller's description of
 //! what is being rendered (compared on resume, so a checkpoint cannot continue a different
 //! render), then the per-pixel sums as `f64`. Reference images are read from numpy's `.npy`
-//! (version 1 or 2 headers, little-endian float32 in C order).
+//! (version 1, 2 or 3 headers, little-endian float32 in C order).
 
 use crate::RenderError;
 use crate::render::Film;
@@ -118,7 +118,7 @@ pub fn read_checkpoint(path: &Path, width: u32, height: u32, description: &str) 
 
 /// Parses the bytes of a checkpoint (see [`read_checkpoint`]): a [`RenderError::Checkpoint`] says
 /// what is wrong when they are not a checkpoint, are cut short or too long, or were made for
-/// another render (another description) or another film size.
+/// another render (a description that differs in any byte) or another film size.
 pub fn parse_checkpoint(bytes: &[u8], width: u32, height: u32, description: &str) -> Result<Film, RenderError> {
     let bad = |what: String| RenderError::Checkpoint(what);
     if bytes.len() < 32 || &bytes[..16] != MAGIC {
@@ -130,20 +130,22 @@ pub fn parse_checkpoint(bytes: &[u8], width: u32, height: u32, description: &str
     if bytes.len() < text_end {
         return Err(bad("truncated".into()));
     }
-    let stored = String::from_utf8_lossy(&bytes[32..text_end]);
-    if stored != description {
+    // compared byte for byte: a lossy decoding would let a description whose invalid bytes
+    // differ pass for this one
+    let stored = &bytes[32..text_end];
+    if stored != description.as_bytes() {
+        let stored = String::from_utf8_lossy(stored);
         return Err(bad(format!("made for another render ({stored}), not this one ({description})")));
     }
     if (w, h) != (width, height) {
         return Err(bad(format!("made for a {w} × {h} image, not {width} × {height}")));
     }
-    let pixels = w as usize * h as usize;
-    if bytes.len() != text_end + pixels * 24 {
-        return Err(bad(format!(
-            "holds {} bytes of sums, not the {} of {pixels} pixels",
-            bytes.len() - text_end,
-            pixels * 24
-        )));
+    // in u64: 24 bytes for each of up to 2^64 pixels would overflow usize
+    let pixels = u64::from(w) * u64::from(h);
+    let expected = pixels.checked_mul(24);
+    if expected != Some((bytes.len() - text_end) as u64) {
+        let expected = expected.map_or_else(|| "more than 2^64".to_owned(), |n| format!("the {n}"));
+        return Err(bad(format!("holds {} bytes of sums, not {expected} of {pixels} pixels", bytes.len() - text_end)));
     }
     let sums = bytes[text_end..]
         .chunks_exact(24)
@@ -163,19 +165,23 @@ pub fn read_npy_rgb(path: &Path) -> Result<(usize, usize, Vec<f32>), RenderError
     })
 }
 
-/// Parses the bytes of a .npy file (format versions 1 and 2) holding a little-endian float32
+/// Parses the bytes of a .npy file (format versions 1, 2 and 3) holding a little-endian float32
 /// array of shape (h, w, 3) in C order: its height, width and values. A [`RenderError::Io`] says
-/// what is wrong: another format, dtype, order or shape, a header cut short, or data of another
-/// size than the shape's.
+/// what is wrong: another format, version, dtype, order or shape, a header cut short, or data of
+/// another size than the shape's.
 pub fn parse_npy_rgb(bytes: &[u8]) -> Result<(usize, usize, Vec<f32>), RenderError> {
     let bad = |what: &str| RenderError::Io(what.to_owned());
     if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
         return Err(bad("not a .npy file"));
     }
-    let (header_len, start) = if bytes[6] == 1 {
-        (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10)
-    } else {
-        (u32::from_le_bytes(bytes[8..12].try_into().map_err(|_| bad("truncated"))?) as usize, 12)
+    // version 1 has a 2-byte header length; versions 2 and 3 (3: the header may be UTF-8) 4 bytes
+    let (header_len, start) = match bytes[6] {
+        1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
+        2 | 3 => {
+            let length = bytes.get(8..12).ok_or_else(|| bad("truncated: the header length is cut off"))?;
+            (u32::from_le_bytes(length.try_into().expect("4 bytes")) as usize, 12)
+        }
+        version => return Err(bad(&format!(".npy format version {version} is not supported (only 1, 2 and 3)"))),
     };
     let header = std::str::from_utf8(bytes.get(start..start + header_len).ok_or_else(|| bad("truncated"))?)
         .map_err(|_| bad("bad header"))?;
@@ -191,8 +197,13 @@ pub fn parse_npy_rgb(bytes: &[u8]) -> Result<(usize, usize, Vec<f32>), RenderErr
         .collect::<Result<_, _>>()?;
     let [h, w, 3] = dims[..] else { return Err(bad(&format!("expected shape (H, W, 3), got {dims:?}"))) };
     let data = &bytes[start + header_len..];
-    if data.len() != h * w * 3 * 4 {
-        return Err(bad("the data does not match the shape"));
+    let expected = h.checked_mul(w).and_then(|n| n.checked_mul(3 * 4));
+    if expected != Some(data.len()) {
+        let expected = expected.map_or_else(|| "more than memory can hold".to_owned(), |n| n.to_string());
+        return Err(bad(&format!(
+            "the data does not match the shape ({h}, {w}, 3): {} bytes of data, not {expected}",
+            data.len()
+        )));
     }
     Ok((h, w, data.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes"))).collect()))
 }
@@ -244,6 +255,60 @@ mod tests {
         }
         assert!(read_npy_rgb(&dir.join("absent.npy")).unwrap_err().to_string().contains("absent.npy"));
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Found by the `npy` fuzz target: a version-2 file cut off inside its header length
+    /// panicked on a slice out of range.
+    #[test]
+    fn a_header_length_cut_off_is_an_error() {
+        let e = parse_npy_rgb(b"\x93NUMPY\x02\x00t\x93N").unwrap_err().to_string();
+        assert!(e.contains("truncated") && e.contains("header length"), "{e}");
+        let e = parse_npy_rgb(b"\x93NUMPY\x04\x00\x00\x00\x00\x00").unwrap_err().to_string();
+        assert!(e.contains("version 4 is not supported"), "{e}");
+    }
+
+    /// A shape whose size overflows (2^62 × 4 × 3 values) is refused, not wrapped around to the
+    /// data's length (found by reading the code while writing the `npy` fuzz target).
+    #[test]
+    fn a_shape_too_large_to_hold_is_an_error() {
+        let e = parse_npy_rgb(&npy("<f4", "(4611686018427387904, 4, 3)", &[0.0; 3])).unwrap_err().to_string();
+        assert!(e.contains("does not match the shape") && e.contains("more than memory can hold"), "{e}");
+        let e = parse_npy_rgb(&npy("<f4", "(2, 2, 3)", &[0.0; 3])).unwrap_err().to_string();
+        assert!(e.contains("12 bytes of data, not 48"), "{e}");
+        let mut v3 = npy("<f4", "(1, 1, 3)", &[1.0, 2.0, 3.0]);
+        // version 3 differs from version 2 only in the header's encoding: rewrite the version-1 prefix
+        let header_len = u16::from_le_bytes([v3[8], v3[9]]);
+        v3.splice(6..10, [3, 0].into_iter().chain(u32::from(header_len).to_le_bytes()));
+        assert_eq!(parse_npy_rgb(&v3).unwrap(), (1, 1, vec![1.0, 2.0, 3.0]));
+    }
+
+    /// Found by the `checkpoint` fuzz target: the descriptions were compared after a lossy
+    /// decoding, so a stored description with an invalid byte matched another one whose byte
+    /// differed (both decode to U+FFFD).
+    #[test]
+    fn descriptions_are_compared_byte_for_byte() {
+        let mut file = MAGIC.to_vec();
+        for v in [1u32, 1, 1, 14] {
+            file.extend(v.to_le_bytes());
+        }
+        file.extend(b"furnace seed \xc5");
+        file.extend([1.0f64, 1.0, 1.0].iter().flat_map(|c| c.to_le_bytes()));
+        let e = parse_checkpoint(&file, 1, 1, "furnace seed \u{fffd}").unwrap_err().to_string();
+        assert!(e.contains("another render"), "{e}");
+        let film = parse_checkpoint(&file, 1, 1, &String::from_utf8_lossy(b"furnace seed \xc5"));
+        assert!(film.is_err(), "the stored bytes are not the description's");
+    }
+
+    /// The film's size in bytes is computed without overflow for the largest sizes a header holds
+    /// (found by reading the code while writing the `checkpoint` fuzz target).
+    #[test]
+    fn the_largest_film_sizes_are_refused_without_overflow() {
+        let mut file = MAGIC.to_vec();
+        for v in [u32::MAX, u32::MAX, 1, 0] {
+            file.extend(v.to_le_bytes());
+        }
+        let e = parse_checkpoint(&file, u32::MAX, u32::MAX, "").unwrap_err().to_string();
+        assert!(e.contains("holds 0 bytes of sums, not more than 2^64"), "{e}");
     }
 
     #[test]
