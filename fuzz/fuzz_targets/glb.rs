@@ -1,0 +1,6 @@
+//! glTF binary files: see `isotrace_fuzz::mesh`.
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| {
+    isotrace_fuzz::mesh::read(data, isotrace_mesh::Format::Glb, isotrace_fuzz::mesh::GLB);
+});

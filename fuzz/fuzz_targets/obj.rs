@@ -1,0 +1,6 @@
+//! OBJ files: see `isotrace_fuzz::mesh`.
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| {
+    isotrace_fuzz::mesh::read(data, isotrace_mesh::Format::Obj, isotrace_fuzz::mesh::OBJ);
+});

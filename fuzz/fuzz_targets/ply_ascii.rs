@@ -1,0 +1,6 @@
+//! PLY files (seeded with ASCII ones): see `isotrace_fuzz::mesh`.
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| {
+    isotrace_fuzz::mesh::read(data, isotrace_mesh::Format::Ply, isotrace_fuzz::mesh::PLY);
+});
