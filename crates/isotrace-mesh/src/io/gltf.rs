@@ -14,7 +14,10 @@
 //! indexed) or a point list (mode 0), with float VEC3 positions and optional normals, from buffer
 //! views with or without a byte stride (interleaved attributes). Node transforms, materials and
 //! every other attribute are ignored; sparse accessors, external buffers, triangle strips and
-//! fans are refused with a message.
+//! fans are refused with a message. Primitives that share accessors copy them again each, so a
+//! file whose mesh would be more than 64 times its own size ([`MAX_MESH_BYTES_PER_BYTE`]) is
+//! refused too, before anything is decoded: a few bytes of JSON per primitive must not make
+//! gigabytes of mesh.
 
 use crate::Mesh;
 use glam::Vec3;
@@ -203,15 +206,35 @@ fn element<'a>(doc: &'a Value, key: &str, index: usize) -> Result<&'a Value, Str
     doc.get(key).and_then(|a| a.get(index)).ok_or_else(|| format!("{key}[{index}] is referenced but does not exist"))
 }
 
-/// The bytes of each element of accessor `index`, which must have `kind` (VEC3, SCALAR) and a
-/// component type among `components`; and that type.
+/// The elements of one accessor: `count` elements of `width` bytes, `stride` bytes apart, from
+/// byte `offset` of `data` (checked to lie inside it).
+struct Elements<'a> {
+    data: &'a [u8],
+    offset: usize,
+    stride: usize,
+    width: usize,
+    count: usize,
+}
+
+impl<'a> Elements<'a> {
+    /// The bytes of every element, in order.
+    fn iter(&self) -> impl Iterator<Item = &'a [u8]> + '_ {
+        (0..self.count).map(|e| {
+            let at = self.offset + e * self.stride;
+            &self.data[at..at + self.width]
+        })
+    }
+}
+
+/// The elements of accessor `index`, which must have `kind` (VEC3, SCALAR) and a component type
+/// among `components`; and that type.
 fn accessor<'a>(
     doc: &Value,
     bin: &'a [u8],
     index: usize,
     kind: &str,
     components: &[u64],
-) -> Result<(Vec<&'a [u8]>, u64), String> {
+) -> Result<(Elements<'a>, u64), String> {
     let what = format!("accessor {index}");
     let a = element(doc, "accessors", index)?;
     if a.get("sparse").is_some() {
@@ -253,17 +276,22 @@ fn accessor<'a>(
         format!("{vwhat}: bytes {view_offset}..+{view_length} lie outside the BIN chunk of {} bytes", bin.len())
     })?;
     let offset = whole(a, "byteOffset", &what)?.unwrap_or(0);
-    if count > 0 && offset + stride * (count - 1) + width > data.len() {
+    // in checked arithmetic: a count or an offset from the file may be anything up to 2^64 - 1
+    let end = (count.saturating_sub(1))
+        .checked_mul(stride)
+        .and_then(|n| n.checked_add(offset))
+        .and_then(|n| n.checked_add(width));
+    if count > 0 && end.is_none_or(|end| end > data.len()) {
         return Err(format!(
             "{what}: {count} elements from byte {offset} do not fit in {vwhat} ({} bytes)",
             data.len()
         ));
     }
-    Ok(((0..count).map(|e| &data[offset + e * stride..offset + e * stride + width]).collect(), component))
+    Ok((Elements { data, offset, stride, width, count }, component))
 }
 
 /// Little-endian f32 VEC3s.
-fn vec3s(elements: &[&[u8]]) -> Vec<Vec3> {
+fn vec3s(elements: &Elements<'_>) -> Vec<Vec3> {
     elements
         .iter()
         .map(|e| {
@@ -271,6 +299,13 @@ fn vec3s(elements: &[&[u8]]) -> Vec<Vec3> {
         })
         .collect()
 }
+
+/// The most bytes of mesh (positions, normals, triangles) the reader builds per byte of file. A
+/// file whose primitives use each accessor once builds at most 4 (an `UNSIGNED_BYTE` index becomes
+/// a 4-byte one); more comes only from primitives sharing accessors, each sharing copying them
+/// again, which lets a small file ask for a mesh of any size. 64 leaves room for files that share
+/// an accessor among dozens of primitives.
+pub(super) const MAX_MESH_BYTES_PER_BYTE: usize = 64;
 
 /// Parses a GLB file: every triangle-list and point-list primitive, appended in order.
 pub(super) fn read(bytes: &[u8]) -> Result<Mesh, String> {
@@ -283,6 +318,8 @@ pub(super) fn read(bytes: &[u8]) -> Result<Mesh, String> {
         ));
     }
     let mut mesh = Mesh::new();
+    let budget = MAX_MESH_BYTES_PER_BYTE.saturating_mul(bytes.len());
+    let mut built = 0usize;
     let meshes = doc.get("meshes").and_then(Value::as_array).map_or(&[][..], |m| m.as_slice());
     for (m, gm) in meshes.iter().enumerate() {
         let primitives = gm.get("primitives").and_then(Value::as_array).map_or(&[][..], |p| p.as_slice());
@@ -297,29 +334,59 @@ pub(super) fn read(bytes: &[u8]) -> Result<Mesh, String> {
             let attributes = prim.get("attributes").ok_or_else(|| format!("{what}: no attributes"))?;
             let position =
                 whole(attributes, "POSITION", &what)?.ok_or_else(|| format!("{what}: no POSITION attribute"))?;
-            let positions = vec3s(&accessor(&doc, bin, position, "VEC3", &[FLOAT])?.0);
+            let positions = accessor(&doc, bin, position, "VEC3", &[FLOAT])?.0;
             let normals = match whole(attributes, "NORMAL", &what)? {
-                Some(n) => vec3s(&accessor(&doc, bin, n, "VEC3", &[FLOAT])?.0),
-                None => Vec::new(),
+                Some(n) => Some(accessor(&doc, bin, n, "VEC3", &[FLOAT])?.0),
+                None => None,
             };
-            if !normals.is_empty() && normals.len() != positions.len() {
-                return Err(format!("{what}: {} normals for {} positions", normals.len(), positions.len()));
+            if let Some(normals) = &normals
+                && normals.count != 0
+                && normals.count != positions.count
+            {
+                return Err(format!("{what}: {} normals for {} positions", normals.count, positions.count));
             }
-            let mut part = Mesh { positions, triangles: Vec::new(), normals };
+            let indices = match mode {
+                4 => match whole(prim, "indices", &what)? {
+                    Some(i) => Some(accessor(&doc, bin, i, "SCALAR", &[UNSIGNED_BYTE, UNSIGNED_SHORT, UNSIGNED_INT])?),
+                    None => None,
+                },
+                _ => None,
+            };
+            // counted before anything is decoded, so that the budget bounds the allocations
+            let corners = match (mode, &indices) {
+                (4, Some((elements, _))) => elements.count,
+                (4, None) => positions.count,
+                _ => 0,
+            };
+            let vertex_bytes = if normals.is_some() { 24 } else { 12 };
+            built = positions
+                .count
+                .checked_mul(vertex_bytes)
+                .and_then(|v| corners.checked_mul(4).and_then(|c| c.checked_add(v)))
+                .and_then(|part| part.checked_add(built))
+                .filter(|&total| total <= budget)
+                .ok_or_else(|| {
+                    format!(
+                        "{what}: the primitives so far would make a mesh of more than {budget} bytes from a file of {} \
+                         ({MAX_MESH_BYTES_PER_BYTE} times its size): accessors shared by too many primitives",
+                        bytes.len()
+                    )
+                })?;
+            let mut part = Mesh {
+                positions: vec3s(&positions),
+                triangles: Vec::new(),
+                normals: normals.as_ref().map_or_else(Vec::new, vec3s),
+            };
             if mode == 4 {
-                let indices: Vec<u32> = match whole(prim, "indices", &what)? {
-                    Some(i) => {
-                        let (elements, component) =
-                            accessor(&doc, bin, i, "SCALAR", &[UNSIGNED_BYTE, UNSIGNED_SHORT, UNSIGNED_INT])?;
-                        elements
-                            .iter()
-                            .map(|e| match component {
-                                UNSIGNED_BYTE => e[0] as u32,
-                                UNSIGNED_SHORT => u16::from_le_bytes([e[0], e[1]]) as u32,
-                                _ => u32::from_le_bytes([e[0], e[1], e[2], e[3]]),
-                            })
-                            .collect()
-                    }
+                let indices: Vec<u32> = match indices {
+                    Some((elements, component)) => elements
+                        .iter()
+                        .map(|e| match component {
+                            UNSIGNED_BYTE => e[0] as u32,
+                            UNSIGNED_SHORT => u16::from_le_bytes([e[0], e[1]]) as u32,
+                            _ => u32::from_le_bytes([e[0], e[1], e[2], e[3]]),
+                        })
+                        .collect(),
                     None => (0..part.positions.len() as u32).collect(),
                 };
                 if !indices.len().is_multiple_of(3) {

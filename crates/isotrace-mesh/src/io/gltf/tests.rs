@@ -320,3 +320,58 @@ mod properties {
         }
     }
 }
+
+/// Found by the `glb` fuzz target's allocation bound on a crafted file: 200 primitives sharing
+/// one accessor of 1800 indices made 1.4 MB of mesh from 10 KB of file, and the mesh grows with
+/// the product of the primitives and the accessor's size. Such a file is refused before decoding.
+#[test]
+fn primitives_sharing_accessors_cannot_make_a_mesh_past_the_budget() {
+    let mut bin = Vec::new();
+    for x in [0.0f32, 1.0, 0.0] {
+        bin.extend(x.to_le_bytes());
+        bin.extend(0.0f32.to_le_bytes());
+        bin.extend(x.to_le_bytes());
+    }
+    bin.extend([0u8, 1, 2].repeat(600));
+    let primitive = json!({ "attributes": { "POSITION": 0 }, "indices": 1 });
+    let doc = |primitives: usize| {
+        json!({
+            "asset": { "version": "2.0" },
+            "meshes": [{ "primitives": vec![primitive.clone(); primitives] }],
+            "buffers": [{ "byteLength": bin.len() }],
+            "bufferViews": [
+                { "buffer": 0, "byteLength": 36 },
+                { "buffer": 0, "byteOffset": 36, "byteLength": 1800 },
+            ],
+            "accessors": [
+                { "bufferView": 0, "componentType": FLOAT, "count": 3, "type": "VEC3" },
+                { "bufferView": 1, "componentType": UNSIGNED_BYTE, "count": 1800, "type": "SCALAR" },
+            ],
+        })
+    };
+    // a few primitives sharing the accessors are read as before: each is appended
+    let m = read(&assemble(&doc(3), &bin)).unwrap();
+    assert_eq!((m.vertex_count(), m.triangle_count()), (9, 1800));
+    let file = assemble(&doc(200), &bin);
+    let e = Mesh::from_bytes(&file, Format::Glb, Path::new("shared.glb")).unwrap_err().to_string();
+    assert!(e.contains("accessors shared by too many primitives") && e.contains("shared.glb"), "{e}");
+    assert!(
+        e.contains(&format!("{} bytes from a file of {}", MAX_MESH_BYTES_PER_BYTE * file.len(), file.len())),
+        "{e}"
+    );
+}
+
+/// An accessor's count and offset are checked in checked arithmetic: a count of 2^62 no longer
+/// overflows the size computation (found by reading the code while writing the `glb` target).
+#[test]
+fn a_huge_accessor_count_is_an_error_not_an_overflow() {
+    let good = glb(&Mesh::unit_cube());
+    let (mut doc, bin) = structure(&good);
+    doc["accessors"][0]["count"] = json!(1u64 << 62);
+    let e = read(&assemble(&doc, &bin)).unwrap_err();
+    assert!(e.contains("4611686018427387904 elements") && e.contains("do not fit"), "{e}");
+    doc["accessors"][0]["count"] = json!(8);
+    doc["accessors"][0]["byteOffset"] = json!(u64::MAX);
+    let e = read(&assemble(&doc, &bin)).unwrap_err();
+    assert!(e.contains("do not fit"), "{e}");
+}
