@@ -16,10 +16,58 @@
 //! let b = part.value_bounds(&Aabb::around(Point3::splat(5.0), 0.5));
 //! assert!(b.lo > 0.0); // that box is surely empty
 //! ```
+//!
+//! Children are shared ([`Arc`]): cloning a node is cheap, and a node used by several others (as
+//! scene files allow) is one node in memory. Evaluation still visits it once per use, so every
+//! field is held to two limits before it is evaluated ([`Field::validate`]): at most
+//! [`MAX_DEPTH`] levels of nesting, which keeps the recursive evaluators within a thread's stack,
+//! and at most [`MAX_NODES`] nodes counted once per use, which keeps one evaluation's cost bounded.
+//! [`Field::size`] measures both without recursion, and dropping a field of any depth does not
+//! recurse either.
 
 use crate::{Blobby, Interval, Shape};
 use isotrace_geom::{Aabb, Point3, Rotation, Vector3};
 use rayon::prelude::*;
+use std::collections::HashMap;
+use std::sync::{Arc, LazyLock};
+
+/// The deepest nesting a field may have: a leaf is one level, each Boolean or transform above it
+/// one more. The evaluators recurse once per level; at this depth they use well under 1 MiB of
+/// stack, which every thread that evaluates fields has (rayon's workers get 2 MiB).
+pub const MAX_DEPTH: usize = 1000;
+
+/// The most nodes a field may have once every shared node is counted at each of its uses (the
+/// nodes one evaluation visits).
+pub const MAX_NODES: u64 = 1_000_000;
+
+/// Refuses a depth past [`MAX_DEPTH`] or a node count (each use counted) past [`MAX_NODES`], with a
+/// message that says which limit and why; for builders that track a field's size as they go.
+pub fn check_limits(depth: usize, nodes: u64) -> Result<(), String> {
+    if depth > MAX_DEPTH {
+        return Err(format!(
+            "the field nests {depth} levels deep (each Boolean and transform adds one); at most {MAX_DEPTH} are \
+             allowed: union many shapes in one Blobby, or in a balanced tree of unions"
+        ));
+    }
+    if nodes > MAX_NODES {
+        return Err(format!(
+            "the field has {nodes} nodes once each shared node is counted at every use, as evaluation visits \
+             them; at most {MAX_NODES} are allowed"
+        ));
+    }
+    Ok(())
+}
+
+/// How big a field is ([`Field::size`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FieldSize {
+    /// Levels of nesting: 1 for a leaf.
+    pub depth: usize,
+    /// Nodes counted once per use, as evaluation visits them (saturating at `u64::MAX`).
+    pub nodes: u64,
+    /// Distinct nodes in memory (each shared node once).
+    pub distinct: usize,
+}
 
 /// Points per parallel task in batch evaluation.
 const BATCH_CHUNK: usize = 4096;
@@ -78,16 +126,16 @@ pub enum Field {
         /// The blend radius k (0 for the sharp operation).
         smoothness: f64,
         /// The first operand.
-        a: Box<Field>,
+        a: Arc<Field>,
         /// The second operand.
-        b: Box<Field>,
+        b: Arc<Field>,
     },
     /// A node placed by a similarity transform.
     Transformed {
         /// Local to world.
         transform: Transform,
         /// The node in its local frame.
-        child: Box<Field>,
+        child: Arc<Field>,
     },
 }
 
@@ -104,6 +152,46 @@ fn smooth_min(a: f64, b: f64, k: f64) -> (f64, f64) {
     // the smaller operand weighs 1 − h/2, the larger h/2
     let weight_a = if a <= b { 1.0 - 0.5 * h } else { 0.5 * h };
     (value, weight_a)
+}
+
+/// What [`Drop`] leaves in place of a node's operands while it takes them apart.
+static DETACHED: LazyLock<Arc<Field>> = LazyLock::new(|| Arc::new(Field::Shape(Shape::Sphere { radius: 1.0 })));
+
+impl Field {
+    /// Moves this node's operands onto `out`, leaving the shared placeholder in their place.
+    fn detach_children(&mut self, out: &mut Vec<Arc<Field>>) {
+        let mut take = |child: &mut Arc<Field>| {
+            if !Arc::ptr_eq(child, &DETACHED) {
+                out.push(std::mem::replace(child, Arc::clone(&DETACHED)));
+            }
+        };
+        match self {
+            Field::Shape(_) | Field::Blobby(_) => {}
+            Field::Csg { a, b, .. } => {
+                take(a);
+                take(b);
+            }
+            Field::Transformed { child, .. } => take(child),
+        }
+    }
+}
+
+impl Drop for Field {
+    /// Takes the tree apart with a loop: the operands this node alone owns are detached and
+    /// dropped one by one, so that even a field nested far past [`MAX_DEPTH`] drops without
+    /// recursion (shared operands are only released).
+    fn drop(&mut self) {
+        if matches!(self, Field::Shape(_) | Field::Blobby(_)) {
+            return;
+        }
+        let mut pending = Vec::new();
+        self.detach_children(&mut pending);
+        while let Some(child) = pending.pop() {
+            if let Ok(mut node) = Arc::try_unwrap(child) {
+                node.detach_children(&mut pending);
+            }
+        }
+    }
 }
 
 impl From<Shape> for Field {
@@ -125,7 +213,7 @@ impl Field {
     }
 
     fn csg(self, op: CsgOp, other: Field, smoothness: f64) -> Self {
-        Field::Csg { op, smoothness, a: Box::new(self), b: Box::new(other) }
+        Field::Csg { op, smoothness, a: Arc::new(self), b: Arc::new(other) }
     }
 
     /// `self ∪ other`, blended over `smoothness` (0: sharp; negative or NaN is refused by [`Field::validate`]).
@@ -145,17 +233,64 @@ impl Field {
 
     /// This node placed by `transform` (nested transforms are merged).
     pub fn transformed(self, transform: Transform) -> Self {
-        match self {
+        match &self {
             Field::Transformed { transform: inner, child } => {
                 let merged = Transform {
                     translation: transform.to_world(inner.translation),
                     rotation: transform.rotation * inner.rotation,
                     scale: transform.scale * inner.scale,
                 };
-                Field::Transformed { transform: merged, child }
+                Field::Transformed { transform: merged, child: Arc::clone(child) }
             }
-            other => Field::Transformed { transform, child: Box::new(other) },
+            _ => Field::Transformed { transform, child: Arc::new(self) },
         }
+    }
+
+    /// The node's operands: none for a leaf, two for a Boolean, one for a transform.
+    pub fn children(&self) -> impl Iterator<Item = &Field> {
+        let (first, second) = match self {
+            Field::Shape(_) | Field::Blobby(_) => (None, None),
+            Field::Csg { a, b, .. } => (Some(&**a), Some(&**b)),
+            Field::Transformed { child, .. } => (Some(&**child), None),
+        };
+        first.into_iter().chain(second)
+    }
+
+    /// The field's depth and node counts, found without recursion in time proportional to its
+    /// distinct nodes (a node shared by several others is visited once).
+    pub fn size(&self) -> FieldSize {
+        // post-order over distinct nodes, keyed by address (the tree is acyclic: an `Arc` cannot
+        // come to hold its own ancestor)
+        let mut done: HashMap<*const Field, (usize, u64)> = HashMap::new();
+        let mut stack: Vec<(&Field, bool)> = vec![(self, false)];
+        while let Some((node, children_done)) = stack.pop() {
+            let key = node as *const Field;
+            if done.contains_key(&key) {
+                continue;
+            }
+            if children_done {
+                let (mut depth, mut nodes) = (0, 1u64);
+                for c in node.children() {
+                    let (d, n) = done[&(c as *const Field)];
+                    depth = depth.max(d);
+                    nodes = nodes.saturating_add(n);
+                }
+                done.insert(key, (depth + 1, nodes));
+            } else {
+                stack.push((node, true));
+                stack.extend(node.children().filter(|c| !done.contains_key(&(*c as *const Field))).map(|c| (c, false)));
+            }
+        }
+        let (depth, nodes) = done[&(self as *const Field)];
+        FieldSize { depth, nodes, distinct: done.len() }
+    }
+
+    /// Refuses a field deeper than [`MAX_DEPTH`] or larger than [`MAX_NODES`] (counted once per
+    /// use), the limits that keep its evaluation within the stack and within a bounded time.
+    pub fn check_size(&self) -> Result<FieldSize, String> {
+        let size = self.size();
+        check_limits(size.depth, size.nodes)?;
+        Ok(size)
     }
 
     /// This node moved by `offset`.
@@ -369,8 +504,15 @@ impl Field {
         });
     }
 
-    /// Checks every leaf and operator (the error names the path to the bad node).
+    /// Checks the field's size ([`Field::check_size`]), then every leaf and operator (the error
+    /// names the path to the bad node).
     pub fn validate(&self) -> Result<(), String> {
+        self.check_size()?;
+        self.validate_nodes()
+    }
+
+    /// [`Field::validate`] below the size check (recursion bounded by [`MAX_DEPTH`]).
+    fn validate_nodes(&self) -> Result<(), String> {
         match self {
             Field::Shape(s) => s.validate(),
             Field::Blobby(b) => b.validate(),
@@ -378,8 +520,8 @@ impl Field {
                 if !smoothness.is_finite() || *smoothness < 0.0 {
                     return Err(format!("smoothness must be a finite number ≥ 0, got {smoothness}"));
                 }
-                a.validate().map_err(|e| format!("first operand: {e}"))?;
-                b.validate().map_err(|e| format!("second operand: {e}"))
+                a.validate_nodes().map_err(|e| format!("first operand: {e}"))?;
+                b.validate_nodes().map_err(|e| format!("second operand: {e}"))
             }
             Field::Transformed { transform, child } => {
                 if !(transform.scale.is_finite() && transform.scale > 0.0) {
@@ -388,7 +530,7 @@ impl Field {
                 if !transform.translation.is_finite() || !transform.rotation.is_finite() {
                     return Err("transform must be finite numbers".into());
                 }
-                child.validate()
+                child.validate_nodes()
             }
         }
     }

@@ -321,3 +321,99 @@ fn validation_messages() {
     let clipped = plane.intersection(Field::shape(Shape::Sphere { radius: 1.0 }), 0.0);
     assert!(clipped.surface_bounds(4).is_some());
 }
+
+/// A chain `levels` deep alternating smooth unions and transforms over blobby and shape leaves:
+/// the costliest frames the evaluators recurse through.
+fn chain(levels: usize) -> Field {
+    let mut blobs = Blobby::new(0.5);
+    blobs.add_ball(DVec3::ZERO, 1.0, 1.0, Kernel::SoftObject);
+    let mut f = Field::from(blobs);
+    for i in 1..levels {
+        f = if i % 2 == 0 {
+            f.union(Field::shape(Shape::Sphere { radius: 0.1 }), 0.05)
+        } else {
+            // a rotation each time, so that transforms do not merge
+            Field::Transformed {
+                transform: Transform { rotation: DQuat::from_rotation_z(0.01), ..Transform::default() },
+                child: std::sync::Arc::new(f),
+            }
+        };
+    }
+    f
+}
+
+#[test]
+fn a_field_at_the_depth_limit_evaluates_within_a_mebibyte_of_stack() {
+    let f = chain(MAX_DEPTH);
+    assert_eq!(f.size().depth, MAX_DEPTH);
+    assert!(f.validate().is_ok());
+    // every recursive evaluator, on a thread with half of a rayon worker's 2 MiB stack
+    std::thread::Builder::new()
+        .stack_size(1 << 20)
+        .spawn(move || {
+            let b = Aabb::around(Point3::new(0.3, 0.2, 0.1), 0.4);
+            let p = Point3::new(0.3, 0.2, 0.1);
+            assert!(f.value(p).is_finite() && f.value_and_gradient(p).1.is_finite());
+            assert!(f.value_bounds(&b).lo <= f.value(p));
+            assert!(f.slope_bound(&b).is_finite());
+            assert!(f.directional_slope_bound(p, DVec3::X, 0.0, 1.0).is_finite());
+            assert!(f.support_entry(p, DVec3::X, 0.0, 1.0).is_some());
+            assert!(f.bounding_box().is_finite() && f.surface_bounds(2).is_some());
+            f.prepare();
+            assert!(f.validate().is_ok());
+            assert_eq!(f.clone(), f);
+        })
+        .unwrap()
+        .join()
+        .unwrap();
+    let e = chain(MAX_DEPTH + 1).validate().unwrap_err();
+    assert!(e.starts_with("the field nests 1001 levels deep"), "{e}");
+}
+
+#[test]
+fn deep_fields_are_measured_and_dropped_without_recursion() {
+    // far past the limit, on a small stack: built, measured, refused and dropped with loops
+    std::thread::Builder::new()
+        .stack_size(256 << 10)
+        .spawn(|| {
+            let mut f = Field::shape(Shape::Sphere { radius: 1.0 });
+            for i in 0..200_000 {
+                f = f.union(Field::shape(Shape::Sphere { radius: 0.5 }).translated(DVec3::X * i as f64), 0.0);
+            }
+            let size = f.size();
+            assert_eq!((size.depth, size.nodes), (200_002, 600_001));
+            assert!(f.validate().unwrap_err().contains("200002 levels deep"));
+            drop(f);
+        })
+        .unwrap()
+        .join()
+        .unwrap();
+}
+
+#[test]
+fn shared_nodes_are_counted_once_in_memory_and_at_every_use_for_evaluation() {
+    let mut f = Field::shape(Shape::Sphere { radius: 1.0 });
+    for _ in 0..40 {
+        let shared = std::sync::Arc::new(f);
+        f = Field::Csg { op: CsgOp::Union, smoothness: 0.0, a: shared.clone(), b: shared };
+    }
+    let size = f.size();
+    assert_eq!((size.depth, size.nodes, size.distinct), (41, (1 << 41) - 1, 41));
+    assert!(f.validate().unwrap_err().contains("2199023255551 nodes"));
+    // under the limit, the shared nodes evaluate to the unshared tree's values
+    let mut g = Field::shape(Shape::Sphere { radius: 1.0 });
+    let mut copied = g.clone();
+    for i in 0..12 {
+        let shared = std::sync::Arc::new(g.translated(DVec3::X * 0.1 * i as f64));
+        g = Field::Csg { op: CsgOp::Union, smoothness: 0.2, a: shared.clone(), b: shared };
+        let c = copied.translated(DVec3::X * 0.1 * i as f64);
+        copied = c.clone().union(c, 0.2);
+    }
+    assert!(g.validate().is_ok());
+    assert_eq!(g.size().nodes, copied.size().nodes);
+    assert!(g.size().distinct < copied.size().distinct);
+    for k in 0..50 {
+        let p = DVec3::new(0.1 * k as f64 - 1.0, 0.3, 0.0);
+        assert_eq!(g.value_and_gradient(p), copied.value_and_gradient(p));
+    }
+}

@@ -40,9 +40,17 @@ pub trait Polygonizer: Default {
     }
 }
 
+/// Refuses a field that does not validate (bad leaves, or past the depth and node limits that keep
+/// its evaluation's recursion and cost bounded), then prepares it (builds its blobby indices).
+pub(crate) fn prepare_field(field: &Field) -> Result<(), PolygonizeError> {
+    field.validate().map_err(PolygonizeError::InvalidField)?;
+    field.prepare();
+    Ok(())
+}
+
 /// The prologue of every run of a [`Polygonizer`]: refuses a grid the sparse methods cannot key and
-/// an invalid refinement, prepares the field (its index), and returns the progress counter of
-/// `units` work units.
+/// an invalid refinement, prepares the field ([`prepare_field`]), and returns the progress counter
+/// of `units` work units.
 pub(crate) fn begin<'a>(
     field: &Field,
     grid: &GridSpec,
@@ -54,7 +62,7 @@ pub(crate) fn begin<'a>(
     if let Some(r) = &options.refine {
         r.validate()?;
     }
-    field.prepare();
+    prepare_field(field)?;
     Ok(Reporter::new(progress, units))
 }
 

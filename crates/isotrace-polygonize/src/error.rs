@@ -83,6 +83,10 @@ pub enum PolygonizeError {
         /// What is wrong.
         reason: &'static str,
     },
+    /// The field does not validate ([`Field::validate`](isotrace_field::Field::validate)): a bad
+    /// leaf or operator, or a field past the depth or node limits.
+    #[error("invalid field: {0}")]
+    InvalidField(String),
     /// A numeric parameter is out of its domain.
     #[error("{name} must be {expected}, got {value}")]
     BadParameter {

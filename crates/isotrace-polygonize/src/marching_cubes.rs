@@ -204,7 +204,7 @@ pub fn marching_cubes(
     let n = grid.samples();
     let [_, ny1, nz1] = n;
     let reporter = Reporter::new(progress, 2 * (ny1 * nz1) as u64 + (grid.cells[1] * grid.cells[2]) as u64);
-    field.prepare();
+    crate::driver::prepare_field(field)?;
     let (values, rows) = sample_field(field, grid, options, &reporter)?;
     let src = FieldSource { field, grid, h: grid.cell_size(), values: &values, refine: options.refine };
     let held = (values.len() as u64) * SAMPLE_BYTES;
@@ -218,6 +218,23 @@ pub fn marching_cubes(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use isotrace_field::Shape;
+    use isotrace_geom::{Aabb, Point3};
+
+    #[test]
+    fn nan_samples_are_refused_with_the_position() {
+        // a field that validation would refuse, sampled directly: the check behind validation
+        let nan = Field::shape(Shape::Sphere { radius: f64::NAN });
+        let reporter = Reporter::new(None, 1 << 20);
+        let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 1.0), 8);
+        let e = sample_field(&nan, &grid, &MeshOptions::default(), &reporter).unwrap_err();
+        assert_eq!(e, PolygonizeError::NonFinite { what: "the field", index: [0, 0, 0], position: [-1.0, -1.0, -1.0] });
+        assert!(e.to_string().contains("NaN at sample [0, 0, 0] (position (-1, -1, -1))"), "{e}");
+        // the position is the lattice point's, in the grid's frame
+        let grid = GridSpec::new(Aabb::new(Point3::new(2.0, 3.0, 4.0), Point3::new(3.0, 4.0, 5.0)), [4, 4, 4]);
+        let e = sample_field(&nan.translated(DVec3::ONE), &grid, &MeshOptions::default(), &reporter).unwrap_err();
+        assert_eq!(e, PolygonizeError::NonFinite { what: "the field", index: [0, 0, 0], position: [2.0, 3.0, 4.0] });
+    }
 
     #[test]
     fn the_first_nan_is_found_across_chunks() {

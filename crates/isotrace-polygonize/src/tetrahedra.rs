@@ -630,7 +630,7 @@ pub fn marching_tetrahedra(
     }
     let n = grid.samples();
     let reporter = Reporter::new(progress, 2 * (n[1] * n[2]) as u64 + (grid.cells[1] * grid.cells[2]) as u64);
-    field.prepare();
+    crate::driver::prepare_field(field)?;
     let (values, rows) = sample_field(field, grid, options, &reporter)?;
     let point = |p: [usize; 3]| grid.point(p[0], p[1], p[2]);
     let gradient = |q: DVec3| field.value_and_gradient(q).1;

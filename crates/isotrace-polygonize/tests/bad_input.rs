@@ -5,7 +5,9 @@ mod common;
 use common::volume_mesh;
 use isotrace_field::{Field, Shape};
 use isotrace_geom::{Aabb, Point3, Vector3};
-use isotrace_polygonize::{GridSpec, MeshOptions, PolygonizeError, estimate_memory, marching_cubes};
+use isotrace_polygonize::{
+    GridSpec, MeshOptions, Method, PolygonizeError, estimate_memory, marching_cubes, polygonize,
+};
 
 fn sphere() -> Field {
     Field::shape(Shape::Sphere { radius: 1.0 })
@@ -54,16 +56,19 @@ fn the_limit_is_configurable_and_rechecked_with_the_exact_mesh() {
 }
 
 #[test]
-fn nan_fields_are_refused_with_the_position() {
+fn invalid_fields_are_refused_before_sampling() {
     let nan = Field::shape(Shape::Sphere { radius: f64::NAN });
     let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 1.0), 8);
     let e = marching_cubes(&nan, &grid, &MeshOptions::default(), None).unwrap_err();
-    assert_eq!(e, PolygonizeError::NonFinite { what: "the field", index: [0, 0, 0], position: [-1.0, -1.0, -1.0] });
-    assert!(e.to_string().contains("NaN at sample [0, 0, 0] (position (-1, -1, -1))"), "{e}");
-    // the position is the lattice point's, in the grid's frame
-    let grid = GridSpec::new(Aabb::new(Point3::new(2.0, 3.0, 4.0), Point3::new(3.0, 4.0, 5.0)), [4, 4, 4]);
-    let e = marching_cubes(&nan.translated(Vector3::ONE), &grid, &MeshOptions::default(), None).unwrap_err();
-    assert_eq!(e, PolygonizeError::NonFinite { what: "the field", index: [0, 0, 0], position: [2.0, 3.0, 4.0] });
+    assert!(matches!(e, PolygonizeError::InvalidField(_)), "{e:?}");
+    assert!(e.to_string().starts_with("invalid field: "), "{e}");
+    // every method validates, and refuses a field nested past the depth limit
+    let deep =
+        (0..isotrace_field::MAX_DEPTH).fold(sphere(), |f, i| f.union(sphere().translated(Vector3::X * i as f64), 0.1));
+    for &method in Method::ALL {
+        let e = polygonize(&deep, &grid, method, &MeshOptions::default(), None).unwrap_err();
+        assert!(e.to_string().contains("levels deep"), "{method:?}: {e}");
+    }
 }
 
 #[test]

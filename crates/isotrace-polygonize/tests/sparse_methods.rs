@@ -292,7 +292,7 @@ fn sparse_methods_refuse_bad_input() {
     let options = MeshOptions::default();
     for e in [octree(&nan, &grid, &options, None).unwrap_err(), continuation(&nan, &grid, &options, None).unwrap_err()]
     {
-        assert!(matches!(e, PolygonizeError::NonFinite { what: "the field", .. }), "{e:?}");
+        assert!(matches!(e, PolygonizeError::InvalidField(_)), "{e:?}");
     }
     // more cells than the packed lattice keys hold
     let huge = GridSpec::new(Aabb::around(Point3::ZERO, 1.0), [1 << 20, 4, 4]);

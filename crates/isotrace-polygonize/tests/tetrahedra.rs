@@ -171,7 +171,7 @@ fn bad_input_is_refused() {
     let grid = GridSpec::cubic(Aabb::around(Point3::ZERO, 1.0), 8);
     for d in BOTH {
         let e = marching_tetrahedra(&nan, &grid, d, &MeshOptions::default(), None).unwrap_err();
-        assert_eq!(e, PolygonizeError::NonFinite { what: "the field", index: [0, 0, 0], position: [-1.0, -1.0, -1.0] });
+        assert!(matches!(e, PolygonizeError::InvalidField(_)), "{e:?}");
         let sphere = Field::shape(Shape::Sphere { radius: 1.0 });
         let e = marching_tetrahedra(&sphere, &GridSpec::cubic(Aabb::EMPTY, 8), d, &MeshOptions::default(), None);
         assert_eq!(e, Err(PolygonizeError::EmptyBounds));

@@ -116,7 +116,7 @@ impl Blobby {
 
     /// This field as a constructive-geometry node (φ = threshold − F).
     fn to_field(&self) -> Field {
-        Field { inner: RustField::Blobby(self.inner.clone()) }
+        Field::leaf(RustField::Blobby(self.inner.clone()))
     }
 
     fn __len__(&self) -> usize {
@@ -159,25 +159,64 @@ impl Blobby {
 #[derive(Clone)]
 pub struct Field {
     pub(crate) inner: RustField,
+    /// The field's depth and node count (each use counted), kept as it is built so that every
+    /// operation checks the limits in constant time.
+    depth: usize,
+    nodes: u64,
+}
+
+impl Field {
+    /// A field of any origin (its size measured once).
+    pub(crate) fn new(inner: RustField) -> Self {
+        let size = inner.size();
+        Self { inner, depth: size.depth, nodes: size.nodes }
+    }
+
+    /// A leaf.
+    fn leaf(inner: RustField) -> Self {
+        Self { inner, depth: 1, nodes: 1 }
+    }
+
+    /// A Boolean of `self` and `other`, refused past the depth and node limits.
+    fn csg(&self, other: &Bound<'_, PyAny>, build: impl FnOnce(RustField, RustField) -> RustField) -> PyResult<Self> {
+        let other = sized_field_of(other)?;
+        let (depth, nodes) =
+            (self.depth.max(other.depth) + 1, self.nodes.saturating_add(other.nodes).saturating_add(1));
+        isotrace_field::check_limits(depth, nodes).map_err(error)?;
+        Ok(Self { inner: build(self.inner.clone(), other.inner.clone()), depth, nodes })
+    }
+
+    /// `self` placed by a transform (merged into a transform at the top: no new level).
+    fn placed(&self, place: impl FnOnce(RustField) -> RustField) -> PyResult<Self> {
+        let added = usize::from(!matches!(self.inner, RustField::Transformed { .. }));
+        let (depth, nodes) = (self.depth + added, self.nodes.saturating_add(added as u64));
+        isotrace_field::check_limits(depth, nodes).map_err(error)?;
+        Ok(Self { inner: place(self.inner.clone()), depth, nodes })
+    }
 }
 
 /// Anything that is a field: a `Field`, a `Blobby` or a loaded `Scene`.
 pub(crate) fn field_of(obj: &Bound<'_, PyAny>) -> PyResult<RustField> {
+    sized_field_of(obj).map(|f| f.inner)
+}
+
+/// [`field_of`] with its size.
+fn sized_field_of(obj: &Bound<'_, PyAny>) -> PyResult<Field> {
     if let Ok(f) = obj.cast::<Field>() {
-        return Ok(f.get().inner.clone());
+        return Ok(f.get().clone());
     }
     if let Ok(b) = obj.cast::<Blobby>() {
-        return Ok(RustField::Blobby(b.borrow().inner.clone()));
+        return Ok(Field::leaf(RustField::Blobby(b.borrow().inner.clone())));
     }
     if let Ok(s) = obj.cast::<crate::scene::Scene>() {
-        return Ok(s.get().inner.field.clone());
+        return Ok(Field::new(s.get().inner.field.clone()));
     }
     Err(PyTypeError::new_err(format!("expected an isotrace Field, Blobby or Scene, got {}", obj.get_type().name()?)))
 }
 
 fn shape(s: Shape) -> PyResult<Field> {
     s.validate().map_err(error)?;
-    Ok(Field { inner: RustField::Shape(s) })
+    Ok(Field::leaf(RustField::Shape(s)))
 }
 
 fn smooth(k: f64) -> PyResult<f64> {
@@ -243,19 +282,22 @@ impl Field {
     /// self ∪ other, blended over `smooth`.
     #[pyo3(signature = (other, smooth = 0.0))]
     fn union(&self, other: &Bound<'_, PyAny>, smooth: f64) -> PyResult<Self> {
-        Ok(Field { inner: self.inner.clone().union(field_of(other)?, self::smooth(smooth)?) })
+        let k = self::smooth(smooth)?;
+        self.csg(other, |a, b| a.union(b, k))
     }
 
     /// self ∩ other, blended over `smooth`.
     #[pyo3(signature = (other, smooth = 0.0))]
     fn intersection(&self, other: &Bound<'_, PyAny>, smooth: f64) -> PyResult<Self> {
-        Ok(Field { inner: self.inner.clone().intersection(field_of(other)?, self::smooth(smooth)?) })
+        let k = self::smooth(smooth)?;
+        self.csg(other, |a, b| a.intersection(b, k))
     }
 
     /// self − other, blended over `smooth`.
     #[pyo3(signature = (other, smooth = 0.0))]
     fn difference(&self, other: &Bound<'_, PyAny>, smooth: f64) -> PyResult<Self> {
-        Ok(Field { inner: self.inner.clone().difference(field_of(other)?, self::smooth(smooth)?) })
+        let k = self::smooth(smooth)?;
+        self.csg(other, |a, b| a.difference(b, k))
     }
 
     fn __or__(&self, other: &Bound<'_, PyAny>) -> PyResult<Self> {
@@ -276,7 +318,7 @@ impl Field {
         if !t.is_finite() {
             return Err(error("offset must be finite"));
         }
-        Ok(Field { inner: self.inner.clone().translated(t) })
+        self.placed(|f| f.translated(t))
     }
 
     /// This node rotated about the origin by these angles in degrees, about x, then y, then z.
@@ -286,7 +328,7 @@ impl Field {
             return Err(error("degrees must be finite"));
         }
         let q = DQuat::from_euler(EulerRot::ZYX, d.z.to_radians(), d.y.to_radians(), d.x.to_radians());
-        Ok(Field { inner: self.inner.clone().rotated(q) })
+        self.placed(|f| f.rotated(q))
     }
 
     /// This node scaled about the origin by `factor` > 0 (uniform: distances stay distances).
@@ -294,7 +336,7 @@ impl Field {
         if !(factor.is_finite() && factor > 0.0) {
             return Err(error(format!("scale must be a positive finite number, got {factor}")));
         }
-        Ok(Field { inner: self.inner.clone().scaled(factor) })
+        self.placed(|f| f.scaled(factor))
     }
 
     /// φ at each of the (N, 3) points (negative inside).

@@ -27,7 +27,7 @@ impl Scene {
     /// The scene's surface as a field node.
     #[getter]
     fn field(&self) -> Field {
-        Field { inner: self.inner.field.clone() }
+        Field::new(self.inner.field.clone())
     }
 
     /// The default meshing resolution (cells along the longest axis).

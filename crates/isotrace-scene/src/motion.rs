@@ -8,6 +8,7 @@
 use crate::animation::Track;
 use glam::DQuat;
 use isotrace_field::{Field, Kernel, Primitive, Transform};
+use std::sync::Arc;
 
 /// A node's `translate`, `rotate` (degrees about x, then y, then z) and `scale` over time.
 #[derive(Clone, Debug, PartialEq)]
@@ -99,9 +100,9 @@ pub(crate) enum Motion {
     /// A blobby leaf whose primitives move: all of them, in order.
     Blobby(Vec<PrimitiveTrack>),
     /// A Boolean node: the motions of its two operands.
-    Csg(Box<Motion>, Box<Motion>),
+    Csg(Arc<Motion>, Arc<Motion>),
     /// A transformed node whose transform, or whose child, moves (never merged with the child's).
-    Transformed(Box<TransformTrack>, Box<Motion>),
+    Transformed(Arc<TransformTrack>, Arc<Motion>),
 }
 
 impl Motion {
@@ -112,11 +113,12 @@ impl Motion {
 
     /// A Boolean of two operands' motions (still when both are).
     pub(crate) fn csg(a: Motion, b: Motion) -> Motion {
-        if a.is_still() && b.is_still() { Motion::Still } else { Motion::Csg(Box::new(a), Box::new(b)) }
+        if a.is_still() && b.is_still() { Motion::Still } else { Motion::Csg(Arc::new(a), Arc::new(b)) }
     }
 
     /// Poses `field`, which must have the shape this motion was built for, at time `t`. Returns
-    /// false (having changed part of it) when the shapes differ.
+    /// false (having changed part of it) when the shapes differ. A moving node that `field` shares
+    /// with another field is copied first ([`Arc::make_mut`]); still subtrees stay shared.
     pub(crate) fn apply(&self, t: f64, field: &mut Field) -> bool {
         match (self, field) {
             (Motion::Still, _) => true,
@@ -124,10 +126,12 @@ impl Motion {
                 blobby.set_primitives(tracks.iter().map(|p| p.at(t)).collect());
                 true
             }
-            (Motion::Csg(ma, mb), Field::Csg { a, b, .. }) => ma.apply(t, a) && mb.apply(t, b),
+            (Motion::Csg(ma, mb), Field::Csg { a, b, .. }) => {
+                (ma.is_still() || ma.apply(t, Arc::make_mut(a))) && (mb.is_still() || mb.apply(t, Arc::make_mut(b)))
+            }
             (Motion::Transformed(track, child_motion), Field::Transformed { transform, child }) => {
                 *transform = track.at(t);
-                child_motion.apply(t, child)
+                child_motion.is_still() || child_motion.apply(t, Arc::make_mut(child))
             }
             _ => false,
         }
@@ -194,7 +198,7 @@ mod tests {
         assert!((t.rotation * glam::DVec3::Z - glam::DVec3::X).length() < 1e-12);
         assert_eq!(t.scale, 2.0);
         let mut keys = Vec::new();
-        assert!(!Motion::Transformed(Box::new(spin), Box::new(Motion::Still)).loops_and_key_times(&mut keys));
+        assert!(!Motion::Transformed(Arc::new(spin), Arc::new(Motion::Still)).loops_and_key_times(&mut keys));
         assert!(motion.loops_and_key_times(&mut keys) && keys.is_empty());
     }
 }

@@ -377,7 +377,7 @@ mod tests {
              { center = [2, 0, 0], radius = 1, kernel = \"blinn\" }, { center = [3, 0, 0], radius = 1, blobbiness = 2 }]",
         )
         .unwrap();
-        let NodeKind::Leaf(Field::Blobby(b), _) = n.kind else { panic!() };
+        let NodeKind::Leaf(Field::Blobby(b), _) = &n.kind else { panic!() };
         let kernels: Vec<Kernel> = b.primitives().iter().map(|p| p.kernel).collect();
         assert_eq!(
             kernels,

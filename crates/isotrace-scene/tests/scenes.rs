@@ -131,7 +131,8 @@ fn orbiting_metaballs_is_a_looping_two_ball_orbit() {
     for frame in 0..120 {
         let t = scene.frame_time(frame, 120);
         assert_eq!(t, f64::from(frame) / 120.0);
-        let Field::Blobby(b) = scene.field_at(t) else { panic!() };
+        let field = scene.field_at(t);
+        let Field::Blobby(b) = &field else { panic!() };
         assert_eq!(b.threshold(), 0.5);
         let theta = std::f64::consts::TAU * t;
         let c = glam::DVec3::new(1.5 * theta.cos(), 0.75 * theta.sin(), 0.0);
