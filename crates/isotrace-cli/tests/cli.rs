@@ -84,6 +84,36 @@ fn bad_scenes_give_one_positioned_line() {
     assert!(text(&out.stderr).contains("--bounds"));
 }
 
+/// The two scene files that once brought `isotrace check` down: 50,000 nested unions (a stack
+/// overflow) and forty unions each using the one before twice (2⁴⁰ copies, an allocation failure).
+#[test]
+fn the_scenes_that_once_crashed_give_one_positioned_line() {
+    let dir = scratch("crash-files");
+    let mut deep = String::from("[nodes.ball]\ntype = \"sphere\"\nradius = 1\n");
+    for i in 0..50_000 {
+        let next = if i == 49_999 { "ball".to_string() } else { format!("u{}", i + 1) };
+        deep += &format!("[nodes.u{i}]\ntype = \"union\"\nof = [\"{next}\", \"ball\"]\n");
+    }
+    std::fs::write(dir.join("deep.toml"), deep).unwrap();
+    let mut double = String::from("[nodes.x0]\ntype = \"sphere\"\nradius = 1\n");
+    for i in 1..=40 {
+        double += &format!("[nodes.x{i}]\ntype = \"union\"\nof = [\"x{}\", \"x{}\"]\n", i - 1, i - 1);
+    }
+    std::fs::write(dir.join("double.toml"), double).unwrap();
+    for (file, expected) in [
+        ("deep.toml", "error: deep.toml:147004:1: node \"u49000\" nests 1001 levels deep"),
+        ("double.toml", "error: double.toml:58:1: node \"x19\" has 1048575 nodes once each node it shares"),
+    ] {
+        for command in ["check", "mesh"] {
+            let out = isotrace(&[command, file], &dir);
+            assert_eq!(out.status.code(), Some(1), "{command} {file}");
+            let err = text(&out.stderr);
+            assert!(err.starts_with(expected), "{command} {file}: {err}");
+            assert_eq!(err.lines().count(), 1, "{err}");
+        }
+    }
+}
+
 #[test]
 fn empty_region_is_an_error_not_an_empty_file() {
     let dir = scratch("empty");
