@@ -9,6 +9,8 @@
 //!   axis fit), each with fits to points and triangles, union and a ray interval test;
 //! - overlap tests between any two of box, sphere and cylinder ([`BoundingVolume`], GJK);
 //! - [`Frustum`] culling of boxes and spheres;
+//! - [`atomic_file`], the one way every writer of the workspace puts a file in place (a temporary
+//!   file beside it, synced and renamed over it), so that no crash or kill leaves half a file;
 //! - [`cpu::Avx2`], the token that the eight-lane (AVX2) paths of every crate take, made only after
 //!   the CPU was asked, once.
 //!
@@ -23,6 +25,7 @@
 //! ```
 
 mod aabb;
+pub mod atomic_file;
 mod compact_aabb;
 pub mod cpu;
 mod cylinder;
