@@ -1,8 +1,9 @@
 //! Writing images and checkpoints: PNG (tone-mapped to 8-bit sRGB), OpenEXR (linear `f32`), and a
 //! film's accumulated sums, which a later run reads back to continue the render.
 //!
-//! Every file is written to a temporary file beside its destination and renamed over it, so a
-//! killed render leaves the previous checkpoint or image whole, never half of a new one.
+//! Every file is written to a temporary file beside its destination, synced and renamed over it
+//! ([`isotrace_geom::atomic_file`]), so a killed render leaves the previous checkpoint or image
+//! whole, never half of a new one.
 //!
 //! PNG values are the linear radiance clamped to `[0, 1]` and encoded with the sRGB transfer
 //! function (IEC 61966-2-1). A checkpoint is little-endian: the magic `ISOTRACE-FILM-1\n`, the
@@ -13,8 +14,9 @@
 
 use crate::RenderError;
 use crate::render::Film;
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
 
 const MAGIC: &[u8; 16] = b"ISOTRACE-FILM-1\n";
 
@@ -29,24 +31,17 @@ pub fn to_srgb8(linear: &[f32]) -> Vec<u8> {
     linear.iter().map(|&c| (srgb_encode(if c.is_nan() { 0.0 } else { c }) * 255.0 + 0.5) as u8).collect()
 }
 
-fn temporary(path: &Path) -> PathBuf {
-    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
-    name.push(format!(".partial-{}", std::process::id()));
-    path.with_file_name(name)
-}
-
 fn io_error(path: &Path, e: impl std::fmt::Display) -> RenderError {
     RenderError::Io(format!("{}: {e}", path.display()))
 }
 
-/// Writes through a temporary file renamed over `path` once complete.
-fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), RenderError>) -> Result<(), RenderError> {
-    let tmp = temporary(path);
-    let result = write(&tmp).and_then(|()| std::fs::rename(&tmp, path).map_err(|e| io_error(path, e)));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+/// Writes `path` through a temporary file synced and renamed over it once complete
+/// ([`isotrace_geom::atomic_file`]).
+fn write_atomically(
+    path: &Path,
+    body: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
+) -> Result<(), RenderError> {
+    isotrace_geom::atomic_file::write_atomically(path, body).map_err(|e| RenderError::Io(e.to_string()))
 }
 
 /// Writes a film's mean image as PNG (`.png`) or OpenEXR (`.exr`), by the path's extension.
@@ -55,45 +50,44 @@ pub fn write_image(path: &Path, film: &Film) -> Result<(), RenderError> {
     let (w, h) = (film.width, film.height);
     let linear = film.image();
     match extension.as_deref() {
-        Some("png") => write_atomically(path, |tmp| {
-            image::save_buffer_with_format(
-                tmp,
+        Some("png") => write_atomically(path, |out| {
+            image::write_buffer_with_format(
+                out,
                 &to_srgb8(&linear),
                 w,
                 h,
                 image::ExtendedColorType::Rgb8,
                 image::ImageFormat::Png,
             )
-            .map_err(|e| io_error(path, e))
+            .map_err(std::io::Error::other)
         }),
-        Some("exr") => write_atomically(path, |tmp| {
+        Some("exr") => {
             let buffer =
                 image::Rgb32FImage::from_raw(w, h, linear).ok_or_else(|| io_error(path, "image size mismatch"))?;
-            image::DynamicImage::ImageRgb32F(buffer)
-                .save_with_format(tmp, image::ImageFormat::OpenExr)
-                .map_err(|e| io_error(path, e))
-        }),
+            write_atomically(path, |out| {
+                image::DynamicImage::ImageRgb32F(buffer)
+                    .write_to(out, image::ImageFormat::OpenExr)
+                    .map_err(std::io::Error::other)
+            })
+        }
         _ => Err(RenderError::Io(format!("{}: the image must be a .png or an .exr file", path.display()))),
     }
 }
 
 /// Writes `film` as a checkpoint of the render `description` names.
 pub fn write_checkpoint(path: &Path, film: &Film, description: &str) -> Result<(), RenderError> {
-    write_atomically(path, |tmp| {
-        let file = std::fs::File::create(tmp).map_err(|e| io_error(path, e))?;
-        let mut out = std::io::BufWriter::new(file);
-        let mut put = |bytes: &[u8]| out.write_all(bytes).map_err(|e| io_error(path, e));
-        put(MAGIC)?;
+    write_atomically(path, |out| {
+        out.write_all(MAGIC)?;
         for v in [film.width, film.height, film.samples, description.len() as u32] {
-            put(&v.to_le_bytes())?;
+            out.write_all(&v.to_le_bytes())?;
         }
-        put(description.as_bytes())?;
+        out.write_all(description.as_bytes())?;
         for s in &film.sums {
             for c in s {
-                put(&c.to_le_bytes())?;
+                out.write_all(&c.to_le_bytes())?;
             }
         }
-        out.into_inner().map_err(|e| io_error(path, e.error()))?.sync_all().map_err(|e| io_error(path, e))
+        Ok(())
     })
 }
 

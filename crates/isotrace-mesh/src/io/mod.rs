@@ -2,9 +2,10 @@
 //! (ASCII and binary, as written by common tools), OBJ, STL (binary and ASCII) and simple GLB
 //! files, and format choice by extension.
 //!
-//! [`Mesh::save`] writes atomically: into a temporary file in the destination's directory, which
-//! is flushed, synced and then renamed over the destination, so a failed write never leaves a
-//! half-written file behind (the temporary file is removed on error). Every write first runs
+//! [`Mesh::save`] writes atomically ([`isotrace_geom::atomic_file`]): into a temporary file in the
+//! destination's directory, which is flushed, synced and then renamed over the destination, so a
+//! failed or killed write never leaves a half-written file behind (the temporary file is removed
+//! on error). Every write first runs
 //! [`Mesh::validate`]. Empty meshes are written as valid, empty files.
 //!
 //! ```no_run
@@ -22,10 +23,10 @@ mod ply;
 mod stl;
 
 use crate::{Mesh, MeshError};
-use std::fs::{self, File, OpenOptions};
+use isotrace_geom::atomic_file;
+use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::Path;
 
 /// A mesh file format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -166,53 +167,18 @@ impl Mesh {
     }
 }
 
-/// Removes the temporary file unless it was renamed into place.
-struct TempFile {
-    path: PathBuf,
-    armed: bool,
-}
-
-impl Drop for TempFile {
-    fn drop(&mut self) {
-        if self.armed {
-            let _ = fs::remove_file(&self.path);
-        }
-    }
-}
-
-/// Writes through `body` into a fresh temporary file beside `path`, syncs it and renames it onto
-/// `path`. On any error the temporary file is removed and `path` is left as it was.
+/// Writes through `body` into a temporary file beside `path`, synced and renamed onto `path`
+/// ([`isotrace_geom::atomic_file`], the workspace's one atomic writer). On any error the temporary
+/// file is removed and `path` is left as it was.
 pub(crate) fn write_atomically(
     path: &Path,
     body: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>,
 ) -> Result<(), MeshError> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let io_err = |action: &'static str| move |source| MeshError::Io { action, path: path.to_path_buf(), source };
-    let name = path
-        .file_name()
-        .ok_or_else(|| io_err("write")(io::Error::new(io::ErrorKind::InvalidInput, "the path does not name a file")))?;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let (file, temp) = loop {
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let temp = dir.join(format!(".{}.{}-{n}.tmp", name.to_string_lossy(), std::process::id()));
-        match OpenOptions::new().write(true).create_new(true).open(&temp) {
-            Ok(f) => break (f, TempFile { path: temp, armed: true }),
-            Err(e) if e.kind() == io::ErrorKind::AlreadyExists && n < u64::MAX => continue,
-            Err(e) => return Err(io_err("create a temporary file for")(e)),
-        }
-    };
-    let mut temp = temp;
-    let mut w = BufWriter::with_capacity(1 << 20, file);
-    body(&mut w).and_then(|()| w.flush()).map_err(io_err("write"))?;
-    let file = w.into_inner().map_err(|e| io_err("write")(e.into_error()))?;
-    file.sync_all().map_err(io_err("write"))?;
-    drop(file);
-    fs::rename(&temp.path, path).map_err(io_err("rename into place"))?;
-    temp.armed = false;
-    Ok(())
+    atomic_file::write_atomically(path, body).map_err(|e| MeshError::Io {
+        action: e.stage.action(),
+        path: e.path,
+        source: e.source,
+    })
 }
 
 #[cfg(test)]
