@@ -2,10 +2,11 @@
 //! `DIR/frame_0000.ply`, ... (each atomically, as [`isotrace_mesh::Mesh::save`] does), and
 //! optionally an animated preview of them, shaded by the software rasterizer with one fixed camera.
 
-use crate::preview::{AtomicFile, PreviewEncoder, PreviewFormat};
+use crate::preview::{PreviewEncoder, PreviewFormat};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use isotrace_geom::Aabb;
+use isotrace_geom::atomic_file::AtomicFile;
 use isotrace_polygonize::{GridSpec, MeshOptions, Method};
 use isotrace_raster::{Camera, Lighting, Rasterizer};
 use isotrace_scene::{MAX_FRAMES, MAX_RESOLUTION, Scene};
@@ -123,7 +124,7 @@ pub fn run(args: &AnimateArgs) -> Result<(), String> {
                 .map_err(|e| e.to_string())?;
             let rasterizer = Rasterizer::new(width, height, PREVIEW_SUPERSAMPLING).map_err(|e| e.to_string())?;
             renderer = Some((camera, rasterizer));
-            Some(AtomicFile::create(path)?)
+            Some(AtomicFile::create(path).map_err(|e| e.to_string())?)
         }
         _ => None,
     };
@@ -165,7 +166,7 @@ pub fn run(args: &AnimateArgs) -> Result<(), String> {
     }
     encoder.map(PreviewEncoder::finish).transpose()?;
     if let Some(file) = preview_file {
-        file.commit()?;
+        file.commit().map_err(|e| e.to_string())?;
     }
     bar.finish_and_clear();
     let elapsed = start.elapsed().as_secs_f64();

@@ -3,7 +3,8 @@
 //! the nodes (grid cells for the grid) it tested and the triangles it intersected; the chosen
 //! `--metric` is mapped through a black–blue–red–yellow–white ramp (its stops are this file's own
 //! choice), scaled to the 99.5th percentile so a few very expensive pixels do not darken the rest.
-//! The PNG is written under a temporary name and renamed into place.
+//! The PNG is written under a temporary name, synced and renamed into place
+//! ([`isotrace_geom::atomic_file`]).
 
 use crate::rays::{kinds, primary_rays};
 use clap::Args;
@@ -137,18 +138,10 @@ pub fn run(args: &HeatmapArgs) -> Result<(), String> {
     let pixels: Vec<u8> = costs.iter().flat_map(|&c| ramp(c as f32 / scale)).collect();
     let image = image::RgbImage::from_raw(args.width, args.height, pixels)
         .ok_or("the picture's size does not match its pixels")?;
-    let dir = args.output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
-    let name = args.output.file_name().ok_or("the output path has no file name")?.to_string_lossy().into_owned();
-    let temporary = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let written = image
-        .save_with_format(&temporary, image::ImageFormat::Png)
-        .map_err(|e| format!("cannot write {}: {e}", args.output.display()));
-    if let Err(e) = written.and_then(|()| {
-        std::fs::rename(&temporary, &args.output).map_err(|e| format!("cannot write {}: {e}", args.output.display()))
-    }) {
-        let _ = std::fs::remove_file(&temporary);
-        return Err(e);
-    }
+    isotrace_geom::atomic_file::write_atomically(&args.output, |out| {
+        image.write_to(out, image::ImageFormat::Png).map_err(std::io::Error::other)
+    })
+    .map_err(|e| e.to_string())?;
     println!(
         "wrote {}: {} {} per pixel on average, {} at most; white = {} or more",
         args.output.display(),

@@ -1,9 +1,11 @@
 //! `isotrace plot-kernels`: every force function F(r) (R = 1, strength 1) on one chart, so that
 //! their shapes (where each falls to half, how smoothly each reaches zero at the radius) can be
-//! compared at a glance; drawn with plotters and written atomically as PNG.
+//! compared at a glance; drawn with plotters and written atomically as PNG
+//! ([`isotrace_geom::atomic_file`]).
 
 use clap::Args;
 use isotrace_field::Kernel;
+use isotrace_geom::atomic_file::write_atomically;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use std::path::{Path, PathBuf};
@@ -84,24 +86,27 @@ pub fn run(args: &PlotArgs) -> Result<(), String> {
         return Err(format!("{}: plot-kernels writes PNG; give an output ending in .png", args.output.display()));
     }
     load_font(args.font.as_deref())?;
-    let dir = args.output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = args.output.file_name().ok_or("the output path has no file name")?.to_string_lossy().into_owned();
-    let temporary = dir.join(format!(".{name}.{}.tmp.png", std::process::id()));
-    let drawn = draw(&temporary, args.width, args.height);
-    if let Err(e) = drawn {
-        let _ = std::fs::remove_file(&temporary);
-        return Err(format!("cannot draw {}: {e}", args.output.display()));
-    }
-    std::fs::rename(&temporary, &args.output).map_err(|e| {
-        let _ = std::fs::remove_file(&temporary);
-        format!("cannot write {}: {e}", args.output.display())
-    })?;
+    let mut pixels = vec![0u8; args.width as usize * args.height as usize * 3];
+    draw(&mut pixels, args.width, args.height).map_err(|e| format!("cannot draw {}: {e}", args.output.display()))?;
+    write_atomically(&args.output, |out| {
+        image::write_buffer_with_format(
+            out,
+            &pixels,
+            args.width,
+            args.height,
+            image::ExtendedColorType::Rgb8,
+            image::ImageFormat::Png,
+        )
+        .map_err(std::io::Error::other)
+    })
+    .map_err(|e| e.to_string())?;
     println!("wrote {}", args.output.display());
     Ok(())
 }
 
-fn draw(path: &Path, width: u32, height: u32) -> Result<(), Box<dyn std::error::Error>> {
-    let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
+/// Draws the chart into `pixels` (RGB, `width` × `height`).
+fn draw(pixels: &mut [u8], width: u32, height: u32) -> Result<(), Box<dyn std::error::Error>> {
+    let root = BitMapBackend::with_buffer(pixels, (width, height)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
         .caption("Comparison of force functions (R = 1, strength 1)", ("sans-serif", 26))

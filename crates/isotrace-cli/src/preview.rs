@@ -1,13 +1,14 @@
 //! The animated preview of `isotrace animate`: pictures from the rasterizer encoded as an animated
 //! GIF (through the `image` crate; each picture has at most 256 colours, so its palette is exact and
 //! nothing is dithered) or as an APNG (through `png`), streamed into a temporary file beside the
-//! destination that is renamed over it only once complete, so a failed run leaves no half-written
-//! preview behind.
+//! destination that is synced and renamed over it only once complete
+//! ([`isotrace_geom::atomic_file`]), so a failed or killed run leaves no half-written preview behind.
 
+use isotrace_geom::atomic_file::AtomicFile;
 use isotrace_raster::Picture;
-use std::fs::{self, File, OpenOptions};
+use std::fs::File;
 use std::io::BufWriter;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The kinds of preview, by the file's extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -33,52 +34,6 @@ impl PreviewFormat {
     }
 }
 
-/// A file being written under a temporary name, renamed into place by [`AtomicFile::commit`] and
-/// removed if dropped before.
-pub struct AtomicFile {
-    path: PathBuf,
-    temporary: PathBuf,
-    writer: Option<BufWriter<File>>,
-}
-
-impl AtomicFile {
-    /// Starts writing `path` (through `.NAME.PID.tmp` in the same folder).
-    pub fn create(path: &Path) -> Result<AtomicFile, String> {
-        let name = path.file_name().ok_or_else(|| format!("{} does not name a file", path.display()))?;
-        let temporary = path.with_file_name(format!(".{}.{}.tmp", name.to_string_lossy(), std::process::id()));
-        let file = OpenOptions::new()
-            .write(true)
-            .create(true)
-            .truncate(true)
-            .open(&temporary)
-            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-        Ok(AtomicFile { path: path.to_path_buf(), temporary, writer: Some(BufWriter::with_capacity(1 << 20, file)) })
-    }
-
-    /// The writer (until committed).
-    fn writer(&mut self) -> &mut BufWriter<File> {
-        self.writer.as_mut().expect("an uncommitted file has its writer")
-    }
-
-    /// Flushes, syncs and renames the file into place.
-    pub fn commit(mut self) -> Result<(), String> {
-        let error = |e: std::io::Error| format!("cannot write {}: {e}", self.path.display());
-        let writer = self.writer.take().expect("committed once");
-        let file = writer.into_inner().map_err(|e| error(e.into_error()))?;
-        file.sync_all().map_err(error)?;
-        drop(file);
-        fs::rename(&self.temporary, &self.path).map_err(error)
-    }
-}
-
-impl Drop for AtomicFile {
-    fn drop(&mut self) {
-        if self.writer.take().is_some() {
-            let _ = fs::remove_file(&self.temporary);
-        }
-    }
-}
-
 /// An encoder that takes the preview's pictures one by one.
 pub enum PreviewEncoder<'w> {
     /// Frames of an animated GIF.
@@ -96,7 +51,7 @@ impl<'w> PreviewEncoder<'w> {
         frames: u32,
         fps: f64,
     ) -> Result<PreviewEncoder<'w>, String> {
-        let path = file.path.display().to_string();
+        let path = file.path().display().to_string();
         let writer = file.writer();
         match format {
             PreviewFormat::Gif => {

@@ -26,7 +26,7 @@ fn renders_the_cornell_box_to_png_and_exr() {
     }
     let names: Vec<String> =
         std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
-    assert!(names.iter().all(|n| !n.contains("partial")), "{names:?}");
+    assert!(names.iter().all(|n| !n.contains(".tmp-")), "{names:?}");
 }
 
 #[test]
