@@ -140,7 +140,9 @@ impl Walk<'_> {
         let (m, h) = (b.center(), 0.5 * (b.max - b.min));
         let ids = &arena[parent.start..parent.end];
         let (f, g) = blobby.sum_and_gradient_over(ids, m);
-        let (mut lipschitz, mut scale) = (0.0, 1.0);
+        // the magnitudes F and τ are made of: the rounding is relative to them (an absolute 1 here
+        // swamped fields of strength 1e-12 and sampled more leaves than at strength 1)
+        let (mut lipschitz, mut scale) = (0.0, threshold.abs());
         for &id in ids {
             let r = &reach[id as usize];
             lipschitz += r.gradient_lipschitz;
