@@ -53,6 +53,25 @@ pub enum PolygonizeError {
     /// The box to mesh is empty, flat or not finite.
     #[error("the box to mesh is empty, flat or not finite: give finite bounds with min < max on every axis")]
     EmptyBounds,
+    /// The grid's cells are too small for `f32` mesh positions at the grid's coordinates
+    /// (see [`crate::GridSpec::MIN_F32_STEPS_PER_CELL`]).
+    #[error(
+        "the grid's cells ({cell} across) are too small for mesh positions at coordinates up to {magnitude}: \
+         meshes store positions in single precision (f32), which steps by {step} there, and a cell must span \
+         at least {} such steps ({min_cell}); mesh a region nearer the origin (translate the scene) or use \
+         fewer cells",
+        crate::GridSpec::MIN_F32_STEPS_PER_CELL
+    )]
+    BeyondF32 {
+        /// The smallest edge of a cell.
+        cell: f64,
+        /// The largest coordinate of the grid's box, in absolute value.
+        magnitude: f64,
+        /// The spacing of `f32` values there.
+        step: f64,
+        /// The smallest cell edge allowed there.
+        min_cell: f64,
+    },
     /// Some axis of the grid has no cells.
     #[error("the grid needs at least one cell on every axis, got {} × {} × {}", cells[0], cells[1], cells[2])]
     NoCells {
