@@ -44,17 +44,21 @@ pub struct SupportIndex {
 }
 
 /// The squared distance between the segments `p0 p1` and `q0 q1` (Ericson, "Real-Time Collision
-/// Detection", 5.1.9), degenerate segments included.
+/// Detection", 5.1.9), degenerate segments included. A segment counts as a point when its squared
+/// length is below `f64::EPSILON` of the squared lengths involved, not of 1 (Ericson's absolute
+/// epsilon made every segment shorter than 1.5e-8 a point, wrong by its length for skeletons of
+/// that size).
 fn segment_segment_distance_squared(p0: Point3, p1: Point3, q0: Point3, q1: Point3) -> f64 {
     let (d1, d2, r) = (p1 - p0, q1 - q0, p0 - q0);
     let (a, e, f) = (d1.length_squared(), d2.length_squared(), d2.dot(r));
-    let (s, t) = if a <= f64::EPSILON && e <= f64::EPSILON {
+    let point = f64::EPSILON * (a + e + r.length_squared());
+    let (s, t) = if a <= point && e <= point {
         (0.0, 0.0)
-    } else if a <= f64::EPSILON {
+    } else if a <= point {
         (0.0, (f / e).clamp(0.0, 1.0))
     } else {
         let c = d1.dot(r);
-        if e <= f64::EPSILON {
+        if e <= point {
             ((-c / a).clamp(0.0, 1.0), 0.0)
         } else {
             let b = d1.dot(d2);
@@ -229,6 +233,11 @@ mod tests {
                 }
             }
             assert!(exact <= sampled + 1e-12 && sampled - exact < 0.03, "case {case}: {exact} vs {sampled}");
+            // the same configuration shrunk to 1e-9 or grown to 1e9 gives the distance scaled alike
+            for scale in [1e-9, 1e9] {
+                let scaled = segment_segment_distance_squared(a * scale, b * scale, c * scale, d * scale).sqrt();
+                assert!((scaled / scale - exact).abs() <= 1e-9 * (1.0 + exact), "case {case} × {scale:e}: {scaled}");
+            }
         }
     }
 }
