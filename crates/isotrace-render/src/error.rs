@@ -15,6 +15,10 @@ pub enum RenderError {
     /// Render settings out of range.
     #[error("settings: {0}")]
     Settings(String),
+    /// A scene that single precision cannot render right: too small for the offsets of secondary
+    /// rays, or too far from the origin for its size ([`crate::World::new`]).
+    #[error("precision: {0}")]
+    Precision(String),
     /// A checkpoint that cannot continue this render.
     #[error("checkpoint: {0}")]
     Checkpoint(String),

@@ -78,4 +78,4 @@ pub use shape::{Cuboid, Quad, Rectangle, Shape, ShapeHit, Sphere, SurfacePoint};
 #[doc(inline)]
 pub use trimesh::TriangleMesh;
 #[doc(inline)]
-pub use world::{BVH_THRESHOLD, LightSample, Object, SurfaceHit, World};
+pub use world::{BVH_THRESHOLD, LightSample, MIN_SCENE_OFFSETS, Object, SurfaceHit, World};

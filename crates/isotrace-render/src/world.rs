@@ -99,6 +99,44 @@ pub(crate) fn offset_origin(point: Vec3, normal: Vec3) -> Vec3 {
     Vec3::new(step(point.x, normal.x), step(point.y, normal.y), step(point.z, normal.z))
 }
 
+/// How many of its largest secondary-ray offset a scene must be across ([`World::new`]).
+pub const MIN_SCENE_OFFSETS: f32 = 1000.0;
+
+/// The spacing of `f32` values at magnitude `x` ≥ 0 (infinite beyond `f32`'s range).
+fn f32_step(x: f32) -> f32 {
+    if x.is_finite() && x < f32::MAX { f32::from_bits(x.to_bits() + 1) - x } else { f32::INFINITY }
+}
+
+/// Refuses a world of `objects` seen from `eye` that single precision cannot render right (see
+/// [`World::new`]).
+fn check_precision(objects: &[Object], eye: Vec3) -> Result<(), RenderError> {
+    let bounds = objects.iter().fold(Aabb::EMPTY, |b, o| b.union(&o.shape.bounds()));
+    if bounds.is_empty() || !bounds.is_finite() {
+        return Ok(());
+    }
+    // primary rays start at the eye: their f32 rounding there moves them as much at the scene
+    let magnitude = bounds.min.abs().max(bounds.max.abs()).max_element().max(eye.abs().max_element().into()) as f32;
+    let step = f32_step(magnitude);
+    let offset = FLOAT_SCALE.max(INT_SCALE * step);
+    let size = bounds.diagonal() as f32;
+    if size >= MIN_SCENE_OFFSETS * offset {
+        return Ok(());
+    }
+    let fix = if INT_SCALE * step > FLOAT_SCALE {
+        "move the scene nearer the origin (or make it larger)"
+    } else {
+        "scale the scene up"
+    };
+    Err(RenderError::Precision(format!(
+        "the scene is {size:e} across and reaches {magnitude:e} from the origin (its objects or the camera), \
+         where single precision (f32) \
+         steps by {step:e}; the renderer moves each secondary ray off its surface by up to {offset:e} \
+         ({INT_SCALE} such steps, or {FLOAT_SCALE:e} near the origin), and a scene must be at least \
+         {MIN_SCENE_OFFSETS} offsets across ({:e}) for that to be invisible: {fix}",
+        MIN_SCENE_OFFSETS * offset
+    )))
+}
+
 fn check_color(c: Vec3, what: &str, object: usize, upper: Option<f32>) -> Result<(), RenderError> {
     let fine = c.is_finite() && c.min_element() >= 0.0 && upper.is_none_or(|u| c.max_element() <= u);
     if fine {
@@ -112,8 +150,18 @@ fn check_color(c: Vec3, what: &str, object: usize, upper: Option<f32>) -> Result
 impl World {
     /// A scene of `objects` seen by `camera`; refuses reflectances outside `[0, 1]`, negative or
     /// non-finite emission, an index of refraction that is not a positive number, and a bad camera.
+    ///
+    /// Also refuses ([`RenderError::Precision`]) a scene that the renderer's single precision
+    /// would render wrong without a sign: one smaller across (the diagonal of its objects' box)
+    /// than [`MIN_SCENE_OFFSETS`] times the largest offset of a secondary ray off its surface
+    /// (256 `f32` steps at the largest coordinate of that box or of the camera's eye, or 1/65536
+    /// near the origin; see the module page). A unit-size scene a million units from the origin (where 256 steps are 16
+    /// units) rendered nearly black; a scene 10⁻⁶ across, all black (its secondary rays, and
+    /// the camera's near clip of 10⁻³, passed over it). The smallest scene near the origin is
+    /// thus 0.015 across; at 10⁶ from it, 16,000.
     pub fn new(objects: Vec<Object>, camera: crate::Camera) -> Result<World, RenderError> {
         camera.check()?;
+        check_precision(&objects, Vec3::from(camera.to_world.translation))?;
         for (k, o) in objects.iter().enumerate() {
             match o.material {
                 Material::Diffuse { reflectance } | Material::Mirror { reflectance } => {
