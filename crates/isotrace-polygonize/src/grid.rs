@@ -103,12 +103,14 @@ impl GridSpec {
 
     /// The fewest steps of `f32` (the precision of mesh positions) a cell must span at the grid's
     /// coordinates: a stored position is rounded by at most half a step, so a vertex then moves by
-    /// at most 1/128 of a cell, less than marching cubes' own interpolation error wherever the
+    /// at most 1/32 of a cell, no more than marching cubes' own interpolation error wherever the
     /// surface is curved at the scale of a cell. With fewer, vertices of neighbouring lattice edges
     /// collapse onto one `f32` value and the mesh, still closed, is wrong: a unit-size scene a
     /// million units from the origin, meshed in cells of 0.1 (under two steps of 1/16), had a
-    /// fifth of its triangles degenerate and its area 6% off.
-    pub const MIN_F32_STEPS_PER_CELL: f64 = 64.0;
+    /// fifth of its triangles degenerate and its area 6% off. A box around the origin holds at
+    /// most 2²⁰ such cells a side (the octree's [`GridSpec::MAX_DEPTH`] of 19 fits in it), a
+    /// box from the origin to L, 2¹⁹.
+    pub const MIN_F32_STEPS_PER_CELL: f64 = 16.0;
 
     /// Checks that the box is finite and not flat, that every axis has cells, and that `f32` mesh
     /// positions resolve the cells at the box's coordinates
@@ -254,14 +256,16 @@ mod tests {
         let far = GridSpec::cubic(Aabb::around(Point3::splat(1e6), 2.0), 40);
         let e = far.validate().unwrap_err();
         assert!(
-            matches!(e, PolygonizeError::BeyondF32 { step, min_cell, .. } if step == 0.0625 && min_cell == 4.0),
+            matches!(e, PolygonizeError::BeyondF32 { step, min_cell, .. } if step == 0.0625 && min_cell == 1.0),
             "{e:?}"
         );
         let text = e.to_string();
         assert!(text.contains("0.1") && text.contains("1000002") && text.contains("0.0625"), "{text}");
-        // 4-unit cells (64 steps of 1/16) are fine there
-        GridSpec::cubic(Aabb::around(Point3::splat(1e6), 80.0), 40).validate().unwrap();
-        assert!(GridSpec::cubic(Aabb::around(Point3::splat(1e6), 79.0), 40).validate().is_err());
+        // 1-unit cells (16 steps of 1/16) are fine there
+        GridSpec::cubic(Aabb::around(Point3::splat(1e6), 20.0), 40).validate().unwrap();
+        assert!(GridSpec::cubic(Aabb::around(Point3::splat(1e6), 19.9), 40).validate().is_err());
+        // the deepest octree fits around the origin
+        GridSpec::for_depth(Aabb::around(Point3::ZERO, 3.0), GridSpec::MAX_DEPTH).unwrap().validate().unwrap();
     }
 
     #[test]

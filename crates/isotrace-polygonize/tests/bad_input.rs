@@ -21,8 +21,14 @@ fn too_large_grids_are_refused_before_allocating() {
     assert_eq!(limit, 16 << 30);
     let s = e.to_string();
     assert!(s.contains("resolution 100000") && s.contains("lower the resolution") && s.contains("16.0 GiB"), "{s}");
-    // absurd sizes saturate instead of overflowing
+    // absurd counts are refused without overflowing: their cells are finer than f32 positions
+    // resolve (the memory estimate saturates, `estimate_memory`'s own test)
     let grid = GridSpec::new(Aabb::around(Point3::ZERO, 1.0), [usize::MAX, usize::MAX, 2]);
+    assert!(matches!(
+        marching_cubes(&sphere(), &grid, &MeshOptions::default(), None),
+        Err(PolygonizeError::BeyondF32 { .. })
+    ));
+    let grid = GridSpec::new(Aabb::around(Point3::ZERO, 1.0), [1 << 20, 1 << 20, 2]);
     assert!(matches!(
         marching_cubes(&sphere(), &grid, &MeshOptions::default(), None),
         Err(PolygonizeError::TooLarge { .. })
