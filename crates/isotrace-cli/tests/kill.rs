@@ -64,7 +64,7 @@ fn whole_image(bytes: &[u8], new: &[u8], _: &Path) -> Result<(), String> {
 /// A checkpoint is whole when it reads back for this render, after any pass (a kill between
 /// passes leaves an earlier pass's checkpoint, also whole).
 fn whole_checkpoint(bytes: &[u8], _: &[u8], _: &Path) -> Result<(), String> {
-    let dir = std::env::temp_dir().join(format!("isotrace-kill-check-{}", std::process::id()));
+    let dir = checkpoint_copies();
     std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
     let copy = dir.join("film.ckpt");
     std::fs::write(&copy, bytes).map_err(|e| e.to_string())?;
@@ -73,6 +73,11 @@ fn whole_checkpoint(bytes: &[u8], _: &[u8], _: &Path) -> Result<(), String> {
         return Err(format!("a checkpoint of {} samples a pixel", film.samples));
     }
     Ok(())
+}
+
+/// Where checkpoints are copied to be read back (`read_checkpoint` reads a path).
+fn checkpoint_copies() -> PathBuf {
+    std::env::temp_dir().join(format!("isotrace-kill-check-{}", std::process::id()))
 }
 
 const WIDTH: u32 = 360;
@@ -274,5 +279,6 @@ fn killed_writers_leave_the_old_file_or_the_whole_new_one() {
         assert!(left.iter().all(alive), "{}: stale temporaries left after a whole run: {left:?}", case.name);
         std::fs::remove_dir_all(&dir).unwrap();
     }
+    let _ = std::fs::remove_dir_all(checkpoint_copies());
     eprintln!("the kill test took {:.1} s", started.elapsed().as_secs_f64());
 }
