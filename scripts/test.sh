@@ -7,7 +7,8 @@
 # Needs only Rust (cargo) and Python 3.9+; installs maturin and auditwheel into .venv, and numpy,
 # pytest, scikit-image (the reference isotrace.marching_cubes is tested against, and whose own
 # marching-cubes tests run against it), trimesh (for Mesh.to_trimesh) and mypy (stubtest) into the
-# fresh environment.
+# fresh environment. Last, the fuzz targets of fuzz/ for FUZZ_SECONDS each (scripts/fuzz.sh; 0 skips
+# them).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -51,3 +52,10 @@ run_fresh "$fresh/bin/python" -m pip install --quiet --disable-pip-version-check
 echo "== Python: pytest (against the installed wheel)"
 # Run from the tests folder so `import isotrace` finds the installed package, not ./python.
 (cd tests/python && run_fresh "$fresh/bin/python" -m pytest -q -p no:cacheprovider .)
+
+# The fuzz targets (fuzz/, see fuzz/README.md): each for FUZZ_SECONDS (default 60), two at a time;
+# FUZZ_SECONDS=0 skips them.
+if [ "${FUZZ_SECONDS:-60}" != 0 ]; then
+  echo "== fuzz: every target for ${FUZZ_SECONDS:-60} s (scripts/fuzz.sh)"
+  bash scripts/fuzz.sh
+fi
