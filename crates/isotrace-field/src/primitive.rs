@@ -49,12 +49,19 @@ impl Skeleton {
 
     /// (min, max) of the squared distance from the skeleton to points of `b`: exact for a point;
     /// for a segment the max is exact (distance to a convex set is convex, so it peaks at a corner)
-    /// and the min is the Lipschitz bound `d(center) − half diagonal`, clamped at 0.
+    /// and the min is the Lipschitz bound `d(center) − half diagonal`, clamped at 0. Where the
+    /// arithmetic overflows (a segment whose squared length is past `f64::MAX`, so its closest
+    /// points are NaN), the range is all of `[0, ∞]`, which is always sound.
     pub fn distance_squared_range(&self, b: &Aabb) -> (f64, f64) {
         match *self {
             Skeleton::Point(c) => (b.distance_squared_to(c), b.max_distance_squared_to(c)),
             Skeleton::Segment(..) => {
-                let max = b.corners().iter().map(|&k| self.distance_squared(k)).fold(0.0, f64::max);
+                // a NaN corner distance makes the max NaN (f64::max would drop it)
+                let max = b
+                    .corners()
+                    .iter()
+                    .map(|&k| self.distance_squared(k))
+                    .fold(0.0, |m: f64, d| if d.is_nan() { f64::NAN } else { m.max(d) });
                 let near = (self.distance_squared(b.center()).sqrt() - 0.5 * b.diagonal()).max(0.0);
                 // The segment's own box gives a second, sometimes tighter, lower bound.
                 let box_gap = self.bounds().intersection(b);
@@ -64,7 +71,8 @@ impl Skeleton {
                 } else {
                     0.0
                 };
-                ((near * near).max(lower), max)
+                let min = (near * near).max(lower);
+                if min <= max { (min, max) } else { (0.0, f64::INFINITY) }
             }
         }
     }
@@ -239,5 +247,35 @@ impl Primitive {
             return Err(format!("blobbiness must be a positive finite number, got {blobbiness}"));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Found by the `animation` fuzz target (fuzz/): a segment from z = 1e300 to z = 0 has a
+    /// squared length past `f64::MAX`, its closest points are NaN, and the squared-distance range
+    /// over a box came out inverted, so `slope_bound` panicked in `f64::clamp` and `value_range`
+    /// gave an interval with lo > hi.
+    #[test]
+    fn an_overflowing_segment_gives_sound_ranges_not_a_panic() {
+        let p = Primitive::segment(
+            Point3::new(-0.8125, 0.9999999999999999, 1e300),
+            Point3::new(7.875, -6.95336410374897e-310, 0.0),
+            7.9375,
+            1.0,
+            Kernel::SoftObject,
+        );
+        let b = Aabb::new(Point3::splat(-0.5), Point3::splat(0.5));
+        let (s0, s1) = p.skeleton.distance_squared_range(&b);
+        assert!(s0 <= s1, "[{s0}, {s1}]");
+        let (lo, hi) = p.value_range(&b);
+        assert!(lo <= hi, "[{lo}, {hi}]");
+        for q in [b.min, b.max, b.center()] {
+            let v = p.value(q);
+            assert!(v.is_nan() || (lo..=hi).contains(&v), "{v} outside [{lo}, {hi}]");
+        }
+        assert!(p.slope_bound(&b) >= 0.0);
     }
 }

@@ -179,6 +179,10 @@ impl Kernel {
         if r0 > radius {
             return 0.0;
         }
+        // an inverted or NaN range, from arithmetic that overflowed: the global bound is sound
+        if r0.is_nan() || r1.is_nan() || r0 > r1 {
+            return self.max_slope(radius);
+        }
         let peak = self.peak_slope_x() * radius;
         self.slope(peak.clamp(r0, r1.min(radius)), radius)
     }
