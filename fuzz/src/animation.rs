@@ -349,5 +349,5 @@ pub fn animation(data: &[u8]) -> Outcome {
             Outcome::Refused(m) => Some(m),
         })
         .collect();
-    if refusals.is_empty() { Outcome::Accepted } else { Outcome::Refused(refusals.join("\n")) }
+    if refusals.is_empty() { Outcome::Accepted } else { Outcome::Refused(refusals.join("\n")) }.told("animation")
 }

@@ -14,7 +14,8 @@
 //!
 //! The bounds are constants beside each target's function, each with its reasoning. Setting
 //! `ISOTRACE_FUZZ_REPORT=1` prints every input's length, peak, largest request and bound, which is
-//! how the constants were checked against what the readers really use.
+//! how the constants were checked against what the readers really use, and what each input was:
+//! accepted, or refused with which message.
 
 pub mod alloc;
 pub mod animation;
@@ -61,6 +62,18 @@ impl Outcome {
         let message = error.to_string();
         assert!(!message.trim().is_empty(), "an error without a message");
         Outcome::Refused(message)
+    }
+
+    /// The outcome, printed first when `ISOTRACE_FUZZ_REPORT` is set (so that a replayed input
+    /// says what the reader made of it).
+    pub fn told(self, what: &str) -> Outcome {
+        if report() {
+            match &self {
+                Outcome::Accepted => eprintln!("isotrace-fuzz {what}: accepted"),
+                Outcome::Refused(message) => eprintln!("isotrace-fuzz {what}: refused: {message}"),
+            }
+        }
+        self
     }
 }
 

@@ -51,6 +51,7 @@ pub fn read(data: &[u8], format: Format, bound: Bound) -> Outcome {
         }
         Err(e) => Outcome::refused(e),
     }
+    .told(format.name())
 }
 
 /// An accepted mesh is valid, and the format's writer and reader give it back bit for bit.

@@ -31,6 +31,7 @@ pub fn npy(data: &[u8]) -> Outcome {
         }
         Err(e) => Outcome::refused(e),
     }
+    .told("npy")
 }
 
 /// The film size and description at the front of a `checkpoint` input, and the file after them.
@@ -60,4 +61,5 @@ pub fn checkpoint(data: &[u8]) -> Outcome {
         }
         Err(e) => Outcome::refused(e),
     }
+    .told("checkpoint")
 }

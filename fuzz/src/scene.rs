@@ -43,6 +43,7 @@ pub fn scene(data: &[u8]) -> Outcome {
         }
         Err(e) => Outcome::refused(e),
     })
+    .told("scene")
 }
 
 /// Uses an accepted scene as the CLI and the Python package would.
