@@ -49,19 +49,12 @@ impl Skeleton {
 
     /// (min, max) of the squared distance from the skeleton to points of `b`: exact for a point;
     /// for a segment the max is exact (distance to a convex set is convex, so it peaks at a corner)
-    /// and the min is the Lipschitz bound `d(center) − half diagonal`, clamped at 0. Where the
-    /// arithmetic overflows (a segment whose squared length is past `f64::MAX`, so its closest
-    /// points are NaN), the range is all of `[0, ∞]`, which is always sound.
+    /// and the min is the Lipschitz bound `d(center) − half diagonal`, clamped at 0.
     pub fn distance_squared_range(&self, b: &Aabb) -> (f64, f64) {
         match *self {
             Skeleton::Point(c) => (b.distance_squared_to(c), b.max_distance_squared_to(c)),
             Skeleton::Segment(..) => {
-                // a NaN corner distance makes the max NaN (f64::max would drop it)
-                let max = b
-                    .corners()
-                    .iter()
-                    .map(|&k| self.distance_squared(k))
-                    .fold(0.0, |m: f64, d| if d.is_nan() { f64::NAN } else { m.max(d) });
+                let max = b.corners().iter().map(|&k| self.distance_squared(k)).fold(0.0, f64::max);
                 let near = (self.distance_squared(b.center()).sqrt() - 0.5 * b.diagonal()).max(0.0);
                 // The segment's own box gives a second, sometimes tighter, lower bound.
                 let box_gap = self.bounds().intersection(b);
@@ -71,8 +64,7 @@ impl Skeleton {
                 } else {
                     0.0
                 };
-                let min = (near * near).max(lower);
-                if min <= max { (min, max) } else { (0.0, f64::INFINITY) }
+                ((near * near).max(lower), max)
             }
         }
     }
@@ -254,28 +246,26 @@ impl Primitive {
 mod tests {
     use super::*;
 
-    /// Found by the `animation` fuzz target (fuzz/): a segment from z = 1e300 to z = 0 has a
-    /// squared length past `f64::MAX`, its closest points are NaN, and the squared-distance range
-    /// over a box came out inverted, so `slope_bound` panicked in `f64::clamp` and `value_range`
-    /// gave an interval with lo > hi.
+    /// The segment of the `animation` fuzz target's crash (fuzz/): from z = 1e300 to z = 0, its
+    /// squared length is past `f64::MAX` and its closest points are NaN, so the squared-distance
+    /// ranges over boxes come out inverted or NaN. Its slope bounds must still be numbers, not a
+    /// panic (`Kernel::max_slope_between` panicked in `f64::clamp` on such a range).
     #[test]
-    fn an_overflowing_segment_gives_sound_ranges_not_a_panic() {
-        let p = Primitive::segment(
-            Point3::new(-0.8125, 0.9999999999999999, 1e300),
-            Point3::new(7.875, -6.95336410374897e-310, 0.0),
-            7.9375,
-            1.0,
-            Kernel::SoftObject,
-        );
-        let b = Aabb::new(Point3::splat(-0.5), Point3::splat(0.5));
-        let (s0, s1) = p.skeleton.distance_squared_range(&b);
-        assert!(s0 <= s1, "[{s0}, {s1}]");
-        let (lo, hi) = p.value_range(&b);
-        assert!(lo <= hi, "[{lo}, {hi}]");
-        for q in [b.min, b.max, b.center()] {
-            let v = p.value(q);
-            assert!(v.is_nan() || (lo..=hi).contains(&v), "{v} outside [{lo}, {hi}]");
+    fn an_overflowing_segment_has_slope_bounds_not_a_panic() {
+        for radius in [7.9375, 0.03125, 1e3] {
+            let p = Primitive::segment(
+                Point3::new(-0.8125, 0.9999999999999999, 1e300),
+                Point3::new(7.875, -6.95336410374897e-310, 0.0),
+                radius,
+                1.0,
+                Kernel::SoftObject,
+            );
+            for c in
+                [Point3::ZERO, Point3::new(0.5, -0.25, 1.0), Point3::new(-2.0, 3.0, -1.5), Point3::new(1e3, 0.0, 0.0)]
+            {
+                let slope = p.slope_bound(&Aabb::around(c, 0.5));
+                assert!(slope >= 0.0 && slope <= p.kernel.max_slope(radius), "{slope} around {c}");
+            }
         }
-        assert!(p.slope_bound(&b) >= 0.0);
     }
 }

@@ -195,3 +195,16 @@ fn gradient_lipschitz_bound_holds() {
         }
     }
 }
+
+/// Found by the `animation` fuzz target (fuzz/): a range of distances that arithmetic overflow
+/// made inverted or NaN panicked in `f64::clamp`; the bound over it is the kernel's global one.
+#[test]
+fn an_inverted_or_nan_range_gets_the_global_slope_bound() {
+    for k in Kernel::ALL {
+        let global = k.max_slope(3.0);
+        assert_eq!(k.max_slope_between(2.0, 1.0, 3.0), global, "{}", k.name());
+        assert_eq!(k.max_slope_between(f64::NAN, 1.0, 3.0), global, "{}", k.name());
+        assert_eq!(k.max_slope_between(0.5, f64::NAN, 3.0), global, "{}", k.name());
+        assert_eq!(k.max_slope_between(4.0, 1.0, 3.0), 0.0, "{}: past the support", k.name());
+    }
+}
