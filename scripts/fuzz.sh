@@ -9,8 +9,8 @@
 # two cores). libFuzzer needs nightly Rust for sanitizers; without a nightly toolchain the targets
 # are built on stable with `--sanitizer none`. The default is `none` on either toolchain: the
 # readers are safe Rust, which the address sanitizer has little to add to, and on two cores it
-# costs about half the executions (fuzz/README.md has the measurements); FUZZ_SANITIZER=address
-# asks for it (nightly only).
+# costs about two thirds of the executions and found less coverage in the same time
+# (fuzz/README.md has the measurements); FUZZ_SANITIZER=address asks for it (nightly only).
 #
 #   FUZZ_SECONDS=60      seconds per target (default 60)
 #   FUZZ_JOBS=2          targets at a time (default 2, one per core)
