@@ -129,3 +129,49 @@ fn large_builds_split_in_parallel_validate_agree_and_do_not_depend_on_the_thread
         assert_eq!(got.map(|h| h.t), want.map(|h| h.t), "{ray:?}");
     }
 }
+
+/// The x coordinates of a chain that peels one primitive off per level: −2⁷⁰·0.968ᵏ, as f32, until
+/// they round to zero, then 16,384 at zero. With boxes so tall that every union has the same half
+/// area, every SAH split costs the same and the first boundary (one primitive) wins each time.
+fn peeling_xs() -> Vec<f32> {
+    let (mut xs, mut d) = (Vec::new(), 2f64.powi(70));
+    loop {
+        let x = -(d as f32);
+        if x == 0.0 {
+            break;
+        }
+        if xs.last() != Some(&x) {
+            xs.push(x);
+        }
+        d *= 0.968;
+    }
+    xs.extend(std::iter::repeat_n(0.0, 16_384));
+    xs
+}
+
+/// On one worker with a 256 KiB stack: the builders once recursed once per level there (a
+/// `rayon::join` each), and this input is thousands of levels deep.
+fn on_a_small_stack<T: Send>(job: impl FnOnce() -> T + Send) -> T {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).stack_size(256 << 10).build().unwrap();
+    pool.install(job)
+}
+
+#[test]
+fn adversarially_deep_trees_build_without_overflowing_the_stack() {
+    let xs = peeling_xs();
+    assert!(xs.len() > 16_384 + 4000, "{}", xs.len());
+    let h = 2f64.powi(126);
+    let bounds = vec![Aabb::new(Point3::new(-2f64.powi(70), -h, -h), Point3::new(0.0, h, h)); xs.len()];
+    let centroids: Vec<Point3> = xs.iter().map(|&x| Point3::new(x as f64, 0.0, 0.0)).collect();
+    let bvh = on_a_small_stack(|| Bvh::build(&bounds, &centroids, BuildOptions::from(Quality::Medium))).unwrap();
+    bvh.validate(&bounds).unwrap();
+    // triangles through the spatial-split builder (what a mesh file of them reaches)
+    let (h, mut vertices, mut faces) = (h as f32, Vec::new(), Vec::new());
+    for (i, &x) in xs.iter().enumerate() {
+        vertices.extend([Vec3::new(x, -h, -h), Vec3::new(x, h, -h), Vec3::new(x, 0.0, h)]);
+        faces.push([3 * i as u32, 3 * i as u32 + 1, 3 * i as u32 + 2]);
+    }
+    // (that it builds is the test: it aborted the process before; the triangles are too large for
+    // f32 ray tests to hit them)
+    on_a_small_stack(|| isotrace_accel::MeshAccel::new(&vertices, &faces, Quality::Medium)).unwrap();
+}

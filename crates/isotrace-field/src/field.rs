@@ -113,7 +113,10 @@ impl Transform {
 }
 
 /// A node of the field tree. φ < 0 inside.
-#[derive(Clone, Debug, PartialEq)]
+///
+/// `Debug` prints at most [`DEBUG_DEPTH`] levels, and `==` compares with a loop (operands shared
+/// between the two sides are equal without a look inside), so neither recurses without a bound.
+#[derive(Clone)]
 pub enum Field {
     /// A signed-distance shape.
     Shape(Shape),
@@ -152,6 +155,67 @@ fn smooth_min(a: f64, b: f64, k: f64) -> (f64, f64) {
     // the smaller operand weighs 1 − h/2, the larger h/2
     let weight_a = if a <= b { 1.0 - 0.5 * h } else { 0.5 * h };
     (value, weight_a)
+}
+
+/// The levels of a field that `{:?}` prints; deeper operands print as `…`.
+pub const DEBUG_DEPTH: usize = 32;
+
+/// A node printed with the levels left to print.
+struct Limited<'a>(&'a Field, usize);
+
+impl std::fmt::Debug for Limited<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let Limited(node, left) = *self;
+        match node {
+            Field::Shape(s) => f.debug_tuple("Shape").field(s).finish(),
+            Field::Blobby(b) => f.debug_tuple("Blobby").field(b).finish(),
+            _ if left == 0 => f.write_str("…"),
+            Field::Csg { op, smoothness, a, b } => f
+                .debug_struct("Csg")
+                .field("op", op)
+                .field("smoothness", smoothness)
+                .field("a", &Limited(a, left - 1))
+                .field("b", &Limited(b, left - 1))
+                .finish(),
+            Field::Transformed { transform, child } => f
+                .debug_struct("Transformed")
+                .field("transform", transform)
+                .field("child", &Limited(child, left - 1))
+                .finish(),
+        }
+    }
+}
+
+impl std::fmt::Debug for Field {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        Limited(self, DEBUG_DEPTH).fmt(f)
+    }
+}
+
+impl PartialEq for Field {
+    fn eq(&self, other: &Field) -> bool {
+        let mut pending = vec![(self, other)];
+        while let Some((x, y)) = pending.pop() {
+            if std::ptr::eq(x, y) {
+                continue;
+            }
+            match (x, y) {
+                (Field::Shape(s), Field::Shape(t)) if s == t => {}
+                (Field::Blobby(s), Field::Blobby(t)) if s == t => {}
+                (
+                    Field::Csg { op, smoothness, a, b },
+                    Field::Csg { op: op2, smoothness: smoothness2, a: a2, b: b2 },
+                ) if op == op2 && smoothness == smoothness2 => pending.extend([(&**a, &**a2), (&**b, &**b2)]),
+                (Field::Transformed { transform, child }, Field::Transformed { transform: t2, child: c2 })
+                    if transform == t2 =>
+                {
+                    pending.push((&**child, &**c2))
+                }
+                _ => return false,
+            }
+        }
+        true
+    }
 }
 
 /// What [`Drop`] leaves in place of a node's operands while it takes them apart.

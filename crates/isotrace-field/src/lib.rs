@@ -26,7 +26,7 @@ mod shape;
 mod support;
 
 pub use blobby::Blobby;
-pub use field::{CsgOp, Field, FieldSize, MAX_DEPTH, MAX_NODES, Transform, check_limits};
+pub use field::{CsgOp, DEBUG_DEPTH, Field, FieldSize, MAX_DEPTH, MAX_NODES, Transform, check_limits};
 pub use interval::Interval;
 pub use kernel::Kernel;
 pub use primitive::{Primitive, Skeleton};

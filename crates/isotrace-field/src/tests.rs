@@ -382,6 +382,13 @@ fn deep_fields_are_measured_and_dropped_without_recursion() {
             }
             let size = f.size();
             assert_eq!((size.depth, size.nodes), (200_002, 600_001));
+            // printed to a bounded depth, compared with a loop
+            assert!(format!("{f:?}").matches("Csg").count() <= DEBUG_DEPTH);
+            let copy = (0..200_000).fold(Field::shape(Shape::Sphere { radius: 1.0 }), |g, i| {
+                g.union(Field::shape(Shape::Sphere { radius: 0.5 }).translated(DVec3::X * i as f64), 0.0)
+            });
+            assert!(f == copy && f == f.clone());
+            assert!(f != copy.clone().union(Field::shape(Shape::Sphere { radius: 1.0 }), 0.0));
             assert!(f.validate().unwrap_err().contains("200002 levels deep"));
             drop(f);
         })

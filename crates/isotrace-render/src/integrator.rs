@@ -69,6 +69,10 @@ pub(crate) const CAMERA_BOUNCE: u32 = 0;
 /// Russian roulette decides whether rays of more segments than this are traced.
 pub(crate) const RR_DEPTH: u32 = 1;
 
+/// Specular bounces the preview integrator follows before Russian roulette may end a chain (it
+/// has no other end when `max_depth` is `None`).
+const PREVIEW_RR_DEPTH: u32 = 64;
+
 /// The radiance along `ray` by `integrator`, with at most `max_depth` segments (`None`: no limit
 /// but Russian roulette), and the number of rays traced for it (nearest-hit and shadow rays).
 #[inline(always)]
@@ -198,9 +202,24 @@ fn preview(scene: &World, mut ray: Ray, rng: &SampleRng, max_depth: Option<u32>)
                 if max_depth.is_some_and(|d| depth >= d) {
                     return (total, rays);
                 }
-                let [u, v, pick, _] = rng.uniform4(depth, 1);
+                let [u, v, pick, survive] = rng.uniform4(depth, 1);
                 let Some(s) = material.sample(wo, hit.normal, Vec2::new(u, v), pick) else { return (total, rays) };
                 throughput *= s.weight;
+                // Without a depth limit, a chain of mirrors could go on for as long as its
+                // throughput lasts (forever, in a closed box of perfect mirrors): past
+                // PREVIEW_RR_DEPTH bounces, Russian roulette ends it, unbiased, after ~20 more
+                // bounces on average. Ordinary scenes never get that deep, so their previews stay
+                // deterministic.
+                if depth >= PREVIEW_RR_DEPTH {
+                    let q = throughput.max_element().min(0.95);
+                    if survive >= q || q.is_nan() {
+                        return (total, rays);
+                    }
+                    throughput /= q;
+                }
+                if throughput == Vec3::ZERO {
+                    return (total, rays);
+                }
                 let side = if s.wi.dot(hit.normal) >= 0.0 { hit.normal } else { -hit.normal };
                 ray = Ray::new(offset_origin(hit.point, side), s.wi);
                 depth += 1;

@@ -235,3 +235,24 @@ fn worlds_it_can_render_give_the_unit_image() {
         assert!(mb > 0.05 && (ma / mb - 1.0).abs() < 0.01, "{map:?}: mean radiance {ma} against {mb}");
     }
 }
+
+#[test]
+fn preview_without_a_depth_limit_ends_inside_a_closed_mirror() {
+    // the camera inside a perfect mirror sphere: every ray bounces forever unless something ends
+    // it (before, only floating-point leakage did, after ~10⁸ rays for a 2 × 2 image)
+    let mirror = Object {
+        shape: isotrace_render::Shape::Sphere(Sphere::new(Vec3::ZERO, 1.0).unwrap()),
+        material: Material::Mirror { reflectance: Vec3::ONE },
+        emission: Some(Vec3::splat(0.1)),
+    };
+    let camera = Camera::look_at(Vec3::new(0.0, 0.0, 0.5), Vec3::ZERO, Vec3::Y, 40.0, FovAxis::Smaller).unwrap();
+    let world = World::new(vec![mirror], camera).unwrap();
+    let settings =
+        RenderSettings { width: 4, height: 4, spp: 4, max_depth: None, seed: 1, integrator: Integrator::Preview };
+    let counters = isotrace_render::Counters::default();
+    let film = isotrace_render::render_counted(&world, &settings, Some(&counters)).unwrap();
+    let rays = counters.rays.load(std::sync::atomic::Ordering::Relaxed);
+    // 64 bounces, then Russian roulette: ~85 rays a sample on average
+    assert!(rays < 64 * 200, "{rays} rays");
+    assert!(film.image().iter().all(|p| p.is_finite()));
+}

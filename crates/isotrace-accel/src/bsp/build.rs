@@ -21,6 +21,9 @@ pub(super) enum Built {
     Interior { plane: BspNode, coplanar: Vec<u32>, front: Box<Built>, back: Box<Built>, bounds: Aabb },
 }
 
+/// The deepest a BSP tree may be built (its builder recurses once per level).
+const MAX_BSP_DEPTH: usize = 64;
+
 impl BspOptions {
     pub(super) fn check(&self) -> Result<(), BuildError> {
         if self.candidates == 0 {
@@ -28,6 +31,10 @@ impl BspOptions {
         }
         if self.leaf_size == 0 {
             return Err(BuildError::InvalidOptions("bsp leaf_size must be at least 1"));
+        }
+        // the builder recurses once per level
+        if self.max_depth.is_some_and(|d| d > MAX_BSP_DEPTH) {
+            return Err(BuildError::InvalidOptions("bsp max_depth must be at most 64"));
         }
         let costs_ok = |c: f64| c.is_finite() && c >= 0.0;
         if !costs_ok(self.traversal_cost) || !costs_ok(self.intersection_cost) || self.intersection_cost == 0.0 {

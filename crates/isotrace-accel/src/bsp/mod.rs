@@ -87,7 +87,7 @@ pub struct BspOptions {
     pub candidates: usize,
     /// A node with at most this many primitives becomes a leaf; at least 1.
     pub leaf_size: usize,
-    /// The deepest a node may be; `None` for `8 + 1.3 log₂ N` (the usual kd-tree bound).
+    /// The deepest a node may be, at most 64; `None` for `8 + 1.3 log₂ N` (the usual kd-tree bound).
     pub max_depth: Option<usize>,
     /// The cost of visiting a node, relative to `intersection_cost` (surface area heuristic).
     pub traversal_cost: f64,

@@ -189,13 +189,18 @@ impl Bvh {
 
         let mut indices: Vec<u32> = (0..bounds.len() as u32).collect();
         let inputs = Inputs { bounds, centroids, options: &options };
-        let nodes = inputs.subtree(&mut indices, 0);
+        let nodes = inputs.subtree(&mut indices, 0, 0);
         Ok(Bvh { nodes, primitive_indices: indices })
     }
 }
 
 /// Subtrees with more primitives than this build their two children in parallel (rayon::join).
 const PARALLEL_MIN: usize = 16_384;
+/// Levels below which subtrees are built in parallel (each level one `rayon::join` deeper on the
+/// stack); below them, [`Inputs::subtree_serial`] builds with its own stack, so that a tree made
+/// n levels deep by adversarial boxes (every split equally costly, one primitive peeled off a
+/// level) builds without overflowing a thread's stack.
+const PARALLEL_LEVELS: usize = 16;
 
 /// What every step of the build reads.
 struct Inputs<'a> {
@@ -249,10 +254,10 @@ impl Inputs<'_> {
     /// first, child indices relative to this vector. Large subtrees build their children in
     /// parallel and are joined as: root, left root, right root, the rest of the left subtree, the
     /// rest of the right; the layout (and so the result) does not depend on the thread count.
-    fn subtree(&self, range: &mut [u32], start: usize) -> Vec<BvhNode> {
+    fn subtree(&self, range: &mut [u32], start: usize, level: usize) -> Vec<BvhNode> {
         let mut bins = vec![Bin { bounds: Aabb::EMPTY, count: 0 }; self.options.bins];
         let mut right_sweep = vec![(0.0f64, 0usize); self.options.bins];
-        if range.len() <= PARALLEL_MIN {
+        if range.len() <= PARALLEL_MIN || level >= PARALLEL_LEVELS {
             return self.subtree_serial(range, start, &mut bins, &mut right_sweep);
         }
         let (min, max, decision) = self.decide(range, &mut bins, &mut right_sweep);
@@ -261,7 +266,10 @@ impl Inputs<'_> {
         };
         drop((bins, right_sweep));
         let (left_range, right_range) = range.split_at_mut(mid);
-        let (left, right) = rayon::join(|| self.subtree(left_range, start), || self.subtree(right_range, start + mid));
+        let (left, right) = rayon::join(
+            || self.subtree(left_range, start, level + 1),
+            || self.subtree(right_range, start + mid, level + 1),
+        );
         let mut nodes = Vec::with_capacity(1 + left.len() + right.len());
         nodes.push(BvhNode::interior(min, max, 1, axis as u32));
         // where node j of each child subtree lands

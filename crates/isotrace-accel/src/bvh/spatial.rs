@@ -43,6 +43,9 @@ impl Ref {
 
 /// Subtrees with more references than this build their children in parallel.
 const PARALLEL_MIN: usize = 16_384;
+/// Levels below which subtrees are built in parallel (one `rayon::join` deeper on the stack each);
+/// deeper ones are built by [`Builder::serial`], which keeps its own stack.
+const PARALLEL_LEVELS: usize = 16;
 
 /// Below this depth spatial splits are no longer tried (object splits always make progress).
 const MAX_SPLIT_DEPTH: usize = 48;
@@ -148,7 +151,7 @@ where
     /// root, right root, the rest of the left subtree, the rest of the right (independent of the
     /// thread count).
     fn subtree(&self, refs: Vec<Ref>, allowance: usize, depth: usize) -> Subtree {
-        if refs.len() <= PARALLEL_MIN {
+        if refs.len() <= PARALLEL_MIN || depth >= PARALLEL_LEVELS {
             let mut tree = Subtree { nodes: vec![BvhNode::leaf([0.0; 3], [0.0; 3], 0, 0)], indices: Vec::new() };
             self.serial(refs, allowance, depth, 0, &mut tree);
             return tree;
@@ -186,21 +189,27 @@ where
         Subtree { nodes, indices }
     }
 
-    /// The subtree over `refs` on this thread, into node `slot` of `tree`, depth first, left first.
+    /// The subtree over `refs` on this thread, into node `slot` of `tree`, depth first, left first,
+    /// with its own stack of the subtrees still to build (a tree of any depth builds in constant
+    /// thread stack).
     fn serial(&self, refs: Vec<Ref>, allowance: usize, depth: usize, slot: usize, tree: &mut Subtree) {
-        let (min, max, decision) = self.decide(refs, allowance, depth);
-        match decision {
-            Err(refs) => {
-                tree.nodes[slot] = BvhNode::leaf(min, max, tree.indices.len() as u32, refs.len() as u32);
-                tree.indices.extend(refs.iter().map(|r| r.primitive));
-            }
-            Ok(Children { axis, left, right, left_allowance, right_allowance }) => {
-                let first = tree.nodes.len();
-                let placeholder = BvhNode::leaf([0.0; 3], [0.0; 3], 0, 0);
-                tree.nodes.extend([placeholder, placeholder]);
-                tree.nodes[slot] = BvhNode::interior(min, max, first as u32, axis as u32);
-                self.serial(left, left_allowance, depth + 1, first, tree);
-                self.serial(right, right_allowance, depth + 1, first + 1, tree);
+        let mut work = vec![(refs, allowance, depth, slot)];
+        while let Some((refs, allowance, depth, slot)) = work.pop() {
+            let (min, max, decision) = self.decide(refs, allowance, depth);
+            match decision {
+                Err(refs) => {
+                    tree.nodes[slot] = BvhNode::leaf(min, max, tree.indices.len() as u32, refs.len() as u32);
+                    tree.indices.extend(refs.iter().map(|r| r.primitive));
+                }
+                Ok(Children { axis, left, right, left_allowance, right_allowance }) => {
+                    let first = tree.nodes.len();
+                    let placeholder = BvhNode::leaf([0.0; 3], [0.0; 3], 0, 0);
+                    tree.nodes.extend([placeholder, placeholder]);
+                    tree.nodes[slot] = BvhNode::interior(min, max, first as u32, axis as u32);
+                    // the left subtree is built (and its primitives listed) before the right
+                    work.push((right, right_allowance, depth + 1, first + 1));
+                    work.push((left, left_allowance, depth + 1, first));
+                }
             }
         }
     }
