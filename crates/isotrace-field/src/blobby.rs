@@ -96,9 +96,12 @@ impl Blobby {
         self.index.get_or_init(|| SupportGrid::build(&self.primitives))
     }
 
-    /// The sum F at `p`.
+    /// The sum F at `p` (NaN at a point with a NaN coordinate, which no support holds or refuses).
     #[inline]
     pub fn sum(&self, p: Point3) -> f64 {
+        if p.is_nan() {
+            return f64::NAN;
+        }
         let mut f = 0.0;
         for q in self.index().candidates(p) {
             f += q.value(p);
@@ -106,9 +109,12 @@ impl Blobby {
         f
     }
 
-    /// The sum F and its gradient ∇F at `p`.
+    /// The sum F and its gradient ∇F at `p` (NaN at a point with a NaN coordinate).
     #[inline]
     pub fn sum_and_gradient(&self, p: Point3) -> (f64, Vector3) {
+        if p.is_nan() {
+            return (f64::NAN, Vector3::NAN);
+        }
         let mut f = 0.0;
         let mut g = Vector3::ZERO;
         for q in self.index().candidates(p) {
@@ -258,5 +264,31 @@ impl Blobby {
             p.validate().map_err(|e| format!("primitive {i}: {e}"))?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_nan_point_has_a_nan_sum_and_gradient() {
+        // the support grid finds no primitive near NaN, which summed to 0 (a value inside the
+        // far field, as if the point were known to be far away)
+        let mut b = Blobby::new(0.5);
+        b.add_ball(Point3::ZERO, 1.0, 1.0, Kernel::SoftObject);
+        for p in [Point3::NAN, Point3::new(0.0, f64::NAN, 0.0), Point3::new(f64::NAN, f64::INFINITY, 0.0)] {
+            assert!(b.sum(p).is_nan(), "{p}");
+            let (f, g) = b.sum_and_gradient(p);
+            assert!(f.is_nan() && g.is_nan(), "{p}: {f} {g}");
+        }
+        let points = [Point3::ZERO, Point3::NAN, Point3::splat(f64::INFINITY)];
+        let mut out = [0.0; 3];
+        b.sums(&points, &mut out);
+        assert_eq!((out[0], out[2]), (1.0, 0.0));
+        assert!(out[1].is_nan());
+        let mut grads = [Vector3::ZERO; 3];
+        b.gradients(&points, &mut grads);
+        assert!(grads[1].is_nan() && grads[2] == Vector3::ZERO);
     }
 }
