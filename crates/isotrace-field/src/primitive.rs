@@ -6,6 +6,17 @@
 use crate::Kernel;
 use isotrace_geom::{Aabb, Point3, Vector3};
 
+/// The smallest support radius a primitive may have: its square, 1e-300, is still a normal `f64`
+/// (the smallest is about 2.2e-308), and so is the reciprocal of that square. Below it the squared
+/// distance over the squared radius is 0 / 0 at the skeleton and the field there came out 0, not
+/// the strength.
+const MIN_RADIUS: f64 = 1e-150;
+
+/// The largest support radius (and segment length): its square, 1e300, is finite, as are the
+/// squared distances within the support. Above it they overflow to infinity, whose ratio is NaN,
+/// and the field came out 0 inside the support.
+const MAX_RADIUS: f64 = 1e150;
+
 /// The skeleton of a primitive: the set its field measures distance to.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Skeleton {
@@ -218,26 +229,77 @@ impl Primitive {
         (enter <= exit && exit >= s0 && enter <= s1).then(|| enter.max(s0))
     }
 
-    /// Checks the numbers: finite coordinates, a positive finite radius, a finite strength (zero is allowed: it contributes nothing).
+    /// Checks the numbers: finite coordinates, a radius from 1e-150 to 1e150 (a segment at most 1e150
+    /// long), a finite strength (zero is allowed: it contributes nothing).
     pub fn validate(&self) -> Result<(), String> {
-        let finite = match self.skeleton {
-            Skeleton::Point(c) => c.is_finite(),
-            Skeleton::Segment(a, b) => a.is_finite() && b.is_finite(),
-        };
-        if !finite {
-            return Err("coordinates must be finite numbers".into());
+        match self.skeleton {
+            Skeleton::Point(c) if !c.is_finite() => {
+                return Err(format!("center must be three finite numbers, got {:?}", c.to_array()));
+            }
+            Skeleton::Segment(a, b) if !(a.is_finite() && b.is_finite()) => {
+                return Err(format!(
+                    "start and end must be three finite numbers each, got {:?} and {:?}",
+                    a.to_array(),
+                    b.to_array()
+                ));
+            }
+            _ => {}
         }
-        if !(self.radius.is_finite() && self.radius > 0.0) {
-            return Err(format!("radius must be a positive finite number, got {}", self.radius));
+        if !(MIN_RADIUS..=MAX_RADIUS).contains(&self.radius) {
+            return Err(format!(
+                "radius must be a positive finite number from {MIN_RADIUS:e} to {MAX_RADIUS:e} (the kernels divide \
+                 squared distances by its square), got {}",
+                self.radius
+            ));
+        }
+        if let Skeleton::Segment(a, b) = self.skeleton
+            // (finite ends, checked above: the length is a number, infinite where it overflows)
+            && (b - a).length() > MAX_RADIUS
+        {
+            return Err(format!(
+                "the segment from start to end must be at most {MAX_RADIUS:e} long (its squared length divides), got {}",
+                (b - a).length()
+            ));
         }
         if !self.strength.is_finite() {
             return Err(format!("strength must be a finite number, got {}", self.strength));
         }
+        // (a subnormal blobbiness has too few digits for b·q: the kernel would not fall off)
         if let Kernel::Blinn { blobbiness } = self.kernel
-            && !(blobbiness.is_finite() && blobbiness > 0.0)
+            && !(blobbiness.is_finite() && blobbiness >= f64::MIN_POSITIVE)
         {
-            return Err(format!("blobbiness must be a positive finite number, got {blobbiness}"));
+            return Err(format!("blobbiness must be a positive finite number of at least 2.2e-308, got {blobbiness}"));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn radii_whose_squares_leave_the_normal_floats_are_refused() {
+        let ball = |radius| Primitive::ball(Point3::ZERO, radius, 1.0, Kernel::SoftObject);
+        // within the range the field is the strength at the center and ½ at half the radius
+        for radius in [MIN_RADIUS, 1e-3, 1.0, 1e3, MAX_RADIUS] {
+            let p = ball(radius);
+            assert!(p.validate().is_ok(), "{radius}");
+            assert_eq!(p.value(Point3::ZERO), 1.0, "{radius}");
+            assert!((p.value(Point3::new(0.5 * radius, 0.0, 0.0)) - 0.5).abs() < 1e-12, "{radius}");
+            let (_, g) = p.value_and_gradient(Point3::new(0.5 * radius, 0.0, 0.0));
+            assert!(g.is_finite() && g.x < 0.0, "{radius}: {g}");
+        }
+        // beyond it the squares underflow or overflow (0 / 0 or inf / inf): refused, naming the radius
+        for radius in [5e-324, 1e-200, 1e-151, 1.1e150, 1e200, f64::MAX, f64::INFINITY, f64::NAN, 0.0, -1.0] {
+            let e = ball(radius).validate().unwrap_err();
+            assert!(e.starts_with("radius must be a positive finite number"), "{radius}: {e}");
+        }
+        let long = Primitive::segment(Point3::splat(-1e150), Point3::splat(1e150), 1.0, 1.0, Kernel::Cubic);
+        assert!(long.validate().unwrap_err().contains("segment from start to end"));
+        let nan = Primitive::segment(Point3::ZERO, Point3::new(f64::NAN, 0.0, 0.0), 1.0, 1.0, Kernel::Cubic);
+        assert!(nan.validate().unwrap_err().starts_with("start and end must be three finite numbers"));
+        let nan = Primitive::ball(Point3::new(0.0, f64::INFINITY, 0.0), 1.0, 1.0, Kernel::Cubic);
+        assert!(nan.validate().unwrap_err().starts_with("center must be three finite numbers"));
     }
 }

@@ -168,7 +168,9 @@ impl Shape {
         }
     }
 
-    /// Checks the numbers: finite, positive sizes, the rounding within the box, a unit normal.
+    /// Checks the numbers: finite, positive sizes, the rounding within the box, a unit normal. The
+    /// messages name the numbers as the scene format and the Python API do: a box's full `size`,
+    /// a cylinder's full `height`.
     pub fn validate(&self) -> Result<(), String> {
         let positive = |name: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
@@ -186,9 +188,9 @@ impl Shape {
         };
         match *self {
             Shape::Sphere { radius } => positive("radius", radius),
-            Shape::Box { half_extents } => positive3("half_extents", half_extents),
+            Shape::Box { half_extents } => positive3("size", 2.0 * half_extents),
             Shape::RoundBox { half_extents, rounding } => {
-                positive3("half_extents", half_extents)?;
+                positive3("size", 2.0 * half_extents)?;
                 positive("rounding", rounding)?;
                 if rounding > half_extents.min_element() {
                     return Err(format!(
@@ -204,17 +206,24 @@ impl Shape {
             }
             Shape::Cylinder { radius, half_height } => {
                 positive("radius", radius)?;
-                positive("half_height", half_height)
+                positive("height", 2.0 * half_height)
             }
             Shape::Capsule { start, end, radius } => {
                 if !(start.is_finite() && end.is_finite()) {
-                    return Err("capsule ends must be finite numbers".into());
+                    return Err(format!(
+                        "start and end must be three finite numbers each, got {:?} and {:?}",
+                        start.to_array(),
+                        end.to_array()
+                    ));
                 }
                 positive("radius", radius)
             }
             Shape::Plane { normal, offset } => {
                 if !(normal.is_finite() && offset.is_finite()) {
-                    return Err("plane normal and offset must be finite numbers".into());
+                    return Err(format!(
+                        "normal and offset must be finite numbers, got {:?} and {offset}",
+                        normal.to_array()
+                    ));
                 }
                 if (normal.length() - 1.0).abs() > 1e-9 {
                     return Err("plane normal must have unit length".into());
