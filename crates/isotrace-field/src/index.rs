@@ -79,7 +79,7 @@ impl Packed {
             return Vector3::ZERO;
         }
         let slope = self.strength * self.kernel.derivative_normalized(s * self.inverse_radius2) * self.inverse_radius2;
-        d * (2.0 * slope)
+        at_offset(d, s, slope)
     }
 
     /// The primitive's field and gradient at p.
@@ -93,8 +93,17 @@ impl Packed {
         let q = s * self.inverse_radius2;
         let value = self.strength * self.kernel.value_normalized(q);
         let slope = self.strength * self.kernel.derivative_normalized(q) * self.inverse_radius2;
-        (value, d * (2.0 * slope))
+        (value, at_offset(d, s, slope))
     }
+}
+
+/// The gradient `2 · slope · d` of a primitive at offset `d` (|d|² = `s`) from its skeleton, where
+/// the slope is dk/d(r²) times the strength: 0 on the skeleton itself, whatever the slope (a
+/// strength over a squared radius past f64's range made it ∞ · 0, NaN), with the sign the product
+/// has for a finite slope.
+#[inline(always)]
+pub(crate) fn at_offset(d: Vector3, s: f64, slope: f64) -> Vector3 {
+    if s == 0.0 { d * 0.0f64.copysign(slope) } else { d * (2.0 * slope) }
 }
 
 /// Most cells the grid may have, whatever the primitives: 4M cells is 16 MiB of row starts.

@@ -124,7 +124,7 @@ impl Primitive {
         let s = d.length_squared();
         let value = self.strength * self.kernel.value(s, self.radius);
         let ds = self.strength * self.kernel.derivative(s, self.radius);
-        (value, d * (2.0 * ds))
+        (value, crate::index::at_offset(d, s, ds))
     }
 
     /// (min, max) of the field over the box `b`.
@@ -301,5 +301,24 @@ mod tests {
         assert!(nan.validate().unwrap_err().starts_with("start and end must be three finite numbers"));
         let nan = Primitive::ball(Point3::new(0.0, f64::INFINITY, 0.0), 1.0, 1.0, Kernel::Cubic);
         assert!(nan.validate().unwrap_err().starts_with("center must be three finite numbers"));
+    }
+
+    #[test]
+    fn the_gradient_on_the_skeleton_is_zero_whatever_the_strength() {
+        // strength · k'(0) / R² past f64's range times the zero offset was NaN
+        for (strength, radius) in [(1e308, 1.0), (-1e308, 1.0), (10.0, MIN_RADIUS), (1.0, 1.0)] {
+            for kernel in Kernel::ALL {
+                let p = Primitive::ball(Point3::new(1.0, 2.0, 3.0), radius, strength, kernel);
+                let (v, g) = p.value_and_gradient(Point3::new(1.0, 2.0, 3.0));
+                assert_eq!((v, g), (strength, Vector3::ZERO), "{kernel:?} {strength} {radius}");
+                let mut b = crate::Blobby::new(0.5);
+                b.push(p);
+                assert_eq!(b.sum_and_gradient(Point3::new(1.0, 2.0, 3.0)), (strength, Vector3::ZERO));
+            }
+        }
+        // and off the skeleton it is what it was
+        let p = Primitive::ball(Point3::ZERO, 1.0, 1.0, Kernel::SoftObject);
+        let (_, g) = p.value_and_gradient(Point3::new(0.5, 0.0, 0.0));
+        assert_eq!(g, Vector3::new(2.0 * 0.5 * Kernel::SoftObject.derivative(0.25, 1.0), 0.0, 0.0));
     }
 }
