@@ -203,12 +203,16 @@ impl Dest<'_> {
         if let Some(out) = self.nrm.0.as_deref_mut() {
             if want.skimage_normals {
                 for ((o, &sum), &f) in out.iter_mut().zip(&slab.normals).zip(&slab.fallback) {
-                    *o = (-sum).try_normalize().unwrap_or_else(|| {
-                        // no gradient: along the edge, toward its lower value
-                        let mut e = Vec3::ZERO;
-                        e[2 - (f & 3) as usize] = if f & 4 != 0 { 1.0 } else { -1.0 };
-                        e
-                    });
+                    // (a finite sum whose square overflows f32 is normalized in f64)
+                    *o = (-sum)
+                        .try_normalize()
+                        .or_else(|| (-sum).as_dvec3().try_normalize().map(|n| n.as_vec3()))
+                        .unwrap_or_else(|| {
+                            // no gradient: along the edge, toward its lower value
+                            let mut e = Vec3::ZERO;
+                            e[2 - (f & 3) as usize] = if f & 4 != 0 { 1.0 } else { -1.0 };
+                            e
+                        });
                 }
             } else {
                 out.copy_from_slice(&slab.normals);

@@ -86,7 +86,8 @@ impl Level {
     }
 
     /// The fraction along an edge from a sample of value `va` to one of `vb` where the surface
-    /// crosses: exactly 0 or 1 where an end is at the level.
+    /// crosses: exactly 0 or 1 where an end is at the level; at the finite end of an edge from an
+    /// infinite sample (whose interpolant is at any finite level there), halfway between two.
     #[inline]
     pub(crate) fn crossing(&self, va: f32, vb: f32) -> f64 {
         let (va, vb) = (va as f64, vb as f64);
@@ -96,7 +97,12 @@ impl Level {
         if vb == self.level {
             return 1.0;
         }
-        ((self.level - va) / (vb - va)).clamp(0.0, 1.0)
+        let t = (self.level - va) / (vb - va);
+        if t.is_nan() {
+            // ∞ / ∞: an infinite va (a finite one with an infinite vb gives 0, at va)
+            return if vb.is_finite() { 1.0 } else { 0.5 };
+        }
+        t.clamp(0.0, 1.0)
     }
 }
 

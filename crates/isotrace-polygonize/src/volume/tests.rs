@@ -89,6 +89,31 @@ fn level_defaults_to_the_middle_and_is_checked_against_the_range() {
 }
 
 #[test]
+fn infinite_and_enormous_samples_give_finite_vertices_and_unit_normals() {
+    // an edge from an infinite sample to a finite one crosses every finite level at the finite
+    // end (the interpolation was ∞ / ∞, NaN); two infinite ends, halfway
+    let dims = [2, 2, 2];
+    for (corner, other) in
+        [(f32::INFINITY, 0.0), (f32::NEG_INFINITY, 1.0), (3e38, 0.0), (-3e38, 1.0), (f32::INFINITY, f32::NEG_INFINITY)]
+    {
+        let mut v = vec![other; 8];
+        v[0] = corner;
+        let options = VolumeOptions { level: Some(0.5), ..VolumeOptions::skimage() };
+        let out = marching_cubes_volume(&v, dims, &options).unwrap();
+        assert_eq!(out.mesh.positions.len(), 3, "{corner}");
+        for (p, n) in out.mesh.positions.iter().zip(&out.mesh.normals) {
+            assert!(p.is_finite() && p.min_element() >= 0.0 && p.max_element() <= 1.0, "{corner}: {p}");
+            // (a gradient sum past f32's range was normalized to 0, not 1)
+            assert!(n.is_finite() && (n.length() - 1.0).abs() < 1e-6, "{corner}: {n}");
+        }
+        if corner.is_infinite() && other.is_finite() {
+            // every vertex at the finite end of its edge: one unit from the corner
+            assert!(out.mesh.positions.iter().all(|p| p.length() == 1.0), "{:?}", out.mesh.positions);
+        }
+    }
+}
+
+#[test]
 fn bad_input_is_refused() {
     let dims = [3, 3, 3];
     let mut v = vec![0.0f32; 27];
