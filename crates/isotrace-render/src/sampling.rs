@@ -146,8 +146,14 @@ impl Strata {
     /// The strata of `spp` samples a pixel.
     pub(crate) fn new(spp: u32) -> Self {
         let root = spp.isqrt();
-        let columns = (root + u32::from(root * root < spp)).max(1);
-        let rows = spp.div_ceil(columns).max(1);
+        let mut columns = (root + u32::from(root * root < spp)).max(1);
+        let mut rows = spp.div_ceil(columns).max(1);
+        if columns.checked_mul(rows).is_none() {
+            // past 65535² samples ⌈√spp⌉² is 2³², one more than a u32 counts; 65535 columns of
+            // 65537 rows are exactly u32::MAX cells, enough for every count a u32 holds
+            columns = root;
+            rows = spp.div_ceil(columns);
+        }
         Self { columns, size: Vec2::new(columns as f32, rows as f32), permutation: Permutation::new(columns * rows) }
     }
 
@@ -252,6 +258,19 @@ mod tests {
         let points: Vec<Vec2> = (0..10).map(|s| pixel_stratum(s, 10, 3, Vec2::splat(0.5))).collect();
         for (i, p) in points.iter().enumerate() {
             assert!(points[..i].iter().all(|q| q != p));
+        }
+    }
+
+    #[test]
+    fn the_largest_sample_counts_have_strata_inside_the_pixel() {
+        // ⌈√spp⌉² overflowed u32 past 65535² samples: no strata, and a remainder by zero
+        for spp in [65535u32 * 65535, 65536 * 65535, 65536 * 65535 + 1, u32::MAX - 1, u32::MAX] {
+            let strata = Strata::new(spp);
+            assert!(u64::from(strata.permutation.n) >= u64::from(spp), "spp {spp}: {} strata", strata.permutation.n);
+            for s in [0, 1, spp / 2, spp - 1] {
+                let p = strata.position(s, 7, Vec2::new(0.999, 0.999));
+                assert!(p.x >= 0.0 && p.x < 1.0 && p.y >= 0.0 && p.y < 1.0, "spp {spp}, sample {s}: {p}");
+            }
         }
     }
 
