@@ -67,7 +67,10 @@ pub use material::{BsdfSample, Material};
 #[doc(inline)]
 pub use output::{read_checkpoint, read_npy_rgb, srgb_encode, to_srgb8, write_checkpoint, write_image};
 #[doc(inline)]
-pub use render::{Counters, Film, MAX_PIXELS, RenderSettings, render, render_counted, render_samples};
+pub use render::{
+    Counters, FILM_BYTES_PER_PIXEL, Film, MAX_PIXELS, RenderSettings, film_bytes, render, render_counted,
+    render_samples,
+};
 #[doc(inline)]
 pub use scenes::{
     CORNELL_CAMERA, CORNELL_FOV, CORNELL_GREEN, CORNELL_LIGHT, CORNELL_RED, CORNELL_SHAPES, CORNELL_WHITE,

@@ -24,8 +24,25 @@ use isotrace_geom::cpu::Avx2;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// The most pixels a film may have (2¹⁶ × 2¹⁶ is far past it; 2²⁸ pixels is 6 GB of sums).
+/// The most pixels a film may have (2¹⁶ × 2¹⁶ is far past it; 2²⁸ pixels is 9 GiB at
+/// [`FILM_BYTES_PER_PIXEL`], under the polygonizers' default limit of 16 GiB).
 pub const MAX_PIXELS: u64 = 1 << 28;
+
+/// The bytes a render holds for each pixel: the film's running sums (three `f64`) and the image
+/// made from them (three `f32`).
+pub const FILM_BYTES_PER_PIXEL: u64 = 3 * 8 + 3 * 4;
+
+/// The memory a `width` × `height` render holds ([`FILM_BYTES_PER_PIXEL`] a pixel), saturated.
+pub fn film_bytes(width: u64, height: u64) -> u64 {
+    width.saturating_mul(height).saturating_mul(FILM_BYTES_PER_PIXEL)
+}
+
+/// A byte count for people, in GiB past 1 GiB (`9.0 GiB`), else in MiB (a float: counts past
+/// `u64::MAX` are said as they are).
+fn gib(bytes: f64) -> String {
+    let mib = bytes / (1u64 << 20) as f64;
+    if mib >= 1024.0 { format!("{:.1} GiB", mib / 1024.0) } else { format!("{mib:.1} MiB") }
+}
 
 /// What to render.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -64,8 +81,12 @@ impl RenderSettings {
         let pixels = u64::from(self.width) * u64::from(self.height);
         if pixels > MAX_PIXELS {
             return Err(RenderError::Settings(format!(
-                "{} × {} is {pixels} pixels, more than the {MAX_PIXELS} a film may hold",
-                self.width, self.height
+                "{} × {} is {pixels} pixels, which would need about {} for the film, more than the {MAX_PIXELS} \
+                 pixels ({}) a film may hold",
+                self.width,
+                self.height,
+                gib(pixels as f64 * FILM_BYTES_PER_PIXEL as f64),
+                gib(film_bytes(MAX_PIXELS, 1) as f64)
             )));
         }
         if self.spp == 0 {
@@ -98,7 +119,17 @@ impl Film {
     /// An empty film (checked against [`MAX_PIXELS`]).
     pub fn new(width: u32, height: u32) -> Result<Film, RenderError> {
         RenderSettings { width, height, ..RenderSettings::default() }.check()?;
-        Ok(Film { width, height, sums: vec![[0.0; 3]; width as usize * height as usize], samples: 0 })
+        let pixels = width as usize * height as usize;
+        let mut sums = Vec::new();
+        // refused as an error, not an abort, where the memory cannot be had
+        sums.try_reserve_exact(pixels).map_err(|_| {
+            RenderError::Settings(format!(
+                "could not allocate {} for a {width} × {height} film",
+                gib(film_bytes(width.into(), height.into()) as f64)
+            ))
+        })?;
+        sums.resize(pixels, [0.0; 3]);
+        Ok(Film { width, height, sums, samples: 0 })
     }
 
     /// The mean radiance per pixel: `height × width × 3` linear RGB, row 0 at the top (zeros

@@ -59,3 +59,20 @@ fn pixel_samples_are_jittered_uniformly_within_their_strata() {
         }
     }
 }
+
+#[test]
+fn a_film_too_large_is_refused_with_its_memory() {
+    let settings = |width, height| RenderSettings { width, height, ..RenderSettings::default() };
+    // 2^28 pixels is the most: 9 GiB at 36 bytes a pixel
+    assert!(settings(1 << 14, 1 << 14).check().is_ok());
+    let e = settings(1 << 14, (1 << 14) + 1).check().unwrap_err().to_string();
+    assert!(e.contains("9.0 GiB for the film") && e.contains("268435456 pixels (9.0 GiB)"), "{e}");
+    let e = settings(u32::MAX, u32::MAX).check().unwrap_err().to_string();
+    // (2^32 - 1)² · 36 bytes is past u64::MAX: film_bytes saturates, the message says it as it is
+    assert!(e.contains("618475290336.0 GiB for the film"), "{e}");
+    assert_eq!(film_bytes(u64::from(u32::MAX), u64::from(u32::MAX)), u64::MAX);
+    assert_eq!(film_bytes(256, 256), 256 * 256 * FILM_BYTES_PER_PIXEL);
+    // and a film is made only within the limit
+    assert!(Film::new(1 << 15, 1 << 14).is_err());
+    assert_eq!(Film::new(3, 2).unwrap().sums.len(), 6);
+}
