@@ -290,7 +290,13 @@ impl Triangle {
             return None;
         }
         let reciprocal = 1.0 / det;
-        Some(TriangleHit { t: t_scaled * reciprocal, u: v * reciprocal, v: w * reciprocal })
+        let t = t_scaled * reciprocal;
+        // a crossing whose t is past f32's range (a direction so short that t overflows, its shear
+        // infinite) is no hit: its t cannot be given, and every structure must agree on it
+        if !t.is_finite() {
+            return None;
+        }
+        Some(TriangleHit { t, u: v * reciprocal, v: w * reciprocal })
     }
 }
 

@@ -109,12 +109,17 @@ impl Triangle4 {
         let in_range =
             t_signed.cmpge(Vec4::splat(ray.tmin) * det_abs) & t_signed.cmple(Vec4::splat(ray.tmax) * det_abs);
         let hit: BVec4A = !(negative & positive) & usable & in_range;
-        let mut bits = hit.bitmask();
-        if bits == 0 {
+        if hit.bitmask() == 0 {
             return None;
         }
         let reciprocal = Vec4::ONE / det;
-        let t = (t_scaled * reciprocal).to_array();
+        let t = t_scaled * reciprocal;
+        // (a t past f32's range is no hit, as in the scalar test)
+        let mut bits = (hit & t.abs().cmplt(Vec4::INFINITY)).bitmask();
+        if bits == 0 {
+            return None;
+        }
+        let t = t.to_array();
         let (hu, hv) = ((v * reciprocal).to_array(), (w * reciprocal).to_array());
         let mut best = bits.trailing_zeros() as usize;
         bits &= bits - 1;

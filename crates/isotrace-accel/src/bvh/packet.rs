@@ -448,14 +448,13 @@ impl ShearedPacket {
             _mm256_cmp_ps::<_CMP_GE_OQ>(t_signed, _mm256_mul_ps(self.tmin, det_abs)),
             _mm256_cmp_ps::<_CMP_LE_OQ>(t_signed, _mm256_mul_ps(tmax, det_abs)),
         );
-        let hit = _mm256_andnot_ps(_mm256_and_ps(negative, positive), _mm256_and_ps(usable, in_range));
         let reciprocal = _mm256_div_ps(_mm256_set1_ps(1.0), det);
-        (
-            _mm256_movemask_ps(hit) as u32,
-            _mm256_mul_ps(t_scaled, reciprocal),
-            _mm256_mul_ps(v, reciprocal),
-            _mm256_mul_ps(w, reciprocal),
-        )
+        let t = _mm256_mul_ps(t_scaled, reciprocal);
+        // (a t past f32's range is no hit, as in the scalar test)
+        let finite = _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_andnot_ps(sign, t), _mm256_set1_ps(f32::INFINITY));
+        let hit =
+            _mm256_andnot_ps(_mm256_and_ps(negative, positive), _mm256_and_ps(_mm256_and_ps(usable, in_range), finite));
+        (_mm256_movemask_ps(hit) as u32, t, _mm256_mul_ps(v, reciprocal), _mm256_mul_ps(w, reciprocal))
     }
 }
 

@@ -1,4 +1,5 @@
 use super::*;
+use crate::Triangle4;
 use crate::test_random::SplitMix;
 
 /// The octahedron with vertices on the axes at distance `scale`, outward-wound, closed.
@@ -149,11 +150,19 @@ fn degenerate_inputs_do_not_panic_and_miss() {
         assert_eq!(t.intersect(&ShearedRay::new(&Ray::new(Vec3::ZERO, Vec3::Z))), None);
         assert_eq!(t.area(), 0.0);
     }
-    // A direction so small that its reciprocal overflows: no panic, and any hit is (nearly) at infinity.
-    let tiny = Ray::new(Vec3::ZERO, Vec3::new(0.0, 0.0, 1e-40));
-    if let Some(hit) = triangle.intersect(&ShearedRay::new(&tiny)) {
-        assert!(hit.t >= 1e30, "{hit:?}");
+    // A direction so small that its reciprocal overflows, or that t does: no hit (its t cannot be
+    // given; the kd-tree and the grid once reported t = inf as a hit, the other structures a miss).
+    // Just inside f32's range, the hit is there.
+    let far = Triangle::new(Vec3::new(-1.0, -1.0, 1e4), Vec3::new(1.0, -1.0, 1e4), Vec3::new(0.0, 1.0, 1e4));
+    for (t, z) in [(&triangle, 1e-40), (&triangle, 1e-45), (&far, 1e-36)] {
+        let ray = ShearedRay::new(&Ray::new(Vec3::ZERO, Vec3::new(0.0, 0.0, z)));
+        assert_eq!(t.intersect(&ray), None, "{z}");
+        assert_eq!(Triangle4::new(&[*t; 4]).intersect(&ray), None, "{z}");
     }
+    let near = ShearedRay::new(&Ray::new(Vec3::ZERO, Vec3::new(0.0, 0.0, 1e-30)));
+    let hit = far.intersect(&near).expect("t = 1e34 is in range");
+    assert!((hit.t - 1e34).abs() < 1e28, "{hit:?}");
+    assert_eq!(Triangle4::new(&[far; 4]).intersect(&near), Some((0, hit)));
     // A ray in the triangle's plane misses.
     let in_plane = Ray::new(Vec3::new(-5.0, 0.0, 1.0), Vec3::X);
     assert_eq!(triangle.intersect(&ShearedRay::new(&in_plane)), None);
