@@ -18,6 +18,7 @@ subclasses: SceneError (with file, line, column), MeshReadError, PolygonizeError
 from ._errors import Error, MeshReadError, PolygonizeError, SceneError
 from ._isotrace import (
     KERNELS,
+    MAX_BYTES,
     METHODS,
     STRUCTURES,
     Accel,
@@ -46,6 +47,7 @@ from ._volume import marching_cubes
 
 __all__ = [
     "KERNELS",
+    "MAX_BYTES",
     "METHODS",
     "STRUCTURES",
     "Accel",

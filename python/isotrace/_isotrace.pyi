@@ -26,6 +26,10 @@ PerRay = Union[float, npt.ArrayLike, None]
 
 KERNELS: list[str]
 """The kernel names: "blinn", "metaball", "soft", "murakami", "cubic"."""
+MAX_BYTES: int
+"""The most memory, in bytes, one call may set aside for the copies of its array arguments, and
+the polygonizers' limit (16 GiB): a larger shape raises isotrace.Error (isotrace.PolygonizeError
+for meshing) saying what it would need, before anything is allocated."""
 METHODS: list[str]
 """The polygonization methods `polygonize` accepts, by name ("mc": marching cubes, first)."""
 STRUCTURES: list[str]
@@ -45,11 +49,13 @@ class Blobby:
     def __new__(cls, kernel: KernelName = "soft", threshold: float = 0.5, blobbiness: float = 8.0) -> Blobby: ...
     def add_ball(self, center: Vec3, radius: float = 1.0, strength: float = 1.0, kernel: Optional[KernelName] = None) -> int:
         """Adds a ball; `radius` is the support radius (the field is 0 beyond it); a negative
-        strength carves. Returns the primitive's index. Raises isotrace.Error (a ValueError) for a bad radius or NaN."""
+        strength carves. Returns the primitive's index. Raises isotrace.Error (a ValueError) for a
+        radius outside [1e-150, 1e150], or a center or strength that is not finite."""
     def add_segment(
         self, start: Vec3, end: Vec3, radius: float = 1.0, strength: float = 1.0, kernel: Optional[KernelName] = None
     ) -> int:
-        """Adds a line segment (a skeletal capsule). Returns the primitive's index."""
+        """Adds a line segment (a skeletal capsule). Returns the primitive's index. Raises
+        isotrace.Error as add_ball does, and for a segment longer than 1e150."""
     def values(self, points: npt.ArrayLike) -> np.ndarray:
         """F at each of the (N, 3) points: an (N,) array."""
     def gradients(self, points: npt.ArrayLike) -> np.ndarray:
@@ -144,7 +150,8 @@ class Mesh:
 
     def __new__(cls, vertices: npt.ArrayLike, faces: npt.ArrayLike, normals: Optional[npt.ArrayLike] = None) -> Mesh:
         """A mesh of your own arrays (for instance another library's, to check it with is_watertight()).
-        Raises isotrace.Error (a ValueError) for bad shapes or a face index out of range."""
+        Raises isotrace.Error (a ValueError) for bad shapes, a face index out of range, or vertices
+        or normals that are not finite in float32; TypeError for faces that are not integers."""
 
     @property
     def vertices(self) -> np.ndarray:
@@ -194,8 +201,9 @@ def polygonize(
     `resolution` cubic cells along the longest axis, or `depth` D meaning resolution 2**D (not
     both). `method` is one of METHODS. Defaults: the scene's bounds and resolution, else a box
     around the surface and 128. Raises isotrace.Error for bad input or an unknown method (listing
-    the known ones), isotrace.PolygonizeError for a grid too large, isotrace.SceneError for a
-    scene without bounds."""
+    the known ones; resolution 1 to 2048, depth 0 to 11), isotrace.PolygonizeError for a grid
+    too large (with the memory it would need), isotrace.SceneError for a scene without bounds;
+    TypeError for a resolution or depth that is not an integer."""
 
 def marching_cubes(
     volume: npt.ArrayLike,
@@ -241,7 +249,9 @@ def render(
     `seed` gives the same image, bit for bit, on any number of threads. `integrator`: "path"
     (next-event estimation and MIS), "light-only", "bsdf-only", "preview" (direct light) or
     "normals". `render_with_stats` also returns the counts of samples and rays. Raises
-    isotrace.SceneError for an unknown scene or a scene file that cannot be read."""
+    isotrace.SceneError for an unknown scene or a scene file that cannot be read; isotrace.Error
+    for a size out of range (width and height from 1, width * height at most 2**28 pixels, spp
+    and max_depth from 1, all below 2**32; seed from 0), TypeError for one that is not an integer."""
 
 def render_with_stats(
     scene: Union[str, PathLike[str], Scene],
@@ -369,7 +379,8 @@ class Frustum:
     """A view frustum: six planes, inside where normal . p + offset >= 0 for all."""
 
     def __new__(cls, planes: npt.ArrayLike) -> Frustum:
-        """From a (6, 4) array of rows (nx, ny, nz, offset), normals pointing inward."""
+        """From a (6, 4) array (anything numpy converts) of rows (nx, ny, nz, offset), normals pointing
+        inward. isotrace.Error for another shape or a zero or non-finite normal."""
     @staticmethod
     def perspective(
         eye: Tuple[float, float, float],
@@ -404,7 +415,8 @@ class Accel:
         (the binary BVH as built), "kdtree" (SAH kd-tree), "bih" (bounding interval hierarchy), "lazy-bih" (the BIH built
         as rays reach its nodes), "bsp" (binary space partition on the triangles' planes), "grid"
         (uniform grid); `quality` ("fast": no spatial splits, "medium" or "high") is the BVH's build preset. Raises
-        isotrace.Error for an unknown structure, bad shapes, indices out of range or non-finite vertices."""
+        isotrace.Error for an unknown structure, bad shapes, indices out of range or vertices that are not
+        finite in float32; TypeError for faces that are not integers."""
     @property
     def structure(self) -> StructureName:
         """The structure's name."""
@@ -412,7 +424,8 @@ class Accel:
     def nbytes(self) -> int:
         """Heap bytes held: the structure and the triangles (and their boxes once a box query has made them)."""
     def nearest(self, points: npt.ArrayLike) -> Nearest:
-        """The nearest surface point to each of `points` ((N, 3)); isotrace.Error for non-finite points."""
+        """The nearest surface point to each of `points` ((N, 3)); isotrace.Error for non-finite points
+        or coordinates beyond +-1e150 (squared distances would overflow)."""
     def overlapping_pairs(self, other: Optional["Accel"] = None) -> np.ndarray:
         """(K, 2) int64 pairs of triangles whose boxes overlap (broad-phase collision), within
         this mesh (a < b) or between this mesh's triangle a and `other`'s b; sorted."""

@@ -14,7 +14,12 @@ use numpy::PyArray2;
 use numpy::ndarray::Array1;
 use numpy::ndarray::Array2;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
+
+/// The largest coordinate `Accel.nearest` takes: its square, 1e300, leaves room for the sum of
+/// three squared differences to a float32 mesh.
+const MAX_NEAREST_COORDINATE: f64 = 1e150;
 
 /// A triangle mesh indexed for ray queries.
 #[pyclass(frozen, module = "isotrace")]
@@ -73,10 +78,19 @@ fn per_ray(obj: &Bound<'_, PyAny>, n: usize, name: &str) -> PyResult<PerRay> {
     if let Ok(x) = obj.extract::<f64>() {
         return Ok(PerRay::All(x as f32));
     }
+    let wanted = || error(format!("{name} must be a number or a 1-D array of one per ray"));
+    arrays::check_kind(obj, name, arrays::REAL_KINDS, "a number or a 1-D array of real numbers")?;
+    // the length is checked before numpy converts: a broadcast array may be far longer than its memory
+    if let Some((shape, _)) = arrays::array_shape(obj) {
+        match shape[..] {
+            [len] if len != n => return Err(error(format!("{name} has {len} entries for {n} rays"))),
+            [_] => {}
+            _ => return Err(wanted()),
+        }
+    }
     let np = obj.py().import("numpy")?;
-    let a = np.call_method1("ascontiguousarray", (obj, "float32"))?;
-    let a: PyReadonlyArray1<'_, f32> =
-        a.extract().map_err(|_| error(format!("{name} must be a number or a 1-D array of one per ray")))?;
+    let a = np.call_method1("ascontiguousarray", (obj, "float32")).map_err(|_| wanted())?;
+    let a: PyReadonlyArray1<'_, f32> = a.extract().map_err(|_| wanted())?;
     if a.len() != n {
         return Err(error(format!("{name} has {} entries for {n} rays", a.len())));
     }
@@ -193,10 +207,14 @@ impl Accel {
         let positions: &[Vec3] = match &f32_vertices {
             Some(a) => bytemuck::cast_slice(a.as_slice().map_err(|e| error(e.to_string()))?),
             None => {
-                converted = arrays::points(vertices, "vertices")?.points.iter().map(|p| p.as_vec3()).collect();
+                converted = arrays::finite_f32_rows(vertices, "vertices", "vertex")?;
                 &converted
             }
         };
+        // (read in place, they are checked here, with the message of the converted ones)
+        if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
+            return Err(error(format!("vertices: vertex {i} is not finite: {:?}", positions[i].as_dvec3().to_array())));
+        }
         let u32_faces =
             faces.extract::<PyReadonlyArray2<'_, u32>>().ok().filter(|a| a.shape()[1] == 3 && a.is_c_contiguous());
         let i32_faces =
@@ -309,6 +327,15 @@ impl Accel {
         if let Some(i) = points.iter().position(|p| !p.is_finite()) {
             return Err(error(format!("points[{i}] is not finite: {:?}", points[i].to_array())));
         }
+        // the structures' squared distances overflow past about 1.3e154 (their branch and bound then
+        // pruned everything and found no triangle); the mesh's float32 coordinates are below 3.4e38
+        if let Some(i) = points.iter().position(|p| p.abs().max_element() > MAX_NEAREST_COORDINATE) {
+            return Err(error(format!(
+                "points[{i}] = {:?} is too far out: nearest needs coordinates within ±{MAX_NEAREST_COORDINATE:e} \
+                 (squared distances overflow beyond)",
+                points[i].to_array()
+            )));
+        }
         let mut out: Vec<Option<MeshNearest>> = vec![None; points.len()];
         py.detach(|| self.inner.nearest_many(&points, &mut out));
         let n = out.len();
@@ -408,10 +435,23 @@ impl Frustum {
     /// The frustum of six planes: a (6, 4) array of rows (nx, ny, nz, offset), normals pointing
     /// inward (normalized here).
     #[new]
-    fn new(planes: PyReadonlyArray2<'_, f64>) -> PyResult<Self> {
+    fn new(planes: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let wrong_shape = |shape: &[usize]| error(format!("planes must have shape (6, 4), got {shape:?}"));
+        arrays::check_kind(planes, "planes", arrays::REAL_KINDS, "a (6, 4) array of real numbers")?;
+        if let Some((shape, _)) = arrays::array_shape(planes)
+            && shape != [6, 4]
+        {
+            return Err(wrong_shape(&shape));
+        }
+        let np = planes.py().import("numpy")?;
+        let planes = np
+            .call_method1("asarray", (planes, "float64"))
+            .map_err(|_| PyTypeError::new_err("planes must be a (6, 4) array of numbers"))?;
+        let shape = arrays::array_shape(&planes).map(|(shape, _)| shape).unwrap_or_default();
+        let planes: PyReadonlyArray2<'_, f64> = planes.extract().map_err(|_| wrong_shape(&shape))?;
         let a = planes.as_array();
         if a.shape() != [6, 4] {
-            return Err(error(format!("planes must have shape (6, 4), got {:?}", a.shape())));
+            return Err(wrong_shape(a.shape()));
         }
         let mut out = Vec::with_capacity(6);
         for (i, row) in a.rows().into_iter().enumerate() {

@@ -42,6 +42,7 @@ fn _isotrace(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<render::RaycastResult>()?;
     m.add_function(wrap_pyfunction!(cli::run_cli, m)?)?;
     m.add("KERNELS", isotrace_field::Kernel::NAMES.to_vec())?;
+    m.add("MAX_BYTES", arrays::MAX_BYTES)?;
     m.add("STRUCTURES", isotrace_accel::StructureKind::NAMES.to_vec())?;
     m.add("METHODS", isotrace_polygonize::Method::ALL.iter().map(|m| m.name()).collect::<Vec<_>>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -1,14 +1,15 @@
 //! Python meshes: numpy views of an indexed triangle mesh, checks and saving; and `polygonize`.
 
+use crate::arrays::{Int, array_shape, check_memory, finite_f32_rows};
 use crate::errors::{error, mesh_read_error, polygonize_error};
 use crate::fields::field_of;
 use crate::scene::Scene;
 use isotrace_field::Field;
 use isotrace_geom::Aabb;
-use isotrace_polygonize::{GridSpec, MeshOptions, Method, Octree, PolygonizeError, Polygonizer};
+use isotrace_polygonize::{GridSpec, MeshOptions, Method, Octree, PolygonizeError, Polygonizer, human_bytes};
 use numpy::ndarray::ArrayView2;
-use numpy::{PyArray2, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyImportError, PyOSError};
+use numpy::{PyArray2, PyUntypedArray};
+use pyo3::exceptions::{PyImportError, PyOSError, PyTypeError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::PyDict;
@@ -81,29 +82,85 @@ fn borrowed_rows<'py, T, E: numpy::Element>(
     Ok(a.unbind())
 }
 
-/// Reads an (F, 3) array of vertex indices below `vertices`.
+/// Reads an (F, 3) array of vertex indices below `vertices`: integers of any width and byte
+/// order (or Python ints), refusing floats, booleans and anything else that is not an index, and
+/// any index that is negative or not below `vertices` (uint64 values past int64 included).
 pub(crate) fn faces_of(obj: &Bound<'_, PyAny>, vertices: usize) -> PyResult<Vec<[u32; 3]>> {
     let np = obj.py().import("numpy")?;
-    let a = np
-        .call_method1("asarray", (obj, "int64"))
-        .map_err(|_| error("faces must be an (F, 3) array of vertex indices"))?;
-    let a: numpy::PyReadonlyArray2<'_, i64> =
-        a.extract().map_err(|_| error("faces must be an (F, 3) array of vertex indices"))?;
-    let shape = a.shape().to_vec();
+    let shape_error = || error("faces must be an (F, 3) array of vertex indices");
+    let not_integers = |what: &dyn std::fmt::Display| {
+        PyTypeError::new_err(format!(
+            "faces must be integer vertex indices, got {what} (convert with faces.astype(int) if the values \
+             are whole numbers)"
+        ))
+    };
+    let out_of_range = |f: usize, v: &dyn std::fmt::Display| {
+        error(format!("face {f} refers to vertex {v}, but there are {vertices} vertices"))
+    };
+    let mut a = np.call_method1("asarray", (obj,)).map_err(|_| shape_error())?;
+    let (shape, mut kind) = array_shape(&a).ok_or_else(shape_error)?;
+    if kind == b'f' && !obj.is_instance_of::<PyUntypedArray>() {
+        // a list of Python ints that numpy made float64 (int64 with uint64-sized values): the ints
+        a = np.call_method1("array", (obj, "object")).map_err(|_| shape_error())?;
+        kind = b'O';
+    }
+    if shape.len() != 2 {
+        return Err(shape_error());
+    }
     if shape[1] != 3 {
         return Err(error(format!("faces must have shape (F, 3), got {shape:?}")));
     }
-    let view = a.as_array();
-    let mut out = Vec::with_capacity(shape[0]);
-    for (f, row) in view.rows().into_iter().enumerate() {
-        let mut t = [0u32; 3];
-        for (k, &v) in row.iter().enumerate() {
-            if v < 0 || v as u64 >= vertices as u64 {
-                return Err(error(format!("face {f} refers to vertex {v}, but there are {vertices} vertices")));
+    // the int64 (or uint64) copy, then the uint32 triangles: 24 + 12 bytes a face; Python objects
+    // are read as lists of ints first (a list and three ints a face: about 160 bytes)
+    let each = if kind == b'O' { 160 } else { 36 };
+    check_memory("faces", &format!("reading {} faces", shape[0]), shape[0] as u64, each)?;
+    if kind == b'O' {
+        // Python objects, one by one: ints of any size (and numpy's integers), nothing else
+        let rows: Vec<[Int; 3]> =
+            a.call_method0("tolist")?.extract().map_err(|_| not_integers(&"numbers that are not all integers"))?;
+        let mut out = Vec::with_capacity(rows.len());
+        for (f, row) in rows.iter().enumerate() {
+            let mut t = [0u32; 3];
+            for (k, v) in row.iter().enumerate() {
+                t[k] =
+                    u32::try_from(v.0).ok().filter(|&v| (v as usize) < vertices).ok_or_else(|| out_of_range(f, v))?;
             }
-            t[k] = v as u32;
+            out.push(t);
         }
-        out.push(t);
+        return Ok(out);
+    }
+    // (no faces at all may come in any real dtype: `np.zeros((0, 3))` is float64)
+    let empty = shape[0] == 0 && matches!(kind, b'b' | b'f');
+    if !(matches!(kind, b'i' | b'u') || empty) {
+        return Err(not_integers(&format!("an array of dtype {}", a.getattr("dtype")?)));
+    }
+    let mut out = Vec::with_capacity(shape[0]);
+    // uint64 as itself (its values past 2**63 would wrap in int64), every other integer as int64
+    let wide_unsigned = a.getattr("dtype")?.getattr("itemsize")?.extract::<usize>()? == 8 && kind == b'u';
+    if wide_unsigned {
+        let a: numpy::PyReadonlyArray2<'_, u64> = a.call_method1("astype", ("=u8",))?.extract()?;
+        for (f, row) in a.as_array().rows().into_iter().enumerate() {
+            let mut t = [0u32; 3];
+            for (k, &v) in row.iter().enumerate() {
+                if v >= vertices as u64 {
+                    return Err(out_of_range(f, &v));
+                }
+                t[k] = v as u32;
+            }
+            out.push(t);
+        }
+    } else {
+        let a: numpy::PyReadonlyArray2<'_, i64> = a.call_method1("astype", ("=i8",))?.extract()?;
+        for (f, row) in a.as_array().rows().into_iter().enumerate() {
+            let mut t = [0u32; 3];
+            for (k, &v) in row.iter().enumerate() {
+                if v < 0 || v as u64 >= vertices as u64 {
+                    return Err(out_of_range(f, &v));
+                }
+                t[k] = v as u32;
+            }
+            out.push(t);
+        }
     }
     Ok(out)
 }
@@ -119,14 +176,12 @@ impl Mesh {
         faces: &Bound<'_, PyAny>,
         normals: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let positions: Vec<glam::Vec3> =
-            crate::arrays::points(vertices, "vertices")?.points.iter().map(|p| p.as_vec3()).collect();
+        let positions = finite_f32_rows(vertices, "vertices", "vertex")?;
         let triangles = faces_of(faces, positions.len())?;
         let normals: Vec<glam::Vec3> = match normals {
             None => Vec::new(),
             Some(n) => {
-                let n: Vec<glam::Vec3> =
-                    crate::arrays::points(n, "normals")?.points.iter().map(|p| p.as_vec3()).collect();
+                let n = finite_f32_rows(n, "normals", "normal")?;
                 if n.len() != positions.len() {
                     return Err(error(format!(
                         "normals must have one row per vertex: {} rows for {} vertices",
@@ -290,6 +345,15 @@ pub(crate) fn method_of(name: &str) -> PyResult<Method> {
     })
 }
 
+/// What the samples alone of a cubic lattice of `resolution` cells a side would take (float32
+/// samples at its (resolution + 1)³ points: a lower bound of every dense method's memory), for the
+/// message that refuses a resolution past [`isotrace_scene::MAX_RESOLUTION`].
+fn lattice_estimate(resolution: u128) -> String {
+    let points = (resolution + 1).saturating_pow(3);
+    let bytes = u64::try_from(points.saturating_mul(4)).unwrap_or(u64::MAX);
+    format!("a {resolution}³ lattice would need at least {} for its samples alone", human_bytes(bytes))
+}
+
 /// Polygonizes a field (a `Field`, `Blobby` or `Scene`) over `bounds` = (lo, hi) with `resolution`
 /// cells along the longest axis, or `depth` D meaning resolution 2**D (give one of the two).
 /// `bounds` defaults to the scene's, or a box around the surface; `resolution` to the scene's, or
@@ -300,33 +364,35 @@ pub fn polygonize(
     py: Python<'_>,
     field: &Bound<'_, PyAny>,
     bounds: Option<&Bound<'_, PyAny>>,
-    resolution: Option<u32>,
+    resolution: Option<Int>,
     method: &str,
-    depth: Option<u32>,
+    depth: Option<Int>,
     normals: bool,
 ) -> PyResult<Mesh> {
     let method = method_of(method)?;
-    let max_depth = isotrace_scene::MAX_RESOLUTION.ilog2();
+    let max_resolution = u64::from(isotrace_scene::MAX_RESOLUTION);
+    let max_depth = u64::from(isotrace_scene::MAX_RESOLUTION.ilog2());
     let resolution = match (resolution, depth) {
         (Some(_), Some(_)) => {
             return Err(error("give resolution or depth, not both (depth D means resolution 2**D)"));
         }
-        (None, Some(d)) if d > max_depth => {
-            return Err(error(format!("depth must be between 0 and {max_depth}, got {d}")));
+        (None, Some(d)) => {
+            let d = d.within("depth", 0, max_depth, |d| match u32::try_from(d) {
+                Ok(d) if d < 128 => format!(" (resolution 2**{d}: {})", lattice_estimate(1u128 << d)),
+                _ => String::new(),
+            })?;
+            Some(1u32 << d)
         }
-        (None, Some(d)) => Some(1u32 << d),
-        (r, None) => r,
+        (Some(r), None) => Some(r.within("resolution", 1, max_resolution, |r| match u128::try_from(r) {
+            Ok(r) if r > 0 && r < i128::MAX as u128 => format!(" ({})", lattice_estimate(r)),
+            _ => String::new(),
+        })? as u32),
+        (None, None) => None,
     };
     let scene = field.cast::<Scene>().ok().map(|s| s.get());
     let f = field_of(field)?;
     f.validate().map_err(error)?;
     let resolution = resolution.or(scene.map(|s| s.inner.mesh.resolution)).unwrap_or(128);
-    if !(1..=isotrace_scene::MAX_RESOLUTION).contains(&resolution) {
-        return Err(error(format!(
-            "resolution must be between 1 and {}, got {resolution}",
-            isotrace_scene::MAX_RESOLUTION
-        )));
-    }
     let region = match (bounds, scene) {
         (Some(b), _) => parse_bounds(b)?,
         (None, Some(s)) => s.inner.bounds().map_err(crate::errors::scene_error)?,

@@ -2,8 +2,12 @@
 //! into a float32 (H, W, 3) linear RGB array, row 0 at the top; `isotrace.raycast`: rays cast
 //! directly against a field's surface. Both on all cores without the GIL.
 
+use crate::arrays::Int;
 use crate::errors::error;
-use isotrace_render::{Counters, Implicit, Integrator, MarchCost, Marching, RenderSettings, render_counted};
+use isotrace_polygonize::human_bytes;
+use isotrace_render::{
+    Counters, Implicit, Integrator, MarchCost, Marching, RenderSettings, film_bytes, render_counted,
+};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use std::sync::atomic::Ordering;
@@ -53,18 +57,37 @@ impl RenderResult {
 fn render_image<'py>(
     py: Python<'py>,
     scene: &Bound<'py, PyAny>,
-    width: u32,
-    height: u32,
-    spp: u32,
-    max_depth: Option<u32>,
-    seed: u32,
+    width: Int,
+    height: Int,
+    spp: Int,
+    max_depth: Option<Int>,
+    seed: Int,
     integrator: &str,
     counters: Option<&Counters>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let built = render_scene_of(scene)?;
+    let u32_max = u64::from(u32::MAX);
+    let none = |_| String::new();
+    // a film of width × height, when both are positive: what it would need
+    let film = |w: i128, h: i128| match (u64::try_from(w), u64::try_from(h)) {
+        (Ok(w), Ok(h)) if w > 0 && h > 0 && film_bytes(w, h) < u64::MAX => {
+            format!(" (a {w} × {h} film would need about {})", human_bytes(film_bytes(w, h)))
+        }
+        _ => String::new(),
+    };
+    let width = width.within("width", 1, u32_max, |w| film(w, height.0))? as u32;
+    let height = height.within("height", 1, u32_max, |h| film(i128::from(width), h))? as u32;
+    let spp = spp.within("spp", 1, u32_max, none)? as u32;
+    let max_depth = match max_depth {
+        Some(d) => Some(d.within("max_depth", 1, u32_max, none)? as u32),
+        None => None,
+    };
+    let seed = seed.within("seed", 0, u32_max, none)? as u32;
     let integrator = Integrator::from_name(integrator)
         .ok_or_else(|| error(format!("no integrator {integrator:?}; there are: {}", Integrator::NAMES.join(", "))))?;
     let settings = RenderSettings { width, height, spp, max_depth, seed, integrator };
+    // the film's size is refused here, before the scene is built
+    settings.check().map_err(|e| error(e.to_string()))?;
+    let built = render_scene_of(scene)?;
     let film = py.detach(|| render_counted(&built, &settings, counters)).map_err(|e| error(e.to_string()))?;
     Ok(PyArray1::from_vec(py, film.image()).reshape([height as usize, width as usize, 3])?.into_any())
 }
@@ -74,17 +97,17 @@ fn render_image<'py>(
 /// jittered samples a pixel and at most `max_depth` path segments (None: no limit): a float32
 /// (H, W, 3) array. `render_with_stats` also says how many samples and rays it took.
 #[pyfunction]
-#[pyo3(signature = (scene, width = 256, height = 256, spp = 64, max_depth = Some(8), seed = 0, integrator = "path"),
+#[pyo3(signature = (scene, width = Int(256), height = Int(256), spp = Int(64), max_depth = Some(Int(8)), seed = Int(0), integrator = "path"),
        text_signature = "(scene, width=256, height=256, spp=64, max_depth=8, seed=0, integrator='path')")]
 #[allow(clippy::too_many_arguments)]
 pub fn render<'py>(
     py: Python<'py>,
     scene: &Bound<'py, PyAny>,
-    width: u32,
-    height: u32,
-    spp: u32,
-    max_depth: Option<u32>,
-    seed: u32,
+    width: Int,
+    height: Int,
+    spp: Int,
+    max_depth: Option<Int>,
+    seed: Int,
     integrator: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
     render_image(py, scene, width, height, spp, max_depth, seed, integrator, None)
@@ -93,17 +116,17 @@ pub fn render<'py>(
 /// `render` with its counts: a `RenderResult` with the image, the pixel samples and rays
 /// (camera, bounce and shadow rays) traced, and the wall-clock seconds.
 #[pyfunction]
-#[pyo3(signature = (scene, width = 256, height = 256, spp = 64, max_depth = Some(8), seed = 0, integrator = "path"),
+#[pyo3(signature = (scene, width = Int(256), height = Int(256), spp = Int(64), max_depth = Some(Int(8)), seed = Int(0), integrator = "path"),
        text_signature = "(scene, width=256, height=256, spp=64, max_depth=8, seed=0, integrator='path')")]
 #[allow(clippy::too_many_arguments)]
 pub fn render_with_stats<'py>(
     py: Python<'py>,
     scene: &Bound<'py, PyAny>,
-    width: u32,
-    height: u32,
-    spp: u32,
-    max_depth: Option<u32>,
-    seed: u32,
+    width: Int,
+    height: Int,
+    spp: Int,
+    max_depth: Option<Int>,
+    seed: Int,
     integrator: &str,
 ) -> PyResult<RenderResult> {
     let counters = Counters::default();

@@ -2,12 +2,13 @@
 //! the drop-in for scikit-image's `measure.marching_cubes`: its default method, "lewiner", meshing
 //! a numpy volume in Rust on all cores without the GIL. The Python layer runs "lorensen" itself.
 
+use crate::arrays::{REAL_KINDS, check_kind, check_memory, element_count};
 use crate::errors::{error, polygonize_error};
 use glam::Vec3;
 use isotrace_polygonize::{Facing, VolumeOptions, marching_cubes_volume};
 use numpy::ndarray::{Array1, Array2};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
-use pyo3::exceptions::PyRuntimeError;
+use pyo3::exceptions::{PyRuntimeError, PyTypeError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -27,7 +28,16 @@ fn spacing_of(obj: &Bound<'_, PyAny>) -> PyResult<[f32; 3]> {
     let v: Vec<f64> =
         obj.extract().or_else(|_| obj.call_method0("tolist").and_then(|l| l.extract())).map_err(|_| bad())?;
     let s: [f64; 3] = v.try_into().map_err(|_| bad())?;
+    // (scikit-image multiplies NaN and infinite spacings in, and returns vertices that are not finite)
+    if !s.iter().all(|x| x.is_finite()) {
+        return Err(error(format!("`spacing` must be three finite numbers, got {s:?}")));
+    }
     Ok(s.map(|x| x as f32))
+}
+
+/// Whether `array` is float32 in C order (read in place, no copy).
+fn is_c_f32(array: &Bound<'_, PyAny>) -> PyResult<bool> {
+    Ok(array.extract::<PyReadonlyArray3<'_, f32>>().is_ok_and(|a| a.is_c_contiguous()))
 }
 
 fn step_of(obj: &Bound<'_, PyAny>) -> PyResult<usize> {
@@ -78,6 +88,12 @@ pub fn marching_cubes<'py>(
     if shape.iter().any(|&s| s < 2) {
         return Err(error(format!("Input array must be at least 2x2x2, got shape {shape:?}")));
     }
+    check_kind(&array, "volume", REAL_KINDS, "an array of real numbers")?;
+    // the float32 copy (none when the volume already is float32 in C order) and the mask's
+    let samples = element_count(&shape);
+    let copied = if is_c_f32(&array)? { 0 } else { 4 };
+    let each = copied + if mask.is_some() { 1 } else { 0 };
+    check_memory("volume", &format!("reading {} samples", samples), samples, each)?;
     let facing = match gradient_direction {
         "descent" => Facing::Increasing,
         "ascent" => Facing::Decreasing,
@@ -104,6 +120,27 @@ pub fn marching_cubes<'py>(
         Some(s) if spacing_of(s)? != [1.0; 3] => Some(np.call_method1("asarray", (s,))?),
         Some(_) | None => None,
     };
+    if let Some(s) = &scale {
+        // the farthest vertex, the volume's extent times the spacing in the vertices' dtype, must
+        // be finite (a finite spacing of 1e308 made infinite vertices)
+        let extent =
+            np.call_method1("asarray", (shape.iter().map(|&n| (n - 1) as f32).collect::<Vec<f32>>(), "float32"))?;
+        let product = {
+            let kwargs = PyDict::new(py);
+            kwargs.set_item("over", "ignore")?;
+            let state = np.call_method("errstate", (), Some(&kwargs))?;
+            state.call_method0("__enter__")?;
+            let product = np.call_method1("multiply", (extent, s));
+            state.call_method1("__exit__", (py.None(), py.None(), py.None()))?;
+            product?
+        };
+        if !np.call_method1("isfinite", (product,))?.call_method0("all")?.extract::<bool>()? {
+            return Err(error(format!(
+                "`spacing` times the volume's extent, {:?} samples, is not finite: the vertices would be infinite",
+                shape.iter().map(|n| n - 1).collect::<Vec<_>>()
+            )));
+        }
+    }
     let step = match step_size {
         Some(s) => step_of(s)?,
         None => 1,
@@ -116,7 +153,8 @@ pub fn marching_cubes<'py>(
         None => None,
     };
     // like scikit-image, compute in float32
-    let values = contiguous(&array, "float32")?;
+    let values = contiguous(&array, "float32")
+        .map_err(|e| PyTypeError::new_err(format!("volume must be an array of real numbers: {e}")))?;
     let values: PyReadonlyArray3<'_, f32> = values.extract()?;
     let mask = match mask {
         None => None,
