@@ -144,12 +144,55 @@ def _number(x: Union[float, "np.floating[Any]"]) -> str:
     return np.format_float_positional(x, trim="-")
 
 
+# The real dtypes (numpy's dtype.kind) a volume may come in: booleans, integers, floats, and Python
+# objects converted one by one. Complex volumes would lose their imaginary part, strings be parsed.
+_REAL_KINDS = "biufO"
+
+# Bytes a sample of the volume the classic method holds at once, besides the caller's array: the
+# float32 copy (4), and the boolean and uint8 arrays of the cases (inside, NaN, the case, the
+# active cells and a temporary: 1 each), with room for numpy's temporaries.
+_LORENSEN_BYTES_PER_SAMPLE = 12
+
+
+def _real_number(name: str, x: Any) -> float:
+    """`float(x)` for a number; a TypeError naming the argument for anything else (a string too)."""
+    if isinstance(x, (str, bytes)):
+        raise TypeError(f"{name} must be a real number, not {type(x).__name__}")
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a real number, not {type(x).__name__}") from None
+
+
+def _rust_float(x: float) -> str:
+    """A float as the compiled path prints it: NaN, inf, -inf, or the number."""
+    if math.isnan(x):
+        return "NaN"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return _number(x)
+
+
+def _rust_debug(x: float) -> str:
+    """A float as the compiled path's messages print a list of them: NaN, inf, -inf, 1.0."""
+    return _rust_float(x) if not math.isfinite(x) else repr(float(x))
+
+
 def _arguments(volume, level, spacing, gradient_direction, step_size, mask):  # type: ignore[no-untyped-def]
     array = np.asarray(volume)
     if array.ndim != 3:
         raise Error(f"Input volume should be a 3D numpy array, got {array.ndim} dimensions")
     if any(s < 2 for s in array.shape):
         raise Error(f"Input array must be at least 2x2x2, got shape {list(array.shape)}")
+    if array.dtype.kind not in _REAL_KINDS:
+        raise TypeError(f"volume must be an array of real numbers, got an array of dtype {array.dtype}")
+    samples = math.prod(array.shape)
+    need = samples * _LORENSEN_BYTES_PER_SAMPLE
+    if need > _isotrace.MAX_BYTES:
+        raise Error(
+            f"volume: meshing {samples} samples by the classic method would need about {_bytes(need)}, "
+            f"more than the {_bytes(_isotrace.MAX_BYTES)} a call may allocate"
+        )
     if gradient_direction not in ("descent", "ascent"):
         raise Error(
             f"Incorrect input {gradient_direction!r} in `gradient_direction`: expected \"descent\" or \"ascent\""
@@ -160,6 +203,18 @@ def _arguments(volume, level, spacing, gradient_direction, step_size, mask):  # 
         raise Error("`spacing` must consist of three floats") from None
     if s.shape != (3,):
         raise Error("`spacing` must consist of three floats")
+    if not np.isfinite(s).all():
+        raise Error(f"`spacing` must be three finite numbers, got [{', '.join(_rust_debug(x) for x in s)}]")
+    with np.errstate(over="ignore"):
+        # the farthest vertex, in the vertices' dtype (a finite spacing of 1e308 made infinite ones)
+        far = np.multiply(np.array(array.shape, np.float32) - 1, np.asarray(spacing))
+    if not np.isfinite(far).all():
+        raise Error(
+            f"`spacing` times the volume's extent, {[n - 1 for n in array.shape]} samples, is not finite: "
+            "the vertices would be infinite"
+        )
+    if isinstance(step_size, (str, bytes)):
+        raise Error("step_size must be an integer of at least one")
     try:
         step = float(step_size)
     except (TypeError, ValueError):
@@ -167,10 +222,13 @@ def _arguments(volume, level, spacing, gradient_direction, step_size, mask):  # 
     if math.isnan(step) or step < 1:
         raise Error(f"step_size must be at least one, got {_number(step)}")
     if level is not None:
-        level = float(level)
+        level = _real_number("level", level)
         if not math.isfinite(level):
-            raise Error(f"level must be a finite number, got {level}")
-    values = np.ascontiguousarray(array, np.float32)
+            raise Error(f"level must be a finite number, got {_rust_float(level)}")
+    try:
+        values = np.ascontiguousarray(array, np.float32)
+    except (TypeError, ValueError) as e:
+        raise TypeError(f"volume must be an array of real numbers: {e}") from None
     if mask is not None:
         m = np.asarray(mask)
         if m.shape != array.shape:
@@ -179,6 +237,16 @@ def _arguments(volume, level, spacing, gradient_direction, step_size, mask):  # 
             )
         mask = np.ascontiguousarray(m, bool)
     return values, level, s, int(min(step, 2**62)), mask
+
+
+def _bytes(n: int) -> str:
+    """A byte count as the compiled core prints it (isotrace_polygonize::human_bytes)."""
+    units = ["B", "KiB", "MiB", "GiB", "TiB", "PiB"]
+    v, u = float(n), 0
+    while v >= 1024 and u + 1 < len(units):
+        v /= 1024
+        u += 1
+    return f"{n} B" if u == 0 else f"{v:.1f} {units[u]}"
 
 
 # ------------------------------------------------------------------ Lorensen and Cline
@@ -193,6 +261,12 @@ def _lorensen(volume, level, spacing, gradient_direction, step_size, allow_degen
     lo, hi = float(values.min()), float(values.max())
     if level is None:
         level = (lo + hi) / 2.0
+        if not math.isfinite(level):
+            # as the compiled path says it
+            raise PolygonizeError(
+                "level must be a finite number (the volume's range is not finite: give a level), "
+                f"got {_rust_float(level)}"
+            )
     if level < lo or level > hi:
         raise PolygonizeError(
             "surface level must be within the volume's data range: "
@@ -238,6 +312,9 @@ def _lorensen(volume, level, spacing, gradient_direction, step_size, allow_degen
     va, vb = sv[flat_a].astype(np.float64), sv[flat_b].astype(np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.clip((level64 - va) / (vb - va), 0.0, 1.0)
+    # an edge from an infinite sample (inf / inf): at its finite end, or halfway between two
+    # infinite ones, as the compiled path places it
+    t = np.where(np.isnan(t), np.where(np.isfinite(vb), 1.0, 0.5), t)
     t = np.where(vb == level64, 1.0, t)
     t = np.where(va == level64, 0.0, t)
     index = np.stack(np.unravel_index(flat_a, samples.shape), 1).astype(np.float64)
@@ -246,7 +323,8 @@ def _lorensen(volume, level, spacing, gradient_direction, step_size, allow_degen
 
     # values: the largest range of the samples of a meshed cell around each vertex
     corner_values = np.stack([samples[at[c]][ci, cj, ck] for c in range(8)], 1)  # (cells, 8) float32
-    spread = corner_values.max(1) - corner_values.min(1)
+    with np.errstate(over="ignore"):  # (a range past float32's is infinite, as in the compiled path)
+        spread = corner_values.max(1) - corner_values.min(1)
     vertex_values = np.zeros(len(codes), np.float32)
     np.maximum.at(vertex_values, faces.ravel(), np.repeat(spread[cell_of], 3))
 
@@ -259,17 +337,20 @@ def _lorensen(volume, level, spacing, gradient_direction, step_size, allow_degen
         return cv[:, x | y << 1 | z << 2]
 
     gradient = np.empty((len(cases), 8, 3), np.float32)
-    for c, (x, y, z) in enumerate(_CORNER):
-        if y == 1:
-            z = 1 - z
-        gradient[:, c] = np.stack(
-            [value(1, y, z) - value(0, y, z), value(x, 1, z) - value(x, 0, z), value(x, y, 1) - value(x, y, 0)], 1
-        )
-    tt = t.astype(np.float32)[faces.ravel()][:, None]
-    cells_of = np.repeat(cell_of, 3)
-    lo_c, hi_c = EDGE_LO[local.ravel()], EDGE_HI[local.ravel()]
-    add = (np.float32(1) - tt) * gradient[cells_of, lo_c] + tt * gradient[cells_of, hi_c]
-    sums = np.stack([np.bincount(faces.ravel(), add[:, d], len(codes)) for d in range(3)], 1).astype(np.float32)
+    # (infinite samples make infinite and NaN gradients, and sums past float32 overflow: those
+    # vertices take the fallback below, so numpy need not warn)
+    with np.errstate(invalid="ignore", over="ignore"):
+        for c, (x, y, z) in enumerate(_CORNER):
+            if y == 1:
+                z = 1 - z
+            gradient[:, c] = np.stack(
+                [value(1, y, z) - value(0, y, z), value(x, 1, z) - value(x, 0, z), value(x, y, 1) - value(x, y, 0)], 1
+            )
+        tt = t.astype(np.float32)[faces.ravel()][:, None]
+        cells_of = np.repeat(cell_of, 3)
+        lo_c, hi_c = EDGE_LO[local.ravel()], EDGE_HI[local.ravel()]
+        add = (np.float32(1) - tt) * gradient[cells_of, lo_c] + tt * gradient[cells_of, hi_c]
+        sums = np.stack([np.bincount(faces.ravel(), add[:, d], len(codes)) for d in range(3)], 1).astype(np.float32)
     normals = _normalized(-sums)
     bad = ~np.isfinite(normals).all(1)
     if bad.any():
@@ -296,10 +377,18 @@ def _lorensen(volume, level, spacing, gradient_direction, step_size, allow_degen
 
 
 def _normalized(v: np.ndarray) -> np.ndarray:
-    """Rows scaled to unit length (NaN rows where the length is zero)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        length = np.sqrt((v.astype(np.float32) ** 2).sum(1, keepdims=True))
-        return (v / np.where(length > 0, length, np.nan)).astype(np.float32)
+    """Rows scaled to unit length (NaN rows where the length is zero or not finite); a finite row
+    whose squared length overflows float32 is scaled in float64."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        v32 = v.astype(np.float32)
+        length = np.sqrt((v32**2).sum(1, keepdims=True))
+        out = (v / np.where(length > 0, length, np.nan)).astype(np.float32)
+        over = np.isinf(length[:, 0]) & np.isfinite(v32).all(1)
+        if over.any():
+            wide = v32[over].astype(np.float64)
+            out[over] = (wide / np.sqrt((wide**2).sum(1, keepdims=True))).astype(np.float32)
+        out[np.isinf(length[:, 0]) & ~over] = np.nan
+        return out
 
 
 def _merge_at_level(verts, faces, normals, values, flat_a, flat_b, va, vb, level):  # type: ignore[no-untyped-def]
