@@ -5,9 +5,9 @@
 # scripts/build-wheel.sh (checked with auditwheel), installed into a fresh virtual environment with
 # no cargo on PATH, and the pytest suite run against it (stubtest included).
 # Needs only Rust (cargo) and Python 3.9+; installs maturin and auditwheel into .venv, and numpy,
-# pytest, scikit-image (the reference isotrace.marching_cubes is tested against, and whose own
-# marching-cubes tests run against it), trimesh (for Mesh.to_trimesh) and mypy (stubtest) into the
-# fresh environment.
+# pytest, Hypothesis (the hostile-input property tests), scikit-image (the reference
+# isotrace.marching_cubes is tested against, and whose own marching-cubes tests run against it),
+# trimesh (for Mesh.to_trimesh) and mypy (stubtest) into the fresh environment.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -17,7 +17,7 @@ if [ ! -x .venv/bin/python ]; then
   "$PYTHON" -m venv .venv
 fi
 # the Python test tools, installed into the fresh environment the wheel is tested in
-PY_TEST_TOOLS=("numpy>=1.21" "pytest>=7" "scikit-image>=0.19" "trimesh>=4" "mypy>=1.10")
+PY_TEST_TOOLS=("numpy>=1.21" "pytest>=7" "hypothesis>=6.100" "scikit-image>=0.19" "trimesh>=4" "mypy>=1.10")
 
 echo "== gates: cargo fmt --check"
 cargo fmt --all --check
