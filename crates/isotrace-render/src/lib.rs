@@ -71,7 +71,10 @@ pub use output::{
     write_checkpoint_to, write_image,
 };
 #[doc(inline)]
-pub use render::{Counters, Film, MAX_PIXELS, RenderSettings, render, render_counted, render_samples};
+pub use render::{
+    Counters, FILM_BYTES_PER_PIXEL, Film, MAX_PIXELS, RenderSettings, film_bytes, render, render_counted,
+    render_samples,
+};
 #[doc(inline)]
 pub use scenes::{
     CORNELL_CAMERA, CORNELL_FOV, CORNELL_GREEN, CORNELL_LIGHT, CORNELL_RED, CORNELL_SHAPES, CORNELL_WHITE,
