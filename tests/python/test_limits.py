@@ -28,11 +28,11 @@ def test_nesting_past_the_depth_limit_is_refused_at_the_operation_that_crosses_i
 def test_a_field_that_doubles_its_shared_operand_is_refused_past_the_node_limit():
     f = isotrace.Field.sphere(1.0)
     doublings = 0
-    with pytest.raises(isotrace.Error, match=r"has 1048575 nodes once each shared node is counted"):
+    with pytest.raises(isotrace.Error, match=r"has 16383 nodes once each shared node is counted"):
         while True:
             f = f | f
             doublings += 1
-    assert doublings == 18  # 2^19 - 1 nodes fit; 2^20 - 1 would pass 1,000,000
-    # eighteen doublings: a quarter of a million uses of one sphere, still the sphere's values
+    assert doublings == 12  # 2^13 - 1 nodes fit; 2^14 - 1 would pass 10,000
+    # twelve doublings: 4,096 uses of one sphere, still the sphere's values
     p = np.array([[0.25, 0.5, 0.0], [2.0, 0.0, 0.0]])
     np.testing.assert_array_equal(f.values(p), isotrace.Field.sphere(1.0).values(p))

@@ -102,7 +102,7 @@ fn the_scenes_that_once_crashed_give_one_positioned_line() {
     std::fs::write(dir.join("double.toml"), double).unwrap();
     for (file, expected) in [
         ("deep.toml", "error: deep.toml:147004:1: node \"u49000\" nests 1001 levels deep"),
-        ("double.toml", "error: double.toml:58:1: node \"x19\" has 1048575 nodes once each node it shares"),
+        ("double.toml", "error: double.toml:40:1: node \"x13\" has 16383 nodes once each node it shares"),
     ] {
         for command in ["check", "mesh"] {
             let out = isotrace(&[command, file], &dir);

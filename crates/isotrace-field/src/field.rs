@@ -37,8 +37,12 @@ use std::sync::{Arc, LazyLock};
 pub const MAX_DEPTH: usize = 1000;
 
 /// The most nodes a field may have once every shared node is counted at each of its uses (the
-/// nodes one evaluation visits).
-pub const MAX_NODES: u64 = 1_000_000;
+/// nodes one evaluation visits). It bounds the cost of each evaluation, and so the time of what
+/// evaluates a field many thousand times whatever its size (a scene's bounds, a check): a file of
+/// 800 bytes whose nodes each use the one before twice, sixteen deep, has 65,535 uses and took
+/// minutes to bound; at this limit it takes seconds. A balanced union of 3,000 placed shapes (9,000
+/// nodes) fits; many primitives belong in one blobby leaf, which counts as one node.
+pub const MAX_NODES: u64 = 10_000;
 
 /// Refuses a depth past [`MAX_DEPTH`] or a node count (each use counted) past [`MAX_NODES`], with a
 /// message that says which limit and why; for builders that track a field's size as they go.

@@ -410,7 +410,7 @@ fn shared_nodes_are_counted_once_in_memory_and_at_every_use_for_evaluation() {
     // under the limit, the shared nodes evaluate to the unshared tree's values
     let mut g = Field::shape(Shape::Sphere { radius: 1.0 });
     let mut copied = g.clone();
-    for i in 0..12 {
+    for i in 0..8 {
         let shared = std::sync::Arc::new(g.translated(DVec3::X * 0.1 * i as f64));
         g = Field::Csg { op: CsgOp::Union, smoothness: 0.2, a: shared.clone(), b: shared };
         let c = copied.translated(DVec3::X * 0.1 * i as f64);

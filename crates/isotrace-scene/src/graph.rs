@@ -428,12 +428,12 @@ mod tests {
             text += &format!("[nodes.x{i}]\ntype = \"union\"\nof = [\"x{}\", \"x{}\"]\n", i - 1, i - 1);
         }
         let e = parse(&text, "double.toml").unwrap_err();
-        // x19 has 2^20 − 1 nodes, the first past 1,000,000
-        assert!(e.message.starts_with("node \"x19\" has 1048575 nodes"), "{}", e.message);
-        assert_eq!((e.line, e.column), (4 + 3 * 18, 1), "{e}");
-        // twenty levels fit, as 20 distinct nodes
-        let cut = text.find("[nodes.x19]").unwrap();
+        // x13 has 2^14 − 1 nodes, the first past 10,000
+        assert!(e.message.starts_with("node \"x13\" has 16383 nodes"), "{}", e.message);
+        assert_eq!((e.line, e.column), (4 + 3 * 12, 1), "{e}");
+        // thirteen levels fit, as 13 distinct nodes
+        let cut = text.find("[nodes.x13]").unwrap();
         let s = parse(&text[..cut], "double.toml").unwrap();
-        assert_eq!((s.field.size().distinct, s.field.size().nodes), (19, (1 << 19) - 1));
+        assert_eq!((s.field.size().distinct, s.field.size().nodes), (13, (1 << 13) - 1));
     }
 }
