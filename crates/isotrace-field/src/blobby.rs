@@ -92,6 +92,14 @@ impl Blobby {
         self.index = OnceLock::new();
     }
 
+    /// The uniform grid over the supports that evaluation goes through (built now if it was not
+    /// yet): cells list the primitives (by index into [`Blobby::primitives`]) whose support may
+    /// reach them. `None` for no primitives, or where the grid could not be built (then every
+    /// primitive is a candidate everywhere). For callers that copy the index elsewhere (a GPU buffer).
+    pub fn support_grid(&self) -> Option<&isotrace_accel::grid::UniformGrid> {
+        self.index().grid()
+    }
+
     fn index(&self) -> &SupportGrid {
         self.index.get_or_init(|| SupportGrid::build(&self.primitives))
     }

@@ -155,6 +155,11 @@ impl SupportGrid {
         }
     }
 
+    /// The grid, if one was built.
+    pub(crate) fn grid(&self) -> Option<&UniformGrid> {
+        self.grid.as_deref()
+    }
+
     /// Primitive `id`, packed for evaluation.
     #[inline(always)]
     pub(crate) fn packed(&self, id: u32) -> &Packed {

@@ -153,6 +153,22 @@ impl Implicit {
         self.bounds
     }
 
+    /// How the march bounds its steps.
+    pub fn marching(&self) -> Marching {
+        self.marching
+    }
+
+    /// The field's slope bound over the whole box (the constant of plain sphere tracing).
+    pub fn global_slope(&self) -> f64 {
+        self.global_slope
+    }
+
+    /// Whether the field is made of distance shapes only (no blobby sum): its slope is then at
+    /// most 1 everywhere and the march over-relaxes its steps.
+    pub fn is_distance_only(&self) -> bool {
+        self.distance_only
+    }
+
     /// [`Implicit::intersect`] for the rays `ray_at(0) .. ray_at(count - 1)`, on all cores (in chunks
     /// of 64 rays, each ray made when it is cast): per ray its hit distance (`f64::INFINITY` where it
     /// misses), its unit normal (`[0, 0, 0]` where it misses) and its cost.

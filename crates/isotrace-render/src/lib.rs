@@ -76,6 +76,8 @@ pub use render::{
     render_samples,
 };
 #[doc(inline)]
+pub use sampling::strata_layout;
+#[doc(inline)]
 pub use scenes::{
     CORNELL_CAMERA, CORNELL_FOV, CORNELL_GREEN, CORNELL_LIGHT, CORNELL_RED, CORNELL_SHAPES, CORNELL_WHITE,
     affine_from_rows, cornell, cornell_room,

@@ -124,6 +124,14 @@ impl Permutation {
     }
 }
 
+/// The constants of the pixel strata of `spp` samples a pixel, for another implementation of the
+/// same sampling (the GPU's): `[columns, rows, cells, mask, half]`: a grid of `columns × rows`
+/// strata, the first `cells` of them used, and the keyed permutation's bit mask and half its bits.
+pub fn strata_layout(spp: u32) -> [u32; 5] {
+    let s = Strata::new(spp);
+    [s.columns, s.size.y as u32, s.permutation.n, s.permutation.mask, s.permutation.half]
+}
+
 /// The position in the pixel of sample `sample` of `spp` (the tests' one-call form of [`Strata`]).
 #[cfg(test)]
 fn pixel_stratum(sample: u32, spp: u32, key: u32, jitter: Vec2) -> Vec2 {

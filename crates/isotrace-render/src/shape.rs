@@ -230,6 +230,11 @@ impl Cuboid {
         2.0 * self.face_area.iter().sum::<f32>()
     }
 
+    /// The map of `[-1, 1]³` onto the cube.
+    pub fn to_world(&self) -> Affine3A {
+        self.to_world
+    }
+
     /// The slab test's frame: `to_object`'s linear part as rows (`[i][j]`: world axis j's
     /// coefficient in object axis i) and its translation, and the unit outward world normal of
     /// each `+axis` face.

@@ -57,6 +57,17 @@ impl TriangleMesh {
         Ok(Self { accel, vertices: vertices.to_vec(), faces: faces.to_vec(), normals: normals.collect(), cdf, bounds })
     }
 
+    /// The vertices.
+    pub fn vertices(&self) -> &[Vec3] {
+        &self.vertices
+    }
+
+    /// The triangles, as indices into [`TriangleMesh::vertices`] (wound so that `(b − a) × (c − a)`
+    /// is the outward normal).
+    pub fn faces(&self) -> &[[u32; 3]] {
+        &self.faces
+    }
+
     /// The number of triangles.
     pub fn len(&self) -> usize {
         self.faces.len()

@@ -64,6 +64,12 @@ impl Bvh {
         self.nodes.is_empty()
     }
 
+    /// The primitive index array the leaves point into ([`BvhNode::first_primitive`] and
+    /// [`BvhNode::primitive_count`]), for callers that copy the tree elsewhere (a GPU buffer).
+    pub fn primitive_indices(&self) -> &[u32] {
+        &self.primitive_indices
+    }
+
     /// The primitives of leaf `node` (empty for an interior node).
     pub fn leaf_primitives(&self, node: &BvhNode) -> &[u32] {
         let first = node.first_primitive() as usize;

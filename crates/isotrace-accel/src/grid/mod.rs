@@ -224,6 +224,29 @@ impl UniformGrid {
         self.refined
     }
 
+    /// The lower corner of the grid (the scene box's): cell `(x, y, z)` starts at
+    /// `origin + (x, y, z) · cell_size`.
+    pub fn origin(&self) -> DVec3 {
+        self.origin
+    }
+
+    /// The size of a cell on each axis.
+    pub fn cell_size(&self) -> DVec3 {
+        self.cell_size
+    }
+
+    /// The box the grid covers (the union of the primitive boxes): points outside it are in no cell.
+    pub fn scene_box(&self) -> Aabb {
+        self.scene_box
+    }
+
+    /// The compressed row starts: cell `c = x + rx · (y + ry · z)` lists
+    /// `references()[offsets()[c] .. offsets()[c + 1]]` (for callers that copy the grid elsewhere,
+    /// a GPU buffer).
+    pub fn offsets(&self) -> &[u32] {
+        &self.offsets
+    }
+
     /// The box of cell `(x, y, z)` in `f64` (without slack).
     pub fn cell_box(&self, cell: [u32; 3]) -> Aabb {
         let min = self.origin + DVec3::new(cell[0] as f64, cell[1] as f64, cell[2] as f64) * self.cell_size;

@@ -1,0 +1,323 @@
+// Geometry: the analytic shapes (crates/isotrace-render/src/shape.rs), triangles by the watertight
+// test of Woop, Benthin and Wald 2013, binary BVHs (the top level over objects and one per mesh),
+// and the world's nearest-hit and occlusion queries.
+
+const BVH_STACK: u32 = 64u;
+const INTERIOR: u32 = 0x80000000u;
+
+fn rectangle_hit(obj: Object, o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32) -> Hit {
+    let center = obj.p[0].xyz;
+    let n = obj.p[3].xyz;
+    let t = dot(center - o, n) / dot(d, n);
+    if !(t > tmin && t <= tmax) {
+        return no_hit();
+    }
+    let q = o + t * d - center;
+    if abs(dot(q, obj.p[4].xyz)) <= 1.0 && abs(dot(q, obj.p[5].xyz)) <= 1.0 {
+        return Hit(t, n, 0u);
+    }
+    return no_hit();
+}
+
+fn affine_point(rows: array<vec4<f32>, 6>, first: u32, p: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(dot(rows[first].xyz, p) + rows[first].w, dot(rows[first + 1u].xyz, p) + rows[first + 1u].w,
+                     dot(rows[first + 2u].xyz, p) + rows[first + 2u].w);
+}
+
+fn affine_vector(rows: array<vec4<f32>, 6>, first: u32, v: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(dot(rows[first].xyz, v), dot(rows[first + 1u].xyz, v), dot(rows[first + 2u].xyz, v));
+}
+
+// A cube's object normal n to world: the inverse transpose of to_world, the transpose of to_object.
+fn cuboid_normal(obj: Object, n: vec3<f32>) -> vec3<f32> {
+    return normalize(obj.p[0].xyz * n.x + obj.p[1].xyz * n.y + obj.p[2].xyz * n.z);
+}
+
+fn cuboid_hit(obj: Object, o_world: vec3<f32>, d_world: vec3<f32>, tmin: f32, tmax: f32) -> Hit {
+    let o = affine_point(obj.p, 0u, o_world);
+    let d = affine_vector(obj.p, 0u, d_world);
+    let inv = safe_inverse(d);
+    let t0 = (vec3<f32>(-1.0) - o) * inv;
+    let t1 = (vec3<f32>(1.0) - o) * inv;
+    let near = min(t0, t1);
+    let far = max(t0, t1);
+    let tn = max(near.x, max(near.y, near.z));
+    let tf = min(far.x, min(far.y, far.z));
+    if tn > tf {
+        return no_hit();
+    }
+    var t = 0.0;
+    var axis_of = near;
+    var sign = -1.0;
+    if tn > tmin {
+        t = tn;
+    } else if tf > tmin {
+        t = tf;
+        axis_of = far;
+        sign = 1.0;
+    } else {
+        return no_hit();
+    }
+    if t > tmax {
+        return no_hit();
+    }
+    var axis = 2u;
+    if axis_of.x == t {
+        axis = 0u;
+    } else if axis_of.y == t {
+        axis = 1u;
+    }
+    var n = vec3<f32>(0.0);
+    n[axis] = sign * select(-1.0, 1.0, d[axis] >= 0.0);
+    return Hit(t, cuboid_normal(obj, n), 0u);
+}
+
+fn sphere_hit(obj: Object, o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32) -> Hit {
+    let center = obj.p[0].xyz;
+    let radius = obj.p[0].w;
+    let f = o - center;
+    let a = dot(d, d);
+    let b = -dot(f, d);
+    let c = dot(f, f) - radius * radius;
+    let foot = f + (b / a) * d;
+    let disc = radius * radius - dot(foot, foot);
+    if disc < 0.0 {
+        return no_hit();
+    }
+    let q = b + select(-1.0, 1.0, b >= 0.0) * sqrt(a * disc);
+    var t0 = 0.0;
+    var t1 = 0.0;
+    if q != 0.0 {
+        t0 = c / q;
+        t1 = q / a;
+    }
+    let near = min(t0, t1);
+    let far = max(t0, t1);
+    var t = far;
+    if near > tmin {
+        t = near;
+    }
+    if !(t > tmin && t <= tmax) {
+        return no_hit();
+    }
+    return Hit(t, normalize((o + t * d - center) / radius), 0u);
+}
+
+// A ray sheared for the watertight triangle test.
+struct Sheared {
+    k: vec3<u32>,
+    s: vec3<f32>,
+}
+
+fn shear(d: vec3<f32>) -> Sheared {
+    let a = abs(d);
+    var kz = 2u;
+    if a.x >= a.y && a.x >= a.z {
+        kz = 0u;
+    } else if a.y >= a.z {
+        kz = 1u;
+    }
+    var kx = (kz + 1u) % 3u;
+    var ky = (kx + 1u) % 3u;
+    if d[kz] < 0.0 {
+        let swap = kx;
+        kx = ky;
+        ky = swap;
+    }
+    return Sheared(vec3<u32>(kx, ky, kz), vec3<f32>(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]));
+}
+
+// t of the hit on triangle `tri` (global index), BIG for none.
+fn triangle_t(tri: u32, o: vec3<f32>, sh: Sheared, tmin: f32, tmax: f32) -> f32 {
+    let a = triangle_corner(tri, 0u) - o;
+    let b = triangle_corner(tri, 1u) - o;
+    let c = triangle_corner(tri, 2u) - o;
+    let k = sh.k;
+    let ax = a[k.x] - sh.s.x * a[k.z];
+    let ay = a[k.y] - sh.s.y * a[k.z];
+    let bx = b[k.x] - sh.s.x * b[k.z];
+    let by = b[k.y] - sh.s.y * b[k.z];
+    let cx = c[k.x] - sh.s.x * c[k.z];
+    let cy = c[k.y] - sh.s.y * c[k.z];
+    let u = cx * by - cy * bx;
+    let v = ax * cy - ay * cx;
+    let w = bx * ay - by * ax;
+    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+        return BIG;
+    }
+    let det = u + v + w;
+    if det == 0.0 {
+        return BIG;
+    }
+    let tt = u * (sh.s.z * a[k.z]) + v * (sh.s.z * b[k.z]) + w * (sh.s.z * c[k.z]);
+    let t = tt / det;
+    if t > tmin && t <= tmax {
+        return t;
+    }
+    return BIG;
+}
+
+fn triangle_corner(tri: u32, corner: u32) -> vec3<f32> {
+    return triangles[3u * tri + corner].xyz;
+}
+
+fn triangle_normal(tri: u32) -> vec3<f32> {
+    let a = triangle_corner(tri, 0u);
+    let n = cross(triangle_corner(tri, 1u) - a, triangle_corner(tri, 2u) - a);
+    let l = length(n);
+    if l > 0.0 {
+        return n / l;
+    }
+    return vec3<f32>(0.0);
+}
+
+fn node_entry(n: BvhNode, o: vec3<f32>, inv: vec3<f32>, tmin: f32, tmax: f32) -> f32 {
+    let s = slab(n.min, n.max, o, inv);
+    if s.x <= s.y && s.y >= tmin && s.x <= tmax {
+        return max(s.x, tmin);
+    }
+    return BIG;
+}
+
+// The nearest triangle of mesh `obj` hit in (tmin, tmax], or any when `any` (then t is a hit's).
+fn mesh_hit(obj: Object, o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax_in: f32, any: bool) -> Hit {
+    let base = obj.data0;
+    let index_base = obj.data1;
+    let tri_base = obj.data2;
+    let inv = safe_inverse(d);
+    let sh = shear(d);
+    var tmax = tmax_in;
+    var best = no_hit();
+    var stack: array<u32, BVH_STACK>;
+    var sp = 0u;
+    if node_entry(nodes[base], o, inv, tmin, tmax) >= BIG {
+        return best;
+    }
+    stack[0] = 0u;
+    sp = 1u;
+    while sp > 0u {
+        sp--;
+        let n = nodes[base + stack[sp]];
+        if node_entry(n, o, inv, tmin, tmax) >= BIG {
+            continue;
+        }
+        if (n.count_or_axis & INTERIOR) == 0u {
+            for (var k = 0u; k < n.count_or_axis; k++) {
+                let tri = tri_base + words[index_base + n.index + k];
+                let t = triangle_t(tri, o, sh, tmin, tmax);
+                if t < BIG {
+                    tmax = t;
+                    best = Hit(t, triangle_normal(tri), 0u);
+                    if any {
+                        return best;
+                    }
+                }
+            }
+        } else if sp + 2u <= BVH_STACK {
+            // the nearer child last, so it is visited first
+            let axis = n.count_or_axis & 3u;
+            if d[axis] >= 0.0 {
+                stack[sp] = n.index + 1u;
+                stack[sp + 1u] = n.index;
+            } else {
+                stack[sp] = n.index;
+                stack[sp + 1u] = n.index + 1u;
+            }
+            sp += 2u;
+        }
+    }
+    return best;
+}
+
+// Object k's nearest hit in (tmin, tmax].
+fn object_hit(k: u32, o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32, any: bool) -> Hit {
+    let obj = objects[k];
+    var h = no_hit();
+    switch obj.kind {
+        case KIND_RECTANGLE: {
+            h = rectangle_hit(obj, o, d, tmin, tmax);
+        }
+        case KIND_CUBOID: {
+            h = cuboid_hit(obj, o, d, tmin, tmax);
+        }
+        case KIND_SPHERE: {
+            h = sphere_hit(obj, o, d, tmin, tmax);
+        }
+        case KIND_IMPLICIT: {
+            let m = march(obj, o, d, tmin, tmax);
+            if m.t > tmin && m.t <= tmax {
+                h = Hit(m.t, m.normal, 0u);
+            }
+        }
+        default: {
+            h = mesh_hit(obj, o, d, tmin, tmax, any);
+        }
+    }
+    h.object = k;
+    return h;
+}
+
+// The world's nearest hit in (tmin, tmax] (any hit when `any`).
+fn scene_hit(o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax_in: f32, any: bool) -> Hit {
+    var best = no_hit();
+    if header.top_node_count == 0u {
+        return best;
+    }
+    let inv = safe_inverse(d);
+    var tmax = tmax_in;
+    var stack: array<u32, BVH_STACK>;
+    stack[0] = 0u;
+    var sp = 1u;
+    while sp > 0u {
+        sp--;
+        let n = nodes[stack[sp]];
+        if node_entry(n, o, inv, tmin, tmax) >= BIG {
+            continue;
+        }
+        if (n.count_or_axis & INTERIOR) == 0u {
+            for (var k = 0u; k < n.count_or_axis; k++) {
+                let h = object_hit(words[n.index + k], o, d, tmin, tmax, any);
+                if h.t < BIG {
+                    tmax = h.t;
+                    best = h;
+                    if any {
+                        return best;
+                    }
+                }
+            }
+        } else if sp + 2u <= BVH_STACK {
+            let axis = n.count_or_axis & 3u;
+            if d[axis] >= 0.0 {
+                stack[sp] = n.index + 1u;
+                stack[sp + 1u] = n.index;
+            } else {
+                stack[sp] = n.index;
+                stack[sp + 1u] = n.index + 1u;
+            }
+            sp += 2u;
+        }
+    }
+    return best;
+}
+
+// The secondary-ray origin off a surface (Wächter and Binder 2019), the CPU's constants.
+fn offset_origin(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
+    var out = p;
+    for (var i = 0u; i < 3u; i++) {
+        if abs(p[i]) < 1.0 / 32.0 {
+            out[i] = p[i] + n[i] / 65536.0;
+        } else {
+            let units = i32(256.0 * n[i]);
+            let step = select(units, -units, p[i] < 0.0);
+            out[i] = bitcast<f32>(bitcast<i32>(p[i]) + step);
+        }
+    }
+    return out;
+}
+
+// Whether the segment between two surface points is clear.
+fn visible(origin_point: vec3<f32>, from_normal: vec3<f32>, to: vec3<f32>, to_normal: vec3<f32>) -> bool {
+    let a = offset_origin(origin_point, from_normal);
+    let b = offset_origin(to, to_normal);
+    return scene_hit(a, b - a, 0.0, 1.0 - 1e-4, true).t >= BIG;
+}
