@@ -8,7 +8,9 @@
 # pytest, Hypothesis (the hostile-input property tests), scikit-image (the reference
 # isotrace.marching_cubes is tested against, and whose own marching-cubes tests run against it),
 # trimesh (for Mesh.to_trimesh) and mypy (stubtest) into the fresh environment. Last, the fuzz
-# targets of fuzz/ for FUZZ_SECONDS each (scripts/fuzz.sh; 0 skips them).
+# targets of fuzz/ for FUZZ_SECONDS each (scripts/fuzz.sh; 0 skips them). The GPU tests run on
+# whatever Vulkan adapter there is; scripts/gpu-driver.sh installs lavapipe (mesa-vulkan-drivers)
+# where there is none and the user is root.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -26,6 +28,9 @@ echo "== gates: cargo clippy (warnings denied)"
 cargo clippy --workspace --all-targets -- -D warnings
 echo "== gates: cargo doc (warnings denied)"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
+
+# a Vulkan adapter for the GPU tests (lavapipe where there is no GPU; scripts/gpu-driver.sh)
+bash scripts/gpu-driver.sh
 
 echo "== Rust: cargo test (workspace)"
 # Property tests replay one fixed seed here, so a run fails only for a reason; the randomized,

@@ -47,6 +47,8 @@ enum Command {
     Heatmap(heatmap::HeatmapArgs),
     /// Render a built-in scene with the path tracer (or another integrator) to .png or .exr.
     Render(render::RenderArgs),
+    /// List the GPU adapters wgpu finds, with their backend and limits (for `render --device gpu`).
+    Devices,
 }
 
 /// Runs the command line `args` (the program's name first, as `std::env::args_os` gives it) and
@@ -76,6 +78,7 @@ where
         Command::Rays(args) => rays::run(&args),
         Command::Heatmap(args) => heatmap::run(&args),
         Command::Render(args) => render::run(&args),
+        Command::Devices => render::devices(),
         Command::CheckMesh(args) => match check_mesh::run(&args) {
             Ok(passed) if !passed => return 1,
             other => other.map(|_| ()),

@@ -7,6 +7,12 @@
 //! `--checkpoint` every `--checkpoint-every` seconds; `--resume` continues from that file, and
 //! ends with the same image, bit for bit, as an uninterrupted run (see `isotrace_render::render`).
 //! `--reference ref.npy` prints the RMSE of the result against a float32 (H, W, 3) numpy array.
+//!
+//! `--device gpu` renders on the GPU (`isotrace-gpu`: the same streams and strata, in single
+//! precision), `auto` on the GPU when an adapter opens and on the CPU otherwise. On the GPU each
+//! pass is summed on the device and then added to the film, so a run resumed from a checkpoint
+//! gives the uninterrupted run's image when its `--pass` is the same; a checkpoint records the
+//! device, and one device's checkpoint is not resumed on the other.
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -69,12 +75,43 @@ pub struct RenderArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// cpu, gpu (wgpu: Vulkan, Metal or DX12; `isotrace devices` lists the adapters) or auto (the
+    /// GPU when one opens, else the CPU).
+    #[arg(long, default_value = "cpu")]
+    pub device: String,
+}
+
+/// Where the samples are traced.
+enum Device {
+    Cpu(rayon::ThreadPool),
+    Gpu(Box<isotrace_gpu::Gpu>, isotrace_gpu::GpuScene),
+}
+
+/// Runs `isotrace devices`.
+pub fn devices() -> Result<(), String> {
+    let adapters = isotrace_gpu::adapters();
+    if adapters.is_empty() {
+        return Err(isotrace_gpu::GpuError::NoAdapter(String::new()).to_string());
+    }
+    for (k, a) in adapters.iter().enumerate() {
+        println!("{k}: {} ({}, {})", a.name, a.backend, a.device_type);
+        println!("   driver: {}", a.driver);
+        println!(
+            "   limits: storage binding {} MiB, buffer {} MiB, {} workgroups a dimension, {} invocations a workgroup",
+            a.max_storage_buffer_binding_size >> 20,
+            a.max_buffer_size >> 20,
+            a.max_compute_workgroups_per_dimension,
+            a.max_compute_invocations_per_workgroup
+        );
+    }
+    Ok(())
 }
 
 /// What a checkpoint must match to be continued.
-fn description(args: &RenderArgs, settings: &RenderSettings) -> String {
+fn description(args: &RenderArgs, settings: &RenderSettings, gpu: bool) -> String {
+    let device = if gpu { format!(" device gpu pass {}", args.pass) } else { String::new() };
     format!(
-        "scene {} {}x{} spp {} max-depth {:?} seed {} integrator {}",
+        "scene {} {}x{} spp {} max-depth {:?} seed {} integrator {}{device}",
         args.scene, settings.width, settings.height, settings.spp, settings.max_depth, settings.seed, args.integrator
     )
 }
@@ -111,13 +148,44 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
     {
         return Err(format!("the reference is {w} × {h}, the render {} × {}", args.width, args.height));
     }
-    let describe = description(args, &settings);
+    let device = match args.device.as_str() {
+        "cpu" => Device::Cpu(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(args.threads.unwrap_or(0))
+                .build()
+                .map_err(|e| e.to_string())?,
+        ),
+        "gpu" | "auto" => match isotrace_gpu::Gpu::new().and_then(|gpu| {
+            let scene = gpu.upload(&scene)?;
+            gpu.prepare_render()?;
+            Ok((gpu, scene))
+        }) {
+            Ok((gpu, uploaded)) => {
+                if !args.quiet {
+                    eprintln!("rendering on {} ({})", gpu.adapter().name, gpu.adapter().backend);
+                }
+                Device::Gpu(Box::new(gpu), uploaded)
+            }
+            Err(e) if args.device == "auto" => {
+                if !args.quiet {
+                    eprintln!("no GPU ({e}); rendering on the CPU");
+                }
+                Device::Cpu(
+                    rayon::ThreadPoolBuilder::new()
+                        .num_threads(args.threads.unwrap_or(0))
+                        .build()
+                        .map_err(|e| e.to_string())?,
+                )
+            }
+            Err(e) => return Err(e.to_string()),
+        },
+        other => return Err(format!("--device must be cpu, gpu or auto, got {other:?}")),
+    };
+    let describe = description(args, &settings, matches!(device, Device::Gpu(..)));
     let mut film = match (&args.checkpoint, args.resume) {
         (Some(path), true) => read_checkpoint(path, args.width, args.height, &describe).map_err(|e| e.to_string())?,
         _ => Film::new(args.width, args.height).map_err(|e| e.to_string())?,
     };
-    let pool =
-        rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build().map_err(|e| e.to_string())?;
     let counters = Counters::default();
     let total = u64::from(settings.spp) * u64::from(settings.width) * u64::from(settings.height);
     let done_before =
@@ -147,8 +215,14 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
         let result = (|| {
             while film.samples < settings.spp {
                 let count = args.pass.min(settings.spp - film.samples);
-                pool.install(|| render_samples(&scene, &settings, &mut film, count, Some(&counters)))
-                    .map_err(|e| e.to_string())?;
+                match &device {
+                    Device::Cpu(pool) => pool
+                        .install(|| render_samples(&scene, &settings, &mut film, count, Some(&counters)))
+                        .map_err(|e| e.to_string())?,
+                    Device::Gpu(gpu, uploaded) => gpu
+                        .render_samples(uploaded, &settings, &mut film, count, Some(&counters))
+                        .map_err(|e| e.to_string())?,
+                }
                 if let Some(path) = &args.checkpoint
                     && (last_checkpoint.elapsed().as_secs_f64() >= args.checkpoint_every
                         || film.samples == settings.spp)

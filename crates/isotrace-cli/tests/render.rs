@@ -118,3 +118,53 @@ fn bad_arguments_give_one_line() {
     }
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
 }
+
+/// Whether `isotrace devices` finds an adapter; without one the GPU tests skip with a message,
+/// except under `CI=true`, where they fail.
+fn has_gpu(dir: &std::path::Path) -> bool {
+    let out = isotrace(&["devices"], dir);
+    if out.status.success() {
+        return true;
+    }
+    assert!(std::env::var("CI").as_deref() != Ok("true"), "CI=true and no GPU: {}", text(&out.stderr));
+    eprintln!("SKIPPED: no GPU adapter: {}", text(&out.stderr));
+    false
+}
+
+#[test]
+fn the_gpu_renders_resumes_to_its_uninterrupted_image_and_refuses_a_cpu_checkpoint() {
+    let dir = scratch("gpu");
+    if !has_gpu(&dir) {
+        return;
+    }
+    let common = ["render", "cornell-blobs", "--width", "16", "--height", "16", "--spp", "8", "--pass", "4", "--quiet"];
+    let run = |extra: &[&str]| {
+        let args: Vec<&str> = common.iter().chain(extra).copied().collect();
+        isotrace(&args, &dir)
+    };
+    let ok = |out: std::process::Output| {
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        text(&out.stdout)
+    };
+    ok(run(&["--device", "gpu", "-o", "whole.exr"]));
+    let first = ok(run(&["--device", "gpu", "-o", "part.exr", "--time-limit", "0", "--checkpoint", "g.ckpt"]));
+    assert!(first.contains("4 of 8 samples") && first.contains("time limit"), "{first}");
+    // a GPU checkpoint does not continue on the CPU
+    let refused = run(&["--device", "cpu", "-o", "cpu.exr", "--checkpoint", "g.ckpt", "--resume"]);
+    assert!(!refused.status.success());
+    let last = ok(run(&["--device", "gpu", "-o", "part.exr", "--checkpoint", "g.ckpt", "--resume"]));
+    assert!(last.contains("8 of 8 samples"), "{last}");
+    let (a, b) = (
+        image::open(dir.join("whole.exr")).unwrap().to_rgb32f(),
+        image::open(dir.join("part.exr")).unwrap().to_rgb32f(),
+    );
+    assert_eq!(a.as_raw(), b.as_raw());
+}
+
+#[test]
+fn a_device_that_is_not_one_is_refused() {
+    let dir = scratch("device");
+    let out = isotrace(&["render", "cornell", "--device", "tpu", "-o", "x.png"], &dir);
+    assert!(!out.status.success());
+    assert!(text(&out.stderr).contains("--device must be cpu, gpu or auto"), "{}", text(&out.stderr));
+}

@@ -500,6 +500,13 @@ impl EncodedScene {
         }
     }
 
+    /// A scene of nothing (for warming a pipeline up).
+    pub(crate) fn nothing() -> EncodedScene {
+        let mut scene = EncodedScene::empty();
+        scene.finish();
+        scene
+    }
+
     /// Appends the field program of `implicit`; returns (first op, op count).
     fn push_field(&mut self, implicit: &Implicit) -> Result<(u32, u32), GpuError> {
         let field = implicit.field();

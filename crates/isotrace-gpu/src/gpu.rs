@@ -16,7 +16,6 @@ use isotrace_render::{
 use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-use wgpu::util::DeviceExt;
 
 /// An adapter wgpu found, as `isotrace devices` prints it.
 #[derive(Clone, Debug, PartialEq)]
@@ -304,6 +303,24 @@ impl Gpu {
         Ok(cell.get_or_init(|| pipeline))
     }
 
+    /// Compiles the render pipeline now (it is otherwise compiled by the first
+    /// [`Gpu::render_samples`]; on a software GPU that takes seconds), so that timings of renders
+    /// leave it out.
+    pub fn prepare_render(&self) -> Result<(), GpuError> {
+        // drivers may compile at the first dispatch, not at pipeline creation: render one pixel
+        // of an empty scene
+        let scene = self.upload_encoded(&EncodedScene::nothing())?;
+        let settings = RenderSettings { width: 1, height: 1, spp: 1, ..RenderSettings::default() };
+        let mut film = Film::new(1, 1)?;
+        self.render_samples(&scene, &settings, &mut film, 1, None)
+    }
+
+    /// Destroys the device, as a driver reset would: every later call answers with an error (for
+    /// tests of that path).
+    pub fn destroy(&self) {
+        self.device.destroy();
+    }
+
     /// The adapter the device is on.
     pub fn adapter(&self) -> &AdapterReport {
         &self.report
@@ -330,6 +347,7 @@ impl Gpu {
     /// A buffer of `bytes` with `usage`, refused before wgpu sees it when past the adapter's
     /// limits, and checked for running out of memory.
     fn buffer(&self, label: &str, bytes: u64, usage: wgpu::BufferUsages) -> Result<wgpu::Buffer, GpuError> {
+        self.check()?;
         self.fits(label, bytes, usage.contains(wgpu::BufferUsages::STORAGE))?;
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
@@ -360,16 +378,9 @@ impl Gpu {
     }
 
     fn buffer_with(&self, label: &str, data: &[u8], usage: wgpu::BufferUsages) -> Result<wgpu::Buffer, GpuError> {
-        self.fits(label, data.len() as u64, usage.contains(wgpu::BufferUsages::STORAGE))?;
-        let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let buffer = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(label),
-            contents: data,
-            usage,
-        });
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(GpuError::OutOfMemory(format!("{label} ({} bytes): {e}", data.len())));
-        }
+        // (not create_buffer_init: it panics on a lost device instead of reporting)
+        let buffer = self.buffer(label, data.len() as u64, usage | wgpu::BufferUsages::COPY_DST)?;
+        self.queue.write_buffer(&buffer, 0, data);
         Ok(buffer)
     }
 
@@ -380,6 +391,7 @@ impl Gpu {
 
     /// An encoded scene's arrays as buffers on the device.
     pub fn upload_encoded(&self, scene: &EncodedScene) -> Result<GpuScene, GpuError> {
+        self.check()?;
         let storage = wgpu::BufferUsages::STORAGE;
         let nodes: Vec<isotrace_accel::bvh::BvhNode> =
             if scene.nodes.is_empty() { vec![bytemuck::Zeroable::zeroed()] } else { scene.nodes.clone() };
@@ -469,6 +481,7 @@ impl Gpu {
         counters: Option<&Counters>,
     ) -> Result<(), GpuError> {
         settings.check()?;
+        self.check()?;
         if (film.width, film.height) != (settings.width, settings.height) {
             return Err(GpuError::Render(isotrace_render::RenderError::Settings(format!(
                 "the film is {} × {} but the settings say {} × {}",
@@ -478,6 +491,7 @@ impl Gpu {
         let (width, height) = (settings.width, settings.height);
         let pixels = u64::from(width) * u64::from(height);
         let accum_bytes = pixels * 16;
+        self.fits("accumulation film", accum_bytes, true)?;
         let accum = self.buffer(
             "accumulation film",
             accum_bytes,

@@ -1,0 +1,269 @@
+//! The GPU renderer against the CPU renderer, on whatever adapter wgpu finds (lavapipe in CI):
+//! ray casting hits against the CPU's march, preview and normals images pixel by pixel, the path
+//! tracer by statistics (a furnace, the CPU's mean, the Cornell reference), the same image on
+//! every run, and errors where the device is lost or a buffer would not fit.
+//!
+//! Without an adapter every test says so and passes, except under `CI=true`, where it fails:
+//! CI must run these on lavapipe (`scripts/test.sh` installs it).
+
+use glam::Vec3;
+use isotrace_field::{Blobby, Field, Kernel, Shape as FieldShape};
+use isotrace_geom::{Point3, Ray};
+use isotrace_gpu::{Gpu, GpuError};
+use isotrace_render::{
+    Camera, Film, FovAxis, Implicit, Integrator, Material, Object, RenderSettings, Shape, TriangleMesh, World,
+};
+use std::sync::OnceLock;
+
+/// The one device of this test binary (creating one and compiling its pipelines takes seconds on
+/// a software GPU), or `None` with a message when there is none.
+fn gpu() -> Option<&'static Gpu> {
+    static GPU: OnceLock<Option<Gpu>> = OnceLock::new();
+    GPU.get_or_init(|| match Gpu::new() {
+        Ok(gpu) => {
+            eprintln!("GPU tests on {} ({})", gpu.adapter().name, gpu.adapter().backend);
+            Some(gpu)
+        }
+        Err(e) => {
+            assert!(std::env::var("CI").as_deref() != Ok("true"), "CI=true and no GPU adapter: {e}");
+            eprintln!("SKIPPED: the GPU tests need an adapter: {e}");
+            None
+        }
+    })
+    .as_ref()
+}
+
+/// SplitMix64 in [0, 1).
+fn unit(state: &mut u64) -> f64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+fn point(s: &mut u64, r: f64) -> Point3 {
+    Point3::new(unit(s) * 2.0 - 1.0, unit(s) * 2.0 - 1.0, unit(s) * 2.0 - 1.0) * r
+}
+
+fn blobs(seed: u64) -> Field {
+    let mut s = seed;
+    let mut b = Blobby::new(0.5);
+    for i in 0..40 {
+        let (c, r) = (point(&mut s, 1.5), 0.3 + 0.5 * unit(&mut s));
+        let kernel = Kernel::ALL[i % 5];
+        if i % 4 == 0 {
+            b.add_segment(c, c + point(&mut s, 0.4), r, 1.0, kernel);
+        } else {
+            b.add_ball(c, r, if i % 7 == 0 { -0.5 } else { 1.0 }, kernel);
+        }
+    }
+    Field::Blobby(b)
+}
+
+fn csg() -> Field {
+    let rounded = Field::shape(FieldShape::RoundBox { half_extents: Point3::splat(0.8), rounding: 0.1 });
+    let hole = Field::shape(FieldShape::Cylinder { radius: 0.4, half_height: 1.0 });
+    let ring = Field::shape(FieldShape::Torus { major: 0.9, minor: 0.15 })
+        .rotated(isotrace_geom::Rotation::from_rotation_x(0.7))
+        .translated(Point3::new(0.0, 0.3, 0.0));
+    let capsule = Field::shape(FieldShape::Capsule {
+        start: Point3::new(-1.0, -0.8, 0.0),
+        end: Point3::new(1.0, -0.8, 0.3),
+        radius: 0.2,
+    });
+    rounded
+        .difference(hole, 0.05)
+        .union(ring, 0.1)
+        .union(capsule, 0.0)
+        .intersection(Field::shape(FieldShape::Sphere { radius: 1.3 }).scaled(1.05), 0.0)
+}
+
+fn mixed() -> Field {
+    blobs(11)
+        .union(Field::shape(FieldShape::Box { half_extents: Point3::new(1.5, 0.1, 1.5) }), 0.2)
+        .difference(Field::shape(FieldShape::Sphere { radius: 0.6 }).translated(Point3::new(0.5, 0.5, 0.5)), 0.0)
+}
+
+#[test]
+fn raycast_hits_are_the_cpus_on_blob_csg_and_mixed_fields() {
+    let Some(gpu) = gpu() else { return };
+    for (name, field) in [("blobs", blobs(5)), ("csg", csg()), ("mixed", mixed())] {
+        let implicit = Implicit::new(field).unwrap();
+        let mut s = 99u64;
+        let rays: Vec<Ray> = (0..4000)
+            .map(|_| {
+                let o = point(&mut s, 1.0).normalize() * 5.0;
+                let target = point(&mut s, 1.2);
+                Ray::new(o.as_vec3(), (target - o).as_vec3().normalize())
+            })
+            .collect();
+        let got = gpu.raycast(&implicit, &rays).unwrap();
+        let (mut both, mut disagree) = (0, 0);
+        for (k, ray) in rays.iter().enumerate() {
+            let cpu = implicit.intersect(ray).0;
+            let (g, c) = (got.t[k], cpu.map(|h| h.t));
+            match c {
+                Some(t) if g.is_finite() => {
+                    both += 1;
+                    // the same crossing: within 1e-4 of the distance
+                    assert!((g - t).abs() <= 1e-4 * t, "{name} ray {k}: GPU t {g}, CPU {t}");
+                    let n = cpu.unwrap().normal;
+                    let dot = n.x * got.normals[k][0] + n.y * got.normals[k][1] + n.z * got.normals[k][2];
+                    assert!(dot > 0.99, "{name} ray {k}: normals {:?} vs {n}", got.normals[k]);
+                }
+                None if !g.is_finite() => {}
+                _ => disagree += 1,
+            }
+        }
+        // a hit on one side only: a ray grazing the surface, where single and double precision
+        // may see the crossing or not (at most 0.5 %)
+        assert!(disagree * 200 <= rays.len(), "{name}: {disagree} of {} rays disagree", rays.len());
+        assert!(both > rays.len() / 4, "{name}: only {both} hits");
+        eprintln!("{name}: {both} hits agree, {disagree} grazing rays disagree");
+    }
+}
+
+fn render_gpu(gpu: &Gpu, world: &World, settings: &RenderSettings) -> Vec<f32> {
+    let scene = gpu.upload(world).unwrap();
+    let mut film = Film::new(settings.width, settings.height).unwrap();
+    gpu.render_samples(&scene, settings, &mut film, settings.spp, None).unwrap();
+    film.image()
+}
+
+#[test]
+fn preview_and_normals_images_are_the_cpus_pixel_by_pixel() {
+    let Some(gpu) = gpu() else { return };
+    for name in ["cornell", "cornell-blobs"] {
+        let world = isotrace_scene::load_world(name).unwrap();
+        for integrator in [Integrator::Normals, Integrator::Preview] {
+            let settings = RenderSettings { width: 32, height: 32, spp: 4, integrator, ..RenderSettings::default() };
+            let g = render_gpu(gpu, &world, &settings);
+            let c = isotrace_render::render(&world, &settings).unwrap().image();
+            let worst = g.iter().zip(&c).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+            // the same rays, the same draws: only single precision's rounding differs
+            assert!(worst < 1e-3, "{name} {integrator:?}: a pixel differs by {worst}");
+        }
+    }
+}
+
+#[test]
+fn the_same_device_renders_the_same_image_every_run() {
+    let Some(gpu) = gpu() else { return };
+    let world = isotrace_scene::load_world("cornell-blobs").unwrap();
+    let settings = RenderSettings { width: 24, height: 24, spp: 4, ..RenderSettings::default() };
+    assert_eq!(render_gpu(gpu, &world, &settings), render_gpu(gpu, &world, &settings));
+}
+
+/// A closed box of inward-facing diffuse emitters of radiance 1 and reflectance ½, the camera
+/// inside: radiance 1 / (1 − ½) = 2 in every direction.
+fn furnace() -> World {
+    let v: Vec<Vec3> =
+        (0..8).map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32) * 2.0 - 1.0).collect();
+    let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    // the outward winding of each quad, reversed
+    let faces: Vec<[u32; 3]> = quads.iter().flat_map(|q| [[q[0], q[2], q[1]], [q[0], q[3], q[2]]]).collect();
+    let walls = Object {
+        shape: Shape::Mesh(std::sync::Arc::new(TriangleMesh::new(&v, &faces).unwrap())),
+        material: Material::Diffuse { reflectance: Vec3::splat(0.5) },
+        emission: Some(Vec3::ONE),
+    };
+    let camera =
+        Camera::look_at(Vec3::new(0.1, 0.2, -0.3), Vec3::new(0.5, 0.0, 1.0), Vec3::Y, 60.0, FovAxis::Smaller).unwrap();
+    World::new(vec![walls], camera).unwrap()
+}
+
+#[test]
+fn the_path_tracer_keeps_the_furnace_at_its_exact_radiance() {
+    let Some(gpu) = gpu() else { return };
+    let settings = RenderSettings { width: 16, height: 16, spp: 16, max_depth: None, ..RenderSettings::default() };
+    let image = render_gpu(gpu, &furnace(), &settings);
+    let n = image.len() as f64;
+    let mean = image.iter().map(|&x| f64::from(x)).sum::<f64>() / n;
+    let var = image.iter().map(|&x| (f64::from(x) - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    // the mean of 768 values, each a 16-sample estimate of 2: within 5 standard errors
+    let se = (var / n).sqrt();
+    assert!((mean - 2.0).abs() < 5.0 * se + 1e-3, "furnace mean {mean} ± {se}");
+}
+
+#[test]
+fn path_traced_means_are_the_cpus_within_their_error() {
+    let Some(gpu) = gpu() else { return };
+    for name in ["cornell", "cornell-blobs"] {
+        let world = isotrace_scene::load_world(name).unwrap();
+        let (mut g, mut c) = (Vec::new(), Vec::new());
+        for seed in 0..4 {
+            let settings = RenderSettings { width: 24, height: 24, spp: 8, seed, ..RenderSettings::default() };
+            let mean = |v: Vec<f32>| v.iter().map(|&x| f64::from(x)).sum::<f64>() / v.len() as f64;
+            g.push(mean(render_gpu(gpu, &world, &settings)));
+            c.push(mean(isotrace_render::render(&world, &settings).unwrap().image()));
+        }
+        let avg = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        let var = |v: &[f64]| {
+            let m = avg(v);
+            v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() as f64 - 1.0)
+        };
+        // the image means of four independent seeds on each side: their difference within five
+        // standard errors of the difference of two means
+        let se = ((var(&g) + var(&c)) / 4.0).sqrt();
+        let (mg, mc) = (avg(&g), avg(&c));
+        assert!((mg - mc).abs() < 5.0 * se + 1e-4 * mc, "{name}: GPU {mg} CPU {mc} ± {se}");
+    }
+}
+
+#[test]
+fn the_cornell_box_is_no_farther_from_the_reference_than_the_cpus() {
+    let Some(gpu) = gpu() else { return };
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/cornell_ref_256_box_8192spp.npy");
+    if !path.exists() {
+        assert!(std::env::var("CI").as_deref() != Ok("true"), "CI=true and {} is missing", path.display());
+        eprintln!("SKIPPED: {} is missing", path.display());
+        return;
+    }
+    let (h, w, reference) = isotrace_render::read_npy_rgb(&path).unwrap();
+    let world = isotrace_render::cornell().unwrap();
+    let settings = RenderSettings { width: w as u32, height: h as u32, spp: 2, ..RenderSettings::default() };
+    let rmse = |image: &[f32]| {
+        (image.iter().zip(&reference).map(|(a, b)| f64::from(a - b).powi(2)).sum::<f64>() / reference.len() as f64)
+            .sqrt()
+    };
+    let g = rmse(&render_gpu(gpu, &world, &settings));
+    let c = rmse(&isotrace_render::render(&world, &settings).unwrap().image());
+    eprintln!("Cornell RMSE at 2 spp: GPU {g:.5}, CPU {c:.5}");
+    assert!(g <= 1.02 * c, "GPU RMSE {g} against the CPU's {c}");
+}
+
+#[test]
+fn a_film_past_the_adapters_limits_is_an_error() {
+    let Some(gpu) = gpu() else { return };
+    let world = isotrace_render::cornell().unwrap();
+    let scene = gpu.upload(&world).unwrap();
+    let limit = gpu.adapter().max_storage_buffer_binding_size;
+    // a square film whose accumulation buffer (16 bytes a pixel) passes the binding limit
+    let side = ((limit / 16) as f64).sqrt() as u32 + 2;
+    let settings = RenderSettings { width: side, height: side, spp: 1, ..RenderSettings::default() };
+    let mut film = Film { width: side, height: side, sums: Vec::new(), samples: 0 };
+    let err = gpu.render_samples(&scene, &settings, &mut film, 1, None).unwrap_err();
+    assert!(matches!(err, GpuError::TooLarge(_)), "{err}");
+}
+
+#[test]
+fn a_lost_device_is_an_error_not_a_panic() {
+    if gpu().is_none() {
+        return;
+    }
+    let gpu = Gpu::new().unwrap();
+    gpu.destroy();
+    let implicit = Implicit::new(blobs(3)).unwrap();
+    let err = gpu.raycast(&implicit, &[Ray::new(Vec3::new(0.0, 0.0, 5.0), -Vec3::Z)]).unwrap_err();
+    assert!(matches!(err, GpuError::DeviceLost(_) | GpuError::Validation(_)), "{err}");
+    eprintln!("after destroy: {err}");
+}
+
+#[test]
+fn no_such_adapter_names_the_fix() {
+    let err = Gpu::with_adapter(Some("no adapter is called this")).unwrap_err();
+    let message = err.to_string();
+    assert!(message.contains("mesa-vulkan-drivers") && message.contains("isotrace devices"), "{message}");
+}
