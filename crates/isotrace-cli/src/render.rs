@@ -84,7 +84,7 @@ pub struct RenderArgs {
 /// Where the samples are traced.
 enum Device {
     Cpu(rayon::ThreadPool),
-    Gpu(Box<isotrace_gpu::Gpu>, isotrace_gpu::GpuScene),
+    Gpu(Box<(isotrace_gpu::Gpu, isotrace_gpu::GpuScene)>),
 }
 
 /// Runs `isotrace devices`.
@@ -164,7 +164,7 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
                 if !args.quiet {
                     eprintln!("rendering on {} ({})", gpu.adapter().name, gpu.adapter().backend);
                 }
-                Device::Gpu(Box::new(gpu), uploaded)
+                Device::Gpu(Box::new((gpu, uploaded)))
             }
             Err(e) if args.device == "auto" => {
                 if !args.quiet {
@@ -219,9 +219,10 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
                     Device::Cpu(pool) => pool
                         .install(|| render_samples(&scene, &settings, &mut film, count, Some(&counters)))
                         .map_err(|e| e.to_string())?,
-                    Device::Gpu(gpu, uploaded) => gpu
-                        .render_samples(uploaded, &settings, &mut film, count, Some(&counters))
-                        .map_err(|e| e.to_string())?,
+                    Device::Gpu(g) => {
+                        g.0.render_samples(&g.1, &settings, &mut film, count, Some(&counters))
+                            .map_err(|e| e.to_string())?
+                    }
                 }
                 if let Some(path) = &args.checkpoint
                     && (last_checkpoint.elapsed().as_secs_f64() >= args.checkpoint_every
