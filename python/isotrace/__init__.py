@@ -5,7 +5,9 @@ functions), signed-distance shapes with constructive geometry and smooth blends,
 polygonization to watertight triangle meshes, a drop-in for scikit-image's marching cubes, ray
 queries on meshes, and a path tracer (`render`, the Cornell box first). The work runs in Rust on
 all cores, without the GIL. Errors for bad input are `isotrace.Error` (a ValueError) or one of its
-subclasses: SceneError (with file, line, column), MeshReadError, PolygonizeError.
+subclasses: SceneError (with file, line, column), MeshReadError, PolygonizeError, GpuError.
+`render` and `raycast` run on the GPU with ``device="gpu"`` (or ``"auto"``); `devices()` lists
+the adapters.
 
 >>> import numpy as np, isotrace
 >>> f = isotrace.Blobby(kernel="soft", threshold=0.5)
@@ -15,7 +17,7 @@ subclasses: SceneError (with file, line, column), MeshReadError, PolygonizeError
 0.5
 """
 
-from ._errors import Error, MeshReadError, PolygonizeError, SceneError
+from ._errors import Error, GpuError, MeshReadError, PolygonizeError, SceneError
 from ._isotrace import (
     KERNELS,
     MAX_BYTES,
@@ -34,6 +36,7 @@ from ._isotrace import (
     __version__,
     builtin_scene,
     builtin_scenes,
+    devices,
     load_scene,
     parse_scene,
     polygonize,
@@ -55,6 +58,7 @@ __all__ = [
     "Error",
     "Field",
     "Frustum",
+    "GpuError",
     "Hits",
     "Mesh",
     "MeshReadError",
@@ -67,6 +71,7 @@ __all__ = [
     "__version__",
     "builtin_scene",
     "builtin_scenes",
+    "devices",
     "load_scene",
     "marching_cubes",
     "parse_scene",

@@ -7,7 +7,7 @@ existed, catching `ValueError`, still catches them.
 
 from typing import Optional
 
-__all__ = ["Error", "SceneError", "MeshReadError", "PolygonizeError"]
+__all__ = ["Error", "SceneError", "MeshReadError", "PolygonizeError", "GpuError"]
 
 
 class Error(ValueError):
@@ -64,3 +64,12 @@ class MeshReadError(Error):
 class PolygonizeError(Error):
     """A polygonization that cannot run as asked: a grid or volume too large for the memory limit,
     dimensions that do not fit the data, NaN in a volume, a level outside the data's range."""
+
+
+class GpuError(Error):
+    """A call with ``device="gpu"`` that the GPU cannot run: no adapter at all (the message names the
+    fix: a GPU driver, or a software Vulkan driver such as Debian's and Ubuntu's
+    ``mesa-vulkan-drivers``), an adapter that would not open a device, a device lost or out of
+    memory, a scene or a batch of rays beyond the adapter's limits, a scene the GPU cannot encode.
+    ``isotrace.devices()`` lists the adapters found; ``device="auto"`` runs on the CPU where none
+    opens."""

@@ -2,7 +2,7 @@
 float32 or float64 (anything numpy can convert works too) and returns arrays of the same precision."""
 
 from os import PathLike
-from typing import Any, List, Literal, Optional, Sequence, Tuple, Union, final
+from typing import Any, Dict, List, Literal, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -21,6 +21,8 @@ IntegratorName = Literal["path", "light-only", "bsdf-only", "preview", "normals"
 """A light-transport integrator of `render`."""
 MarchingName = Literal["segment", "sphere"]
 """How `raycast` marches along a ray."""
+DeviceName = Literal["cpu", "gpu", "auto"]
+"""Where `render` and `raycast` run: the CPU's cores, the GPU, or the GPU where one opens."""
 PerRay = Union[float, npt.ArrayLike, None]
 """A number for every ray, or an array of one per ray."""
 
@@ -241,6 +243,7 @@ def render(
     max_depth: Optional[int] = 8,
     seed: int = 0,
     integrator: IntegratorName = "path",
+    device: DeviceName = "cpu",
 ) -> np.ndarray:
     """Renders a built-in render scene (see `render_scenes()`, e.g. "cornell"), a scene file's path
     or a loaded `Scene`, either with a `[render]` section (a camera and objects): float32 (H, W, 3)
@@ -248,10 +251,15 @@ def render(
     the camera's counted as Mitsuba counts them (None: no limit but Russian roulette); the same
     `seed` gives the same image, bit for bit, on any number of threads. `integrator`: "path"
     (next-event estimation and MIS), "light-only", "bsdf-only", "preview" (direct light) or
-    "normals". `render_with_stats` also returns the counts of samples and rays. Raises
-    isotrace.SceneError for an unknown scene or a scene file that cannot be read; isotrace.Error
-    for a size out of range (width and height from 1, width * height at most 2**28 pixels, spp
-    and max_depth from 1, all below 2**32; seed from 0), TypeError for one that is not an integer."""
+    "normals". `device`: "cpu" (all cores), "gpu" (the GPU, through wgpu: the same sample streams
+    in single precision, so the CPU's picture up to noise and rounding, and the same image on every
+    run on one device; the process opens one GPU on first use and shares it) or "auto" (the GPU
+    where one opens, else the CPU); see `devices()`. `render_with_stats` also returns the counts of
+    samples and rays. Raises isotrace.SceneError for an unknown scene or a scene file that cannot
+    be read; isotrace.Error for a size out of range (width and height from 1, width * height at
+    most 2**28 pixels, spp and max_depth from 1, all below 2**32; seed from 0) or an unknown
+    device, TypeError for one that is not an integer; isotrace.GpuError where the GPU cannot run it
+    (with "gpu": no adapter, a device lost or out of memory, a scene beyond its limits)."""
 
 def render_with_stats(
     scene: Union[str, PathLike[str], Scene],
@@ -261,6 +269,7 @@ def render_with_stats(
     max_depth: Optional[int] = 8,
     seed: int = 0,
     integrator: IntegratorName = "path",
+    device: DeviceName = "cpu",
 ) -> RenderResult:
     """`render` with what it took: a RenderResult (image, samples, rays, seconds)."""
 
@@ -279,7 +288,8 @@ class RenderResult:
         """The rays traced: camera, bounce and shadow rays."""
     @property
     def seconds(self) -> float:
-        """The wall-clock time of the render."""
+        """The wall-clock time of the render (not counting the opening of the GPU by the first call
+        to use it)."""
 
 def raycast(
     field: Union[Field, Blobby, Scene],
@@ -288,13 +298,17 @@ def raycast(
     tmin: PerRay = None,
     tmax: PerRay = None,
     marching: MarchingName = "segment",
+    device: DeviceName = "cpu",
 ) -> Tuple[np.ndarray, np.ndarray]:
     """Casts rays directly against the surface of a field (no mesh): segment tracing (local
     directional Lipschitz bounds, empty space jumped), a probe and a bracketed refinement, so a hit
     is reported only where the field changes sign. Returns `(t, normals)`: float64 (N,) distances,
     inf where missed, and (N, 3) unit outward normals, 0 where missed. t lies in [tmin, tmax]
     (defaults 0 and inf; numbers or one per ray). `marching="sphere"`: plain sphere tracing with
-    one global Lipschitz constant (the baseline). `raycast_with_stats` also gives each ray's cost."""
+    one global Lipschitz constant (the baseline). `device="gpu"` casts on the GPU: the same march
+    in single precision, so distances agree with the CPU's to about 1e-5 of the distance, and a ray
+    that only grazes the surface may hit on one and miss on the other; "auto" uses the GPU where
+    one opens, else the CPU (see `render`). `raycast_with_stats` also gives each ray's cost."""
 
 def raycast_with_stats(
     field: Union[Field, Blobby, Scene],
@@ -303,6 +317,7 @@ def raycast_with_stats(
     tmin: PerRay = None,
     tmax: PerRay = None,
     marching: MarchingName = "segment",
+    device: DeviceName = "cpu",
 ) -> RaycastResult:
     """`raycast` with each ray's cost: a RaycastResult (t, normals, evaluations, steps)."""
 
@@ -331,6 +346,14 @@ def run_cli(argv: List[str]) -> int:
 
 def render_scenes() -> list[Tuple[str, str]]:
     """The built-in render scenes as (name, description) pairs."""
+
+def devices() -> List[Dict[str, Union[str, int]]]:
+    """The GPU adapters wgpu finds (Vulkan, Metal, DX12), in its order: one dict each, with `name`,
+    `backend`, `device_type` ("DiscreteGpu", "IntegratedGpu", "Cpu" for a software driver such as
+    lavapipe, ...), `driver` (str), and the limits `max_storage_buffer_binding_size`,
+    `max_buffer_size` (bytes), `max_compute_workgroups_per_dimension` and
+    `max_compute_invocations_per_workgroup` (int). Empty where there is none: `device="gpu"` then
+    raises isotrace.GpuError, and `device="auto"` runs on the CPU."""
 
 
 @final

@@ -168,7 +168,7 @@ def test_polygonize_releases_the_gil():
 
 def test_errors_are_value_errors_with_specific_classes(tmp_path):
     assert issubclass(isotrace.Error, ValueError)
-    for cls in (isotrace.SceneError, isotrace.MeshReadError, isotrace.PolygonizeError):
+    for cls in (isotrace.SceneError, isotrace.MeshReadError, isotrace.PolygonizeError, isotrace.GpuError):
         assert issubclass(cls, isotrace.Error)
     # a scene file's error knows where it is
     bad = tmp_path / "bad.toml"

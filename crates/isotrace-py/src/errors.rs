@@ -10,6 +10,7 @@ pyo3::import_exception!(isotrace._errors, Error);
 pyo3::import_exception!(isotrace._errors, SceneError);
 pyo3::import_exception!(isotrace._errors, MeshReadError);
 pyo3::import_exception!(isotrace._errors, PolygonizeError);
+pyo3::import_exception!(isotrace._errors, GpuError);
 
 /// An `isotrace.Error` with this message: bad input that no more specific class describes.
 pub(crate) fn error(message: impl Into<String>) -> PyErr {

@@ -2,13 +2,15 @@
 //! package `isotrace` (python/isotrace) re-exports it with type stubs and docstrings.
 //!
 //! Arrays come in as numpy (float32 or float64, read in place when C-contiguous) and go out as
-//! owned numpy arrays; every long call releases the GIL and runs on all cores.
+//! owned numpy arrays; every long call releases the GIL and runs on all cores (or, for `render`
+//! and `raycast` with `device="gpu"`, on the process's one GPU device: see `gpu`).
 
 mod accel;
 mod arrays;
 mod cli;
 mod errors;
 mod fields;
+mod gpu;
 mod mesh;
 mod render;
 mod scene;
@@ -38,6 +40,7 @@ fn _isotrace(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render::raycast, m)?)?;
     m.add_function(wrap_pyfunction!(render::render_with_stats, m)?)?;
     m.add_function(wrap_pyfunction!(render::raycast_with_stats, m)?)?;
+    m.add_function(wrap_pyfunction!(gpu::devices, m)?)?;
     m.add_class::<render::RenderResult>()?;
     m.add_class::<render::RaycastResult>()?;
     m.add_function(wrap_pyfunction!(cli::run_cli, m)?)?;
