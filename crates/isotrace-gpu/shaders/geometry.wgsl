@@ -229,7 +229,8 @@ fn mesh_hit(obj: Object, o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax_in: f32, an
     return best;
 }
 
-// Object k's nearest hit in (tmin, tmax].
+// Object k's nearest hit in (tmin, tmax], for the analytic shapes (scene_hit marches implicit
+// surfaces and traverses meshes after its own traversal).
 fn object_hit(k: u32, o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32, any: bool) -> Hit {
     let obj = objects[k];
     var h = no_hit();
@@ -243,21 +244,24 @@ fn object_hit(k: u32, o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32, any: boo
         case KIND_SPHERE: {
             h = sphere_hit(obj, o, d, tmin, tmax);
         }
-        case KIND_IMPLICIT: {
-            let m = march(obj, o, d, tmin, tmax);
-            if m.t > tmin && m.t <= tmax {
-                h = Hit(m.t, m.normal, 0u);
-            }
-        }
-        default: {
-            h = mesh_hit(obj, o, d, tmin, tmax, any);
-        }
+        default: {}
     }
     h.object = k;
     return h;
 }
 
+// Implicit surfaces and meshes a traversal round collects before it marches or traverses them.
+const CANDIDATES: u32 = 4u;
+
 // The world's nearest hit in (tmin, tmax] (any hit when `any`).
+//
+// Neither the march of implicit surfaces nor the traversal of a mesh's BVH is called inside
+// this traversal loop: each round traverses the top-level BVH, testing the analytic shapes at
+// once (in the first round) and collecting the implicit surfaces and meshes whose boxes the ray
+// meets, up to CANDIDATES of the lowest indices not yet done; then marches or traverses those.
+// A round that collected fewer than CANDIDATES was the last. (With the march and the mesh
+// traversal inlined into the traversal loop, a software GPU ran every ray 8 to 17 times slower,
+// whether it met an implicit surface or not.)
 fn scene_hit(o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax_in: f32, any: bool) -> Hit {
     var best = no_hit();
     if header.top_node_count == 0u {
@@ -265,36 +269,93 @@ fn scene_hit(o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax_in: f32, any: bool) -> 
     }
     let inv = safe_inverse(d);
     var tmax = tmax_in;
-    var stack: array<u32, BVH_STACK>;
-    stack[0] = 0u;
-    var sp = 1u;
-    while sp > 0u {
-        sp--;
-        let n = nodes[stack[sp]];
-        if node_entry(n, o, inv, tmin, tmax) >= BIG {
-            continue;
-        }
-        if (n.count_or_axis & INTERIOR) == 0u {
-            for (var k = 0u; k < n.count_or_axis; k++) {
-                let h = object_hit(words[n.index + k], o, d, tmin, tmax, any);
-                if h.t < BIG {
-                    tmax = h.t;
-                    best = h;
-                    if any {
-                        return best;
+    // implicit surfaces of index above `after` are still to be marched
+    var after = -1;
+    var first_round = true;
+    loop {
+        var candidates: array<u32, CANDIDATES>;
+        var count = 0u;
+        var stack: array<u32, BVH_STACK>;
+        stack[0] = 0u;
+        var sp = 1u;
+        while sp > 0u {
+            sp--;
+            let n = nodes[stack[sp]];
+            if node_entry(n, o, inv, tmin, tmax) >= BIG {
+                continue;
+            }
+            if (n.count_or_axis & INTERIOR) == 0u {
+                for (var j = 0u; j < n.count_or_axis; j++) {
+                    let k = words[n.index + j];
+                    let kind = objects[k].kind;
+                    if kind == KIND_IMPLICIT || kind == KIND_MESH {
+                        if i32(k) > after {
+                            // keep the CANDIDATES lowest indices
+                            if count < CANDIDATES {
+                                candidates[count] = k;
+                                count++;
+                            } else {
+                                var top = 0u;
+                                for (var c = 1u; c < CANDIDATES; c++) {
+                                    if candidates[c] > candidates[top] {
+                                        top = c;
+                                    }
+                                }
+                                if k < candidates[top] {
+                                    candidates[top] = k;
+                                }
+                            }
+                        }
+                    } else if first_round {
+                        let h = object_hit(k, o, d, tmin, tmax, any);
+                        if h.t < BIG {
+                            tmax = h.t;
+                            best = h;
+                            if any {
+                                return best;
+                            }
+                        }
                     }
                 }
+            } else if sp + 2u <= BVH_STACK {
+                let axis = n.count_or_axis & 3u;
+                if d[axis] >= 0.0 {
+                    stack[sp] = n.index + 1u;
+                    stack[sp + 1u] = n.index;
+                } else {
+                    stack[sp] = n.index;
+                    stack[sp + 1u] = n.index + 1u;
+                }
+                sp += 2u;
             }
-        } else if sp + 2u <= BVH_STACK {
-            let axis = n.count_or_axis & 3u;
-            if d[axis] >= 0.0 {
-                stack[sp] = n.index + 1u;
-                stack[sp + 1u] = n.index;
+        }
+        first_round = false;
+        var highest = after;
+        for (var c = 0u; c < count; c++) {
+            let k = candidates[c];
+            highest = max(highest, i32(k));
+            let obj = objects[k];
+            var h = no_hit();
+            if obj.kind == KIND_IMPLICIT {
+                let m = march(obj, o, d, tmin, tmax);
+                if m.t > tmin && m.t <= tmax {
+                    h = Hit(m.t, m.normal, k);
+                }
             } else {
-                stack[sp] = n.index;
-                stack[sp + 1u] = n.index + 1u;
+                h = mesh_hit(obj, o, d, tmin, tmax, any);
+                h.object = k;
             }
-            sp += 2u;
+            if h.t < BIG {
+                tmax = h.t;
+                best = h;
+                if any {
+                    return best;
+                }
+            }
+        }
+        after = highest;
+        if count < CANDIDATES {
+            break;
         }
     }
     return best;
