@@ -23,6 +23,15 @@ const OP_CSG: u32 = 2u;
 const OP_PUSH: u32 = 3u;
 const OP_POP: u32 = 4u;
 
+// Whether the scene holds implicit surfaces and meshes: the render pipeline is specialized on
+// these two (four variants of the one shader, each compiled on first use), so that scenes without
+// them do not carry the march's or the mesh traversal's code (a software GPU ran 3 to 4 times
+// slower with it). The host writes `false` in place of `true` on these two lines for a variant
+// (a pipeline-overridable constant did not remove the code on lavapipe). The ray casting entry
+// point calls the march directly and ignores them.
+const HAS_IMPLICIT: bool = true;
+const HAS_MESH: bool = true;
+
 const VALUE_STACK: u32 = 16u;
 const FRAME_STACK: u32 = 8u;
 

@@ -484,6 +484,17 @@ fn csg(o: FieldOp, a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
 
 // φ and ∇φ at p of the program ops[first .. first + count].
 fn field_value_gradient(first: u32, count: u32, p_world: vec3<f32>) -> vec4<f32> {
+    // a lone blobby sum or shape needs no stack machine
+    if count <= 2u {
+        let o = ops[first];
+        if o.head.x == OP_BLOBBY {
+            let f = blob_sum_gradient(first, p_world);
+            return vec4<f32>(o.p0.w - f.x, -f.yzw);
+        }
+        if count == 1u && o.head.x == OP_SHAPE {
+            return shape_value_gradient(o, p_world);
+        }
+    }
     var values: array<vec4<f32>, VALUE_STACK>;
     var frames: array<vec3<f32>, FRAME_STACK>;
     var sp = 0u;
@@ -536,6 +547,15 @@ fn field_value_gradient(first: u32, count: u32, p_world: vec3<f32>) -> vec4<f32>
 
 // φ at p (the program without gradients).
 fn field_value(first: u32, count: u32, p_world: vec3<f32>) -> f32 {
+    if count <= 2u {
+        let o = ops[first];
+        if o.head.x == OP_BLOBBY {
+            return o.p0.w - blob_sum(first, p_world);
+        }
+        if count == 1u && o.head.x == OP_SHAPE {
+            return shape_value_gradient(o, p_world).x;
+        }
+    }
     var values: array<f32, VALUE_STACK>;
     var frames: array<vec3<f32>, FRAME_STACK>;
     var sp = 0u;
@@ -604,6 +624,9 @@ struct RayFrame {
 // The program's bound on |dφ/ds| along o + s d, s in [s0, s1]: the largest of its leaves' bounds
 // (a Boolean's gradient is a convex combination of its operands'; a similarity keeps slopes).
 fn field_directional_slope(first: u32, count: u32, o: vec3<f32>, d: vec3<f32>, s0: f32, s1: f32) -> f32 {
+    if count == 2u && ops[first].head.x == OP_BLOBBY {
+        return blob_directional_slope(first, o, d, s0, s1);
+    }
     var frames: array<RayFrame, FRAME_STACK>;
     var fp = 0u;
     var f = RayFrame(o, d, 1.0);
@@ -644,6 +667,9 @@ fn field_directional_slope(first: u32, count: u32, o: vec3<f32>, d: vec3<f32>, s
 // The first s in [s0, s1] from which φ may vary along o + s d (BIG: constant all along): the
 // least of its leaves' (a distance shape's is s0).
 fn field_support_entry(first: u32, count: u32, o: vec3<f32>, d: vec3<f32>, s0: f32, s1: f32) -> f32 {
+    if count == 2u && ops[first].head.x == OP_BLOBBY {
+        return blob_support_entry(first, o, d, s0, s1);
+    }
     var frames: array<RayFrame, FRAME_STACK>;
     var fp = 0u;
     var f = RayFrame(o, d, 1.0);

@@ -336,12 +336,12 @@ fn scene_hit(o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax_in: f32, any: bool) -> 
             highest = max(highest, i32(k));
             let obj = objects[k];
             var h = no_hit();
-            if obj.kind == KIND_IMPLICIT {
+            if HAS_IMPLICIT && obj.kind == KIND_IMPLICIT {
                 let m = march(obj, o, d, tmin, tmax);
                 if m.t > tmin && m.t <= tmax {
                     h = Hit(m.t, m.normal, k);
                 }
-            } else {
+            } else if HAS_MESH && obj.kind == KIND_MESH {
                 h = mesh_hit(obj, o, d, tmin, tmax, any);
                 h.object = k;
             }

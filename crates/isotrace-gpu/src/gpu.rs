@@ -86,7 +86,11 @@ pub struct Gpu {
     queue: wgpu::Queue,
     report: AdapterReport,
     module: wgpu::ShaderModule,
-    render: std::sync::OnceLock<wgpu::ComputePipeline>,
+    /// The shader specialized on (implicit surfaces, meshes), index 2·implicit + mesh, for the
+    /// render pipelines.
+    specialized: [wgpu::ShaderModule; 4],
+    /// The render pipeline specialized on (implicit surfaces, meshes): index 2·implicit + mesh.
+    render: [std::sync::OnceLock<wgpu::ComputePipeline>; 4],
     raycast: std::sync::OnceLock<wgpu::ComputePipeline>,
     render_layout: wgpu::BindGroupLayout,
     raycast_layout: wgpu::BindGroupLayout,
@@ -102,6 +106,8 @@ impl std::fmt::Debug for Gpu {
 /// A scene's buffers on a device.
 pub struct GpuScene {
     buffers: [wgpu::Buffer; 7],
+    /// Whether it holds implicit surfaces, and meshes (the render pipeline's specialization).
+    features: (bool, bool),
     camera: Camera,
     bytes: u64,
 }
@@ -244,6 +250,12 @@ impl Gpu {
             label: Some("isotrace shaders"),
             source: wgpu::ShaderSource::Wgsl(SHADER_SOURCE.into()),
         });
+        let specialized = [(false, false), (false, true), (true, false), (true, true)].map(|(implicit, mesh)| {
+            device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("isotrace shaders, specialized"),
+                source: wgpu::ShaderSource::Wgsl(crate::specialized_source(implicit, mesh).into()),
+            })
+        });
         let render_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("render"),
             entries: &layout_entries([(8, false), (9, false)]),
@@ -260,6 +272,7 @@ impl Gpu {
             queue,
             report,
             module,
+            specialized,
             render: Default::default(),
             raycast: Default::default(),
             render_layout,
@@ -276,11 +289,16 @@ impl Gpu {
         cell: &'a std::sync::OnceLock<wgpu::ComputePipeline>,
         layout: &wgpu::BindGroupLayout,
         entry: &str,
+        features: Option<(bool, bool)>,
     ) -> Result<&'a wgpu::ComputePipeline, GpuError> {
         if let Some(p) = cell.get() {
             return Ok(p);
         }
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = match features {
+            Some((implicit, mesh)) => &self.specialized[2 * usize::from(implicit) + usize::from(mesh)],
+            None => &self.module,
+        };
         let pl = self.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some(entry),
             bind_group_layouts: &[Some(layout)],
@@ -289,7 +307,7 @@ impl Gpu {
         let pipeline = self.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(entry),
             layout: Some(&pl),
-            module: &self.module,
+            module,
             entry_point: Some(entry),
             compilation_options: Default::default(),
             cache: None,
@@ -303,13 +321,15 @@ impl Gpu {
         Ok(cell.get_or_init(|| pipeline))
     }
 
-    /// Compiles the render pipeline now (it is otherwise compiled by the first
-    /// [`Gpu::render_samples`]; on a software GPU that takes seconds), so that timings of renders
-    /// leave it out.
-    pub fn prepare_render(&self) -> Result<(), GpuError> {
+    /// Compiles the render pipeline for `scene` now (it is otherwise compiled by the first
+    /// [`Gpu::render_samples`] of a scene with its features; on a software GPU that takes
+    /// seconds), so that timings of renders leave it out.
+    pub fn prepare_render(&self, scene: &GpuScene) -> Result<(), GpuError> {
         // drivers may compile at the first dispatch, not at pipeline creation: render one pixel
-        // of an empty scene
-        let scene = self.upload_encoded(&EncodedScene::nothing())?;
+        // of an empty scene with the same features
+        let mut scene_of_nothing = self.upload_encoded(&EncodedScene::nothing())?;
+        scene_of_nothing.features = scene.features;
+        let scene = scene_of_nothing;
         let settings = RenderSettings { width: 1, height: 1, spp: 1, ..RenderSettings::default() };
         let mut film = Film::new(1, 1)?;
         self.render_samples(&scene, &settings, &mut film, 1, None)
@@ -423,7 +443,9 @@ impl Gpu {
         };
         let camera = Camera { to_world, fov_degrees: h.fov_degrees, fov_axis, near_clip: h.near_clip[0] };
         self.check()?;
-        Ok(GpuScene { buffers, camera, bytes })
+        let has = |kind: u32| scene.objects.iter().any(|o| o.kind == kind);
+        let features = (has(crate::encoding::kind::IMPLICIT), has(crate::encoding::kind::MESH));
+        Ok(GpuScene { buffers, features, camera, bytes })
     }
 
     fn bind_group(
@@ -504,7 +526,9 @@ impl Gpu {
         )?;
         let params_buffer =
             self.buffer("dispatch parameters", 96, wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST)?;
-        let pipeline = self.pipeline(&self.render, &self.render_layout, "render")?;
+        let (implicit, mesh) = scene.features;
+        let variant = &self.render[2 * usize::from(implicit) + usize::from(mesh)];
+        let pipeline = self.pipeline(variant, &self.render_layout, "render", Some(scene.features))?;
         let group = self.bind_group(&self.render_layout, scene, &params_buffer, [(8, &accum), (9, &counter)]);
         let tan_x = scene.camera.tan_half_x(width, height);
         let integrator = match settings.integrator {
@@ -608,7 +632,7 @@ impl Gpu {
         if rays.is_empty() {
             return Ok(hits);
         }
-        let pipeline = self.pipeline(&self.raycast, &self.raycast_layout, "raycast")?;
+        let pipeline = self.pipeline(&self.raycast, &self.raycast_layout, "raycast", None)?;
         let params_buffer =
             self.buffer("dispatch parameters", 96, wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST)?;
         for (batch, chunk) in rays.chunks(RAYS_PER_DISPATCH).enumerate() {
