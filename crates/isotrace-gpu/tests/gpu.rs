@@ -6,12 +6,13 @@
 //! Without an adapter every test says so and passes, except under `CI=true`, where it fails:
 //! CI must run these on lavapipe (`scripts/test.sh` installs it).
 
-use glam::Vec3;
+use glam::{Affine3A, Vec3};
 use isotrace_field::{Blobby, Field, Kernel, Shape as FieldShape};
 use isotrace_geom::{Point3, Ray};
 use isotrace_gpu::{Gpu, GpuError};
 use isotrace_render::{
-    Camera, Film, FovAxis, Implicit, Integrator, Material, Object, RenderSettings, Shape, TriangleMesh, World,
+    Camera, Cuboid, Film, FovAxis, Implicit, Integrator, Material, Object, Rectangle, RenderSettings, Shape, Sphere,
+    TriangleMesh, World,
 };
 use std::sync::OnceLock;
 
@@ -145,6 +146,105 @@ fn preview_and_normals_images_are_the_cpus_pixel_by_pixel() {
             assert!(worst < 1e-3, "{name} {integrator:?}: a pixel differs by {worst}");
         }
     }
+}
+
+/// Every shape and material at once: a diffuse floor under a rectangle light and a sphere light, a
+/// mirror ball, a glass ball, a rough metal cube, a blobby field and a mesh tetrahedron.
+fn mixed_world() -> World {
+    let object = |shape, material, emission| Object { shape, material, emission };
+    let diffuse = |c: f32| Material::Diffuse { reflectance: Vec3::splat(c) };
+    let floor = Affine3A::from_mat3_translation(
+        glam::Mat3::from_rotation_x(-std::f32::consts::FRAC_PI_2) * glam::Mat3::from_diagonal(Vec3::splat(3.0)),
+        Vec3::new(0.0, -1.0, 0.0),
+    );
+    let panel = Affine3A::from_mat3_translation(
+        glam::Mat3::from_rotation_x(std::f32::consts::FRAC_PI_2) * glam::Mat3::from_diagonal(Vec3::splat(0.6)),
+        Vec3::new(0.0, 2.5, 0.0),
+    );
+    let cube = Affine3A::from_mat3_translation(
+        glam::Mat3::from_rotation_y(0.5) * glam::Mat3::from_diagonal(Vec3::splat(0.35)),
+        Vec3::new(1.2, -0.65, -0.4),
+    );
+    let mut blob = Blobby::new(0.5);
+    blob.add_ball(Point3::new(-0.3, -0.5, 0.6), 0.6, 1.0, Kernel::SoftObject);
+    blob.add_ball(Point3::new(0.1, -0.5, 0.8), 0.5, 1.0, Kernel::Cubic);
+    let tetra = TriangleMesh::new(
+        &[
+            Vec3::new(-1.6, -1.0, -0.8),
+            Vec3::new(-0.8, -1.0, -0.8),
+            Vec3::new(-1.2, -1.0, -0.1),
+            Vec3::new(-1.2, -0.2, -0.5),
+        ],
+        &[[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 0, 3]],
+    )
+    .unwrap();
+    let objects = vec![
+        object(Shape::Rectangle(Rectangle::new(floor).unwrap()), diffuse(0.7), None),
+        object(Shape::Rectangle(Rectangle::new(panel).unwrap()), diffuse(0.0), Some(Vec3::splat(6.0))),
+        object(
+            Shape::Sphere(Sphere::new(Vec3::new(-1.5, 1.5, 1.0), 0.25).unwrap()),
+            diffuse(0.0),
+            Some(Vec3::new(8.0, 6.0, 4.0)),
+        ),
+        object(
+            Shape::Sphere(Sphere::new(Vec3::new(0.2, -0.55, -0.6), 0.45).unwrap()),
+            Material::Mirror { reflectance: Vec3::new(0.9, 0.9, 0.8) },
+            None,
+        ),
+        object(
+            Shape::Sphere(Sphere::new(Vec3::new(0.9, -0.6, 0.7), 0.4).unwrap()),
+            Material::Dielectric { ior: 1.5 },
+            None,
+        ),
+        object(
+            Shape::Cuboid(Cuboid::new(cube).unwrap()),
+            Material::RoughConductor { reflectance: Vec3::new(0.9, 0.6, 0.3), alpha: 0.2 },
+            None,
+        ),
+        object(Shape::Implicit(std::sync::Arc::new(Implicit::new(Field::Blobby(blob)).unwrap())), diffuse(0.5), None),
+        object(
+            Shape::Mesh(std::sync::Arc::new(tetra)),
+            Material::RoughConductor { reflectance: Vec3::splat(0.8), alpha: 0.5 },
+            None,
+        ),
+    ];
+    let camera =
+        Camera::look_at(Vec3::new(0.0, 0.8, 4.5), Vec3::new(0.0, -0.4, 0.0), Vec3::Y, 45.0, FovAxis::Smaller).unwrap();
+    World::new(objects, camera).unwrap()
+}
+
+#[test]
+fn every_shape_material_and_light_matches_the_cpu() {
+    let Some(gpu) = gpu() else { return };
+    let world = mixed_world();
+    for integrator in [Integrator::Normals, Integrator::Preview] {
+        let settings = RenderSettings { width: 32, height: 32, spp: 4, integrator, ..RenderSettings::default() };
+        let g = render_gpu(gpu, &world, &settings);
+        let c = isotrace_render::render(&world, &settings).unwrap().image();
+        // the same rays and draws; a pixel may differ where single precision rounds a hit on a
+        // glass or mirror ball's rim differently, so: nearly every pixel equal, the rest bounded
+        let off = g.iter().zip(&c).filter(|(a, b)| (*a - *b).abs() > 1e-3 * (1.0 + b.abs())).count();
+        let mean = c.iter().sum::<f32>() / c.len() as f32;
+        eprintln!("{integrator:?}: {off} of {} values differ; CPU mean {mean}", g.len());
+        assert!(off * 100 <= g.len(), "{integrator:?}: {off} of {} values differ", g.len());
+    }
+    // the path tracer's image means of four seeds, within five standard errors of the CPU's
+    let (mut g, mut c) = (Vec::new(), Vec::new());
+    for seed in 0..4 {
+        let settings = RenderSettings { width: 24, height: 24, spp: 8, seed, ..RenderSettings::default() };
+        let mean = |v: Vec<f32>| v.iter().map(|&x| f64::from(x)).sum::<f64>() / v.len() as f64;
+        g.push(mean(render_gpu(gpu, &world, &settings)));
+        c.push(mean(isotrace_render::render(&world, &settings).unwrap().image()));
+    }
+    let avg = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let var = |v: &[f64]| {
+        let m = avg(v);
+        v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() as f64 - 1.0)
+    };
+    let se = ((var(&g) + var(&c)) / 4.0).sqrt();
+    let (mg, mc) = (avg(&g), avg(&c));
+    eprintln!("path: GPU {mg} CPU {mc} ± {se}");
+    assert!((mg - mc).abs() < 5.0 * se + 1e-3 * mc, "GPU {mg} CPU {mc} ± {se}");
 }
 
 #[test]
