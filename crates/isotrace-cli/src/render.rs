@@ -157,7 +157,7 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
         ),
         "gpu" | "auto" => match isotrace_gpu::Gpu::new().and_then(|gpu| {
             let scene = gpu.upload(&scene)?;
-            gpu.prepare_render(&scene)?;
+            gpu.prepare_render(&scene, &settings)?;
             Ok((gpu, scene))
         }) {
             Ok((gpu, uploaded)) => {

@@ -11,11 +11,12 @@
 //! ```
 //!
 //! - `adapter`: the adapter's report, or `{"error": ..., "no_adapter": true}` where there is none.
-//! - `render SCENE WIDTH HEIGHT SPP [max_depth=8] [integrator=path] [reps=3] [image=FILE]`: the
-//!   built-in render scene `SCENE` rendered (seed 0) at `WIDTH` × `HEIGHT` with `SPP` samples a
-//!   pixel and at most `max_depth` path segments, `reps` times; `image` receives the image as raw
-//!   little-endian `f32`, height × width × 3 linear RGB, row 0 at the top (what
-//!   `isotrace.render` returns).
+//! - `render SCENE WIDTH HEIGHT SPP [max_depth=8] [integrator=path] [reps=3] [image=FILE]
+//!   [generic=0]`: the built-in render scene `SCENE` rendered (seed 0) at `WIDTH` × `HEIGHT` with
+//!   `SPP` samples a pixel and at most `max_depth` path segments, `reps` times; `image` receives
+//!   the image as raw little-endian `f32`, height × width × 3 linear RGB, row 0 at the top (what
+//!   `isotrace.render` returns); `generic=1` renders with the generic shader variant instead of
+//!   the scene's (what specialization gains).
 //! - `raycast CENTERS WIDTH HEIGHT [reps=3] [hits=FILE]`: `trace1001`'s cast: the blobs of
 //!   `CENTERS` (raw little-endian `f64`: the common radius, then x, y, z of each centre; the
 //!   cubic kernel of strength 1, threshold 0.5) cast with segment tracing from
@@ -120,8 +121,8 @@ fn write_f32(path: &str, values: impl IntoIterator<Item = f32>) -> Result<(), St
 struct Session {
     /// The adapter's device.
     gpu: Gpu,
-    /// Whether the render pipeline has run once.
-    render_warm: bool,
+    /// The (scene, integrator, generic) renders whose pipeline has run once.
+    render_warm: std::collections::HashSet<String>,
     /// Whether the raycast pipeline has run once.
     raycast_warm: bool,
 }
@@ -140,9 +141,9 @@ impl Session {
         Ok((film, counters))
     }
 
-    /// `render SCENE WIDTH HEIGHT SPP [max_depth=8] [integrator=path] [reps=3] [image=FILE]`.
+    /// `render SCENE WIDTH HEIGHT SPP [max_depth=8] [integrator=path] [reps=3] [image=FILE] [generic=0]`.
     fn render(&mut self, args: &[&str]) -> Outcome {
-        known(args, 4, &["max_depth", "integrator", "reps", "image"])?;
+        known(args, 4, &["max_depth", "integrator", "reps", "image", "generic"])?;
         let scene = *args.first().ok_or("missing the scene's name")?;
         let name = option(args, "integrator").unwrap_or("path");
         let integrator = Integrator::from_name(name)
@@ -156,14 +157,17 @@ impl Session {
             integrator,
         };
         let reps: usize = option_or(args, "reps", 3)?;
+        let generic = option_or(args, "generic", 0u32)? != 0;
+        self.gpu.set_generic(generic);
         settings.check().map_err(|e| e.to_string())?;
         let mut first_call = 0.0;
-        if !self.render_warm {
+        let key = format!("{scene} {name} {generic}");
+        if !self.render_warm.contains(&key) {
             let small = RenderSettings { width: 16, height: 16, spp: 1, ..settings };
             let began = Instant::now();
             self.render_once(scene, &small)?;
             first_call = began.elapsed().as_secs_f64();
-            self.render_warm = true;
+            self.render_warm.insert(key);
         }
         let mut times = Vec::new();
         let mut last = None;
@@ -295,7 +299,7 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let words: Vec<&str> = args.iter().map(String::as_str).collect();
     let mut session = match Gpu::new() {
-        Ok(gpu) => Session { gpu, render_warm: false, raycast_warm: false },
+        Ok(gpu) => Session { gpu, render_warm: Default::default(), raycast_warm: false },
         Err(e) => {
             // no adapter is an answer, not a failure: the harness skips its GPU workloads
             let no_adapter = matches!(e, isotrace_gpu::GpuError::NoAdapter(_));

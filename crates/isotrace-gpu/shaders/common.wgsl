@@ -23,14 +23,53 @@ const OP_CSG: u32 = 2u;
 const OP_PUSH: u32 = 3u;
 const OP_POP: u32 = 4u;
 
-// Whether the scene holds implicit surfaces and meshes: the render pipeline is specialized on
-// these two (four variants of the one shader, each compiled on first use), so that scenes without
-// them do not carry the march's or the mesh traversal's code (a software GPU ran 3 to 4 times
-// slower with it). The host writes `false` in place of `true` on these two lines for a variant
-// (a pipeline-overridable constant did not remove the code on lavapipe). The ray casting entry
-// point calls the march directly and ignores them.
+// The render pipeline's specialization on what the scene holds (crates/isotrace-gpu/src/variant.rs).
+// This source, with every line below as it stands, renders any scene; a variant is this source
+// with some of these lines rewritten by the host (`false` for a kind, a material or an emitter
+// the scene does not hold; `true` for LINEAR_SCAN; an integrator's number), so that code the
+// scene never runs is not compiled into its pipeline. On a software GPU that matters: lavapipe
+// executes both sides of every branch whose condition it cannot prove the same for all lanes,
+// and every iteration of a loop holds all of its body, so code costs its time whether a ray
+// takes it or not. (A pipeline-overridable constant did not remove the code on lavapipe.) The
+// ray casting entry point calls the march directly and ignores them.
+const HAS_RECTANGLE: bool = true;
+const HAS_CUBOID: bool = true;
+const HAS_SPHERE: bool = true;
 const HAS_IMPLICIT: bool = true;
 const HAS_MESH: bool = true;
+const HAS_DIFFUSE: bool = true;
+const HAS_MIRROR: bool = true;
+const HAS_ROUGH: bool = true;
+const HAS_DIELECTRIC: bool = true;
+// the kinds of the emitters (lights are sampled by these)
+const EMITS_RECTANGLE: bool = true;
+const EMITS_CUBOID: bool = true;
+const EMITS_SPHERE: bool = true;
+const EMITS_MESH: bool = true;
+// the fields: the distance shapes (shape::SPHERE ..= PLANE) and kernels (kernel_id's order)
+const SHAPE_SPHERE: bool = true;
+const SHAPE_BOX: bool = true;
+const SHAPE_TORUS: bool = true;
+const SHAPE_CYLINDER: bool = true;
+const SHAPE_CAPSULE: bool = true;
+const SHAPE_PLANE: bool = true;
+const KERNEL_BLINN: bool = true;
+const KERNEL_METABALL: bool = true;
+const KERNEL_SOFT: bool = true;
+const KERNEL_MURAKAMI: bool = true;
+const KERNEL_CUBIC: bool = true;
+// a field that is not a lone blobby sum or shape (the stack machine), with blobby sums among its
+// leaves, with frames
+const FIELD_PROGRAMS: bool = true;
+const PROGRAM_BLOBBY: bool = true;
+const PROGRAM_FRAMES: bool = true;
+// every object tested in turn instead of the top-level BVH (scenes of at most SCAN_OBJECTS
+// objects, which the scan reads from the uniform copy `scan_objects`)
+const LINEAR_SCAN: bool = false;
+const SCAN_OBJECTS: u32 = 16u;
+// the integrator (Params.integrator's numbers), ANY_INTEGRATOR for the one in the parameters
+const ANY_INTEGRATOR: u32 = 255u;
+const INTEGRATOR: u32 = 255u;
 
 const VALUE_STACK: u32 = 16u;
 const FRAME_STACK: u32 = 8u;
@@ -129,6 +168,10 @@ struct Params {
 @group(0) @binding(5) var<storage, read> ops: array<FieldOp>;
 @group(0) @binding(6) var<storage, read> prims: array<Prim>;
 @group(0) @binding(7) var<uniform> params: Params;
+// The first SCAN_OBJECTS objects again (zeros past the scene's), for the linear scan of the
+// render entry point: all lanes read the same object at once, which a GPU serves from its
+// constant cache and a software GPU loads without its storage buffers' per-lane bounds checks.
+@group(0) @binding(12) var<uniform> scan_objects: array<Object, SCAN_OBJECTS>;
 
 // A hit: t (BIG for none), the unit outward normal, the object.
 struct Hit {

@@ -16,28 +16,28 @@ fn kernel_value(pr: Prim, q: f32) -> f32 {
     if q >= 1.0 {
         return 0.0;
     }
-    switch pr.kernel {
-        case 0u: {
-            return (expm1(-pr.blobbiness * q) - pr.floor_m1) * pr.inverse_norm;
-        }
-        case 1u: {
-            if q < 1.0 / 9.0 {
-                return 1.0 - 3.0 * q;
-            }
-            let x = sqrt(q);
-            return 1.5 * (1.0 - x) * (1.0 - x);
-        }
-        case 2u: {
-            return 1.0 + q * (-22.0 / 9.0 + q * (17.0 / 9.0 - q * 4.0 / 9.0));
-        }
-        case 3u: {
-            return (1.0 - q) * (1.0 - q);
-        }
-        default: {
-            let t = 1.0 - q;
-            return t * t * t;
-        }
+    let k = pr.kernel;
+    if KERNEL_BLINN && k == 0u {
+        return (expm1(-pr.blobbiness * q) - pr.floor_m1) * pr.inverse_norm;
     }
+    if KERNEL_METABALL && k == 1u {
+        if q < 1.0 / 9.0 {
+            return 1.0 - 3.0 * q;
+        }
+        let x = sqrt(q);
+        return 1.5 * (1.0 - x) * (1.0 - x);
+    }
+    if KERNEL_SOFT && k == 2u {
+        return 1.0 + q * (-22.0 / 9.0 + q * (17.0 / 9.0 - q * 4.0 / 9.0));
+    }
+    if KERNEL_MURAKAMI && k == 3u {
+        return (1.0 - q) * (1.0 - q);
+    }
+    if KERNEL_CUBIC {
+        let t = 1.0 - q;
+        return t * t * t;
+    }
+    return 0.0;
 }
 
 // dk/dq.
@@ -45,28 +45,28 @@ fn kernel_derivative(pr: Prim, q: f32) -> f32 {
     if q >= 1.0 {
         return 0.0;
     }
-    switch pr.kernel {
-        case 0u: {
-            return -pr.blobbiness * exp(-pr.blobbiness * q) * pr.inverse_norm;
-        }
-        case 1u: {
-            if q < 1.0 / 9.0 {
-                return -3.0;
-            }
-            let x = sqrt(q);
-            return -1.5 * (1.0 - x) / x;
-        }
-        case 2u: {
-            return -22.0 / 9.0 + q * (34.0 / 9.0 - q * 4.0 / 3.0);
-        }
-        case 3u: {
-            return -2.0 * (1.0 - q);
-        }
-        default: {
-            let t = 1.0 - q;
-            return -3.0 * t * t;
-        }
+    let k = pr.kernel;
+    if KERNEL_BLINN && k == 0u {
+        return -pr.blobbiness * exp(-pr.blobbiness * q) * pr.inverse_norm;
     }
+    if KERNEL_METABALL && k == 1u {
+        if q < 1.0 / 9.0 {
+            return -3.0;
+        }
+        let x = sqrt(q);
+        return -1.5 * (1.0 - x) / x;
+    }
+    if KERNEL_SOFT && k == 2u {
+        return -22.0 / 9.0 + q * (34.0 / 9.0 - q * 4.0 / 3.0);
+    }
+    if KERNEL_MURAKAMI && k == 3u {
+        return -2.0 * (1.0 - q);
+    }
+    if KERNEL_CUBIC {
+        let t = 1.0 - q;
+        return -3.0 * t * t;
+    }
+    return 0.0;
 }
 
 // |dk/dr| at distance r (unit strength), the limit from inside at and past R.
@@ -400,55 +400,55 @@ fn unit_or(v: vec3<f32>, fallback: vec3<f32>) -> vec3<f32> {
 
 // (signed distance, gradient) of the shape of op at p.
 fn shape_value_gradient(o: FieldOp, p: vec3<f32>) -> vec4<f32> {
-    switch o.head.y {
-        case 0u: {
-            return vec4<f32>(length(p) - o.p0.x, unit_or(p, vec3<f32>(0.0, 1.0, 0.0)));
-        }
-        case 1u: {
-            let r = o.p0.w;
-            let b = box3(p, o.p0.xyz - vec3<f32>(r));
-            return vec4<f32>(b.x - r, b.yzw);
-        }
-        case 2u: {
-            let ring = vec2<f32>(p.x, p.z);
-            let rl = length(ring);
-            let q = vec2<f32>(rl - o.p0.x, p.y);
-            let ql = length(q);
-            var dir = vec2<f32>(1.0, 0.0);
-            if rl > 0.0 {
-                dir = ring / rl;
-            }
-            var g = vec2<f32>(1.0, 0.0);
-            if ql > 0.0 {
-                g = q / ql;
-            }
-            return vec4<f32>(ql - o.p0.y, dir.x * g.x, g.y, dir.y * g.x);
-        }
-        case 3u: {
-            let ring = vec2<f32>(p.x, p.z);
-            let rl = length(ring);
-            let b = box2(vec2<f32>(rl, p.y), o.p0.xy);
-            var dir = vec2<f32>(1.0, 0.0);
-            if rl > 0.0 {
-                dir = ring / rl;
-            }
-            return vec4<f32>(b.x, dir.x * b.y, b.z, dir.y * b.y);
-        }
-        case 4u: {
-            let a = o.p0.xyz;
-            let ab = o.p1.xyz - a;
-            let len2 = dot(ab, ab);
-            var t = 0.0;
-            if len2 > 0.0 {
-                t = clamp(dot(p - a, ab) / len2, 0.0, 1.0);
-            }
-            let d = p - (a + ab * t);
-            return vec4<f32>(length(d) - o.p0.w, unit_or(d, vec3<f32>(0.0, 1.0, 0.0)));
-        }
-        default: {
-            return vec4<f32>(dot(o.p0.xyz, p) - o.p0.w, o.p0.xyz);
-        }
+    let kind = o.head.y;
+    if SHAPE_SPHERE && kind == 0u {
+        return vec4<f32>(length(p) - o.p0.x, unit_or(p, vec3<f32>(0.0, 1.0, 0.0)));
     }
+    if SHAPE_BOX && kind == 1u {
+        let r = o.p0.w;
+        let b = box3(p, o.p0.xyz - vec3<f32>(r));
+        return vec4<f32>(b.x - r, b.yzw);
+    }
+    if SHAPE_TORUS && kind == 2u {
+        let ring = vec2<f32>(p.x, p.z);
+        let rl = length(ring);
+        let q = vec2<f32>(rl - o.p0.x, p.y);
+        let ql = length(q);
+        var dir = vec2<f32>(1.0, 0.0);
+        if rl > 0.0 {
+            dir = ring / rl;
+        }
+        var g = vec2<f32>(1.0, 0.0);
+        if ql > 0.0 {
+            g = q / ql;
+        }
+        return vec4<f32>(ql - o.p0.y, dir.x * g.x, g.y, dir.y * g.x);
+    }
+    if SHAPE_CYLINDER && kind == 3u {
+        let ring = vec2<f32>(p.x, p.z);
+        let rl = length(ring);
+        let b = box2(vec2<f32>(rl, p.y), o.p0.xy);
+        var dir = vec2<f32>(1.0, 0.0);
+        if rl > 0.0 {
+            dir = ring / rl;
+        }
+        return vec4<f32>(b.x, dir.x * b.y, b.z, dir.y * b.y);
+    }
+    if SHAPE_CAPSULE && kind == 4u {
+        let a = o.p0.xyz;
+        let ab = o.p1.xyz - a;
+        let len2 = dot(ab, ab);
+        var t = 0.0;
+        if len2 > 0.0 {
+            t = clamp(dot(p - a, ab) / len2, 0.0, 1.0);
+        }
+        let d = p - (a + ab * t);
+        return vec4<f32>(length(d) - o.p0.w, unit_or(d, vec3<f32>(0.0, 1.0, 0.0)));
+    }
+    if SHAPE_PLANE {
+        return vec4<f32>(dot(o.p0.xyz, p) - o.p0.w, o.p0.xyz);
+    }
+    return vec4<f32>(BIG, 0.0, 1.0, 0.0);
 }
 
 // ---- the field program ----
@@ -485,13 +485,13 @@ fn csg(o: FieldOp, a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
 // φ and ∇φ at p of the program ops[first .. first + count].
 fn field_value_gradient(first: u32, count: u32, p_world: vec3<f32>) -> vec4<f32> {
     // a lone blobby sum or shape needs no stack machine
-    if count <= 2u {
+    if count <= 2u || !FIELD_PROGRAMS {
         let o = ops[first];
         if o.head.x == OP_BLOBBY {
             let f = blob_sum_gradient(first, p_world);
             return vec4<f32>(o.p0.w - f.x, -f.yzw);
         }
-        if count == 1u && o.head.x == OP_SHAPE {
+        if count == 1u || !FIELD_PROGRAMS {
             return shape_value_gradient(o, p_world);
         }
     }
@@ -511,7 +511,10 @@ fn field_value_gradient(first: u32, count: u32, p_world: vec3<f32>) -> vec4<f32>
                 pc++;
             }
             case OP_BLOBBY: {
-                let f = blob_sum_gradient(pc, p);
+                var f = vec4<f32>(0.0);
+                if PROGRAM_BLOBBY {
+                    f = blob_sum_gradient(pc, p);
+                }
                 values[sp] = vec4<f32>(o.p0.w - f.x, -f.yzw);
                 sp++;
                 pc += 2u;
@@ -528,16 +531,20 @@ fn field_value_gradient(first: u32, count: u32, p_world: vec3<f32>) -> vec4<f32>
                 pc++;
             }
             case OP_PUSH: {
-                frames[fp] = p;
-                fp++;
-                p = rotate(conjugate(o.p1), p - o.p0.xyz) / o.p0.w;
+                if PROGRAM_FRAMES {
+                    frames[fp] = p;
+                    fp++;
+                    p = rotate(conjugate(o.p1), p - o.p0.xyz) / o.p0.w;
+                }
                 pc++;
             }
             default: {
-                let v = values[sp - 1u];
-                values[sp - 1u] = vec4<f32>(o.p0.w * v.x, rotate(o.p1, v.yzw));
-                fp--;
-                p = frames[fp];
+                if PROGRAM_FRAMES {
+                    let v = values[sp - 1u];
+                    values[sp - 1u] = vec4<f32>(o.p0.w * v.x, rotate(o.p1, v.yzw));
+                    fp--;
+                    p = frames[fp];
+                }
                 pc++;
             }
         }
@@ -547,12 +554,12 @@ fn field_value_gradient(first: u32, count: u32, p_world: vec3<f32>) -> vec4<f32>
 
 // φ at p (the program without gradients).
 fn field_value(first: u32, count: u32, p_world: vec3<f32>) -> f32 {
-    if count <= 2u {
+    if count <= 2u || !FIELD_PROGRAMS {
         let o = ops[first];
         if o.head.x == OP_BLOBBY {
             return o.p0.w - blob_sum(first, p_world);
         }
-        if count == 1u && o.head.x == OP_SHAPE {
+        if count == 1u || !FIELD_PROGRAMS {
             return shape_value_gradient(o, p_world).x;
         }
     }
@@ -572,7 +579,11 @@ fn field_value(first: u32, count: u32, p_world: vec3<f32>) -> f32 {
                 pc++;
             }
             case OP_BLOBBY: {
-                values[sp] = o.p0.w - blob_sum(pc, p);
+                var f = 0.0;
+                if PROGRAM_BLOBBY {
+                    f = blob_sum(pc, p);
+                }
+                values[sp] = o.p0.w - f;
                 sp++;
                 pc += 2u;
             }
@@ -597,15 +608,19 @@ fn field_value(first: u32, count: u32, p_world: vec3<f32>) -> f32 {
                 pc++;
             }
             case OP_PUSH: {
-                frames[fp] = p;
-                fp++;
-                p = rotate(conjugate(o.p1), p - o.p0.xyz) / o.p0.w;
+                if PROGRAM_FRAMES {
+                    frames[fp] = p;
+                    fp++;
+                    p = rotate(conjugate(o.p1), p - o.p0.xyz) / o.p0.w;
+                }
                 pc++;
             }
             default: {
-                values[sp - 1u] = o.p0.w * values[sp - 1u];
-                fp--;
-                p = frames[fp];
+                if PROGRAM_FRAMES {
+                    values[sp - 1u] = o.p0.w * values[sp - 1u];
+                    fp--;
+                    p = frames[fp];
+                }
                 pc++;
             }
         }
@@ -624,8 +639,11 @@ struct RayFrame {
 // The program's bound on |dφ/ds| along o + s d, s in [s0, s1]: the largest of its leaves' bounds
 // (a Boolean's gradient is a convex combination of its operands'; a similarity keeps slopes).
 fn field_directional_slope(first: u32, count: u32, o: vec3<f32>, d: vec3<f32>, s0: f32, s1: f32) -> f32 {
-    if count == 2u && ops[first].head.x == OP_BLOBBY {
-        return blob_directional_slope(first, o, d, s0, s1);
+    if (count == 2u && ops[first].head.x == OP_BLOBBY) || !FIELD_PROGRAMS {
+        if ops[first].head.x == OP_BLOBBY {
+            return blob_directional_slope(first, o, d, s0, s1);
+        }
+        return 1.0;
     }
     var frames: array<RayFrame, FRAME_STACK>;
     var fp = 0u;
@@ -641,19 +659,25 @@ fn field_directional_slope(first: u32, count: u32, o: vec3<f32>, d: vec3<f32>, s
                 pc++;
             }
             case OP_BLOBBY: {
-                worst = max(worst, blob_directional_slope(pc, f.o, f.d, s0 / f.scale, s1 / f.scale));
+                if PROGRAM_BLOBBY {
+                    worst = max(worst, blob_directional_slope(pc, f.o, f.d, s0 / f.scale, s1 / f.scale));
+                }
                 pc += 2u;
             }
             case OP_PUSH: {
-                frames[fp] = f;
-                fp++;
-                let q = conjugate(op.p1);
-                f = RayFrame(rotate(q, f.o - op.p0.xyz) / op.p0.w, rotate(q, f.d), f.scale * op.p0.w);
+                if PROGRAM_FRAMES {
+                    frames[fp] = f;
+                    fp++;
+                    let q = conjugate(op.p1);
+                    f = RayFrame(rotate(q, f.o - op.p0.xyz) / op.p0.w, rotate(q, f.d), f.scale * op.p0.w);
+                }
                 pc++;
             }
             case OP_POP: {
-                fp--;
-                f = frames[fp];
+                if PROGRAM_FRAMES {
+                    fp--;
+                    f = frames[fp];
+                }
                 pc++;
             }
             default: {
@@ -667,8 +691,11 @@ fn field_directional_slope(first: u32, count: u32, o: vec3<f32>, d: vec3<f32>, s
 // The first s in [s0, s1] from which φ may vary along o + s d (BIG: constant all along): the
 // least of its leaves' (a distance shape's is s0).
 fn field_support_entry(first: u32, count: u32, o: vec3<f32>, d: vec3<f32>, s0: f32, s1: f32) -> f32 {
-    if count == 2u && ops[first].head.x == OP_BLOBBY {
-        return blob_support_entry(first, o, d, s0, s1);
+    if (count == 2u && ops[first].head.x == OP_BLOBBY) || !FIELD_PROGRAMS {
+        if ops[first].head.x == OP_BLOBBY {
+            return blob_support_entry(first, o, d, s0, s1);
+        }
+        return select(BIG, s0, s0 <= s1);
     }
     var frames: array<RayFrame, FRAME_STACK>;
     var fp = 0u;
@@ -686,22 +713,29 @@ fn field_support_entry(first: u32, count: u32, o: vec3<f32>, d: vec3<f32>, s0: f
                 pc++;
             }
             case OP_BLOBBY: {
-                let e = blob_support_entry(pc, f.o, f.d, s0 / f.scale, min(s1, best) / f.scale);
+                var e = BIG;
+                if PROGRAM_BLOBBY {
+                    e = blob_support_entry(pc, f.o, f.d, s0 / f.scale, min(s1, best) / f.scale);
+                }
                 if e < BIG {
                     best = min(best, clamp(e * f.scale, s0, s1));
                 }
                 pc += 2u;
             }
             case OP_PUSH: {
-                frames[fp] = f;
-                fp++;
-                let q = conjugate(op.p1);
-                f = RayFrame(rotate(q, f.o - op.p0.xyz) / op.p0.w, rotate(q, f.d), f.scale * op.p0.w);
+                if PROGRAM_FRAMES {
+                    frames[fp] = f;
+                    fp++;
+                    let q = conjugate(op.p1);
+                    f = RayFrame(rotate(q, f.o - op.p0.xyz) / op.p0.w, rotate(q, f.d), f.scale * op.p0.w);
+                }
                 pc++;
             }
             case OP_POP: {
-                fp--;
-                f = frames[fp];
+                if PROGRAM_FRAMES {
+                    fp--;
+                    f = frames[fp];
+                }
                 pc++;
             }
             default: {

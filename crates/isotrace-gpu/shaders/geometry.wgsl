@@ -179,6 +179,20 @@ fn node_entry(n: BvhNode, o: vec3<f32>, inv: vec3<f32>, tmin: f32, tmax: f32) ->
     return BIG;
 }
 
+// An interior node's two children onto a traversal stack, the nearer last (visited first).
+fn push_children(stack: ptr<function, array<u32, BVH_STACK>>, sp: ptr<function, u32>, n: BvhNode, d: vec3<f32>) {
+    let axis = n.count_or_axis & 3u;
+    var near = n.index;
+    var far = n.index + 1u;
+    if d[axis] < 0.0 {
+        near = n.index + 1u;
+        far = n.index;
+    }
+    (*stack)[*sp] = far;
+    (*stack)[*sp + 1u] = near;
+    *sp += 2u;
+}
+
 // The nearest triangle of mesh `obj` hit in (tmin, tmax], or any when `any` (then t is a hit's).
 fn mesh_hit(obj: Object, o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax_in: f32, any: bool) -> Hit {
     let base = obj.data0;
@@ -214,16 +228,7 @@ fn mesh_hit(obj: Object, o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax_in: f32, an
                 }
             }
         } else if sp + 2u <= BVH_STACK {
-            // the nearer child last, so it is visited first
-            let axis = n.count_or_axis & 3u;
-            if d[axis] >= 0.0 {
-                stack[sp] = n.index + 1u;
-                stack[sp + 1u] = n.index;
-            } else {
-                stack[sp] = n.index;
-                stack[sp + 1u] = n.index + 1u;
-            }
-            sp += 2u;
+            push_children(&stack, &sp, n, d);
         }
     }
     return best;
@@ -231,134 +236,153 @@ fn mesh_hit(obj: Object, o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax_in: f32, an
 
 // Object k's nearest hit in (tmin, tmax], for the analytic shapes (scene_hit marches implicit
 // surfaces and traverses meshes after its own traversal).
-fn object_hit(k: u32, o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32, any: bool) -> Hit {
-    let obj = objects[k];
+fn object_hit(k: u32, o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32) -> Hit {
+    let obj = scene_object(k);
     var h = no_hit();
-    switch obj.kind {
-        case KIND_RECTANGLE: {
-            h = rectangle_hit(obj, o, d, tmin, tmax);
-        }
-        case KIND_CUBOID: {
-            h = cuboid_hit(obj, o, d, tmin, tmax);
-        }
-        case KIND_SPHERE: {
-            h = sphere_hit(obj, o, d, tmin, tmax);
-        }
-        default: {}
+    if HAS_RECTANGLE && obj.kind == KIND_RECTANGLE {
+        h = rectangle_hit(obj, o, d, tmin, tmax);
+    } else if HAS_CUBOID && obj.kind == KIND_CUBOID {
+        h = cuboid_hit(obj, o, d, tmin, tmax);
+    } else if HAS_SPHERE && obj.kind == KIND_SPHERE {
+        h = sphere_hit(obj, o, d, tmin, tmax);
     }
     h.object = k;
     return h;
 }
 
+// Object k as scene_hit reads it: from the uniform copy in a LINEAR_SCAN variant.
+fn scene_object(k: u32) -> Object {
+    if LINEAR_SCAN {
+        return scan_objects[min(k, SCAN_OBJECTS - 1u)];
+    }
+    return objects[k];
+}
+
 // Implicit surfaces and meshes a traversal round collects before it marches or traverses them.
 const CANDIDATES: u32 = 4u;
+
+// What a round of scene_hit has found so far.
+struct Round {
+    best: Hit,
+    tmax: f32,
+    // implicit surfaces and meshes still to be marched or traversed, the lowest indices first
+    candidates: array<u32, CANDIDATES>,
+    count: u32,
+}
+
+// A round's visit of object k: an analytic shape is tested (in the first round only), an
+// implicit surface or a mesh of index above `after` kept as a candidate (the CANDIDATES lowest).
+fn visit(round: ptr<function, Round>, k: u32, o: vec3<f32>, d: vec3<f32>, tmin: f32, after: i32, first_round: bool) {
+    let kind = scene_object(k).kind;
+    if (HAS_IMPLICIT && kind == KIND_IMPLICIT) || (HAS_MESH && kind == KIND_MESH) {
+        if i32(k) > after {
+            if (*round).count < CANDIDATES {
+                (*round).candidates[(*round).count] = k;
+                (*round).count++;
+            } else {
+                var top = 0u;
+                for (var c = 1u; c < CANDIDATES; c++) {
+                    if (*round).candidates[c] > (*round).candidates[top] {
+                        top = c;
+                    }
+                }
+                if k < (*round).candidates[top] {
+                    (*round).candidates[top] = k;
+                }
+            }
+        }
+    } else if first_round {
+        let h = object_hit(k, o, d, tmin, (*round).tmax);
+        if h.t < BIG {
+            (*round).tmax = h.t;
+            (*round).best = h;
+        }
+    }
+}
 
 // The world's nearest hit in (tmin, tmax] (any hit when `any`).
 //
 // Neither the march of implicit surfaces nor the traversal of a mesh's BVH is called inside
-// this traversal loop: each round traverses the top-level BVH, testing the analytic shapes at
-// once (in the first round) and collecting the implicit surfaces and meshes whose boxes the ray
-// meets, up to CANDIDATES of the lowest indices not yet done; then marches or traverses those.
-// A round that collected fewer than CANDIDATES was the last. (With the march and the mesh
-// traversal inlined into the traversal loop, a software GPU ran every ray 8 to 17 times slower,
-// whether it met an implicit surface or not.)
+// this traversal loop: each round visits the objects the ray may meet, testing the analytic
+// shapes at once (in the first round) and collecting the implicit surfaces and meshes, up to
+// CANDIDATES of the lowest indices not yet done; then marches or traverses those. A round that
+// collected fewer than CANDIDATES was the last. (With the march and the mesh traversal inlined
+// into the traversal loop, a software GPU ran every ray 8 to 17 times slower, whether it met an
+// implicit surface or not.) A round visits the leaves of the top-level BVH the ray enters, or,
+// in a LINEAR_SCAN variant (scenes of few objects), every object in turn: a loop of one trip
+// count for all lanes, without a stack.
 fn scene_hit(o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax_in: f32, any: bool) -> Hit {
-    var best = no_hit();
+    var round: Round;
+    round.best = no_hit();
+    round.tmax = tmax_in;
     if header.top_node_count == 0u {
-        return best;
+        return round.best;
     }
     let inv = safe_inverse(d);
-    var tmax = tmax_in;
     // implicit surfaces of index above `after` are still to be marched
     var after = -1;
     var first_round = true;
     loop {
-        var candidates: array<u32, CANDIDATES>;
-        var count = 0u;
-        var stack: array<u32, BVH_STACK>;
-        stack[0] = 0u;
-        var sp = 1u;
-        while sp > 0u {
-            sp--;
-            let n = nodes[stack[sp]];
-            if node_entry(n, o, inv, tmin, tmax) >= BIG {
-                continue;
+        round.count = 0u;
+        if LINEAR_SCAN {
+            for (var k = 0u; k < header.object_count; k++) {
+                visit(&round, k, o, d, tmin, after, first_round);
+                if any && round.best.t < BIG {
+                    return round.best;
+                }
             }
-            if (n.count_or_axis & INTERIOR) == 0u {
-                for (var j = 0u; j < n.count_or_axis; j++) {
-                    let k = words[n.index + j];
-                    let kind = objects[k].kind;
-                    if kind == KIND_IMPLICIT || kind == KIND_MESH {
-                        if i32(k) > after {
-                            // keep the CANDIDATES lowest indices
-                            if count < CANDIDATES {
-                                candidates[count] = k;
-                                count++;
-                            } else {
-                                var top = 0u;
-                                for (var c = 1u; c < CANDIDATES; c++) {
-                                    if candidates[c] > candidates[top] {
-                                        top = c;
-                                    }
-                                }
-                                if k < candidates[top] {
-                                    candidates[top] = k;
-                                }
-                            }
-                        }
-                    } else if first_round {
-                        let h = object_hit(k, o, d, tmin, tmax, any);
-                        if h.t < BIG {
-                            tmax = h.t;
-                            best = h;
-                            if any {
-                                return best;
-                            }
+        } else {
+            var stack: array<u32, BVH_STACK>;
+            stack[0] = 0u;
+            var sp = 1u;
+            while sp > 0u {
+                sp--;
+                let n = nodes[stack[sp]];
+                if node_entry(n, o, inv, tmin, round.tmax) >= BIG {
+                    continue;
+                }
+                if (n.count_or_axis & INTERIOR) == 0u {
+                    for (var j = 0u; j < n.count_or_axis; j++) {
+                        visit(&round, words[n.index + j], o, d, tmin, after, first_round);
+                        if any && round.best.t < BIG {
+                            return round.best;
                         }
                     }
+                } else if sp + 2u <= BVH_STACK {
+                    push_children(&stack, &sp, n, d);
                 }
-            } else if sp + 2u <= BVH_STACK {
-                let axis = n.count_or_axis & 3u;
-                if d[axis] >= 0.0 {
-                    stack[sp] = n.index + 1u;
-                    stack[sp + 1u] = n.index;
-                } else {
-                    stack[sp] = n.index;
-                    stack[sp + 1u] = n.index + 1u;
-                }
-                sp += 2u;
             }
         }
         first_round = false;
         var highest = after;
-        for (var c = 0u; c < count; c++) {
-            let k = candidates[c];
+        for (var c = 0u; c < round.count; c++) {
+            let k = round.candidates[c];
             highest = max(highest, i32(k));
             let obj = objects[k];
             var h = no_hit();
             if HAS_IMPLICIT && obj.kind == KIND_IMPLICIT {
-                let m = march(obj, o, d, tmin, tmax);
-                if m.t > tmin && m.t <= tmax {
+                let m = march(obj, o, d, tmin, round.tmax);
+                if m.t > tmin && m.t <= round.tmax {
                     h = Hit(m.t, m.normal, k);
                 }
             } else if HAS_MESH && obj.kind == KIND_MESH {
-                h = mesh_hit(obj, o, d, tmin, tmax, any);
+                h = mesh_hit(obj, o, d, tmin, round.tmax, any);
                 h.object = k;
             }
             if h.t < BIG {
-                tmax = h.t;
-                best = h;
+                round.tmax = h.t;
+                round.best = h;
                 if any {
-                    return best;
+                    return round.best;
                 }
             }
         }
         after = highest;
-        if count < CANDIDATES {
+        if round.count < CANDIDATES {
             break;
         }
     }
-    return best;
+    return round.best;
 }
 
 // The secondary-ray origin off a surface (Wächter and Binder 2019), the CPU's constants.

@@ -5,9 +5,15 @@
 const RR_DEPTH: u32 = 1u;
 const PREVIEW_RR_DEPTH: u32 = 64u;
 
-@group(0) @binding(8) var<storage, read_write> accum: array<vec4<f32>>;
-// rays traced: (low word, high word)
-@group(0) @binding(9) var<storage, read_write> counters: array<atomic<u32>, 2>;
+// A pixel's sums of its samples' radiance, and the rays they traced (wrapping; the host adds
+// each call's counts, far below 2^32 a pixel). A count a pixel, not one atomic counter: the
+// lanes of a software GPU take an atomic one at a time, and cores contend for its cache line.
+struct Pixel {
+    sum: vec3<f32>,
+    rays: u32,
+}
+
+@group(0) @binding(8) var<storage, read_write> accum: array<Pixel>;
 
 // A ray through film position (x, y) in pixels, with its near clip as tmin (camera space looks
 // along +z, +x to the image's left, as Mitsuba's).
@@ -42,7 +48,10 @@ struct Radiance {
 // whose contribution is added when it arrives unoccluded. Path (with its two single-technique
 // halves), preview and normals follow the CPU's integrators draw for draw.
 fn trace(o_in: vec3<f32>, d_in: vec3<f32>, tmin_in: f32, rng: SampleRng) -> Radiance {
-    let integrator = params.integrator;
+    var integrator = INTEGRATOR;
+    if INTEGRATOR == ANY_INTEGRATOR {
+        integrator = params.integrator;
+    }
     let preview = integrator == 3u;
     let use_light = integrator != 2u;
     let use_bsdf = integrator != 1u;
@@ -205,16 +214,6 @@ fn trace(o_in: vec3<f32>, d_in: vec3<f32>, tmin_in: f32, rng: SampleRng) -> Radi
     return Radiance(result, rays);
 }
 
-fn count_rays(n: u32) {
-    if n == 0u {
-        return;
-    }
-    let old = atomicAdd(&counters[0], n);
-    if old + n < old {
-        atomicAdd(&counters[1], 1u);
-    }
-}
-
 @compute @workgroup_size(8, 8, 1)
 fn render(@builtin(global_invocation_id) id: vec3<u32>) {
     let x = id.x;
@@ -223,8 +222,9 @@ fn render(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let pixel = y * params.width + x;
-    var sum = accum[pixel].xyz;
-    var rays = 0u;
+    let before = accum[pixel];
+    var sum = before.sum;
+    var rays = before.rays;
     for (var k = 0u; k < params.sample_count; k++) {
         let s = params.sample_start + k;
         let rng = SampleRng(vec2<u32>(pixel, params.seed), s);
@@ -239,8 +239,7 @@ fn render(@builtin(global_invocation_id) id: vec3<u32>) {
             sum += l;
         }
     }
-    accum[pixel] = vec4<f32>(sum, 0.0);
-    count_rays(rays);
+    accum[pixel] = Pixel(sum, rays);
 }
 
 // Rays for `raycast`: (origin, tmin) and (direction, tmax) per ray.

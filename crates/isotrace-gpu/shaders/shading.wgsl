@@ -74,7 +74,7 @@ fn no_sample() -> BsdfSample {
 }
 
 fn is_specular(m: u32) -> bool {
-    return m == MAT_MIRROR || m == MAT_DIELECTRIC;
+    return (HAS_MIRROR && m == MAT_MIRROR) || (HAS_DIELECTRIC && m == MAT_DIELECTRIC);
 }
 
 fn ggx_alpha(a: f32) -> f32 {
@@ -134,13 +134,13 @@ fn fresnel_dielectric(cos_i: f32, eta: f32) -> vec2<f32> {
 fn bsdf_eval(obj: Object, wo: vec3<f32>, wi: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
     let co = dot(n, wo);
     let ci = dot(n, wi);
-    if obj.material == MAT_DIFFUSE {
+    if HAS_DIFFUSE && obj.material == MAT_DIFFUSE {
         if co > 0.0 && ci > 0.0 {
             return obj.albedo.xyz * (INV_PI * ci);
         }
         return vec3<f32>(0.0);
     }
-    if obj.material == MAT_ROUGH {
+    if HAS_ROUGH && obj.material == MAT_ROUGH {
         if co <= 0.0 || ci <= 0.0 {
             return vec3<f32>(0.0);
         }
@@ -155,13 +155,13 @@ fn bsdf_eval(obj: Object, wo: vec3<f32>, wi: vec3<f32>, n: vec3<f32>) -> vec3<f3
 fn bsdf_pdf(obj: Object, wo: vec3<f32>, wi: vec3<f32>, n: vec3<f32>) -> f32 {
     let co = dot(n, wo);
     let ci = dot(n, wi);
-    if obj.material == MAT_DIFFUSE {
+    if HAS_DIFFUSE && obj.material == MAT_DIFFUSE {
         if co > 0.0 && ci > 0.0 {
             return INV_PI * ci;
         }
         return 0.0;
     }
-    if obj.material == MAT_ROUGH {
+    if HAS_ROUGH && obj.material == MAT_ROUGH {
         if co <= 0.0 || ci <= 0.0 {
             return 0.0;
         }
@@ -174,66 +174,66 @@ fn bsdf_pdf(obj: Object, wo: vec3<f32>, wi: vec3<f32>, n: vec3<f32>) -> f32 {
 
 fn bsdf_sample(obj: Object, wo: vec3<f32>, n_in: vec3<f32>, u: vec2<f32>, pick: f32) -> BsdfSample {
     let cos_o = dot(n_in, wo);
-    switch obj.material {
-        case MAT_DIFFUSE: {
-            if cos_o <= 0.0 {
-                return no_sample();
-            }
-            let local = cosine_hemisphere(u);
-            let tb = basis(n_in);
-            let wi = tb[0] * local.x + tb[1] * local.y + n_in * local.z;
-            let pdf = INV_PI * local.z;
-            if !(pdf > 0.0) {
-                return no_sample();
-            }
-            return BsdfSample(wi, obj.albedo.xyz, pdf, false, 1.0, true);
+    let m = obj.material;
+    if HAS_DIFFUSE && m == MAT_DIFFUSE {
+        if cos_o <= 0.0 {
+            return no_sample();
         }
-        case MAT_MIRROR: {
-            if cos_o <= 0.0 {
-                return no_sample();
-            }
-            let wi = normalize(2.0 * cos_o * n_in - wo);
-            return BsdfSample(wi, obj.albedo.xyz, BIG, true, 1.0, true);
+        let local = cosine_hemisphere(u);
+        let tb = basis(n_in);
+        let wi = tb[0] * local.x + tb[1] * local.y + n_in * local.z;
+        let pdf = INV_PI * local.z;
+        if !(pdf > 0.0) {
+            return no_sample();
         }
-        case MAT_ROUGH: {
-            if cos_o <= 0.0 {
-                return no_sample();
-            }
-            let tb = basis(n_in);
-            let local = vec3<f32>(dot(wo, tb[0]), dot(wo, tb[1]), cos_o);
-            let alpha = obj.albedo.w;
-            let m = ggx_sample_visible(alpha, local, u);
-            let h = tb[0] * m.x + tb[1] * m.y + n_in * m.z;
-            let wi = normalize(2.0 * dot(wo, h) * h - wo);
-            let ci = dot(n_in, wi);
-            if ci <= 0.0 {
-                return no_sample();
-            }
-            let pdf = bsdf_pdf(obj, wo, wi, n_in);
-            if !(pdf > 0.0 && pdf < BIG) {
-                return no_sample();
-            }
-            return BsdfSample(wi, schlick(obj.albedo.xyz, dot(wo, h)) * ggx_g1(alpha, ci), pdf, false, 1.0, true);
-        }
-        default: {
-            let ior = obj.albedo.w;
-            var n = n_in;
-            var cos_i = cos_o;
-            var eta = ior;
-            if cos_o < 0.0 {
-                n = -n_in;
-                cos_i = -cos_o;
-                eta = 1.0 / ior;
-            }
-            let f = fresnel_dielectric(cos_i, eta);
-            if pick < f.x {
-                let wi = normalize(2.0 * cos_i * n - wo);
-                return BsdfSample(wi, vec3<f32>(1.0), BIG, true, 1.0, true);
-            }
-            let wi = normalize(-wo / eta + (cos_i / eta - f.y) * n);
-            return BsdfSample(wi, vec3<f32>(1.0 / (eta * eta)), BIG, true, eta, true);
-        }
+        return BsdfSample(wi, obj.albedo.xyz, pdf, false, 1.0, true);
     }
+    if HAS_MIRROR && m == MAT_MIRROR {
+        if cos_o <= 0.0 {
+            return no_sample();
+        }
+        let wi = normalize(2.0 * cos_o * n_in - wo);
+        return BsdfSample(wi, obj.albedo.xyz, BIG, true, 1.0, true);
+    }
+    if HAS_ROUGH && m == MAT_ROUGH {
+        if cos_o <= 0.0 {
+            return no_sample();
+        }
+        let tb = basis(n_in);
+        let local = vec3<f32>(dot(wo, tb[0]), dot(wo, tb[1]), cos_o);
+        let alpha = obj.albedo.w;
+        let micro = ggx_sample_visible(alpha, local, u);
+        let h = tb[0] * micro.x + tb[1] * micro.y + n_in * micro.z;
+        let wi = normalize(2.0 * dot(wo, h) * h - wo);
+        let ci = dot(n_in, wi);
+        if ci <= 0.0 {
+            return no_sample();
+        }
+        let pdf = bsdf_pdf(obj, wo, wi, n_in);
+        if !(pdf > 0.0 && pdf < BIG) {
+            return no_sample();
+        }
+        return BsdfSample(wi, schlick(obj.albedo.xyz, dot(wo, h)) * ggx_g1(alpha, ci), pdf, false, 1.0, true);
+    }
+    if HAS_DIELECTRIC && m == MAT_DIELECTRIC {
+        let ior = obj.albedo.w;
+        var n = n_in;
+        var cos_i = cos_o;
+        var eta = ior;
+        if cos_o < 0.0 {
+            n = -n_in;
+            cos_i = -cos_o;
+            eta = 1.0 / ior;
+        }
+        let f = fresnel_dielectric(cos_i, eta);
+        if pick < f.x {
+            let wi = normalize(2.0 * cos_i * n - wo);
+            return BsdfSample(wi, vec3<f32>(1.0), BIG, true, 1.0, true);
+        }
+        let wi = normalize(-wo / eta + (cos_i / eta - f.y) * n);
+        return BsdfSample(wi, vec3<f32>(1.0 / (eta * eta)), BIG, true, eta, true);
+    }
+    return no_sample();
 }
 
 // ---- lights ----
@@ -264,66 +264,65 @@ fn sphere_cone_cos(obj: Object, receiver: vec3<f32>) -> f32 {
 
 // A point on the object's surface uniformly by area, receiver u and pick (for lights).
 fn surface_sample(obj: Object, u: vec2<f32>, pick: f32) -> mat2x3<f32> {
-    switch obj.kind {
-        case KIND_RECTANGLE: {
-            let p = obj.p[0].xyz + (2.0 * u.x - 1.0) * obj.p[1].xyz + (2.0 * u.y - 1.0) * obj.p[2].xyz;
-            return mat2x3<f32>(p, obj.p[3].xyz);
-        }
-        case KIND_CUBOID: {
-            // the faces' areas receiver to_world's columns (rows 3..5 of p hold to_world)
-            let cx = vec3<f32>(obj.p[3].x, obj.p[4].x, obj.p[5].x);
-            let cy = vec3<f32>(obj.p[3].y, obj.p[4].y, obj.p[5].y);
-            let cz = vec3<f32>(obj.p[3].z, obj.p[4].z, obj.p[5].z);
-            let area = vec3<f32>(4.0 * length(cross(cy, cz)), 4.0 * length(cross(cz, cx)), 4.0 * length(cross(cx, cy)));
-            let total = 2.0 * (area.x + area.y + area.z);
-            var x = pick * total;
-            var face = 5u;
-            for (var k = 0u; k < 6u; k++) {
-                let a = area[k / 2u];
-                if x < a {
-                    face = k;
-                    break;
-                }
-                x -= a;
-            }
-            let axis = face / 2u;
-            let side = select(1.0, -1.0, face % 2u == 0u);
-            var p = vec3<f32>(0.0);
-            p[axis] = side;
-            p[(axis + 1u) % 3u] = 2.0 * u.x - 1.0;
-            p[(axis + 2u) % 3u] = 2.0 * u.y - 1.0;
-            var n = vec3<f32>(0.0);
-            n[axis] = side;
-            return mat2x3<f32>(affine_point(obj.p, 3u, p), cuboid_normal(obj, n));
-        }
-        case KIND_SPHERE: {
-            let n = uniform_sphere(u);
-            return mat2x3<f32>(obj.p[0].xyz + obj.p[0].w * n, n);
-        }
-        default: {
-            // a mesh: the triangle by area (binary search of the cumulative areas), then a point
-            let first = obj.data2;
-            let count = obj.data3;
-            let goal = pick * obj.emission.w;
-            var lo = 0u;
-            var hi = count;
-            while lo < hi {
-                let mid = (lo + hi) / 2u;
-                if triangles[3u * (first + mid)].w <= goal {
-                    lo = mid + 1u;
-                } else {
-                    hi = mid;
-                }
-            }
-            let tri = first + min(lo, count - 1u);
-            let a = triangle_corner(tri, 0u);
-            let b = triangle_corner(tri, 1u);
-            let c = triangle_corner(tri, 2u);
-            let s = sqrt(u.x);
-            let p = (1.0 - s) * a + s * (1.0 - u.y) * b + s * u.y * c;
-            return mat2x3<f32>(p, triangle_normal(tri));
-        }
+    if EMITS_RECTANGLE && obj.kind == KIND_RECTANGLE {
+        let p = obj.p[0].xyz + (2.0 * u.x - 1.0) * obj.p[1].xyz + (2.0 * u.y - 1.0) * obj.p[2].xyz;
+        return mat2x3<f32>(p, obj.p[3].xyz);
     }
+    if EMITS_CUBOID && obj.kind == KIND_CUBOID {
+        // the faces' areas receiver to_world's columns (rows 3..5 of p hold to_world)
+        let cx = vec3<f32>(obj.p[3].x, obj.p[4].x, obj.p[5].x);
+        let cy = vec3<f32>(obj.p[3].y, obj.p[4].y, obj.p[5].y);
+        let cz = vec3<f32>(obj.p[3].z, obj.p[4].z, obj.p[5].z);
+        let area = vec3<f32>(4.0 * length(cross(cy, cz)), 4.0 * length(cross(cz, cx)), 4.0 * length(cross(cx, cy)));
+        let total = 2.0 * (area.x + area.y + area.z);
+        var x = pick * total;
+        var face = 5u;
+        for (var k = 0u; k < 6u; k++) {
+            let a = area[k / 2u];
+            if x < a {
+                face = k;
+                break;
+            }
+            x -= a;
+        }
+        let axis = face / 2u;
+        let side = select(1.0, -1.0, face % 2u == 0u);
+        var p = vec3<f32>(0.0);
+        p[axis] = side;
+        p[(axis + 1u) % 3u] = 2.0 * u.x - 1.0;
+        p[(axis + 2u) % 3u] = 2.0 * u.y - 1.0;
+        var n = vec3<f32>(0.0);
+        n[axis] = side;
+        return mat2x3<f32>(affine_point(obj.p, 3u, p), cuboid_normal(obj, n));
+    }
+    if EMITS_SPHERE && obj.kind == KIND_SPHERE {
+        let n = uniform_sphere(u);
+        return mat2x3<f32>(obj.p[0].xyz + obj.p[0].w * n, n);
+    }
+    if EMITS_MESH && obj.kind == KIND_MESH {
+        // a mesh: the triangle by area (binary search of the cumulative areas), then a point
+        let first = obj.data2;
+        let count = obj.data3;
+        let goal = pick * obj.emission.w;
+        var lo = 0u;
+        var hi = count;
+        while lo < hi {
+            let mid = (lo + hi) / 2u;
+            if triangles[3u * (first + mid)].w <= goal {
+                lo = mid + 1u;
+            } else {
+                hi = mid;
+            }
+        }
+        let tri = first + min(lo, count - 1u);
+        let a = triangle_corner(tri, 0u);
+        let b = triangle_corner(tri, 1u);
+        let c = triangle_corner(tri, 2u);
+        let s = sqrt(u.x);
+        let p = (1.0 - s) * a + s * (1.0 - u.y) * b + s * u.y * c;
+        return mat2x3<f32>(p, triangle_normal(tri));
+    }
+    return mat2x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0));
 }
 
 fn sample_light(receiver: vec3<f32>, u: vec4<f32>) -> LightSample {
@@ -336,7 +335,7 @@ fn sample_light(receiver: vec3<f32>, u: vec4<f32>) -> LightSample {
         k = min(u32(u.x * f32(count)), count - 1u);
     }
     let obj = objects[words[header.light_offset + k]];
-    if obj.kind == KIND_SPHERE {
+    if EMITS_SPHERE && obj.kind == KIND_SPHERE {
         let cos_max = sphere_cone_cos(obj, receiver);
         if cos_max < 1.0 {
             let center = obj.p[0].xyz;
@@ -379,7 +378,7 @@ fn light_pdf(receiver: vec3<f32>, k: u32, point: vec3<f32>, normal: vec3<f32>) -
         return 0.0;
     }
     let count = f32(header.light_count);
-    if obj.kind == KIND_SPHERE {
+    if EMITS_SPHERE && obj.kind == KIND_SPHERE {
         let cos_max = sphere_cone_cos(obj, receiver);
         if cos_max < 1.0 {
             return 1.0 / (2.0 * PI * (1.0 - cos_max)) / count;

@@ -6,6 +6,7 @@
 //! device-lost callback; each becomes a [`GpuError`].
 
 use crate::encoding::EncodedScene;
+use crate::variant::{LINEAR_SCAN_OBJECTS, Variant, integrator};
 use crate::{GpuError, SHADER_SOURCE};
 use bytemuck::{Pod, Zeroable};
 use isotrace_geom::Ray;
@@ -13,6 +14,7 @@ use isotrace_render::{
     Camera, Counters, Film, FovAxis, Implicit, ImplicitHits, Integrator, MarchCost, RenderSettings, World,
     strata_layout,
 };
+use std::collections::HashMap;
 use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -80,21 +82,25 @@ struct Reports {
     errors: Vec<(bool, String)>,
 }
 
+/// A compute entry point of the shaders.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Entry {
+    Render,
+    Raycast,
+}
+
 /// An adapter's device with the renderer's pipelines.
 pub struct Gpu {
     device: wgpu::Device,
     queue: wgpu::Queue,
     report: AdapterReport,
-    module: wgpu::ShaderModule,
-    /// The shader specialized on (implicit surfaces, meshes), index 2·implicit + mesh, for the
-    /// render pipelines.
-    specialized: [wgpu::ShaderModule; 4],
-    /// The render pipeline specialized on (implicit surfaces, meshes): index 2·implicit + mesh.
-    render: [std::sync::OnceLock<wgpu::ComputePipeline>; 4],
-    raycast: std::sync::OnceLock<wgpu::ComputePipeline>,
+    /// The pipelines compiled so far, by entry point and variant (each on first use).
+    pipelines: Mutex<HashMap<(Entry, Variant), wgpu::ComputePipeline>>,
     render_layout: wgpu::BindGroupLayout,
     raycast_layout: wgpu::BindGroupLayout,
     reports: Arc<Mutex<Reports>>,
+    /// Whether every scene renders with the generic variant (for tests and measurements).
+    generic: bool,
 }
 
 impl std::fmt::Debug for Gpu {
@@ -106,8 +112,11 @@ impl std::fmt::Debug for Gpu {
 /// A scene's buffers on a device.
 pub struct GpuScene {
     buffers: [wgpu::Buffer; 7],
-    /// Whether it holds implicit surfaces, and meshes (the render pipeline's specialization).
-    features: (bool, bool),
+    /// The first [`LINEAR_SCAN_OBJECTS`] objects, zero-padded: the render entry point's uniform
+    /// copy for the linear scan.
+    scan_objects: wgpu::Buffer,
+    /// What it holds: the render pipeline's specialization (any integrator).
+    variant: Variant,
     camera: Camera,
     bytes: u64,
 }
@@ -181,12 +190,13 @@ fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
-/// The scene's bindings 0 to 7, then the entry point's two.
-fn layout_entries(extra: [(u32, bool); 2]) -> Vec<wgpu::BindGroupLayoutEntry> {
+/// The scene's bindings 0 to 7, then the entry point's storage buffers and uniforms.
+fn layout_entries(storage: &[(u32, bool)], uniforms: &[u32]) -> Vec<wgpu::BindGroupLayoutEntry> {
     let mut entries = vec![uniform_entry(0)];
     entries.extend((1..=6).map(|b| storage_entry(b, true)));
     entries.push(uniform_entry(7));
-    entries.extend(extra.map(|(b, ro)| storage_entry(b, ro)));
+    entries.extend(storage.iter().map(|&(b, ro)| storage_entry(b, ro)));
+    entries.extend(uniforms.iter().map(|&b| uniform_entry(b)));
     entries
 }
 
@@ -246,23 +256,18 @@ impl Gpu {
             });
         }
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        // the generic source, checked once here (each variant is compiled on its first use)
+        drop(device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("isotrace shaders"),
             source: wgpu::ShaderSource::Wgsl(SHADER_SOURCE.into()),
-        });
-        let specialized = [(false, false), (false, true), (true, false), (true, true)].map(|(implicit, mesh)| {
-            device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("isotrace shaders, specialized"),
-                source: wgpu::ShaderSource::Wgsl(crate::specialized_source(implicit, mesh).into()),
-            })
-        });
+        }));
         let render_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("render"),
-            entries: &layout_entries([(8, false), (9, false)]),
+            entries: &layout_entries(&[(8, false)], &[12]),
         });
         let raycast_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("raycast"),
-            entries: &layout_entries([(10, true), (11, false)]),
+            entries: &layout_entries(&[(10, true), (11, false)], &[]),
         });
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Validation(format!("the shaders did not compile on {}: {e}", report.name)));
@@ -271,34 +276,56 @@ impl Gpu {
             device,
             queue,
             report,
-            module,
-            specialized,
-            render: Default::default(),
-            raycast: Default::default(),
+            pipelines: Default::default(),
             render_layout,
             raycast_layout,
             reports,
+            generic: false,
         };
         gpu.check()?;
         Ok(gpu)
     }
 
-    /// The pipeline of entry point `entry` (compiled on first use: a software GPU takes seconds).
-    fn pipeline<'a>(
-        &self,
-        cell: &'a std::sync::OnceLock<wgpu::ComputePipeline>,
-        layout: &wgpu::BindGroupLayout,
-        entry: &str,
-        features: Option<(bool, bool)>,
-    ) -> Result<&'a wgpu::ComputePipeline, GpuError> {
-        if let Some(p) = cell.get() {
-            return Ok(p);
+    /// The pipeline of `entry` in `variant`, compiled on its first use (a software GPU takes a
+    /// second or more) and kept.
+    fn pipeline(&self, entry: Entry, variant: Variant) -> Result<wgpu::ComputePipeline, GpuError> {
+        let variant = if self.generic { Variant::GENERIC } else { variant };
+        let lock = || {
+            self.pipelines
+                .lock()
+                .map_err(|_| GpuError::DeviceLost("a thread panicked while compiling a pipeline".into()))
+        };
+        if let Some(p) = lock()?.get(&(entry, variant)) {
+            return Ok(p.clone());
         }
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = match features {
-            Some((implicit, mesh)) => &self.specialized[2 * usize::from(implicit) + usize::from(mesh)],
-            None => &self.module,
+        let module = self.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("isotrace shaders, specialized"),
+            source: wgpu::ShaderSource::Wgsl(variant.source().into()),
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Validation(format!(
+                "the shaders of {variant:?} did not compile on {}: {e}",
+                self.report.name
+            )));
+        }
+        let (layout, name) = match entry {
+            Entry::Render => (&self.render_layout, "render"),
+            Entry::Raycast => (&self.raycast_layout, "raycast"),
         };
+        let pipeline = self.build_pipeline(&module, layout, name)?;
+        lock()?.insert((entry, variant), pipeline.clone());
+        Ok(pipeline)
+    }
+
+    /// The pipeline of entry point `entry` of `module`.
+    fn build_pipeline(
+        &self,
+        module: &wgpu::ShaderModule,
+        layout: &wgpu::BindGroupLayout,
+        entry: &str,
+    ) -> Result<wgpu::ComputePipeline, GpuError> {
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let pl = self.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some(entry),
             bind_group_layouts: &[Some(layout)],
@@ -318,21 +345,28 @@ impl Gpu {
                 self.report.name
             )));
         }
-        Ok(cell.get_or_init(|| pipeline))
+        Ok(pipeline)
     }
 
-    /// Compiles the render pipeline for `scene` now (it is otherwise compiled by the first
-    /// [`Gpu::render_samples`] of a scene with its features; on a software GPU that takes
-    /// seconds), so that timings of renders leave it out.
-    pub fn prepare_render(&self, scene: &GpuScene) -> Result<(), GpuError> {
+    /// Compiles the render pipeline for `scene` and `settings`' integrator now (it is otherwise
+    /// compiled by the first [`Gpu::render_samples`] of a scene of its variant; on a software
+    /// GPU that takes a second or more), so that timings of renders leave it out.
+    pub fn prepare_render(&self, scene: &GpuScene, settings: &RenderSettings) -> Result<(), GpuError> {
         // drivers may compile at the first dispatch, not at pipeline creation: render one pixel
-        // of an empty scene with the same features
+        // of an empty scene with the same variant
         let mut scene_of_nothing = self.upload_encoded(&EncodedScene::nothing())?;
-        scene_of_nothing.features = scene.features;
+        scene_of_nothing.variant = scene.variant;
         let scene = scene_of_nothing;
-        let settings = RenderSettings { width: 1, height: 1, spp: 1, ..RenderSettings::default() };
+        let settings = RenderSettings { width: 1, height: 1, spp: 1, ..*settings };
         let mut film = Film::new(1, 1)?;
         self.render_samples(&scene, &settings, &mut film, 1, None)
+    }
+
+    /// Whether renders use [`Variant::GENERIC`] for every scene instead of the variant of the
+    /// scene (the default): the same image, for tests and for measuring what specialization
+    /// gains.
+    pub fn set_generic(&mut self, generic: bool) {
+        self.generic = generic;
     }
 
     /// Destroys the device, as a driver reset would: every later call answers with an error (for
@@ -426,7 +460,12 @@ impl Gpu {
             self.buffer_with("field programs", bytemuck::cast_slice(&scene.ops), storage)?,
             self.buffer_with("blobby primitives", bytemuck::cast_slice(&scene.prims), storage)?,
         ];
-        let bytes = buffers.iter().map(wgpu::Buffer::size).sum();
+        let mut scan: Vec<crate::encoding::GpuObject> =
+            scene.objects.iter().take(LINEAR_SCAN_OBJECTS as usize).copied().collect();
+        scan.resize(LINEAR_SCAN_OBJECTS as usize, bytemuck::Zeroable::zeroed());
+        let scan_objects =
+            self.buffer_with("objects for the linear scan", bytemuck::cast_slice(&scan), wgpu::BufferUsages::UNIFORM)?;
+        let bytes = buffers.iter().map(wgpu::Buffer::size).sum::<u64>() + scan_objects.size();
         let h = &scene.header;
         let m = h.camera;
         let to_world = glam::Affine3A::from_cols(
@@ -443,9 +482,7 @@ impl Gpu {
         };
         let camera = Camera { to_world, fov_degrees: h.fov_degrees, fov_axis, near_clip: h.near_clip[0] };
         self.check()?;
-        let has = |kind: u32| scene.objects.iter().any(|o| o.kind == kind);
-        let features = (has(crate::encoding::kind::IMPLICIT), has(crate::encoding::kind::MESH));
-        Ok(GpuScene { buffers, features, camera, bytes })
+        Ok(GpuScene { buffers, scan_objects, variant: Variant::of_scene(scene, None), camera, bytes })
     }
 
     fn bind_group(
@@ -453,7 +490,7 @@ impl Gpu {
         layout: &wgpu::BindGroupLayout,
         scene: &GpuScene,
         params: &wgpu::Buffer,
-        extra: [(u32, &wgpu::Buffer); 2],
+        extra: &[(u32, &wgpu::Buffer)],
     ) -> wgpu::BindGroup {
         let mut entries: Vec<wgpu::BindGroupEntry> = scene
             .buffers
@@ -462,7 +499,9 @@ impl Gpu {
             .map(|(k, b)| wgpu::BindGroupEntry { binding: k as u32, resource: b.as_entire_binding() })
             .collect();
         entries.push(wgpu::BindGroupEntry { binding: 7, resource: params.as_entire_binding() });
-        entries.extend(extra.map(|(binding, b)| wgpu::BindGroupEntry { binding, resource: b.as_entire_binding() }));
+        entries.extend(
+            extra.iter().map(|&(binding, b)| wgpu::BindGroupEntry { binding, resource: b.as_entire_binding() }),
+        );
         self.device.create_bind_group(&wgpu::BindGroupDescriptor { label: None, layout, entries: &entries })
     }
 
@@ -519,25 +558,19 @@ impl Gpu {
             accum_bytes,
             wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
         )?;
-        let counter = self.buffer(
-            "ray counter",
-            8,
-            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
-        )?;
         let params_buffer =
             self.buffer("dispatch parameters", 96, wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST)?;
-        let (implicit, mesh) = scene.features;
-        let variant = &self.render[2 * usize::from(implicit) + usize::from(mesh)];
-        let pipeline = self.pipeline(variant, &self.render_layout, "render", Some(scene.features))?;
-        let group = self.bind_group(&self.render_layout, scene, &params_buffer, [(8, &accum), (9, &counter)]);
-        let tan_x = scene.camera.tan_half_x(width, height);
         let integrator = match settings.integrator {
-            Integrator::Path => 0,
-            Integrator::LightOnly => 1,
-            Integrator::BsdfOnly => 2,
-            Integrator::Preview => 3,
-            Integrator::Normals => 4,
+            Integrator::Path => integrator::PATH,
+            Integrator::LightOnly => integrator::LIGHT_ONLY,
+            Integrator::BsdfOnly => integrator::BSDF_ONLY,
+            Integrator::Preview => integrator::PREVIEW,
+            Integrator::Normals => integrator::NORMALS,
         };
+        let pipeline = self.pipeline(Entry::Render, Variant { integrator: Some(integrator), ..scene.variant })?;
+        let group =
+            self.bind_group(&self.render_layout, scene, &params_buffer, &[(8, &accum), (12, &scene.scan_objects)]);
+        let tan_x = scene.camera.tan_half_x(width, height);
         let mut params = Params {
             width,
             height,
@@ -575,7 +608,7 @@ impl Gpu {
                 let mut encoder = self.device.create_command_encoder(&Default::default());
                 {
                     let mut pass = encoder.begin_compute_pass(&Default::default());
-                    pass.set_pipeline(pipeline);
+                    pass.set_pipeline(&pipeline);
                     pass.set_bind_group(0, &group, &[]);
                     pass.dispatch_workgroups(width.div_ceil(8), r.div_ceil(8).min(max_groups), 1);
                 }
@@ -605,17 +638,18 @@ impl Gpu {
             sample += n;
         }
         let sums = self.read(&accum, accum_bytes)?;
-        let sums: &[[f32; 4]] = bytemuck::cast_slice(&sums);
+        // per pixel: three f32 sums and the u32 count of its rays
+        let sums: &[[u32; 4]] = bytemuck::cast_slice(&sums);
+        let mut rays = 0u64;
         for (film_sum, s) in film.sums.iter_mut().zip(sums) {
             for c in 0..3 {
-                film_sum[c] += f64::from(s[c]);
+                film_sum[c] += f64::from(f32::from_bits(s[c]));
             }
+            rays += u64::from(s[3]);
         }
         film.samples = end;
-        let rays = self.read(&counter, 8)?;
-        let rays: &[u32] = bytemuck::cast_slice(&rays);
         if let Some(c) = counters {
-            c.rays.fetch_add(u64::from(rays[0]) | (u64::from(rays[1]) << 32), Ordering::Relaxed);
+            c.rays.fetch_add(rays, Ordering::Relaxed);
         }
         Ok(())
     }
@@ -632,7 +666,7 @@ impl Gpu {
         if rays.is_empty() {
             return Ok(hits);
         }
-        let pipeline = self.pipeline(&self.raycast, &self.raycast_layout, "raycast", None)?;
+        let pipeline = self.pipeline(Entry::Raycast, scene.variant)?;
         let params_buffer =
             self.buffer("dispatch parameters", 96, wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST)?;
         for (batch, chunk) in rays.chunks(RAYS_PER_DISPATCH).enumerate() {
@@ -646,13 +680,13 @@ impl Gpu {
             let rays_in = self.buffer_with("rays", bytemuck::cast_slice(&input), wgpu::BufferUsages::STORAGE)?;
             let out_bytes = input.len() as u64 * 16;
             let out = self.buffer("hits", out_bytes, wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC)?;
-            let group = self.bind_group(&self.raycast_layout, &scene, &params_buffer, [(10, &rays_in), (11, &out)]);
+            let group = self.bind_group(&self.raycast_layout, &scene, &params_buffer, &[(10, &rays_in), (11, &out)]);
             let params = Params { ray_count: chunk.len() as u32, ..Params::default() };
             self.queue.write_buffer(&params_buffer, 0, bytemuck::bytes_of(&params));
             let mut encoder = self.device.create_command_encoder(&Default::default());
             {
                 let mut pass = encoder.begin_compute_pass(&Default::default());
-                pass.set_pipeline(pipeline);
+                pass.set_pipeline(&pipeline);
                 pass.set_bind_group(0, &group, &[]);
                 pass.dispatch_workgroups((chunk.len() as u32).div_ceil(64), 1, 1);
             }

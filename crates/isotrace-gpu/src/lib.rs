@@ -31,6 +31,7 @@
 pub mod encoding;
 mod error;
 mod gpu;
+pub mod variant;
 
 #[doc(inline)]
 pub use encoding::{ENCODING_VERSION, EncodedScene};
@@ -38,15 +39,8 @@ pub use encoding::{ENCODING_VERSION, EncodedScene};
 pub use error::GpuError;
 #[doc(inline)]
 pub use gpu::{AdapterReport, Gpu, GpuHits, GpuScene, adapters};
-
-/// The shader source specialized on whether the scene holds implicit surfaces and meshes: the
-/// two constants `HAS_IMPLICIT` and `HAS_MESH` set (code for what a scene lacks then compiles to
-/// nothing).
-pub fn specialized_source(implicit: bool, mesh: bool) -> String {
-    SHADER_SOURCE
-        .replacen("const HAS_IMPLICIT: bool = true;", &format!("const HAS_IMPLICIT: bool = {implicit};"), 1)
-        .replacen("const HAS_MESH: bool = true;", &format!("const HAS_MESH: bool = {mesh};"), 1)
-}
+#[doc(inline)]
+pub use variant::Variant;
 
 /// The WGSL source of every shader, in one module: the encoding's records, Philox and the
 /// strata, the fields and their march, geometry, shading, the integrators and entry points.
@@ -71,14 +65,6 @@ mod tests {
             .unwrap_or_else(|e| panic!("{}", e.emit_to_string(super::SHADER_SOURCE)));
         for entry in ["render", "raycast"] {
             assert!(module.entry_points.iter().any(|e| e.name == entry), "{entry}");
-        }
-        for (implicit, mesh) in [(false, false), (false, true), (true, false)] {
-            let source = super::specialized_source(implicit, mesh);
-            assert_ne!(source, super::SHADER_SOURCE);
-            let module = naga::front::wgsl::parse_str(&source).unwrap();
-            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
-                .validate(&module)
-                .unwrap();
         }
     }
 }

@@ -247,6 +247,66 @@ fn every_shape_material_and_light_matches_the_cpu() {
     assert!((mg - mc).abs() < 5.0 * se + 1e-3 * mc, "GPU {mg} CPU {mc} ± {se}");
 }
 
+/// More objects than the linear scan takes (isotrace_gpu::variant::LINEAR_SCAN_OBJECTS): a floor,
+/// a light and 24 balls of all four materials, so that rays traverse the top-level BVH.
+fn many_balls_world() -> World {
+    let object = |shape, material, emission| Object { shape, material, emission };
+    let floor = Affine3A::from_mat3_translation(
+        glam::Mat3::from_rotation_x(-std::f32::consts::FRAC_PI_2) * glam::Mat3::from_diagonal(Vec3::splat(4.0)),
+        Vec3::new(0.0, -1.0, 0.0),
+    );
+    let panel = Affine3A::from_mat3_translation(
+        glam::Mat3::from_rotation_x(std::f32::consts::FRAC_PI_2) * glam::Mat3::from_diagonal(Vec3::splat(1.0)),
+        Vec3::new(0.0, 3.0, 0.5),
+    );
+    let mut objects = vec![
+        object(
+            Shape::Rectangle(Rectangle::new(floor).unwrap()),
+            Material::Diffuse { reflectance: Vec3::splat(0.7) },
+            None,
+        ),
+        object(
+            Shape::Rectangle(Rectangle::new(panel).unwrap()),
+            Material::Diffuse { reflectance: Vec3::ZERO },
+            Some(Vec3::splat(5.0)),
+        ),
+    ];
+    let materials = [
+        Material::Diffuse { reflectance: Vec3::new(0.7, 0.3, 0.2) },
+        Material::Mirror { reflectance: Vec3::splat(0.9) },
+        Material::RoughConductor { reflectance: Vec3::new(0.9, 0.7, 0.4), alpha: 0.3 },
+        Material::Dielectric { ior: 1.5 },
+    ];
+    for i in 0..6 {
+        for j in 0..4 {
+            let center = Vec3::new(-2.0 + 0.8 * i as f32, -0.7, -1.5 + 0.9 * j as f32);
+            let material = materials[(i + 2 * j) % 4];
+            objects.push(object(Shape::Sphere(Sphere::new(center, 0.3).unwrap()), material, None));
+        }
+    }
+    let camera =
+        Camera::look_at(Vec3::new(0.0, 1.5, 5.0), Vec3::new(0.0, -0.5, 0.0), Vec3::Y, 45.0, FovAxis::Smaller).unwrap();
+    World::new(objects, camera).unwrap()
+}
+
+#[test]
+fn a_scene_of_many_objects_traverses_the_bvh_and_matches_the_cpu() {
+    let Some(gpu) = gpu() else { return };
+    let world = many_balls_world();
+    assert!(world.objects().len() as u32 > isotrace_gpu::variant::LINEAR_SCAN_OBJECTS);
+    for integrator in [Integrator::Normals, Integrator::Preview] {
+        let settings = RenderSettings { width: 32, height: 32, spp: 2, integrator, ..RenderSettings::default() };
+        let g = render_gpu(gpu, &world, &settings);
+        let c = isotrace_render::render(&world, &settings).unwrap().image();
+        // as for the mixed world: glass and mirror rims may round differently in single precision
+        let off = g.iter().zip(&c).filter(|(a, b)| (*a - *b).abs() > 1e-3 * (1.0 + b.abs())).count();
+        let lit = c.iter().filter(|&&v| v > 0.05).count();
+        eprintln!("{integrator:?}: {off} of {} values differ, {lit} lit", g.len());
+        assert!(lit * 3 > c.len(), "{integrator:?}: only {lit} of {} values are lit", c.len());
+        assert!(off * 100 <= g.len(), "{integrator:?}: {off} of {} values differ", g.len());
+    }
+}
+
 #[test]
 fn the_same_device_renders_the_same_image_every_run() {
     let Some(gpu) = gpu() else { return };
