@@ -272,10 +272,26 @@ struct Round {
 
 // A round's visit of object k: an analytic shape is tested (in the first round only), an
 // implicit surface or a mesh of index above `after` kept as a candidate (the CANDIDATES lowest).
-fn visit(round: ptr<function, Round>, k: u32, o: vec3<f32>, d: vec3<f32>, tmin: f32, after: i32, first_round: bool) {
-    let kind = scene_object(k).kind;
+fn visit(round: ptr<function, Round>, k: u32, o: vec3<f32>, d: vec3<f32>, inv: vec3<f32>, tmin: f32, after: i32,
+         first_round: bool) {
+    let obj = scene_object(k);
+    let kind = obj.kind;
     if (HAS_IMPLICIT && kind == KIND_IMPLICIT) || (HAS_MESH && kind == KIND_MESH) {
-        if i32(k) > after {
+        // the scan has not culled by the objects' boxes as the BVH's traversal has
+        var meets_box = true;
+        if LINEAR_SCAN {
+            var entry = BIG;
+            if kind == KIND_IMPLICIT {
+                let s = slab(obj.p[0].xyz, obj.p[1].xyz, o, inv);
+                if s.x <= s.y && s.y >= tmin && s.x <= (*round).tmax {
+                    entry = s.x;
+                }
+            } else {
+                entry = node_entry(nodes[obj.data0], o, inv, tmin, (*round).tmax);
+            }
+            meets_box = entry < BIG;
+        }
+        if meets_box && i32(k) > after {
             if (*round).count < CANDIDATES {
                 (*round).candidates[(*round).count] = k;
                 (*round).count++;
@@ -326,7 +342,7 @@ fn scene_hit(o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax_in: f32, any: bool) -> 
         round.count = 0u;
         if LINEAR_SCAN {
             for (var k = 0u; k < header.object_count; k++) {
-                visit(&round, k, o, d, tmin, after, first_round);
+                visit(&round, k, o, d, inv, tmin, after, first_round);
                 if any && round.best.t < BIG {
                     return round.best;
                 }
@@ -343,7 +359,7 @@ fn scene_hit(o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax_in: f32, any: bool) -> 
                 }
                 if (n.count_or_axis & INTERIOR) == 0u {
                     for (var j = 0u; j < n.count_or_axis; j++) {
-                        visit(&round, words[n.index + j], o, d, tmin, after, first_round);
+                        visit(&round, words[n.index + j], o, d, inv, tmin, after, first_round);
                         if any && round.best.t < BIG {
                             return round.best;
                         }
