@@ -398,7 +398,7 @@ impl Program<'_> {
                 _ => (0.0, 0.0, 0.0),
             };
             // the x at which |dk/dr| peaks: found from the kernel's own slope (unimodal)
-            let peak_x = peak_x(p.kernel);
+            let peak_x = p.kernel.peak_slope_x();
             self.prims.push(GpuPrim {
                 start: [start.x as f32, start.y as f32, start.z as f32],
                 inverse_axis_length2: if len2 > 0.0 { (1.0 / len2) as f32 } else { 0.0 },
@@ -450,21 +450,6 @@ impl Program<'_> {
             p: [[cell.x as f32, cell.y as f32, cell.z as f32, 0.0], [0.0; 4], [0.0; 4]],
         });
     }
-}
-
-/// x = r/R at which the kernel's |dk/dr| peaks (unimodal): golden-section search on its slope.
-fn peak_x(kernel: Kernel) -> f64 {
-    let slope = |x: f64| kernel.slope(x, 1.0);
-    let (mut lo, mut hi) = (0.0f64, 1.0f64);
-    for _ in 0..200 {
-        let (a, b) = (lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0);
-        if slope(a) < slope(b) {
-            lo = a;
-        } else {
-            hi = b;
-        }
-    }
-    0.5 * (lo + hi)
 }
 
 /// The march tolerance on the GPU: the CPU's 10⁻⁶ of the box's diagonal, but at least 16 steps
@@ -727,9 +712,9 @@ mod tests {
 
     #[test]
     fn kernels_peak_where_their_formulas_say() {
-        assert!((peak_x(Kernel::Metaball) - 1.0 / 3.0).abs() < 1e-6);
-        assert!((peak_x(Kernel::Cubic) - 1.0 / 5f64.sqrt()).abs() < 1e-6);
-        assert!((peak_x(Kernel::Murakami) - 1.0 / 3f64.sqrt()).abs() < 1e-6);
+        assert!((Kernel::Metaball.peak_slope_x() - 1.0 / 3.0).abs() < 1e-6);
+        assert!((Kernel::Cubic.peak_slope_x() - 1.0 / 5f64.sqrt()).abs() < 1e-6);
+        assert!((Kernel::Murakami.peak_slope_x() - 1.0 / 3f64.sqrt()).abs() < 1e-6);
     }
 
     #[test]

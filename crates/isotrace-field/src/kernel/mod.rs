@@ -150,8 +150,9 @@ impl Kernel {
         radius
     }
 
-    /// x = r/R at which |dk/dr| is largest; |dk/dr| rises up to it and falls after it.
-    fn peak_slope_x(&self) -> f64 {
+    /// x = r/R at which |dk/dr| is largest; |dk/dr| rises up to it and falls after it (the
+    /// GPU's slope bounds split a segment there, as [`Kernel::max_slope_between`] does).
+    pub fn peak_slope_x(&self) -> f64 {
         match *self {
             Kernel::Blinn { blobbiness } => blinn::peak_slope_x(blobbiness),
             Kernel::Metaball => metaball::PEAK_SLOPE_X,
