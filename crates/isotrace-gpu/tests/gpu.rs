@@ -229,22 +229,27 @@ fn every_shape_material_and_light_matches_the_cpu() {
         assert!(off * 100 <= g.len(), "{integrator:?}: {off} of {} values differ", g.len());
     }
     // the path tracer's image means of four seeds, within five standard errors of the CPU's
+    let (mg, mc, se) = seed_means(gpu, &world);
+    eprintln!("path: GPU {mg} CPU {mc} ± {se}");
+    assert!((mg - mc).abs() < 5.0 * se + 1e-3 * mc, "GPU {mg} CPU {mc} ± {se}");
+}
+
+/// The path tracer's image means over four seeds (24², 8 samples) on the GPU and on the CPU, and
+/// the standard error of their difference (from the seeds' spread on each side).
+fn seed_means(gpu: &Gpu, world: &World) -> (f64, f64, f64) {
     let (mut g, mut c) = (Vec::new(), Vec::new());
     for seed in 0..4 {
         let settings = RenderSettings { width: 24, height: 24, spp: 8, seed, ..RenderSettings::default() };
         let mean = |v: Vec<f32>| v.iter().map(|&x| f64::from(x)).sum::<f64>() / v.len() as f64;
-        g.push(mean(render_gpu(gpu, &world, &settings)));
-        c.push(mean(isotrace_render::render(&world, &settings).unwrap().image()));
+        g.push(mean(render_gpu(gpu, world, &settings)));
+        c.push(mean(isotrace_render::render(world, &settings).unwrap().image()));
     }
     let avg = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     let var = |v: &[f64]| {
         let m = avg(v);
         v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() as f64 - 1.0)
     };
-    let se = ((var(&g) + var(&c)) / 4.0).sqrt();
-    let (mg, mc) = (avg(&g), avg(&c));
-    eprintln!("path: GPU {mg} CPU {mc} ± {se}");
-    assert!((mg - mc).abs() < 5.0 * se + 1e-3 * mc, "GPU {mg} CPU {mc} ± {se}");
+    (avg(&g), avg(&c), ((var(&g) + var(&c)) / 4.0).sqrt())
 }
 
 /// More objects than the linear scan takes (isotrace_gpu::variant::LINEAR_SCAN_OBJECTS): a floor,
@@ -351,22 +356,9 @@ fn path_traced_means_are_the_cpus_within_their_error() {
     let Some(gpu) = gpu() else { return };
     for name in ["cornell", "cornell-blobs"] {
         let world = isotrace_scene::load_world(name).unwrap();
-        let (mut g, mut c) = (Vec::new(), Vec::new());
-        for seed in 0..4 {
-            let settings = RenderSettings { width: 24, height: 24, spp: 8, seed, ..RenderSettings::default() };
-            let mean = |v: Vec<f32>| v.iter().map(|&x| f64::from(x)).sum::<f64>() / v.len() as f64;
-            g.push(mean(render_gpu(gpu, &world, &settings)));
-            c.push(mean(isotrace_render::render(&world, &settings).unwrap().image()));
-        }
-        let avg = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-        let var = |v: &[f64]| {
-            let m = avg(v);
-            v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() as f64 - 1.0)
-        };
         // the image means of four independent seeds on each side: their difference within five
         // standard errors of the difference of two means
-        let se = ((var(&g) + var(&c)) / 4.0).sqrt();
-        let (mg, mc) = (avg(&g), avg(&c));
+        let (mg, mc, se) = seed_means(gpu, &world);
         assert!((mg - mc).abs() < 5.0 * se + 1e-4 * mc, "{name}: GPU {mg} CPU {mc} ± {se}");
     }
 }
