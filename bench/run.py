@@ -297,7 +297,7 @@ GPU_BUILD = ["cargo", "build", "--release", "-p", "isotrace-gpu", "--example", "
 # the render workloads: scene, full image side and samples a pixel, and the smaller image and
 # samples a software adapter (lavapipe) renders instead unless --gpu-full is given
 GPU_RENDERS = {
-    "gpu:cornell256@64": dict(scene="cornell", res=256, spp=64, small=(256, 2)),
+    "gpu:cornell256@64": dict(scene="cornell", res=256, spp=64, small=(256, 8)),
     "gpu:cornell-blobs": dict(scene="cornell-blobs", res=256, spp=16, small=(128, 2)),
 }
 GPU_GOAL_SOFTWARE = 5.0  # on lavapipe: no slower than the CPU renderer by more than this
