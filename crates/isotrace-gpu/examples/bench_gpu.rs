@@ -28,8 +28,9 @@
 //!
 //! Each timed call is the whole call, as the CPU's `isotrace.render_with_stats` and
 //! `isotrace.raycast_with_stats` are timed: the world built (or the field indexed), encoded and
-//! uploaded, the work done on the device, the result read back. Before the first timed call of a
-//! kind, one untimed call compiles the pipeline (15 to 20 s on lavapipe); its time is
+//! uploaded, the work done on the device, the result read back. Before the first timed render of
+//! a scene and integrator (and the first raycast), one untimed call compiles the pipeline variant
+//! (1 to 40 s on lavapipe the first time, about a second once Mesa has it on disk); its time is
 //! `first_call_s`, and `seconds` is the best of the timed calls.
 
 use glam::Vec3;
