@@ -1,4 +1,4 @@
-// isotrace GPU renderer: the scene encoding's records and bindings (encoding version 1).
+// isotrace GPU renderer: the scene encoding's records and bindings (encoding version 2).
 // Every struct here is its Rust twin in crates/isotrace-gpu/src/encoding.rs, field for field.
 
 // "No hit": a distance larger than any scene (shaders do not rely on infinities).

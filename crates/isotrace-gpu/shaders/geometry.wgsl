@@ -5,16 +5,16 @@
 const BVH_STACK: u32 = 64u;
 const INTERIOR: u32 = 0x80000000u;
 
-fn rectangle_hit(obj: Object, o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32) -> Hit {
-    let center = obj.p[0].xyz;
-    let n = obj.p[3].xyz;
-    let t = dot(center - o, n) / dot(d, n);
+fn rectangle_hit(obj: Object, o_world: vec3<f32>, d_world: vec3<f32>, tmin: f32, tmax: f32) -> Hit {
+    // (a, b, h) of the origin and the direction: h is the height over the plane
+    let o = affine_point(obj.p, 0u, o_world);
+    let d = affine_vector(obj.p, 0u, d_world);
+    let t = -o.z / d.z;
     if !(t > tmin && t <= tmax) {
         return no_hit();
     }
-    let q = o + t * d - center;
-    if abs(dot(q, obj.p[4].xyz)) <= 1.0 && abs(dot(q, obj.p[5].xyz)) <= 1.0 {
-        return Hit(t, n, 0u);
+    if abs(o.x + t * d.x) <= 1.0 && abs(o.y + t * d.y) <= 1.0 {
+        return Hit(t, obj.p[2].xyz, 0u);
     }
     return no_hit();
 }

@@ -265,8 +265,9 @@ fn sphere_cone_cos(obj: Object, receiver: vec3<f32>) -> f32 {
 // A point on the object's surface uniformly by area, receiver u and pick (for lights).
 fn surface_sample(obj: Object, u: vec2<f32>, pick: f32) -> mat2x3<f32> {
     if EMITS_RECTANGLE && obj.kind == KIND_RECTANGLE {
-        let p = obj.p[0].xyz + (2.0 * u.x - 1.0) * obj.p[1].xyz + (2.0 * u.y - 1.0) * obj.p[2].xyz;
-        return mat2x3<f32>(p, obj.p[3].xyz);
+        // the center and half-edges in rows 3 to 5, the unit normal in row 2
+        let p = obj.p[3].xyz + (2.0 * u.x - 1.0) * obj.p[4].xyz + (2.0 * u.y - 1.0) * obj.p[5].xyz;
+        return mat2x3<f32>(p, obj.p[2].xyz);
     }
     if EMITS_CUBOID && obj.kind == KIND_CUBOID {
         // the faces' areas receiver to_world's columns (rows 3..5 of p hold to_world)

@@ -33,8 +33,9 @@ use isotrace_field::{CsgOp, Field, Kernel, Shape as FieldShape, Skeleton};
 use isotrace_geom::{Aabb, Point3};
 use isotrace_render::{FovAxis, Implicit, Marching, Material, Shape, World};
 
-/// The version of the layout; bumped whenever a struct or a meaning changes.
-pub const ENCODING_VERSION: u32 = 1;
+/// The version of the layout; bumped whenever a struct or a meaning changes (2: a rectangle's
+/// parameters as rows, like a cube's).
+pub const ENCODING_VERSION: u32 = 2;
 
 /// The first word of a [`Header`] and of [`EncodedScene::to_bytes`]: `"ISOG"` little-endian.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"ISOG");
@@ -165,9 +166,11 @@ pub struct GpuObject {
     pub albedo: [f32; 4],
     /// The emitted radiance (rgb) and the surface area (0 where unknown).
     pub emission: [f32; 4],
-    /// Shape parameters: a rectangle's center, e1, e2, normal, f1, f2; a cube's `to_object` rows
-    /// then its `to_world` rows (translation in `w`); a sphere's center and radius; an implicit
-    /// surface's box min (w: the march tolerance) and max (w: the global slope bound).
+    /// Shape parameters: a rectangle's three rows to (a, b, h) (the duals f1, f2 and the unit
+    /// normal, each with minus its dot product with the center in `w`), then its center, e1, e2;
+    /// a cube's `to_object` rows then its `to_world` rows (translation in `w`); a sphere's center
+    /// and radius; an implicit surface's box min (w: the march tolerance) and max (w: the global
+    /// slope bound).
     pub p: [[f32; 4]; 6],
 }
 
@@ -555,15 +558,13 @@ impl EncodedScene {
         for (k, object) in world.objects().iter().enumerate() {
             let mut o = match &object.shape {
                 Shape::Rectangle(r) => {
+                    // rows 0 to 2 map a point to (a, b, h): its coordinates along the half-edges'
+                    // duals and its height over the plane, as a cube's rows map to its frame, so
+                    // that the two kinds' tests read the same six words and six more
                     let (center, e1, e2) = r.frame();
                     let q = r.quad();
-                    let mut p = [[0.0; 4]; 6];
-                    p[0] = v4(center, 0.0);
-                    p[1] = v4(e1, 0.0);
-                    p[2] = v4(e2, 0.0);
-                    p[3] = v4(q.normal, 0.0);
-                    p[4] = v4(q.f1, 0.0);
-                    p[5] = v4(q.f2, 0.0);
+                    let row = |v: Vec3| v4(v, -v.dot(center));
+                    let p = [row(q.f1), row(q.f2), row(q.normal), v4(center, 0.0), v4(e1, 0.0), v4(e2, 0.0)];
                     GpuObject { kind: kind::RECTANGLE, p, ..Zeroable::zeroed() }
                 }
                 Shape::Cuboid(c) => {
