@@ -236,8 +236,7 @@ fn mesh_hit(obj: Object, o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax_in: f32, an
 
 // Object k's nearest hit in (tmin, tmax], for the analytic shapes (scene_hit marches implicit
 // surfaces and traverses meshes after its own traversal).
-fn object_hit(k: u32, o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32) -> Hit {
-    let obj = scene_object(k);
+fn object_hit(obj: Object, k: u32, o: vec3<f32>, d: vec3<f32>, tmin: f32, tmax: f32) -> Hit {
     var h = no_hit();
     if HAS_RECTANGLE && obj.kind == KIND_RECTANGLE {
         h = rectangle_hit(obj, o, d, tmin, tmax);
@@ -308,7 +307,7 @@ fn visit(round: ptr<function, Round>, k: u32, o: vec3<f32>, d: vec3<f32>, inv: v
             }
         }
     } else if first_round {
-        let h = object_hit(k, o, d, tmin, (*round).tmax);
+        let h = object_hit(obj, k, o, d, tmin, (*round).tmax);
         if h.t < BIG {
             (*round).tmax = h.t;
             (*round).best = h;
