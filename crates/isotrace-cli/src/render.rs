@@ -256,15 +256,15 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
     let samples = counters.samples.load(Ordering::Relaxed) as f64;
     let rays = counters.rays.load(Ordering::Relaxed) as f64;
     println!(
-        "{}: {} × {}, {} of {} samples a pixel{} in {seconds:.2} s: {:.2} M samples/s, {:.1} M rays/s",
+        "{}: {} × {}, {} of {} samples a pixel{} in {seconds:.2} s: {} M samples/s, {} M rays/s",
         args.output.display(),
         settings.width,
         settings.height,
         film.samples,
         settings.spp,
         if stopped_early { " (time limit)" } else { "" },
-        samples / seconds / 1e6,
-        rays / seconds / 1e6
+        three_digits(samples / seconds / 1e6),
+        three_digits(rays / seconds / 1e6)
     );
     if let Some((_, _, want)) = reference {
         let got = film.image();
@@ -272,4 +272,23 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
         println!("RMSE against {}: {:.5}", args.reference.as_ref().expect("given").display(), mse.sqrt());
     }
     Ok(())
+}
+
+/// A rate with three significant digits (at least one decimal), so that a software GPU's 0.047 M
+/// rays/s does not print as 0.0.
+fn three_digits(x: f64) -> String {
+    let decimals = if x > 0.0 && x.is_finite() { (2 - x.log10().floor() as i32).clamp(1, 6) } else { 1 };
+    format!("{x:.*}", decimals as usize)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn rates_keep_three_significant_digits() {
+        assert_eq!(super::three_digits(0.04523), "0.0452");
+        assert_eq!(super::three_digits(7.341), "7.34");
+        assert_eq!(super::three_digits(29.46), "29.5");
+        assert_eq!(super::three_digits(1234.5), "1234.5");
+        assert_eq!(super::three_digits(0.0), "0.0");
+    }
 }
