@@ -217,17 +217,7 @@ fn mixed_world() -> World {
 fn every_shape_material_and_light_matches_the_cpu() {
     let Some(gpu) = gpu() else { return };
     let world = mixed_world();
-    for integrator in [Integrator::Normals, Integrator::Preview] {
-        let settings = RenderSettings { width: 32, height: 32, spp: 4, integrator, ..RenderSettings::default() };
-        let g = render_gpu(gpu, &world, &settings);
-        let c = isotrace_render::render(&world, &settings).unwrap().image();
-        // the same rays and draws; a pixel may differ where single precision rounds a hit on a
-        // glass or mirror ball's rim differently, so: nearly every pixel equal, the rest bounded
-        let off = g.iter().zip(&c).filter(|(a, b)| (*a - *b).abs() > 1e-3 * (1.0 + b.abs())).count();
-        let mean = c.iter().sum::<f32>() / c.len() as f32;
-        eprintln!("{integrator:?}: {off} of {} values differ; CPU mean {mean}", g.len());
-        assert!(off * 100 <= g.len(), "{integrator:?}: {off} of {} values differ", g.len());
-    }
+    preview_and_normals_nearly_the_cpus(gpu, &world, 4);
     // the path tracer's image means of four seeds, within five standard errors of the CPU's
     let (mg, mc, se) = seed_means(gpu, &world);
     eprintln!("path: GPU {mg} CPU {mc} ± {se}");
@@ -299,11 +289,18 @@ fn a_scene_of_many_objects_traverses_the_bvh_and_matches_the_cpu() {
     let Some(gpu) = gpu() else { return };
     let world = many_balls_world();
     assert!(world.objects().len() as u32 > isotrace_gpu::variant::LINEAR_SCAN_OBJECTS);
+    preview_and_normals_nearly_the_cpus(gpu, &world, 2);
+}
+
+/// The preview and normals images of `world` (32², `spp` samples) on the GPU and the CPU: the same
+/// rays and draws, so nearly every value equal (within 10⁻³ relative). A value may differ where
+/// single precision rounds a hit on a glass or mirror ball's rim differently: at most 1% do. A
+/// third of the CPU's values at least are lit (the scene is in view).
+fn preview_and_normals_nearly_the_cpus(gpu: &Gpu, world: &World, spp: u32) {
     for integrator in [Integrator::Normals, Integrator::Preview] {
-        let settings = RenderSettings { width: 32, height: 32, spp: 2, integrator, ..RenderSettings::default() };
-        let g = render_gpu(gpu, &world, &settings);
-        let c = isotrace_render::render(&world, &settings).unwrap().image();
-        // as for the mixed world: glass and mirror rims may round differently in single precision
+        let settings = RenderSettings { width: 32, height: 32, spp, integrator, ..RenderSettings::default() };
+        let g = render_gpu(gpu, world, &settings);
+        let c = isotrace_render::render(world, &settings).unwrap().image();
         let off = g.iter().zip(&c).filter(|(a, b)| (*a - *b).abs() > 1e-3 * (1.0 + b.abs())).count();
         let lit = c.iter().filter(|&&v| v > 0.05).count();
         eprintln!("{integrator:?}: {off} of {} values differ, {lit} lit", g.len());
