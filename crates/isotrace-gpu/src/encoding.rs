@@ -295,6 +295,39 @@ fn needs(field: &Field, memo: &mut std::collections::HashMap<*const Field, (usiz
     memo[&(field as *const Field)]
 }
 
+/// A blobby sum inside similarity frames (a placed blobby object), folded into one blobby sum
+/// in world space: every skeleton point mapped to the world, and radii, strengths and the
+/// threshold multiplied by the scales. It is the same field (a frame multiplies its child's value
+/// by its scale, and the kernels are functions of |p − c| / R), and the GPU marches it as a lone
+/// blobby leaf, without the field program. `None` for any other field.
+fn folded_blobby(field: &Field) -> Option<isotrace_field::Blobby> {
+    let mut frames = Vec::new();
+    let mut node = field;
+    while let Field::Transformed { transform, child } = node {
+        frames.push(*transform);
+        node = child;
+    }
+    let Field::Blobby(b) = node else { return None };
+    if frames.is_empty() {
+        return None;
+    }
+    let mut primitives = b.primitives().to_vec();
+    let mut threshold = b.threshold();
+    // the innermost frame first
+    for t in frames.iter().rev() {
+        for p in &mut primitives {
+            p.skeleton = match p.skeleton {
+                Skeleton::Point(c) => Skeleton::Point(t.to_world(c)),
+                Skeleton::Segment(a, e) => Skeleton::Segment(t.to_world(a), t.to_world(e)),
+            };
+            p.radius *= t.scale;
+            p.strength *= t.scale;
+        }
+        threshold *= t.scale;
+    }
+    Some(isotrace_field::Blobby::from_primitives(threshold, primitives))
+}
+
 impl Program<'_> {
     fn emit(&mut self, field: &Field, memo: &std::collections::HashMap<*const Field, (usize, usize)>) {
         // iterative: (node, stage) where stage 0 = enter, 1 = after the first operand, 2 = exit
@@ -497,7 +530,8 @@ impl EncodedScene {
 
     /// Appends the field program of `implicit`; returns (first op, op count).
     fn push_field(&mut self, implicit: &Implicit) -> Result<(u32, u32), GpuError> {
-        let field = implicit.field();
+        let folded = folded_blobby(implicit.field()).map(Field::Blobby);
+        let field = folded.as_ref().unwrap_or(implicit.field());
         let mut memo = std::collections::HashMap::new();
         let (stack, frames) = needs(field, &mut memo);
         if stack > VALUE_STACK {
@@ -716,6 +750,32 @@ mod tests {
         assert!((Kernel::Metaball.peak_slope_x() - 1.0 / 3.0).abs() < 1e-6);
         assert!((Kernel::Cubic.peak_slope_x() - 1.0 / 5f64.sqrt()).abs() < 1e-6);
         assert!((Kernel::Murakami.peak_slope_x() - 1.0 / 3f64.sqrt()).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_placed_blobby_folds_into_the_same_field() {
+        let mut b = Blobby::new(0.4);
+        b.add_ball(Point3::new(0.1, 0.0, -0.2), 0.7, 1.0, Kernel::SoftObject);
+        b.add_ball(Point3::new(-0.3, 0.2, 0.1), 0.5, -0.4, Kernel::Blinn { blobbiness: 3.0 });
+        b.add_segment(Point3::new(0.0, -0.3, 0.0), Point3::new(0.4, 0.3, 0.2), 0.4, 0.8, Kernel::Cubic);
+        let rotation = glam::DQuat::from_axis_angle(glam::DVec3::new(1.0, 2.0, 0.5).normalize(), 0.7);
+        let placed =
+            Field::Blobby(b).scaled(0.6).rotated(rotation).translated(glam::DVec3::new(1.5, -0.5, 2.0)).scaled(1.7);
+        let folded = Field::Blobby(folded_blobby(&placed).unwrap());
+        let mut state = 7u64;
+        for _ in 0..500 {
+            let mut unit = || {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                (state >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let p = Point3::new(4.0 * unit() - 0.5, 4.0 * unit() - 3.0, 4.0 * unit() + 1.0);
+            let (a, f) = (placed.value(p), folded.value(p));
+            assert!((a - f).abs() <= 1e-9 * (1.0 + a.abs()), "at {p:?}: {a} placed, {f} folded");
+        }
+        // and it is one blobby leaf on the GPU
+        let scene = EncodedScene::from_implicit(&Implicit::new(placed).unwrap()).unwrap();
+        assert_eq!(scene.objects[0].data1, 2);
+        assert!(folded_blobby(&Field::shape(FieldShape::Sphere { radius: 1.0 }).scaled(2.0)).is_none());
     }
 
     #[test]

@@ -241,13 +241,13 @@ mod tests {
     }
 
     #[test]
-    fn the_blobs_of_the_cornell_box_need_the_field_program() {
+    fn the_blobs_of_the_cornell_box_are_a_blobby_leaf_and_a_program() {
         let world = isotrace_scene::load_world("cornell-blobs").unwrap();
         let v = Variant::of_scene(&EncodedScene::from_world(&world).unwrap(), None);
         assert_eq!(v.kinds, [true, false, false, true, false]);
-        // the placed blob cluster is a frame around a blobby sum; the CSG part boxes, tori and
-        // cylinders in frames; both with the soft-object kernel
-        assert!(v.programs && v.program_blobby && v.program_frames);
+        // the placed blob cluster (soft-object kernels) is folded into one blobby leaf; the CSG
+        // part is a program of boxes, tori and cylinders in frames, without blobby leaves
+        assert!(v.programs && !v.program_blobby && v.program_frames);
         assert_eq!(v.shapes, [false, true, true, true, false, false]);
         assert_eq!(v.kernels, [false, false, true, false, false]);
     }
