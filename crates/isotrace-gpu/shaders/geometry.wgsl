@@ -171,12 +171,17 @@ fn triangle_normal(tri: u32) -> vec3<f32> {
     return vec3<f32>(0.0);
 }
 
-fn node_entry(n: BvhNode, o: vec3<f32>, inv: vec3<f32>, tmin: f32, tmax: f32) -> f32 {
-    let s = slab(n.min, n.max, o, inv);
+// Where the ray enters the box [lo, hi] within [tmin, tmax], BIG where it does not meet it there.
+fn box_entry(lo: vec3<f32>, hi: vec3<f32>, o: vec3<f32>, inv: vec3<f32>, tmin: f32, tmax: f32) -> f32 {
+    let s = slab(lo, hi, o, inv);
     if s.x <= s.y && s.y >= tmin && s.x <= tmax {
         return max(s.x, tmin);
     }
     return BIG;
+}
+
+fn node_entry(n: BvhNode, o: vec3<f32>, inv: vec3<f32>, tmin: f32, tmax: f32) -> f32 {
+    return box_entry(n.min, n.max, o, inv, tmin, tmax);
 }
 
 // An interior node's two children onto a traversal stack, the nearer last (visited first).
@@ -279,16 +284,15 @@ fn visit(round: ptr<function, Round>, k: u32, o: vec3<f32>, d: vec3<f32>, inv: v
         // the scan has not culled by the objects' boxes as the BVH's traversal has
         var meets_box = true;
         if LINEAR_SCAN {
-            var entry = BIG;
-            if kind == KIND_IMPLICIT {
-                let s = slab(obj.p[0].xyz, obj.p[1].xyz, o, inv);
-                if s.x <= s.y && s.y >= tmin && s.x <= (*round).tmax {
-                    entry = s.x;
-                }
-            } else {
-                entry = node_entry(nodes[obj.data0], o, inv, tmin, (*round).tmax);
+            // an implicit surface's box is in its parameters, a mesh's is its BVH's root
+            var lo = obj.p[0].xyz;
+            var hi = obj.p[1].xyz;
+            if kind == KIND_MESH {
+                let root = nodes[obj.data0];
+                lo = root.min;
+                hi = root.max;
             }
-            meets_box = entry < BIG;
+            meets_box = box_entry(lo, hi, o, inv, tmin, (*round).tmax) < BIG;
         }
         if meets_box && i32(k) > after {
             if (*round).count < CANDIDATES {

@@ -93,20 +93,24 @@ impl Variant {
         integrator: None,
     };
 
+    /// Nothing: what [`Variant::of_scene`] starts from and adds a scene's contents to.
+    const NOTHING: Variant = Variant {
+        kinds: [false; 5],
+        materials: [false; 4],
+        emitters: [false; 4],
+        shapes: [false; 6],
+        kernels: [false; 5],
+        programs: false,
+        program_blobby: false,
+        program_frames: false,
+        linear_scan: false,
+        integrator: None,
+    };
+
     /// The variant for `scene` rendered with `integrator` (`None`: any).
     pub fn of_scene(scene: &EncodedScene, integrator: Option<u32>) -> Variant {
-        let mut v = Variant {
-            kinds: [false; 5],
-            materials: [false; 4],
-            emitters: [false; 4],
-            shapes: [false; 6],
-            kernels: [false; 5],
-            programs: false,
-            program_blobby: false,
-            program_frames: false,
-            linear_scan: scene.header.object_count <= LINEAR_SCAN_OBJECTS,
-            integrator,
-        };
+        let linear_scan = scene.header.object_count <= LINEAR_SCAN_OBJECTS;
+        let mut v = Variant { linear_scan, integrator, ..Variant::NOTHING };
 
         for o in &scene.objects {
             if let Some(k) = v.kinds.get_mut(o.kind as usize) {
